@@ -1,0 +1,148 @@
+"""The run record of `ibcheck.simulate` and its npz + JSON storage (no pickle)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from modes.scene import Scene
+
+STATUS_OK = 0
+STATUS_UNSTABLE = 1
+STATUS_INTERRUPTED = 2
+STATUS_GEOMETRY = 3
+
+_ARRAYS = (
+    "t",
+    "X",
+    "Y",
+    "modes",
+    "area",
+    "length",
+    "R",
+    "cx",
+    "cy",
+    "tension",
+    "stretch",
+    "angle",
+    "chi",
+)
+
+
+@dataclass(frozen=True)
+class IBResult:
+    """Saved snapshots of an immersed-boundary run (every `save_every` steps, and the end).
+
+    t: times (tau); X, Y: node positions (n_save, N) in R0; modes: p_m, m = 2..M (n_save, M-1);
+    area, length, R (equal-area radius), cx, cy (area centroid), tension (mean spring tension,
+    thesis eq. A.12, kappa / R0^2), stretch (max local |ds/dL - 1|), angle (inclination, rad),
+    chi (flow strength in force at that time, sign included).
+    status: 0 ok, 1 unstable (stopped), 2 interrupted (checkpoint written), 3 shape lost
+    (not star-shaped about its centroid). info: dt, dt_stable, k_spring, dL, steps, wall time.
+    """
+
+    t: np.ndarray
+    X: np.ndarray
+    Y: np.ndarray
+    modes: np.ndarray
+    area: np.ndarray
+    length: np.ndarray
+    R: np.ndarray
+    cx: np.ndarray
+    cy: np.ndarray
+    tension: np.ndarray
+    stretch: np.ndarray
+    angle: np.ndarray
+    chi: np.ndarray
+    status: int
+    message: str
+    scene: Scene | None
+    settings: Any
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == STATUS_OK
+
+    @property
+    def m(self) -> np.ndarray:
+        return np.arange(2, self.modes.shape[1] + 2)
+
+    def to_frame(self, kind: str = "scalars") -> pd.DataFrame:
+        """Tidy tables: kind='scalars' (one row per saved time) or 'modes' (one row per time
+        and mode m, with re, im, abs, arg of p_m)."""
+        if kind == "scalars":
+            return pd.DataFrame(
+                {
+                    "t": self.t,
+                    "area": self.area,
+                    "length": self.length,
+                    "R": self.R,
+                    "delta": self.length / self.R - 2 * np.pi,
+                    "cx": self.cx,
+                    "cy": self.cy,
+                    "tension": self.tension,
+                    "stretch": self.stretch,
+                    "angle": self.angle,
+                    "chi": self.chi,
+                }
+            )
+        if kind == "modes":
+            nt, nm = self.modes.shape
+            p = self.modes.ravel()
+            return pd.DataFrame(
+                {
+                    "t": np.repeat(self.t, nm),
+                    "m": np.tile(self.m, nt),
+                    "re": p.real,
+                    "im": p.imag,
+                    "abs": np.abs(p),
+                    "arg": np.angle(p),
+                }
+            )
+        raise ValueError(f"kind must be 'scalars' or 'modes', got {kind!r}")
+
+    # ---- storage -----------------------------------------------------------------------------
+    def _meta(self) -> dict[str, Any]:
+        return {
+            "status": self.status,
+            "message": self.message,
+            "scene": None if self.scene is None else self.scene.to_dict(),
+            "settings": asdict(self.settings),
+            "info": self.info,
+        }
+
+    def save(self, path: str, extra: dict[str, np.ndarray] | None = None) -> None:
+        """Write arrays to an .npz and the metadata as a JSON string inside it (no pickle)."""
+        arrays = {k: np.asarray(getattr(self, k)) for k in _ARRAYS}
+        arrays["meta_json"] = np.array(json.dumps(self._meta()))
+        if extra:
+            arrays.update(extra)
+        with open(path, "wb") as fh:
+            np.savez(fh, **arrays)
+
+    @classmethod
+    def load(cls, path: str) -> IBResult:
+        from ibcheck.solve import IBSettings
+
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in _ARRAYS}
+            meta = json.loads(str(z["meta_json"]))
+        try:
+            scene = None if meta["scene"] is None else Scene.from_dict(meta["scene"])
+        except (ValueError, TypeError):  # e.g. a Custom flow, stored by repr only
+            scene = None
+        names = {f.name for f in fields(IBSettings)}
+        settings = IBSettings(**{k: v for k, v in meta["settings"].items() if k in names})
+        return cls(
+            **arrays,
+            status=int(meta["status"]),
+            message=meta["message"],
+            scene=scene,
+            settings=settings,
+            info=meta["info"],
+        )

@@ -1,0 +1,339 @@
+"""Private numba kernels of the mode model. They take arrays and write into `out` arrays.
+
+State: complex p (length M - 1, m = 2..M). Coefficients A, G (= Gamma), w (= m^2 - 1) and the
+noise amplitudes b (docs/model.md sections 3-5). The flow protocol is (code, fp) as in
+modes/flows.py; `st` holds the mutable protocol state [sign, armed, first_done].
+
+One increment function serves every scheme (docs/model.md 4 and 5): the raw increment
+r = (chi delta_{m,2} - Gamma_m p_m) dt + b_m dW_m and the tension impulse
+sigma dt = sum w Re(conj(p) r) / sum w A |p|^2 (so that d Delta = 0 to first order),
+increment = r - A p (sigma dt). With dW = 0 this is dt times the deterministic drift.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# flow codes (modes/flows.py)
+STEADY, REVERSAL, THRESHOLD, SQUARE, SINE, TABLE = 0, 1, 2, 3, 4, 5
+# scheme codes (modes/integrators)
+EULER, HEUN, RK4, ETD2, EM, SHEUN, EXPOU = 0, 1, 2, 3, 4, 5, 6
+
+_NUDGE = 1e-9  # stage times are taken inside the step (docs/model.md 8: piecewise protocols)
+
+
+@njit(cache=True)
+def _chi(code, fp, t, sign):
+    if code == STEADY:
+        return fp[0]
+    if code == REVERSAL:
+        return fp[0] if t < fp[1] else -fp[0]
+    if code == THRESHOLD:
+        return sign * fp[0]
+    if code == SQUARE:
+        frac = (t / fp[1]) % 1.0
+        return fp[0] if frac < 0.5 else -fp[0]
+    if code == SINE:
+        return fp[0] * math.sin(2.0 * math.pi * t / fp[1])
+    return 0.0
+
+
+@njit(cache=True)
+def _stage_chi(code, fp, tab, j, s, t, c, dt, sign):
+    if code == TABLE:
+        return tab[j, s]
+    cc = min(max(c, _NUDGE), 1.0 - _NUDGE)
+    return _chi(code, fp, t + cc * dt, sign)
+
+
+@njit(cache=True)
+def _increment(p, chi, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, out):
+    """out = increment of p over dt (see module doc); returns the tension impulse sigma*dt."""
+    n = p.shape[0]
+    for k in range(n):
+        out[k] = -G[k] * p[k] * dt
+    out[0] += chi * dt
+    if has_noise:
+        for k in range(n):
+            out[k] += bdw[k]
+    if fixed:
+        sdt = sigma_fixed * dt
+    else:
+        num = 0.0
+        den = 0.0
+        for k in range(n):
+            pr = p[k].real
+            pi = p[k].imag
+            num += w[k] * (pr * out[k].real + pi * out[k].imag)
+            den += w[k] * A[k] * (pr * pr + pi * pi)
+        sdt = num / den
+    for k in range(n):
+        out[k] -= A[k] * p[k] * sdt
+    return sdt
+
+
+@njit(cache=True)
+def _tension_state(p, chi, A, G, w, fixed, sigma_fixed):
+    """Deterministic tension of the state (docs/model.md 4)."""
+    if fixed:
+        return sigma_fixed
+    num = 3.0 * chi * p[0].real
+    den = 0.0
+    for k in range(p.shape[0]):
+        a2 = p[k].real * p[k].real + p[k].imag * p[k].imag
+        num -= w[k] * G[k] * a2
+        den += w[k] * A[k] * a2
+    return num / den
+
+
+@njit(cache=True)
+def _delta(p, w):
+    d = 0.0
+    for k in range(p.shape[0]):
+        d += w[k] * (p[k].real * p[k].real + p[k].imag * p[k].imag)
+    return d
+
+
+@njit(cache=True)
+def _project(p, A, w, delta0):
+    """Restore Delta(p) = delta0 by a tension impulse s: p_m <- p_m exp(-A_m s) (a 1D Newton
+    solve; docs/model.md 7). Returns s."""
+    n = p.shape[0]
+    s = 0.0
+    for _it in range(50):
+        f = -delta0
+        fp = 0.0
+        for k in range(n):
+            a2 = (p[k].real * p[k].real + p[k].imag * p[k].imag) * math.exp(-2.0 * A[k] * s)
+            f += w[k] * a2
+            fp -= 2.0 * w[k] * A[k] * a2
+        ds = -f / fp
+        s += ds
+        if abs(ds) < 1e-15 * (1.0 + abs(s)):
+            break
+    for k in range(n):
+        p[k] *= math.exp(-A[k] * s)
+    return s
+
+
+@njit(cache=True)
+def _phi12(z):
+    """phi1(z) = (e^z - 1)/z and phi2(z) = (e^z - 1 - z)/z^2, stable near z = 0."""
+    if abs(z) < 1e-3:
+        phi1 = 1.0 + z / 2.0 + z * z / 6.0 + z * z * z / 24.0
+        phi2 = 0.5 + z / 6.0 + z * z / 24.0 + z * z * z / 120.0
+    else:
+        em1 = math.expm1(z)
+        phi1 = em1 / z
+        phi2 = (em1 - z) / (z * z)
+    return phi1, phi2
+
+
+@njit(cache=True)
+def integrate_chunk(
+    scheme,
+    p,
+    n0,
+    nsteps,
+    dt,
+    A,
+    G,
+    w,
+    b,
+    xi,
+    has_noise,
+    fixed,
+    sigma_fixed,
+    project,
+    delta0,
+    code,
+    fp,
+    tab,
+    st,
+    save_every,
+    n_total,
+    save_p,
+    save_t,
+    save_sigma,
+    save_savg,
+    save_chi,
+    save_delta,
+    isave,
+    rev,
+    nrev,
+    blowup,
+):
+    """Advance p (in place) by nsteps steps, global step index n0..n0+nsteps-1.
+
+    xi: (nsteps, n, 2) standard normals (ignored without noise). Saves at global steps that are
+    multiples of save_every and at n_total. Returns (status, isave, nrev, accumulated sigma dt
+    since the last save [in st[3]]): status 0 ok, 1 blow-up (non-finite, |p| > 10 or, with
+    the constraint, Delta > blowup * delta0); on blow-up p holds the last finite state.
+    """
+    n = p.shape[0]
+    k1 = np.empty(n, np.complex128)
+    k2 = np.empty(n, np.complex128)
+    k3 = np.empty(n, np.complex128)
+    k4 = np.empty(n, np.complex128)
+    q = np.empty(n, np.complex128)
+    bdw = np.zeros(n, np.complex128)
+    ex = np.empty(n)
+    ph1 = np.empty(n)
+    ph2 = np.empty(n)
+    sq = math.sqrt(0.5 * dt)
+    status = 0
+    for j in range(nsteps):
+        gstep = n0 + j
+        t = gstep * dt
+        sign = st[0]
+        # ---- threshold protocol: the first reversal at t_first (fp[1])
+        if code == THRESHOLD and st[2] == 0.0 and t >= fp[1] - 1e-9 * dt:
+            st[0] = -st[0]
+            sign = st[0]
+            st[2] = 1.0
+            if nrev < rev.shape[0]:
+                rev[nrev] = t
+            nrev += 1
+        if has_noise:
+            for k in range(n):
+                bdw[k] = b[k] * sq * (xi[j, k, 0] + 1j * xi[j, k, 1])
+        for k in range(n):
+            q[k] = p[k]
+        sdt = 0.0
+        if scheme == EULER or scheme == EM:
+            c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
+            sdt = _increment(p, c0, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, k1)
+            for k in range(n):
+                p[k] += k1[k]
+        elif scheme == HEUN or scheme == SHEUN:
+            c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
+            c1 = _stage_chi(code, fp, tab, j, 1, t, 1.0, dt, sign)
+            s1 = _increment(p, c0, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, k1)
+            for k in range(n):
+                k3[k] = p[k] + k1[k]
+            s2 = _increment(k3, c1, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, k2)
+            for k in range(n):
+                p[k] += 0.5 * (k1[k] + k2[k])
+            sdt = 0.5 * (s1 + s2)
+        elif scheme == RK4:
+            c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
+            ch = _stage_chi(code, fp, tab, j, 1, t, 0.5, dt, sign)
+            c1 = _stage_chi(code, fp, tab, j, 2, t, 1.0, dt, sign)
+            s1 = _increment(p, c0, dt, A, G, w, bdw, False, fixed, sigma_fixed, k1)
+            for k in range(n):
+                q[k] = p[k] + 0.5 * k1[k]
+            s2 = _increment(q, ch, dt, A, G, w, bdw, False, fixed, sigma_fixed, k2)
+            for k in range(n):
+                q[k] = p[k] + 0.5 * k2[k]
+            s3 = _increment(q, ch, dt, A, G, w, bdw, False, fixed, sigma_fixed, k3)
+            for k in range(n):
+                q[k] = p[k] + k3[k]
+            s4 = _increment(q, c1, dt, A, G, w, bdw, False, fixed, sigma_fixed, k4)
+            for k in range(n):
+                p[k] += (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k]) / 6.0
+            sdt = (s1 + 2.0 * s2 + 2.0 * s3 + s4) / 6.0
+        elif scheme == ETD2:
+            # ETD2RK (Cox-Matthews) on the linear part frozen at this step's tension:
+            # L_m = -(A_m sigma_n + Gamma_m); remainder N(p) = f(p) - L p (docs/model.md 7).
+            c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
+            c1 = _stage_chi(code, fp, tab, j, 1, t, 1.0, dt, sign)
+            sig_n = _tension_state(p, c0, A, G, w, fixed, sigma_fixed)
+            for k in range(n):
+                z = -(A[k] * sig_n + G[k]) * dt
+                ex[k] = math.exp(z)
+                ph1[k], ph2[k] = _phi12(z)
+            s1 = _increment(p, c0, dt, A, G, w, bdw, False, fixed, sigma_fixed, k1)
+            for k in range(n):
+                # N dt = f dt - L p dt ; f dt = k1
+                k1[k] = k1[k] + (A[k] * sig_n + G[k]) * dt * p[k]
+                k3[k] = ex[k] * p[k] + ph1[k] * k1[k]
+            s2 = _increment(k3, c1, dt, A, G, w, bdw, False, fixed, sigma_fixed, k2)
+            for k in range(n):
+                k2[k] = k2[k] + (A[k] * sig_n + G[k]) * dt * k3[k]
+                p[k] = k3[k] + ph2[k] * (k2[k] - k1[k])
+            sdt = 0.5 * (s1 + s2)
+            if project and not fixed:
+                sdt += _project(p, A, w, delta0)
+        elif scheme == EXPOU:
+            # exponential Euler on the frozen-tension linear part, exact Ornstein-Uhlenbeck
+            # noise increment of that part, then the tension projection (docs/model.md 7)
+            c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
+            sig_n = _tension_state(p, c0, A, G, w, fixed, sigma_fixed)
+            for k in range(n):
+                rate = A[k] * sig_n + G[k]
+                z = -rate * dt
+                e = math.exp(z)
+                phi1, _ = _phi12(z)
+                p[k] = e * p[k]
+                if has_noise:
+                    x = 2.0 * rate * dt
+                    if abs(x) < 1e-8:
+                        f = 1.0 - 0.5 * x
+                    else:
+                        f = -math.expm1(-x) / x
+                    p[k] += bdw[k] * math.sqrt(f)
+                if k == 0:
+                    p[k] += phi1 * c0 * dt
+            sdt = sig_n * dt
+            if not fixed:
+                sdt += _project(p, A, w, delta0)
+        # ---- health check (numerical failure is a result, docs/model.md 7)
+        bad = False
+        dnow = 0.0
+        for k in range(n):
+            a = p[k]
+            if not (math.isfinite(a.real) and math.isfinite(a.imag)):
+                bad = True
+                break
+            dnow += w[k] * (a.real * a.real + a.imag * a.imag)
+        if not bad:
+            if not fixed and dnow > blowup * delta0:
+                bad = True
+            elif fixed and dnow > 100.0:
+                bad = True
+        if bad:
+            for k in range(n):
+                p[k] = q[k]
+            status = 1
+            st[4] = gstep * dt
+            break
+        st[3] += sdt
+        # largest tension applied so far (for the predicted stable step of explicit schemes)
+        if has_noise:
+            if gstep % 8 == 0:
+                sg = _tension_state(p, _chi(code, fp, t, st[0]), A, G, w, fixed, sigma_fixed)
+                if sg > st[6]:
+                    st[6] = sg
+        elif sdt / dt > st[6]:
+            st[6] = sdt / dt
+        tn = (gstep + 1) * dt
+        # ---- threshold protocol: reverse when |p_2| rises through the threshold
+        if code == THRESHOLD and st[2] == 1.0:
+            a2 = math.sqrt(p[0].real * p[0].real + p[0].imag * p[0].imag)
+            if st[1] == 0.0 and a2 < fp[2]:
+                st[1] = 1.0
+            elif st[1] == 1.0 and a2 >= fp[2]:
+                st[0] = -st[0]
+                st[1] = 0.0
+                if nrev < rev.shape[0]:
+                    rev[nrev] = tn
+                nrev += 1
+        if (gstep + 1) % save_every == 0 or gstep + 1 == n_total:
+            chi_now = _chi(code, fp, tn - _NUDGE * dt, st[0])
+            if code == TABLE:
+                chi_now = tab[j, tab.shape[1] - 1]
+            for k in range(n):
+                save_p[isave, k] = p[k]
+            save_t[isave] = tn
+            save_chi[isave] = chi_now
+            save_sigma[isave] = _tension_state(p, chi_now, A, G, w, fixed, sigma_fixed)
+            nstep_int = (gstep + 1) - st[5]
+            save_savg[isave] = st[3] / (nstep_int * dt)
+            save_delta[isave] = dnow
+            st[3] = 0.0
+            st[5] = gstep + 1
+            isave += 1
+    return status, isave, nrev

@@ -1,0 +1,146 @@
+"""Geometry of a nearly circular curve r = R (1 + p(phi)) in Fourier modes (docs/model.md 2).
+
+Convention (thesis eq. 3.10): p(phi) = sum_m p_m exp(i m phi) / sqrt(2 pi), p_{-m} = conj(p_m),
+so p_m = (1 / sqrt(2 pi)) int_0^{2 pi} (r / R - 1) exp(-i m phi) dphi with phi measured from the
+x-axis about the area centroid. Arrays of modes hold m = 2..M (index k <-> m = k + 2); m = 1 is
+a translation (zero about the centroid) and p_0 is fixed by the area (thesis eq. 3.12).
+`ibcheck` extracts its p_m with `modes_from_curve`, so both solvers share one normalization.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+SQRT2PI = math.sqrt(2.0 * math.pi)
+
+
+def mode_numbers(M: int) -> np.ndarray:
+    return np.arange(2, M + 1)
+
+
+def excess_length(p: np.ndarray) -> np.ndarray | float:
+    """Quadratic excess length Delta = L/R - 2 pi = sum_{m>=2} (m^2 - 1)|p_m|^2
+    (docs/model.md 2; the thesis's eq. 3.15 with the 1/(4 pi) removed). Last axis = modes."""
+    p = np.asarray(p)
+    m = mode_numbers(p.shape[-1] + 1)
+    return np.sum((m * m - 1.0) * np.abs(p) ** 2, axis=-1)
+
+
+def p0_from_area(p: np.ndarray) -> np.ndarray | float:
+    """p_0 = -(1 / (2 sqrt(2 pi))) sum_{m != 0} |p_m|^2 = -(1/sqrt(2 pi)) sum_{m>=2} |p_m|^2
+    (thesis eq. 3.12, docs/model.md 2): keeps the area pi R^2 to quadratic order."""
+    return -np.sum(np.abs(np.asarray(p)) ** 2, axis=-1) / SQRT2PI
+
+
+def radius_function(p: np.ndarray, phi: np.ndarray, include_p0: bool = True) -> np.ndarray:
+    """r(phi)/R = 1 + p(phi) from modes m = 2..M (and p_0 from the area)."""
+    p = np.asarray(p, dtype=np.complex128)
+    m = mode_numbers(p.shape[-1] + 1)
+    e = np.exp(1j * np.multiply.outer(phi, m))  # (n_phi, n_m)
+    val = 2.0 * np.real(e @ p[..., :, None])[..., 0] if p.ndim > 1 else 2.0 * np.real(e @ p)
+    if include_p0:
+        val = val + np.asarray(p0_from_area(p))[..., None] if p.ndim > 1 else val + p0_from_area(p)
+    return 1.0 + val / SQRT2PI
+
+
+def shape_from_modes(
+    p: np.ndarray, n_phi: int = 512, R: float = 1.0, center: tuple[float, float] = (0.0, 0.0)
+) -> tuple[np.ndarray, np.ndarray]:
+    """Reconstruct the curve (x, y) at n_phi uniform angles from one set of modes."""
+    phi = np.linspace(0.0, 2.0 * np.pi, n_phi, endpoint=False)
+    r = R * radius_function(np.asarray(p), phi)
+    return center[0] + r * np.cos(phi), center[1] + r * np.sin(phi)
+
+
+def modes_from_polar(r_over_R_minus_1: np.ndarray, M: int) -> np.ndarray:
+    """p_m, m = 2..M, from samples of r/R - 1 on a uniform phi grid starting at phi = 0
+    (trapezoid rule = FFT, spectrally accurate for a smooth periodic r)."""
+    f = np.asarray(r_over_R_minus_1, dtype=float)
+    n = f.shape[-1]
+    if M > n // 2 - 1:
+        raise ValueError(f"M = {M} needs more than {2 * M + 2} angular samples, got {n}")
+    c = np.fft.fft(f, axis=-1) * (SQRT2PI / n)  # c[m] = p_m
+    return c[..., 2 : M + 1]
+
+
+def ellipse_modes(axis_ratio: float, M: int, n_phi: int = 4096) -> np.ndarray:
+    """Exact Fourier modes of an ellipse (semi-axes a along x, b = axis_ratio * a) of unit
+    equal-area radius, R = sqrt(a b) = 1: r(phi) = a b / sqrt((b cos phi)^2 + (a sin phi)^2)
+    sampled on a uniform grid and transformed (docs/model.md 2). Only even m are nonzero."""
+    a = 1.0 / math.sqrt(axis_ratio)
+    b = axis_ratio * a
+    n_phi = max(n_phi, 4 * M + 8)
+    phi = np.linspace(0.0, 2.0 * np.pi, n_phi, endpoint=False)
+    r = a * b / np.sqrt((b * np.cos(phi)) ** 2 + (a * np.sin(phi)) ** 2)
+    p = modes_from_polar(r - 1.0, M)
+    m = mode_numbers(M)
+    p[m % 2 == 1] = 0.0  # exactly zero by symmetry; remove round-off
+    return p.real.astype(np.complex128)
+
+
+def polygon_area_centroid(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    """Signed area (positive counter-clockwise) and area centroid of a closed polygon."""
+    xs, ys = np.roll(x, -1), np.roll(y, -1)
+    cross = x * ys - xs * y
+    area = 0.5 * np.sum(cross)
+    cx = np.sum((x + xs) * cross) / (6.0 * area)
+    cy = np.sum((y + ys) * cross) / (6.0 * area)
+    return float(area), float(cx), float(cy)
+
+
+def polygon_length(x: np.ndarray, y: np.ndarray) -> float:
+    return float(np.sum(np.hypot(np.roll(x, -1) - x, np.roll(y, -1) - y)))
+
+
+def modes_from_curve(
+    x: np.ndarray, y: np.ndarray, M: int, n_phi: int | None = None
+) -> tuple[np.ndarray, float, tuple[float, float]]:
+    """p_m (m = 2..M), R = sqrt(A / pi) and the area centroid of a closed star-shaped curve
+    given by nodes (x, y). r(phi) about the centroid is interpolated periodically (linear in
+    phi between nodes) onto a uniform grid and transformed. Raises if the curve is not
+    star-shaped about its centroid (angles not monotone)."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    area, cx, cy = polygon_area_centroid(x, y)
+    if area < 0:  # clockwise: reverse to counter-clockwise
+        x, y = x[::-1], y[::-1]
+        area = -area
+    R = math.sqrt(area / math.pi)
+    dx, dy = x - cx, y - cy
+    ang = np.unwrap(np.arctan2(dy, dx))
+    if np.any(np.diff(ang) <= 0) or abs(ang[-1] - ang[0]) >= 2 * np.pi:
+        raise ValueError("curve is not star-shaped about its area centroid")
+    r = np.hypot(dx, dy)
+    n_phi = n_phi or max(4 * len(x), 4 * M + 8)
+    phi = np.linspace(0.0, 2.0 * np.pi, n_phi, endpoint=False)
+    rg = np.interp(phi, np.mod(ang, 2 * np.pi), r, period=2 * np.pi)
+    return modes_from_polar(rg / R - 1.0, M), R, (cx, cy)
+
+
+def exact_excess_length(p: np.ndarray, n_phi: int = 2048) -> float:
+    """L/R - 2 pi of the curve reconstructed from the modes (not the quadratic Delta), with
+    R = sqrt(A / pi) of that same curve."""
+    x, y = shape_from_modes(p, n_phi=n_phi)
+    area, _, _ = polygon_area_centroid(x, y)
+    return polygon_length(x, y) / math.sqrt(area / math.pi) - 2 * math.pi
+
+
+def gyration_tensor(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Gyration tensor of the membrane points (thesis eq. 3.34), points about their mean."""
+    dx, dy = x - x.mean(), y - y.mean()
+    return np.array([[np.mean(dx * dx), np.mean(dx * dy)], [np.mean(dx * dy), np.mean(dy * dy)]])
+
+
+def inclination_angle(x: np.ndarray, y: np.ndarray) -> float:
+    """Angle (radians, in (-pi/2, pi/2]) between x and the major eigenvector of the gyration
+    tensor (thesis eq. 3.35)."""
+    w, v = np.linalg.eigh(gyration_tensor(x, y))
+    e = v[:, np.argmax(w)]
+    ang = math.atan2(e[1], e[0])
+    if ang <= -math.pi / 2:
+        ang += math.pi
+    elif ang > math.pi / 2:
+        ang -= math.pi
+    return ang

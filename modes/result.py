@@ -1,0 +1,186 @@
+"""Frozen results of the mode model: arrays, the scene and the numerical settings that made them.
+
+Save/load without pickle: one .npz of arrays and one .json of metadata (the scene as a dict).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from modes.scene import Scene
+
+_ARRAYS = ("t", "m", "p", "sigma", "sigma_avg", "chi", "delta", "reversal_times")
+
+
+@dataclass(frozen=True, eq=False)
+class Result:
+    """One run of `modes.simulate`.
+
+    t: saved times (tau). m: mode numbers 2..M. p: complex modes, shape (len(t), M - 1).
+    sigma: tension of the saved state (docs/model.md 4). sigma_avg: the tension the scheme
+    applied, averaged over the steps since the previous save (with noise this includes the
+    noisy part; its mean is the effective tension). chi: forcing at t. delta: quadratic excess
+    length sum (m^2 - 1)|p_m|^2. reversal_times: when the flow changed sign.
+    status: 0 success, 1 numerical blow-up detected (arrays stop at the last good save),
+    2 solver failure. message says which, with the predicted stable step for explicit schemes.
+    """
+
+    t: np.ndarray
+    m: np.ndarray
+    p: np.ndarray
+    sigma: np.ndarray
+    sigma_avg: np.ndarray
+    chi: np.ndarray
+    delta: np.ndarray
+    reversal_times: np.ndarray
+    status: int
+    message: str
+    scene: Scene
+    method: str
+    dt: float | None
+    save_every: int
+    seed: int | None
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        return self.status == 0
+
+    @property
+    def delta_drift(self) -> float:
+        """(max Delta - min Delta) / max Delta over the run (the thesis's Err, section 3.2.2)."""
+        return float((self.delta.max() - self.delta.min()) / self.delta.max())
+
+    def mode(self, m: int) -> np.ndarray:
+        if not 2 <= m <= int(self.m[-1]):
+            raise ValueError(f"m must be in 2..{int(self.m[-1])}, got {m}")
+        return self.p[:, m - 2]
+
+    def to_frame(self) -> pd.DataFrame:
+        """Tidy frame: one row per (t, m) with re, im, abs."""
+        nt, nm = self.p.shape
+        return pd.DataFrame(
+            {
+                "t": np.repeat(self.t, nm),
+                "m": np.tile(self.m, nt),
+                "re": self.p.real.ravel(),
+                "im": self.p.imag.ravel(),
+                "abs": np.abs(self.p).ravel(),
+            }
+        )
+
+    def series_frame(self) -> pd.DataFrame:
+        """One row per saved time: t, sigma, sigma_avg, chi, Delta."""
+        return pd.DataFrame(
+            {
+                "t": self.t,
+                "sigma": self.sigma,
+                "sigma_avg": self.sigma_avg,
+                "chi": self.chi,
+                "delta": self.delta,
+            }
+        )
+
+    def metadata(self) -> dict[str, Any]:
+        return {
+            "format": "vesicle-modes result v1",
+            "status": self.status,
+            "message": self.message,
+            "method": self.method,
+            "dt": self.dt,
+            "save_every": self.save_every,
+            "seed": self.seed,
+            "info": _jsonable(self.info),
+            "scene": self.scene.to_dict(),
+        }
+
+    def save(self, path: str | Path) -> Path:
+        """Write path.npz (arrays) and path.json (metadata). Returns the .npz path."""
+        path = Path(path)
+        base = path.with_suffix("") if path.suffix in (".npz", ".json") else path
+        np.savez(base.with_suffix(".npz"), **{k: getattr(self, k) for k in _ARRAYS})
+        base.with_suffix(".json").write_text(json.dumps(self.metadata(), indent=2))
+        return base.with_suffix(".npz")
+
+    @classmethod
+    def load(cls, path: str | Path) -> Result:
+        path = Path(path)
+        base = path.with_suffix("") if path.suffix in (".npz", ".json") else path
+        meta = json.loads(base.with_suffix(".json").read_text())
+        with np.load(base.with_suffix(".npz"), allow_pickle=False) as z:
+            arrays = {k: z[k] for k in _ARRAYS}
+        sd = meta["scene"]
+        if sd["flow"].get("kind") == "custom":  # a callable cannot be stored
+            sd = dict(sd, flow={"kind": "steady", "chi": 0.0})
+            meta["info"]["flow_note"] = "custom flow not restorable; replaced by steady chi=0"
+        return cls(
+            **arrays,
+            status=meta["status"],
+            message=meta["message"],
+            scene=Scene.from_dict(sd),
+            method=meta["method"],
+            dt=meta["dt"],
+            save_every=meta["save_every"],
+            seed=meta["seed"],
+            info=meta["info"],
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class Ensemble:
+    """Realizations of one scene, each with its own SeedSequence stream."""
+
+    results: tuple[Result, ...]
+
+    def __len__(self) -> int:
+        return len(self.results)
+
+    def __getitem__(self, i: int) -> Result:
+        return self.results[i]
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.results[0].t
+
+    @property
+    def p(self) -> np.ndarray:
+        """(n_realizations, n_t, M - 1)."""
+        return np.stack([r.p for r in self.results])
+
+    @property
+    def sigma(self) -> np.ndarray:
+        return np.stack([r.sigma for r in self.results])
+
+    @property
+    def delta(self) -> np.ndarray:
+        return np.stack([r.delta for r in self.results])
+
+    @property
+    def status(self) -> np.ndarray:
+        return np.array([r.status for r in self.results])
+
+    def to_frame(self) -> pd.DataFrame:
+        frames = []
+        for i, r in enumerate(self.results):
+            f = r.to_frame()
+            f.insert(0, "realization", i)
+            frames.append(f)
+        return pd.concat(frames, ignore_index=True)
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, np.generic):
+        return x.item()
+    return x

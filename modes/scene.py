@@ -1,0 +1,426 @@
+"""Scenes: the physical parameters, the initial shape and the flow protocol that both solvers run.
+
+Everything here is nondimensional (docs/model.md section 1): lengths in R, the radius of the
+circle of equal area, time in tau = eta_out R^3 / kappa, tension in kappa / R^2.
+`SIParameters` converts the thesis's dimensional inputs to (chi, lambda, Theta) and back.
+
+A `Scene` is frozen and carries only physics (what is modelled); numerical choices (method,
+dt, what to save) are arguments of `modes.simulate` and of `ibcheck.simulate`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from modes import geometry
+from modes.flows import (  # noqa: F401  (re-exported: scenes are built from these)
+    FLOWS,
+    Custom,
+    FlowProtocol,
+    Periodic,
+    Reversal,
+    Steady,
+    ThresholdReversal,
+)
+
+K_BOLTZMANN = 1.380649e-23  # J/K
+
+
+def _check_finite(name: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return value
+
+
+def _check_positive(name: str, value: float) -> float:
+    value = _check_finite(name, value)
+    if value <= 0.0:
+        raise ValueError(f"{name} must be > 0, got {value!r}")
+    return value
+
+
+# --------------------------------------------------------------------------------------------
+# Parameters
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ModelParams:
+    """Nondimensional model parameters (docs/model.md section 1).
+
+    lam:
+        Viscosity ratio eta_in / eta_out (>= 0). In 2D linear theory it enters as (1 + lam).
+    theta:
+        Thermal energy Theta = kT_2D R / kappa (>= 0); used only when the scene has noise on.
+    tension:
+        None (default): sigma_hat is the Lagrange multiplier of the length constraint, set at
+        every instant (docs/model.md section 4). A number: sigma_hat is held fixed and the
+        length is *not* conserved -- the linear, exactly solvable problem used to measure the
+        order of every scheme.
+    """
+
+    lam: float = 1.0
+    theta: float = 0.0
+    tension: float | None = None
+
+    def __post_init__(self) -> None:
+        if _check_finite("lam", self.lam) < 0.0:
+            raise ValueError(f"lam (viscosity ratio) must be >= 0, got {self.lam!r}")
+        if _check_finite("theta", self.theta) < 0.0:
+            raise ValueError(f"theta (thermal energy) must be >= 0, got {self.theta!r}")
+        if self.tension is not None:
+            _check_finite("tension", self.tension)
+
+
+@dataclass(frozen=True)
+class SIParameters:
+    """Dimensional inputs as printed in the thesis, converted to the model's groups.
+
+    kappa [J], eta_out and eta_in [Pa s], radius [m] (of the circle of equal area),
+    strain_rate [1/s] (u = strain_rate (x, -y)), temperature [K], L_d [m] (the thesis's 2D
+    thermal scale, kT_2D = kB T / L_d, eq. 2.14). Conversions: docs/model.md section 1.
+    """
+
+    kappa: float = 1e-19
+    eta_out: float = 1e-3
+    eta_in: float | None = None
+    radius: float = math.sqrt(1.0053e-9 / math.pi)
+    strain_rate: float = 4.0
+    temperature: float = 293.0
+    L_d: float = 4e-4
+
+    def __post_init__(self) -> None:
+        for name in ("kappa", "eta_out", "radius", "temperature", "L_d"):
+            _check_positive(name, getattr(self, name))
+        _check_finite("strain_rate", self.strain_rate)
+        if self.eta_in is not None:
+            _check_positive("eta_in", self.eta_in)
+
+    @classmethod
+    def from_area(cls, area: float, **kw: Any) -> SIParameters:
+        """Radius of the circle of equal area, R = sqrt(A / pi)."""
+        return cls(radius=math.sqrt(_check_positive("area", area) / math.pi), **kw)
+
+    @property
+    def lam(self) -> float:
+        return 1.0 if self.eta_in is None else self.eta_in / self.eta_out
+
+    @property
+    def tau(self) -> float:
+        """Bending time tau = eta_out R^3 / kappa [s] (docs/model.md 1; thesis after eq. 3.27)."""
+        return self.eta_out * self.radius**3 / self.kappa
+
+    @property
+    def kT2d(self) -> float:
+        """2D thermal energy per unit length kB T / L_d [J/m] (thesis eq. 2.14)."""
+        return K_BOLTZMANN * self.temperature / self.L_d
+
+    @property
+    def chi(self) -> float:
+        """chi = sqrt(2 pi) gamma_dot tau / (1 + lambda) (docs/model.md section 3)."""
+        return math.sqrt(2.0 * math.pi) * self.strain_rate * self.tau / (1.0 + self.lam)
+
+    @property
+    def theta(self) -> float:
+        """Theta = kB T R / (kappa L_d) (docs/model.md section 1)."""
+        return self.kT2d * self.radius / self.kappa
+
+    def to_model(self, tension: float | None = None) -> ModelParams:
+        return ModelParams(lam=self.lam, theta=self.theta, tension=tension)
+
+    @classmethod
+    def from_model(
+        cls,
+        chi: float,
+        lam: float = 1.0,
+        theta: float = 0.0,
+        *,
+        kappa: float = 1e-19,
+        eta_out: float = 1e-3,
+        radius: float = math.sqrt(1.0053e-9 / math.pi),
+        L_d: float = 4e-4,
+    ) -> SIParameters:
+        """Invert `chi` and `theta` for strain rate and temperature at given kappa, eta, R, L_d."""
+        tau = eta_out * radius**3 / kappa
+        strain_rate = chi * (1.0 + lam) / (math.sqrt(2.0 * math.pi) * tau)
+        temperature = theta * kappa * L_d / (K_BOLTZMANN * radius)
+        if temperature <= 0.0:
+            temperature = 1e-300  # a zero temperature is a noiseless scene
+        return cls(
+            kappa=kappa,
+            eta_out=eta_out,
+            eta_in=lam * eta_out,
+            radius=radius,
+            strain_rate=strain_rate,
+            temperature=temperature,
+            L_d=L_d,
+        )
+
+    def seconds(self, t_hat: float | np.ndarray) -> float | np.ndarray:
+        return t_hat * self.tau
+
+    def nondim_time(self, t_seconds: float | np.ndarray) -> float | np.ndarray:
+        return t_seconds / self.tau
+
+
+# --------------------------------------------------------------------------------------------
+# Initial shapes
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class InitialShape:
+    """Base of the initial shapes. `seed_amplitude` adds, to every mode m = 2..M, a complex
+    number of that modulus and a random phase drawn from `seed_rng` (the default 0 adds
+    nothing: a deterministic run then only grows modes the shape already has -- for an ellipse
+    the even ones). The total is then rescaled to keep the shape's excess length."""
+
+    seed_amplitude: float = 0.0
+    seed_rng: int = 0
+
+    def base_modes(self, M: int, params: ModelParams, rng: np.random.Generator) -> np.ndarray:
+        raise NotImplementedError
+
+    def modes(
+        self, M: int, params: ModelParams, rng: np.random.Generator | None = None
+    ) -> np.ndarray:
+        """Complex p_m for m = 2..M (array of length M - 1)."""
+        rng = np.random.default_rng(self.seed_rng) if rng is None else rng
+        p = np.asarray(self.base_modes(M, params, rng), dtype=np.complex128)
+        if p.shape != (M - 1,):
+            raise ValueError(f"initial shape gave {p.shape} modes, expected ({M - 1},)")
+        if not np.all(np.isfinite(p)):
+            raise ValueError("initial modes must be finite (got NaN or inf)")
+        if self.seed_amplitude < 0:
+            raise ValueError(f"seed_amplitude must be >= 0, got {self.seed_amplitude}")
+        if self.seed_amplitude > 0:
+            d0 = geometry.excess_length(p)
+            phase = np.random.default_rng(self.seed_rng).uniform(0, 2 * np.pi, M - 1)
+            p = p + self.seed_amplitude * np.exp(1j * phase)
+            p *= math.sqrt(d0 / geometry.excess_length(p))
+        return p
+
+
+@dataclass(frozen=True)
+class Ellipse(InitialShape):
+    """Ellipse with semi-axes a (along x) and b = axis_ratio * a, equal-area radius 1.
+    Modes are the exact Fourier coefficients of r(phi) (docs/model.md section 2)."""
+
+    axis_ratio: float = 0.8
+    angle: float = 0.0  # orientation of the major axis, radians from x
+
+    def __post_init__(self) -> None:
+        r = _check_finite("axis_ratio", self.axis_ratio)
+        if not 0.0 < r <= 1.0:
+            raise ValueError(f"axis_ratio must be in (0, 1], got {r}")
+
+    def base_modes(self, M: int, params: ModelParams, rng: np.random.Generator) -> np.ndarray:
+        p = geometry.ellipse_modes(self.axis_ratio, M)
+        m = np.arange(2, M + 1)
+        return p * np.exp(-1j * m * self.angle)
+
+
+@dataclass(frozen=True)
+class ExcessInP2(InitialShape):
+    """All the excess length Delta in p_2: |p_2| = sqrt(Delta / 3) at angle `angle`."""
+
+    delta: float = 0.0587
+    angle: float = 0.0
+
+    def __post_init__(self) -> None:
+        _check_positive("delta (excess length)", self.delta)
+
+    def base_modes(self, M: int, params: ModelParams, rng: np.random.Generator) -> np.ndarray:
+        p = np.zeros(M - 1, dtype=np.complex128)
+        p[0] = math.sqrt(self.delta / 3.0) * np.exp(-2j * self.angle)
+        return p
+
+
+@dataclass(frozen=True)
+class Equilibrium(InitialShape):
+    """A sample of the thermal equilibrium at excess length `delta`: independent complex
+    Gaussians with <|p_m|^2> = Theta / E_m(sigma_bar), sigma_bar from the mean-field equation
+    (docs/model.md section 5), rescaled to hold exactly `delta`."""
+
+    delta: float = 0.0587
+
+    def __post_init__(self) -> None:
+        _check_positive("delta (excess length)", self.delta)
+
+    def base_modes(self, M: int, params: ModelParams, rng: np.random.Generator) -> np.ndarray:
+        from modes import noise
+
+        theta = params.theta if params.theta > 0 else 1e-3
+        var = noise.equilibrium_variance(M, self.delta, theta)
+        z = (rng.standard_normal(M - 1) + 1j * rng.standard_normal(M - 1)) * np.sqrt(var / 2)
+        return z * math.sqrt(self.delta / geometry.excess_length(z))
+
+
+@dataclass(frozen=True)
+class FromArray(InitialShape):
+    """Any user array of complex p_m, m = 2..M (length M - 1). Stored as a tuple."""
+
+    values: tuple[complex, ...] = field(default_factory=tuple)
+
+    def __post_init__(self) -> None:
+        arr = np.asarray(self.values, dtype=np.complex128)
+        if arr.ndim != 1 or arr.size < 2:
+            raise ValueError("values must be a 1D sequence of p_m for m = 2..M (M >= 3)")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError("values (initial modes) contain NaN or inf")
+        object.__setattr__(self, "values", tuple(complex(v) for v in arr))
+
+    def base_modes(self, M: int, params: ModelParams, rng: np.random.Generator) -> np.ndarray:
+        arr = np.asarray(self.values, dtype=np.complex128)
+        if arr.size != M - 1:
+            raise ValueError(f"values has {arr.size} modes but the scene has M - 1 = {M - 1}")
+        return arr
+
+
+SHAPES: dict[str, type[InitialShape]] = {
+    "ellipse": Ellipse,
+    "p2": ExcessInP2,
+    "equilibrium": Equilibrium,
+    "array": FromArray,
+}
+
+
+# --------------------------------------------------------------------------------------------
+# Scene
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Scene:
+    """What is modelled: parameters, number of modes, initial shape, flow protocol, noise.
+
+    M: highest mode kept (modes 2..M are integrated; m = 1 is a translation and m = 0 is set by
+    the area, docs/model.md section 2). noise: thermal noise of strength params.theta on/off.
+    """
+
+    params: ModelParams = field(default_factory=ModelParams)
+    shape: InitialShape = field(default_factory=Ellipse)
+    flow: FlowProtocol = field(default_factory=Steady)
+    M: int = 32
+    t_end: float = 1.0
+    noise: bool = False
+    name: str = "scene"
+
+    def __post_init__(self) -> None:
+        if int(self.M) != self.M or self.M < 3:
+            raise ValueError(f"M (number of modes) must be an integer >= 3, got {self.M!r}")
+        object.__setattr__(self, "M", int(self.M))
+        _check_positive("t_end", self.t_end)
+        if self.noise and self.params.theta <= 0:
+            raise ValueError("noise=True needs params.theta > 0")
+
+    @property
+    def m(self) -> np.ndarray:
+        return np.arange(2, self.M + 1)
+
+    def initial_modes(self) -> np.ndarray:
+        return self.shape.modes(self.M, self.params)
+
+    def replace(self, **changes: Any) -> Scene:
+        return replace(self, **changes)
+
+    # ---- serialization (TOML in, JSON out; no pickle) --------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        shape = asdict(self.shape)
+        shape["kind"] = _kind_of(self.shape, SHAPES)
+        if "values" in shape:
+            arr = np.asarray(self.shape.values)  # type: ignore[attr-defined]
+            shape["values"] = {"re": arr.real.tolist(), "im": arr.imag.tolist()}
+        if isinstance(self.flow, Custom):
+            flow: dict[str, Any] = {"kind": "custom", "repr": repr(self.flow.func)}
+        else:
+            flow = {k: v for k, v in asdict(self.flow).items() if k != "code"}
+            flow["kind"] = _kind_of(self.flow, FLOWS)
+        return {
+            "name": self.name,
+            "M": self.M,
+            "t_end": self.t_end,
+            "noise": self.noise,
+            "params": asdict(self.params),
+            "shape": shape,
+            "flow": flow,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Scene:
+        d = dict(d)
+        params = ModelParams(**d.pop("params", {}))
+        shape_d = dict(d.pop("shape", {"kind": "ellipse"}))
+        kind = shape_d.pop("kind", "ellipse")
+        if kind not in SHAPES:
+            raise ValueError(f"unknown shape kind {kind!r}; choose from {sorted(SHAPES)}")
+        if kind == "array" and isinstance(shape_d.get("values"), dict):
+            v = shape_d["values"]
+            shape_d["values"] = tuple(np.asarray(v["re"]) + 1j * np.asarray(v["im"]))
+        shape = SHAPES[kind](**shape_d)
+        flow_d = dict(d.pop("flow", {"kind": "steady"}))
+        fkind = flow_d.pop("kind", "steady")
+        if fkind not in FLOWS:
+            raise ValueError(f"unknown flow kind {fkind!r}; choose from {sorted(FLOWS)}")
+        flow = FLOWS[fkind](**flow_d)
+        known = {"name", "M", "t_end", "noise"}
+        unknown = set(d) - known
+        if unknown:
+            raise ValueError(f"unknown scene keys {sorted(unknown)}; known: {sorted(known)}")
+        return cls(params=params, shape=shape, flow=flow, **d)
+
+    @classmethod
+    def from_toml(cls, path: str) -> Scene:
+        import tomllib
+
+        with open(path, "rb") as fh:
+            d = tomllib.load(fh)
+        d = d.get("scene", d)
+        if "si" in d:  # dimensional input as printed in the thesis
+            si = SIParameters(**d.pop("si"))
+            params = dict(d.get("params", {}))
+            params.setdefault("lam", si.lam)
+            params.setdefault("theta", si.theta)
+            d["params"] = params
+            flow = dict(d.get("flow", {"kind": "steady"}))
+            flow.setdefault("chi", si.chi)
+            if "t0_seconds" in flow:
+                flow["t0"] = si.nondim_time(flow.pop("t0_seconds"))
+            d["flow"] = flow
+            if "t_end_seconds" in d:
+                d["t_end"] = si.nondim_time(d.pop("t_end_seconds"))
+        return cls.from_dict(d)
+
+
+def _kind_of(obj: object, table: dict[str, type]) -> str:
+    for k, v in table.items():
+        if type(obj) is v:
+            return k
+    return type(obj).__name__
+
+
+def thesis_scene(noise: bool = True, M: int = 96) -> Scene:
+    """The thesis's quasi-circular scene as printed (section 3.2.2): kappa = 1e-19 J,
+    eta = 1e-3 Pa s, A = 1.0053e-9 m^2, T = 293 K, L_d = 4e-4 m, strain rate S = 4 1/s,
+    reversed at t' = S t = 1 (t = 0.25 s), axis ratio 0.8. In model units (docs/model.md 1):
+    tau = 57.2 s, chi = 287, Theta = 1.81e-3, t0 = 4.37e-3 tau."""
+    si = SIParameters()
+    t0 = float(si.nondim_time(0.25))
+    return Scene(
+        params=si.to_model(),
+        shape=Ellipse(axis_ratio=0.8),
+        flow=Reversal(chi=si.chi, t0=t0),
+        M=M,
+        t_end=t0 + 0.004,
+        noise=noise,
+        name="thesis quasi-circular: axis ratio 0.8, S = 4 1/s, one reversal",
+    )
+
+
+def default_scene() -> Scene:
+    """The demo scene: the thesis's quasi-circular vesicle (axis ratio 0.8) in its printed
+    flow (chi = 287), reversed once at t' = 1, with thermal noise (Theta = 1.81e-3). After the
+    reversal the tension drops to about -4000, the unstable band reaches m = 63 and the
+    noise-seeded wrinkles peak near m = 20 (docs/model.md 4). Without noise the linear model
+    has nothing to amplify: the steady flow before the reversal damps every mode but p_2 to
+    round-off (see docs/model.md 4)."""
+    return thesis_scene(noise=True, M=96).replace(name="demo: " + thesis_scene().name)
