@@ -52,7 +52,7 @@ def measure(X: np.ndarray, Y: np.ndarray, M: int, dL: float, k_s: float) -> Shap
 
 
 def p2_modulus(X: np.ndarray, Y: np.ndarray) -> float:
-    """|p_2| of the measured shape (for threshold-reversal flows, docs/model.md "Flow protocols")."""
+    """|p_2| of the measured shape (threshold reversals, docs/model.md "Flow protocols")."""
     p, _, _ = geometry.modes_from_curve(X, Y, 3)
     return float(abs(p[0]))
 
