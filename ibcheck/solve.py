@@ -384,7 +384,7 @@ def simulate(
     if ds.max() > s.h:
         raise ValueError(
             f"N = {s.N} nodes are spaced up to {ds.max():.3g} > h = {s.h:.3g}: fluid would leak "
-            "between nodes; use N >= {int(np.ceil(s.N * ds.max() / s.h))}"
+            f"between nodes; use N >= {int(np.ceil(s.N * ds.max() / s.h))}"
         )
     p2_0 = extract.p2_modulus(X, Y)
     k_s, tol, tscale = spring_constant(scene, s, float(ds.mean()), p2_0)
