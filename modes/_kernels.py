@@ -255,8 +255,6 @@ def integrate_chunk(
                 k2[k] = k2[k] + (A[k] * sig_n + G[k]) * dt * k3[k]
                 p[k] = k3[k] + ph2[k] * (k2[k] - k1[k])
             sdt = 0.5 * (s1 + s2)
-            if project and not fixed:
-                sdt += _project(p, A, w, delta0)
         elif scheme == EXPOU:
             # exponential Euler on the frozen-tension linear part, exact Ornstein-Uhlenbeck
             # noise increment of that part, then the tension projection (docs/model.md 7)
@@ -278,8 +276,9 @@ def integrate_chunk(
                 if k == 0:
                     p[k] += phi1 * c0 * dt
             sdt = sig_n * dt
-            if not fixed:
-                sdt += _project(p, A, w, delta0)
+        # optional projection back onto the constraint (always for expou; docs/model.md 7)
+        if (project or scheme == EXPOU) and not fixed:
+            sdt += _project(p, A, w, delta0)
         # ---- health check (numerical failure is a result, docs/model.md 7)
         bad = False
         dnow = 0.0

@@ -111,8 +111,8 @@ def simulate(
     dt: step (tau); None picks `suggest_dt`. The number of steps is round(t_end / dt) and the
     step actually used, t_end / n_steps, is stored in the result (a reversal time t0 on the
     grid is then exact). save_every: keep every k-th step (and the last). seed: int or
-    SeedSequence for the noise. project: for etd2, restore the length constraint after each
-    step by a tension impulse (expou always does). xi: optional standard normals of shape
+    SeedSequence for the noise. project: restore the length constraint after each step by a
+    tension impulse (docs/model.md 7; expou always does). xi: optional standard normals of shape
     (n_steps, M - 1, 2) to use instead of drawing (the same Brownian path across schemes or
     step sizes). rtol/atol: for the scipy methods. blowup: a constrained run whose Delta
     exceeds blowup * Delta0 is stopped as numerically unstable.

@@ -1,0 +1,128 @@
+"""Diagnostics of a run (docs/model.md section 8; thesis sections 3.2-3.3 and chapter 4).
+
+They work on arrays (t, p) so that `ibcheck` results, whose p_m come from the same geometry
+functions, use the same code.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy.signal import find_peaks
+
+from modes.geometry import inclination_angle as _incl
+from modes.geometry import mode_numbers, shape_from_modes
+
+
+def dominant_mode(p: np.ndarray, floor: float = 1e-5) -> np.ndarray | float:
+    """m* = sum_{m=2}^{N0} m |p_m|^2 / sum_{m=2}^{N0} |p_m|^2 (thesis eq. 3.2), N0 the largest
+    m with |p_m| > floor. p: (..., M - 1). NaN where no mode exceeds the floor."""
+    p = np.asarray(p)
+    m = mode_numbers(p.shape[-1] + 1)
+    a = np.abs(p)
+    above = a > floor
+    # N0 per row: largest m above the floor
+    idx = np.where(above, m, 0).max(axis=-1)
+    keep = m <= np.asarray(idx)[..., None]
+    a2 = np.where(keep, a * a, 0.0)
+    num = np.sum(m * a2, axis=-1)
+    den = np.sum(a2, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = np.where(den > 0, num / den, np.nan)
+    return out if out.ndim else float(out)
+
+
+def t_star(t: np.ndarray, p: np.ndarray, t_reversal: float) -> tuple[float, int]:
+    """Time of the smallest |p_2| after the reversal at t_reversal (thesis section 3.2.1).
+    Returns (t*, index)."""
+    t = np.asarray(t)
+    after = np.nonzero(t >= t_reversal)[0]
+    if after.size == 0:
+        raise ValueError(f"no saved time at or after the reversal t = {t_reversal}")
+    a2 = np.abs(np.asarray(p)[after, 0])
+    i = int(after[np.argmin(a2)])
+    return float(t[i]), i
+
+
+def inclination(p: np.ndarray, n_phi: int = 256) -> np.ndarray | float:
+    """Inclination angle (radians) of the major axis of the gyration tensor of the shape
+    reconstructed from its modes (thesis eqs. 3.34-3.35). p: (M - 1,) or (nt, M - 1)."""
+    p = np.asarray(p)
+    if p.ndim == 1:
+        x, y = shape_from_modes(p, n_phi)
+        return _incl(x, y)
+    return np.array([inclination(q, n_phi) for q in p])
+
+
+def tension_peak_periods(
+    t: np.ndarray, sigma: np.ndarray, prominence: float | None = None
+) -> np.ndarray:
+    """Intervals between successive peaks of sigma(t) (thesis chapter 4). Peaks by
+    scipy.signal.find_peaks with a prominence (default: a tenth of the range of sigma)."""
+    sigma = np.asarray(sigma)
+    if prominence is None:
+        prominence = 0.1 * float(np.ptp(sigma)) if sigma.size else 0.0
+    idx, _ = find_peaks(sigma, prominence=prominence)
+    return np.diff(np.asarray(t)[idx])
+
+
+@dataclass(frozen=True)
+class Summary:
+    """Scalar diagnostics of one run (what `modes demo` writes to summary.json)."""
+
+    chi: float
+    lam: float
+    theta: float
+    noise: bool
+    M: int
+    method: str
+    dt: float | None
+    status: int
+    message: str
+    t_reversal: float | None
+    t_star: float | None
+    m_star_at_t_star: float | None
+    min_sigma: float
+    t_min_sigma: float
+    delta0: float
+    delta_drift: float
+    wall_time_s: float | None
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        for k, v in d.items():
+            if isinstance(v, float) and not math.isfinite(v):
+                d[k] = None
+        return d
+
+
+def summarize(result, floor: float = 1e-5) -> Summary:  # noqa: ANN001  (modes.Result)
+    sc = result.scene
+    rev = result.reversal_times
+    t_rev = float(rev[0]) if len(rev) else None
+    ts = ms = None
+    if t_rev is not None and result.t[-1] >= t_rev:
+        ts, i = t_star(result.t, result.p, t_rev)
+        ms = float(dominant_mode(result.p[i], floor))
+    j = int(np.argmin(result.sigma))
+    return Summary(
+        chi=float(sc.flow.chi),
+        lam=sc.params.lam,
+        theta=sc.params.theta,
+        noise=sc.noise,
+        M=sc.M,
+        method=result.method,
+        dt=result.dt,
+        status=result.status,
+        message=result.message,
+        t_reversal=t_rev,
+        t_star=ts,
+        m_star_at_t_star=ms,
+        min_sigma=float(result.sigma[j]),
+        t_min_sigma=float(result.t[j]),
+        delta0=float(result.delta[0]),
+        delta_drift=result.delta_drift,
+        wall_time_s=result.info.get("wall_time_s"),
+    )

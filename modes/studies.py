@@ -1,0 +1,49 @@
+"""Small reproducible studies that print tables quoted in docs/ (each also a CLI command)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from modes.scene import SIParameters, thesis_scene
+from modes.solve import simulate
+
+THESIS_H_SECONDS = 1e-5  # the thesis's Table 3.1 step h
+
+
+def table31(
+    M: int = 32,
+    methods: tuple[str, ...] = ("euler", "rk2"),
+    h: float | None = None,
+    levels: int = 4,
+    seed_amplitude: float = 1e-6,
+) -> pd.DataFrame:
+    """The thesis's Table 3.1 on its quasi-circular scene (modes.thesis_scene, deterministic):
+    Err = (max Delta - min Delta) / max Delta over the run, for dt = h, h/2, h/4, h/8 with
+    h = 1e-5 s (= 1.747e-7 tau), and the observed order r_C = log2(Err(dt) / Err(dt/2))
+    (thesis eq. 3.33). Every mode gets a 1e-6 seed (modes.scene.InitialShape)."""
+    sc = thesis_scene(noise=False, M=M)
+    sc = sc.replace(shape=sc.shape.__class__(axis_ratio=0.8, seed_amplitude=seed_amplitude))
+    if h is None:
+        h = float(SIParameters().nondim_time(THESIS_H_SECONDS))
+    rows = []
+    for meth in methods:
+        prev = None
+        for k in range(levels):
+            dt = h / 2**k
+            r = simulate(sc, meth, dt, save_every=8, progress=False)
+            if r.status != 0:
+                raise RuntimeError(r.message)
+            err = r.delta_drift
+            rate = math.log2(prev / err) if prev is not None else np.nan
+            rows.append({"method": meth, "dt/h": f"1/{2**k}", "dt_tau": dt, "Err": err,
+                         "r_C": rate})  # fmt: skip
+            prev = err
+    return pd.DataFrame(rows)
+
+
+def fitted_order(dts: np.ndarray, errs: np.ndarray) -> float:
+    """Least-squares slope of log(err) against log(dt)."""
+    return float(np.polyfit(np.log(dts), np.log(errs), 1)[0])
