@@ -120,11 +120,20 @@ def modes_from_curve(
 
 
 def exact_excess_length(p: np.ndarray, n_phi: int = 2048) -> float:
-    """L/R - 2 pi of the curve reconstructed from the modes (not the quadratic Delta), with
-    R = sqrt(A / pi) of that same curve."""
-    x, y = shape_from_modes(p, n_phi=n_phi)
-    area, _, _ = polygon_area_centroid(x, y)
-    return polygon_length(x, y) / math.sqrt(area / math.pi) - 2 * math.pi
+    """L/R - 2 pi of the curve r(phi) = 1 + p(phi) reconstructed from the modes (not the
+    quadratic Delta), with R = sqrt(A / pi) of that same curve: L = int sqrt(r^2 + r'^2) dphi
+    and A = (1/2) int r^2 dphi by the trapezoid rule, spectrally accurate for this smooth
+    periodic r (docs/model.md 2)."""
+    p = np.asarray(p, dtype=np.complex128)
+    m = mode_numbers(p.shape[-1] + 1)
+    phi = np.linspace(0.0, 2.0 * np.pi, n_phi, endpoint=False)
+    e = np.exp(1j * np.outer(phi, m))
+    r = radius_function(p, phi)
+    dr = 2.0 * np.real(e @ (1j * m * p)) / SQRT2PI
+    dphi = 2.0 * np.pi / n_phi
+    L = np.sum(np.sqrt(r * r + dr * dr)) * dphi
+    A = 0.5 * np.sum(r * r) * dphi
+    return float(L / math.sqrt(A / math.pi) - 2.0 * math.pi)
 
 
 def gyration_tensor(x: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -37,7 +37,7 @@ def plot_modes(result, ax=None, modes=(2, 3, 4)):  # noqa: ANN001, ANN201
     ax.axvline(result.t[i], color="r", lw=0.6, ls="--", label="t*")
     ax.set_xlabel(r"$t/\tau$")
     ax.set_ylabel(r"$|p_m|$")
-    ax.set_ylim(bottom=max(1e-8, ax.get_ylim()[0]))
+    ax.set_ylim(max(1e-8, ax.get_ylim()[0]), 1.0)
     ax.legend(fontsize=8)
     return ax
 
