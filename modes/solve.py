@@ -22,6 +22,7 @@ from modes.model import Coefficients, rates, steady_tension
 from modes.result import Ensemble, Result
 from modes.scene import Scene
 
+_SCIPY = {"bdf": "BDF", "radau": "Radau"}
 _CHUNK_VALUES = 1 << 21  # complex values per chunk of noise (32 MiB of normals)
 
 
@@ -386,7 +387,7 @@ def _simulate_scipy(
                 ev.direction = 1.0 if armed[0] else -1.0  # type: ignore[attr-defined]
                 events = [ev]
             te = t_eval[(t_eval >= t0) & (t_eval <= b)]
-            sol = solve_ivp(rhs, (t0, b), y, method={"bdf": "BDF", "radau": "Radau"}[scheme.name], t_eval=te,
+            sol = solve_ivp(rhs, (t0, b), y, method=_SCIPY[scheme.name], t_eval=te,
                             rtol=rtol, atol=atol, jac=jac, events=events)  # fmt: skip
             nfev += sol.nfev
             if sol.status < 0:

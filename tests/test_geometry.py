@@ -20,7 +20,7 @@ def test_ellipse_modes_match_quadrature(ratio):
     """FFT spectrum of the ellipse = adaptive quadrature of (1/sqrt(2pi)) int (r-1) cos(m phi)."""
     p = g.ellipse_modes(ratio, 12)
     for m in range(2, 13):
-        ref = quad(lambda f: (_ellipse_r(f, ratio) - 1) * math.cos(m * f), 0, 2 * math.pi,
+        ref = quad(lambda f, m=m: (_ellipse_r(f, ratio) - 1) * math.cos(m * f), 0, 2 * math.pi,
                    limit=400, epsabs=1e-13)[0] / math.sqrt(2 * math.pi)  # fmt: skip
         assert abs(p[m - 2] - ref) < 1e-10
 
