@@ -83,7 +83,8 @@ def _mean(f):
 
 
 def _integrate_series(integrand, order, subs):
-    """integrand(U0=p, U1=p_phi, U2=p_phiphi, eps) -> series in eps to `order`, then substitute Laurent polys."""
+    """integrand(U0=p, U1=p_phi, U2=p_phiphi, eps) -> eps-series to `order`, then substitute
+    the Laurent polynomials and average over phi (times 2 pi)."""
     ser = sp.series(integrand, eps, 0, order + 1).removeO()
     ser = sp.expand(ser)
     return 2 * sp.pi * _mean(ser.subs(subs))
@@ -215,9 +216,21 @@ def check_normal_force():
     # origin of -3/2: the H^3/2 term alone contributes +(3/2)(m^2-1) at first order
     F1_b = sp.simplify(F1.subs(sig, 0) + (m**2 - 1) * m**2)
     assert _zero(F1_b - sp.Rational(3, 2) * (m**2 - 1))
+    # the printed (3.16) numerator r^2 + 2r'^2 + r r'' would linearize to 1 - p + p''
+    mi = sp.symbols("mi", positive=True, integer=True)
+    rr = 1 + eps * sp.cos(mi * phi)
+    r1, r2 = sp.diff(rr, phi), sp.diff(rr, phi, 2)
+    Hp = (rr**2 + 2 * r1**2 + rr * r2) / (rr**2 + r1**2) ** sp.Rational(3, 2)
+    Hp1 = sp.simplify(sp.diff(sp.series(Hp, eps, 0, 2).removeO(), eps) / sp.cos(mi * phi))
+    assert _zero(Hp1 - (-1 - mi**2)), Hp1
+    # tangential force (3.18)/(5.16): d sigma/ds of sigma_m e^{i m phi}/sqrt(2pi) on r = R
+    sm, Rr = sp.symbols("sigma_m R", positive=True)
+    Ft = sp.diff(sm * sp.exp(sp.I * mi * phi) / sp.sqrt(2 * sp.pi), phi) / Rr
+    assert _zero(Ft - sp.I * mi * sm * sp.exp(sp.I * mi * phi) / (sp.sqrt(2 * sp.pi) * Rr))
     return ("F_n = (kappa/R^3)[(1/2 - sigma_hat) - E_m p_m], E_m=(m^2-1)(m^2-3/2+sigma_hat); "
             "kappa H_ss gives -(m^2-1)m^2, kappa H^3/2 gives +(3/2)(m^2-1), -sigma H gives "
-            "-sigma_hat(m^2-1)")
+            "-sigma_hat(m^2-1); printed (3.16) numerator (+r r'') would give 1 - p + p''; "
+            "F_t = i m sigma_m e^{im phi}/sqrt(2pi) (units kappa/R^3)")
 
 
 def check_energy():
@@ -485,6 +498,45 @@ def check_ito_drift_montecarlo(nsamp=200000, seed=1):
     return f"M={M}: Monte-Carlo rate {est:.4e} +- {err:.1e}, closed form {closed:.4e}"
 
 
+def _constrained_run(scheme, dt, T, npath=400, M=6, lam=1.0, Th=1e-3, seed=0):
+    """Mode SDE with the noisy tension (projected noise), Ito EM or stochastic Heun."""
+    rng = np.random.default_rng(seed)
+    ms = np.arange(2, M + 1)
+    w = ms**2 - 1
+    A = ms / (2 * (1 + lam))
+    G = ms * (ms**2 - 1.5) / (2 * (1 + lam))
+    b = np.sqrt(2 * ms / (2 * (1 + lam) * (ms**2 - 1)) * Th)
+    p = np.zeros((npath, ms.size), complex)
+    p[:, 0], p[:, 1], p[:, 2] = 0.14, 0.03, 0.02j
+    D0 = np.sum(w * np.abs(p) ** 2, 1)
+
+    def inc(q, dW):
+        out = -G * q * dt + b * dW
+        sdt = np.sum(w * np.real(np.conj(q) * out), 1) / np.sum(w * A * np.abs(q) ** 2, 1)
+        return out - A * q * sdt[:, None]
+
+    for _ in range(int(round(T / dt))):
+        dW = math.sqrt(dt / 2) * (rng.normal(size=p.shape) + 1j * rng.normal(size=p.shape))
+        k1 = inc(p, dW)
+        p = p + k1 if scheme == "em" else p + (k1 + inc(p + k1, dW)) / 2
+    dD = np.sum(w * np.abs(p) ** 2, 1) - D0
+    pr = np.array([0.14, 0.03, 0.02, 0.0, 0.0])
+    pred = Th * (2 * A.sum() - np.sum(w * A**2 * pr**2) / np.sum(w * A * pr**2)) * T
+    return float(dD.mean()), pred
+
+
+def check_heun_vs_em():
+    T = 0.04
+    em1, pred = _constrained_run("em", 4e-4, T)
+    em2, _ = _constrained_run("em", 1e-4, T)
+    h1, _ = _constrained_run("heun", 4e-4, T)
+    h2, _ = _constrained_run("heun", 1e-4, T)
+    assert abs(em1 / pred - 1) < 0.05 and abs(em2 / pred - 1) < 0.05, (em1, em2, pred)
+    assert abs(h1) < 1e-3 * abs(em1) and abs(h2) < abs(h1) / 3, (h1, h2)
+    return (f"mean Delta drift over t=0.04 tau (M=6, Theta=1e-3): EM {em1:.2e} (dt=4e-4), "
+            f"{em2:.2e} (dt=1e-4), predicted {pred:.2e}; stochastic Heun {h1:.1e}, {h2:.1e}")
+
+
 # ----------------------------------------------------------------------------------------
 # Section 6: permeable membrane
 # ----------------------------------------------------------------------------------------
@@ -727,6 +779,7 @@ CHECKS = [
     check_ou_equipartition,
     check_ito_drift,
     check_ito_drift_montecarlo,
+    check_heun_vs_em,
     check_permeable,
     check_permeable_m0_and_length,
     check_rescaling_R0,
