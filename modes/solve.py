@@ -223,7 +223,8 @@ def simulate(
     reversal = list(rev[: min(nrev, rev.shape[0])]) + flow.known_reversals(scene.t_end)
     chi_saved = save_chi[:isave]
     if isinstance(flow, Custom):
-        chi_saved = np.array([flow.chi_at(t) for t in save_t[:isave]])
+        tt = np.maximum(save_t[:isave] - K._NUDGE * dt_used, 0.0)  # left limits, as the kernel
+        chi_saved = np.array([flow.chi_at(t) for t in tt])
     return Result(
         t=save_t[:isave].copy(),
         m=scene.m,
