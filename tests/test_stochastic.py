@@ -266,3 +266,123 @@ def test_ito_drift_does_not_shrink_stratonovich_does() -> None:
     assert max(em_rates) / min(em_rates) < 1.1
     assert all(h < e / 20 for h, e in zip(heun_rates, em_rates, strict=True))
     assert fit_order(ITO_DTS, heun_rates) > 0.8
+
+
+# --------------------------------------------------------------------------------------------
+# 1. equipartition with stochastic Heun under the length constraint
+# --------------------------------------------------------------------------------------------
+EQ_M, EQ_THETA, EQ_DELTA = 20, 0.25, 0.05
+EQ_R, EQ_T, EQ_BURN, EQ_DT, EQ_SAVE = 160, 0.15, 0.03, 2e-6, 100
+EQ_N_CB = 40_000
+
+
+def _mf_tension_of(delta: np.ndarray) -> np.ndarray:
+    """sigma_bar(Delta) of the saved states by interpolation on a 40-point grid."""
+    grid = np.linspace(float(delta.min()), float(delta.max()), 40)
+    sg = [noise.mean_field_tension(EQ_M, float(g), EQ_THETA) for g in grid]
+    return np.interp(delta, grid, sg)
+
+
+def test_equipartition_stochastic_heun() -> None:
+    """Equipartition under the length constraint (docs/stochastic.md section 1).
+
+    Scene: M = 20, Theta = 0.25, Delta = 0.05, lambda = 1, no flow; mean-field tension
+    sigma_bar = 28.6 (the unconstrained Gaussian's relative Delta fluctuation is 0.29, so the
+    lowest modes are only mildly non-Gaussian). Heun at dt = 2e-6 (1/470 of the explicit limit
+    at sigma_bar: Heun's Delta grows by |k1 - k2|_w^2 / 4 >= 0 per step, 3 % over a run here),
+    160 independent realizations of T = 0.15 tau (m = 2 relaxes at rate 15.5 / tau), each
+    started from an exact draw of the constrained Boltzmann law (40 000 draws from
+    noise.sample_constrained_boltzmann, uniform phases), the first 0.03 tau discarded, every
+    100th step kept. Each saved |p_m|^2 is normalised by E_m(sigma_bar(Delta(t))) / Theta at
+    its own Delta(t), which removes the slow Delta drift to first order.
+
+    The continuous Stratonovich dynamics with the mu-orthogonal tension projection sample the
+    constrained law *with the metric factor* |grad Delta|_mu ~ sqrt(sum w A |p|^2)
+    (Ciccotti, Lelievre, Vanden-Eijnden 2008), not delta(Delta - delta) alone; the references
+    are the sampler's draws, plain ("CB") and reweighted by that factor ("surface").
+    Assertions: (a) every m = 2..20: |heun - surface| < 4 sqrt(SE_heun^2 + SE_ref^2), SE_heun
+    from the spread of the 160 independent per-realization means, SE_ref from the draws;
+    (b) m >= 3: |heun - 1| < 5 % + 4 SE_heun (mean field holds to 5 % up to statistics;
+    measured deviations up to 6.6 % +- 1.8 %, the surface reference itself is 6 % off at m = 8);
+    (c) m = 2 (where the exact constraint matters): |heun - CB| < 4 combined SE;
+    (d) the Delta drift over a run is below 5 %."""
+    M, theta, delta = EQ_M, EQ_THETA, EQ_DELTA
+    rng = np.random.default_rng(2024)
+    a2 = noise.sample_constrained_boltzmann(M, delta, theta, EQ_N_CB, rng)
+    sbar = noise.mean_field_tension(M, delta, theta)
+    cb = a2 * E_m(M, sbar) / theta
+    wgt = np.sqrt(a2 @ (w_m(M) * A_m(M)))
+    wn = wgt / wgt.mean()
+    ref_cb = cb.mean(0)
+    ref_surf = (cb * wn[:, None]).mean(0)
+    se_cb = cb.std(0) / math.sqrt(EQ_N_CB)
+    se_surf = (cb * wn[:, None]).std(0) / math.sqrt(EQ_N_CB)
+    ph = rng.uniform(0, 2 * np.pi, (EQ_R, M - 1))
+    p0 = np.sqrt(a2[-EQ_R:]) * np.exp(1j * ph)
+    p0 *= np.sqrt(delta / (np.abs(p0) ** 2 @ w_m(M)))[:, None]
+    ratios, drift = [], []
+    for i in range(EQ_R):
+        scene = modes.Scene(
+            params=modes.ModelParams(lam=LAM, theta=theta),
+            shape=modes.FromArray(values=tuple(p0[i])),
+            flow=modes.Steady(chi=0.0),
+            M=M,
+            t_end=EQ_T,
+            noise=True,
+        )
+        seed = np.random.SeedSequence([99, i])
+        r = modes.simulate(scene, "heun", EQ_DT, save_every=EQ_SAVE, seed=seed)
+        assert r.status == 0, r.message
+        keep = r.t > EQ_BURN
+        e = E_m(M, _mf_tension_of(r.delta[keep]))
+        ratios.append(np.mean(np.abs(r.p[keep]) ** 2 * e / theta, axis=0))
+        drift.append(r.delta[-1] / delta - 1)
+    ratios_arr = np.array(ratios)  # (R, M - 1): independent per-realization means
+    heun = ratios_arr.mean(0)
+    se = ratios_arr.std(0, ddof=1) / math.sqrt(EQ_R)
+    assert float(np.max(np.abs(drift))) < 0.05
+    z_surf = (heun - ref_surf) / np.hypot(se, se_surf)
+    assert np.all(np.abs(z_surf) < 4), np.round(z_surf, 2)
+    assert np.all(np.abs(heun[1:] - 1) < 0.05 + 4 * se[1:]), np.round(heun, 3)
+    assert abs(heun[0] - ref_cb[0]) < 4 * math.hypot(se[0], se_cb[0]), (heun[0], ref_cb[0])
+
+
+# --------------------------------------------------------------------------------------------
+# 3. constraint drift order of stochastic Heun on the thesis's quasi-circular scene
+# --------------------------------------------------------------------------------------------
+def refine_path(xi_fine: np.ndarray, levels: int) -> list[np.ndarray]:
+    """[xi at h, h/2, ..., h/2^levels] on one Brownian path: coarse = (fine[2j] + fine[2j+1])
+    / sqrt(2) (the complex increment is sqrt(dt/2) (xi_0 + i xi_1))."""
+    out = [xi_fine]
+    for _ in range(levels):
+        x = out[0]
+        out.insert(0, (x[0::2] + x[1::2]) / math.sqrt(2.0))
+    return out
+
+
+def test_heun_constraint_drift_order_thesis_scene() -> None:
+    """modes.thesis_scene(noise=True) with M = 32 (chi = 287, reversal at t0 = 4.37e-3 tau,
+    t_end = t0 + 0.004 tau), stochastic Heun at dt = h, h/2, h/4, h/8 with h = 1e-5 s
+    = 1.747e-7 tau (47 897 steps at h), on one Brownian path refined. Err = (max Delta -
+    min Delta) / max Delta. The thesis's Table 3.1 has 4.2e-7 at h and order 2.0.
+    Assertions: Err decreases; local order of the first pair > 1.7; fitted order over the four
+    in [1.5, 2.2]; the local order falls from pair to pair (the noise-noise part of Heun's
+    |k1 - k2|^2 / 4 is order 1 and takes over at small dt); Err(h) within 3x of 4.2e-7.
+    Measured (docs/stochastic.md): 3.63e-7, 9.87e-8, 2.87e-8, 9.16e-9, orders 1.88, 1.78, 1.65."""
+    scene = modes.thesis_scene(noise=True, M=32)
+    h = float(modes.SIParameters().nondim_time(1e-5))
+    n0 = int(round(scene.t_end / h))
+    xi = np.random.default_rng(1).standard_normal((8 * n0, scene.M - 1, 2))
+    errs = []
+    for k, x in zip((1, 2, 4, 8), refine_path(xi, 3), strict=True):
+        r = modes.simulate(scene, "heun", scene.t_end / (n0 * k), xi=x, progress=False)
+        assert r.status == 0
+        d = r.delta
+        errs.append(float((d.max() - d.min()) / d.max()))
+    e = np.array(errs)
+    local = np.log2(e[:-1] / e[1:])
+    assert np.all(np.diff(e) < 0)
+    assert local[0] > 1.7
+    assert 1.5 <= fit_order([1, 0.5, 0.25, 0.125], errs) <= 2.2
+    assert np.all(np.diff(local) < 0)
+    assert 4.2e-7 / 3 < e[0] < 3 * 4.2e-7
