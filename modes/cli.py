@@ -104,7 +104,9 @@ def _run(a: argparse.Namespace) -> int:
 def _table31(a: argparse.Namespace) -> int:
     from modes.studies import table31
 
-    df = table31(M=a.M)
+    h = a.h_factor * 1.746953e-7  # the thesis's h = 1e-5 s in tau (docs/model.md 1)
+    df = table31(M=a.M, h=h)
+    print(f"Table 3.1: M = {a.M}, h = {a.h_factor:g} x 1e-5 s = {h:.4g} tau")
     print(df.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     return 0
 
@@ -147,6 +149,8 @@ def build_parser() -> argparse.ArgumentParser:
         r.set_defaults(func=_run, scene=None) if name == "demo" else r.set_defaults(func=_run)
     t = sub.add_parser("table31", help="print the thesis's Table 3.1 (constraint drift vs dt)")
     t.add_argument("--M", type=int, default=32)
+    t.add_argument("--h-factor", type=float, default=1.0,
+                   help="h in units of the thesis's 1e-5 s (default 1)")  # fmt: skip
     t.set_defaults(func=_table31)
     return ap
 
