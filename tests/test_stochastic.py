@@ -11,6 +11,7 @@ Sample sizes and tolerances are given in each test's docstring.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -283,6 +284,56 @@ def _mf_tension_of(delta: np.ndarray) -> np.ndarray:
     return np.interp(delta, grid, sg)
 
 
+def equipartition_numbers(dt: float = EQ_DT, t_end: float = EQ_T) -> dict[str, Any]:
+    """The measurement of test_equipartition_stochastic_heun (its docstring says what)."""
+    M, theta, delta = EQ_M, EQ_THETA, EQ_DELTA
+    rng = np.random.default_rng(2024)
+    a2 = noise.sample_constrained_boltzmann(M, delta, theta, EQ_N_CB, rng)
+    sbar = noise.mean_field_tension(M, delta, theta)
+    cb = a2 * E_m(M, sbar) / theta
+    wgt = np.sqrt(a2 @ (w_m(M) * A_m(M)))
+    wn = wgt / wgt.mean()
+    ref_cb = cb.mean(0)
+    ref_surf = (cb * wn[:, None]).mean(0)
+    se_cb = cb.std(0) / math.sqrt(EQ_N_CB)
+    se_surf = (cb * wn[:, None]).std(0) / math.sqrt(EQ_N_CB)
+    ph = rng.uniform(0, 2 * np.pi, (EQ_R, M - 1))
+    p0 = np.sqrt(a2[-EQ_R:]) * np.exp(1j * ph)
+    p0 *= np.sqrt(delta / (np.abs(p0) ** 2 @ w_m(M)))[:, None]
+    ratios, drift = [], []
+    for i in range(EQ_R):
+        scene = modes.Scene(
+            params=modes.ModelParams(lam=LAM, theta=theta),
+            shape=modes.FromArray(values=tuple(p0[i])),
+            flow=modes.Steady(chi=0.0),
+            M=M,
+            t_end=t_end,
+            noise=True,
+        )
+        seed = np.random.SeedSequence([99, i])
+        save = max(1, int(round(EQ_SAVE * EQ_DT / dt)))
+        r = modes.simulate(scene, "heun", dt, save_every=save, seed=seed)
+        assert r.status == 0, r.message
+        keep = r.t > EQ_BURN
+        e = E_m(M, _mf_tension_of(r.delta[keep]))
+        ratios.append(np.mean(np.abs(r.p[keep]) ** 2 * e / theta, axis=0))
+        drift.append(r.delta[-1] / delta - 1)
+    ratios_arr = np.array(ratios)  # (R, M - 1): independent per-realization means
+    return {
+        "sbar": sbar,
+        "heun": ratios_arr.mean(0),
+        "se": ratios_arr.std(0, ddof=1) / math.sqrt(EQ_R),
+        "cb": ref_cb,
+        "se_cb": se_cb,
+        "surf": ref_surf,
+        "se_surf": se_surf,
+        "drift": np.array(drift),
+        "ratios": ratios_arr,
+        "cb_draws": cb,
+        "weights": wn,
+    }
+
+
 def test_equipartition_stochastic_heun() -> None:
     """Equipartition under the length constraint (docs/stochastic.md section 1).
 
@@ -305,46 +356,21 @@ def test_equipartition_stochastic_heun() -> None:
     (b) m >= 3: |heun - 1| < 5 % + 4 SE_heun (mean field holds to 5 % up to statistics;
     measured deviations up to 6.6 % +- 1.8 %, the surface reference itself is 6 % off at m = 8);
     (c) m = 2 (where the exact constraint matters): |heun - CB| < 4 combined SE;
-    (d) the Delta drift over a run is below 5 %."""
-    M, theta, delta = EQ_M, EQ_THETA, EQ_DELTA
-    rng = np.random.default_rng(2024)
-    a2 = noise.sample_constrained_boltzmann(M, delta, theta, EQ_N_CB, rng)
-    sbar = noise.mean_field_tension(M, delta, theta)
-    cb = a2 * E_m(M, sbar) / theta
-    wgt = np.sqrt(a2 @ (w_m(M) * A_m(M)))
-    wn = wgt / wgt.mean()
-    ref_cb = cb.mean(0)
-    ref_surf = (cb * wn[:, None]).mean(0)
-    se_cb = cb.std(0) / math.sqrt(EQ_N_CB)
-    se_surf = (cb * wn[:, None]).std(0) / math.sqrt(EQ_N_CB)
-    ph = rng.uniform(0, 2 * np.pi, (EQ_R, M - 1))
-    p0 = np.sqrt(a2[-EQ_R:]) * np.exp(1j * ph)
-    p0 *= np.sqrt(delta / (np.abs(p0) ** 2 @ w_m(M)))[:, None]
-    ratios, drift = [], []
-    for i in range(EQ_R):
-        scene = modes.Scene(
-            params=modes.ModelParams(lam=LAM, theta=theta),
-            shape=modes.FromArray(values=tuple(p0[i])),
-            flow=modes.Steady(chi=0.0),
-            M=M,
-            t_end=EQ_T,
-            noise=True,
-        )
-        seed = np.random.SeedSequence([99, i])
-        r = modes.simulate(scene, "heun", EQ_DT, save_every=EQ_SAVE, seed=seed)
-        assert r.status == 0, r.message
-        keep = r.t > EQ_BURN
-        e = E_m(M, _mf_tension_of(r.delta[keep]))
-        ratios.append(np.mean(np.abs(r.p[keep]) ** 2 * e / theta, axis=0))
-        drift.append(r.delta[-1] / delta - 1)
-    ratios_arr = np.array(ratios)  # (R, M - 1): independent per-realization means
-    heun = ratios_arr.mean(0)
-    se = ratios_arr.std(0, ddof=1) / math.sqrt(EQ_R)
-    assert float(np.max(np.abs(drift))) < 0.05
-    z_surf = (heun - ref_surf) / np.hypot(se, se_surf)
+    (d) the Delta drift over a run is below 5 %; (e) pooled over m = 10..20 (the mean of the
+    11 ratios per realization, independent across realizations), |heun - surface| < 4 SE.
+    Measured (docs/stochastic.md): pooled heun 1.0411 +- 0.0041, surface 1.0388 +- 0.0018,
+    CB 1.0235 +- 0.0015: the plain constrained law is 4 SE away, the metric-weighted one 0.5."""
+    n = equipartition_numbers()
+    heun, se = n["heun"], n["se"]
+    assert float(np.max(np.abs(n["drift"]))) < 0.05
+    z_surf = (heun - n["surf"]) / np.hypot(se, n["se_surf"])
     assert np.all(np.abs(z_surf) < 4), np.round(z_surf, 2)
     assert np.all(np.abs(heun[1:] - 1) < 0.05 + 4 * se[1:]), np.round(heun, 3)
-    assert abs(heun[0] - ref_cb[0]) < 4 * math.hypot(se[0], se_cb[0]), (heun[0], ref_cb[0])
+    assert abs(heun[0] - n["cb"][0]) < 4 * math.hypot(se[0], n["se_cb"][0]), heun[0]
+    pooled = n["ratios"][:, 8:].mean(1)
+    ref = (n["cb_draws"][:, 8:].mean(1)) * n["weights"]
+    se_pool = math.hypot(pooled.std(ddof=1) / math.sqrt(EQ_R), ref.std() / math.sqrt(ref.size))
+    assert abs(pooled.mean() - ref.mean()) < 4 * se_pool, (pooled.mean(), ref.mean())
 
 
 # --------------------------------------------------------------------------------------------

@@ -1,0 +1,314 @@
+"""Speed of the stochastic schemes, and the stochastic column of the thesis's Table 3.1.
+
+    python benchmarks/bench_stochastic.py            # speed; writes results/bench_stochastic.json
+    python benchmarks/bench_stochastic.py --quick    # the same with fewer repetitions
+    python benchmarks/bench_stochastic.py --table31  # Heun's Delta error at h..h/8 (thesis scene)
+    python benchmarks/bench_stochastic.py --validation  # the numbers behind tests/test_stochastic
+
+Speed: the per-step cost of modes.simulate with "em", "heun", "expou" (noise on, length
+constraint, no flow, an equilibrium start, dt = 1/4 of the explicit limit, one save) against
+the cost of drawing the same normal numbers alone, rng.standard_normal((n_steps, M - 1, 2))
+with the same bit generator, in the same process; repetitions interleaved, medians reported.
+Against sdeint.stratHeun on the same SDE (modes.solve.sdeint_functions, dW given), per step.
+Then the per-step cost against M = 16..512 with a log-log slope. docs/performance.md quotes it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import importlib.util
+import json
+import math
+import os
+import platform
+import sys
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numba
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import modes  # noqa: E402
+from modes import noise  # noqa: E402
+from modes.solve import sdeint_functions  # noqa: E402
+
+THETA, DELTA = 1.81e-3, 0.0587  # the thesis's Theta and quasi-circular Delta
+METHODS = ("em", "heun", "expou")
+VALUES_PER_RUN = 1_500_000  # normals' complex values per timed run (one kernel chunk)
+
+
+def machine() -> dict[str, Any]:
+    cpu = platform.processor() or ""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return {
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "cpu": cpu,
+        "cpu_count": os.cpu_count(),
+        "affinity": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
+        "date_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "modes": modes.__version__,
+    }
+
+
+def bench_scene(M: int, t_end: float = 1.0) -> modes.Scene:
+    return modes.Scene(
+        params=modes.ModelParams(lam=1.0, theta=THETA),
+        shape=modes.Equilibrium(delta=DELTA),
+        flow=modes.Steady(chi=0.0),
+        M=M,
+        t_end=t_end,
+        noise=True,
+    )
+
+
+def step_for(M: int) -> tuple[float, int]:
+    """Steps per timed run, and dt = 1/4 of Heun's explicit limit at the mean-field tension or
+    a step short enough that Euler-Maruyama, which drifts off Delta at ~Theta sum m / 2 per
+    tau (docs/stochastic.md 2), grows Delta by at most 50 % over the run. The cost does not
+    depend on dt."""
+    sc = bench_scene(M)
+    n = max(2000, VALUES_PER_RUN // (M - 1))
+    sbar = noise.mean_field_tension(M, DELTA, THETA)
+    em_rate = THETA * np.sum(np.arange(2, M + 1)) / 2.0  # d Delta / dt of EM, docs/stochastic.md
+    dt = min(0.25 * modes.stable_dt(sc, "heun", max(sbar, 0.0)), 0.5 * DELTA / em_rate / n)
+    return dt, n
+
+
+def time_sim(M: int, method: str, seed: int) -> float:
+    dt, n = step_for(M)
+    sc = bench_scene(M, t_end=n * dt)
+    t0 = time.perf_counter()
+    r = modes.simulate(sc, method, dt, save_every=n, seed=seed, progress=False)
+    el = time.perf_counter() - t0
+    if r.status != 0:
+        raise RuntimeError(f"{method} M={M}: {r.message}")
+    return el / n
+
+
+def time_draw(M: int, seed: int) -> float:
+    _, n = step_for(M)
+    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed)))
+    t0 = time.perf_counter()
+    x = rng.standard_normal((n, M - 1, 2))
+    el = time.perf_counter() - t0
+    del x
+    return el / n
+
+
+def time_kernel_only(M: int, method: str, xi: np.ndarray) -> float:
+    """simulate with xi given: the kernel and the Python setup, no drawing."""
+    dt, n = step_for(M)
+    sc = bench_scene(M, t_end=n * dt)
+    t0 = time.perf_counter()
+    modes.simulate(sc, method, dt, save_every=n, xi=xi, progress=False)
+    return (time.perf_counter() - t0) / n
+
+
+def time_sdeint(M: int, n: int = 400) -> float:
+    import sdeint
+
+    dt, _ = step_for(M)
+    sc = bench_scene(M, t_end=n * dt)
+    f, G = sdeint_functions(sc)
+    p0 = sc.initial_modes()
+    y0 = np.concatenate([p0.real, p0.imag])
+    dW = np.random.default_rng(0).standard_normal((n, 2 * (M - 1))) * math.sqrt(dt)
+    tspan = np.linspace(0.0, n * dt, n + 1)
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sdeint.stratHeun(f, G, y0, tspan, dW=dW)
+    return (time.perf_counter() - t0) / n
+
+
+def run_speed(reps: int, Ms: list[int]) -> dict[str, Any]:
+    for M in Ms:  # compile / warm caches
+        for m in METHODS:
+            dt, _ = step_for(M)
+            modes.simulate(bench_scene(M, 50 * dt), m, dt, seed=0, progress=False)
+    out: dict[str, Any] = {"per_M": {}}
+    for M in Ms:
+        _, n = step_for(M)
+        xi = np.random.default_rng(1).standard_normal((n, M - 1, 2))
+        rec: dict[str, list[float]] = {k: [] for k in [*METHODS, "draw"]}
+        kern: dict[str, list[float]] = {k: [] for k in METHODS}
+        for rep in range(reps):
+            for m in METHODS:
+                rec["draw"].append(time_draw(M, 1000 + rep))
+                rec[m].append(time_sim(M, m, 1000 + rep))
+                kern[m].append(time_kernel_only(M, m, xi))
+        med = {k: float(np.median(v)) for k, v in rec.items()}
+        row: dict[str, Any] = {
+            "n_steps_per_run": n,
+            "dt": step_for(M)[0],
+            "repetitions": reps,
+            "median_s_per_step": med,
+            "median_s_per_step_xi_given": {k: float(np.median(v)) for k, v in kern.items()},
+            "ratio_to_draw": {m: med[m] / med["draw"] for m in METHODS},
+        }
+        out["per_M"][str(M)] = row
+        print(
+            f"M={M:4d} draw {med['draw'] * 1e9:8.0f} ns/step  "
+            + "  ".join(f"{m} {med[m] * 1e9:8.0f} ({med[m] / med['draw']:.2f}x)" for m in METHODS),
+            flush=True,
+        )
+    logM = np.log([float(M) for M in Ms])
+    out["loglog_slope"] = {}
+    for k in [*METHODS, "draw"]:
+        y = np.log([out["per_M"][str(M)]["median_s_per_step"][k] for M in Ms])
+        big = [i for i, M in enumerate(Ms) if M >= 64]
+        out["loglog_slope"][k] = {
+            "all_M": float(np.polyfit(logM, y, 1)[0]),
+            "M_ge_64": float(np.polyfit(logM[big], y[big], 1)[0]) if len(big) > 1 else None,
+        }
+    return out
+
+
+def run_sdeint(M: int, reps: int) -> dict[str, Any]:
+    t_sde = [time_sdeint(M) for _ in range(reps)]
+    t_heun = [time_sim(M, "heun", 2000 + i) for i in range(reps)]
+    a, b = float(np.median(t_sde)), float(np.median(t_heun))
+    print(f"M={M}: sdeint.stratHeun {a * 1e6:.1f} us/step, heun {b * 1e9:.0f} ns/step: "
+          f"{a / b:.0f}x faster")  # fmt: skip
+    return {"M": M, "sdeint_stratHeun_s_per_step": a, "heun_s_per_step": b, "speedup": a / b}
+
+
+# --------------------------------------------------------------------------------------------
+# Table 3.1, stochastic column
+# --------------------------------------------------------------------------------------------
+def table31(Ms: list[int], seeds: list[int]) -> list[dict[str, Any]]:
+    """Err = (max Delta - min Delta) / max Delta of stochastic Heun on modes.thesis_scene at
+    dt = h, h/2, h/4, h/8 (h = 1e-5 s) on one Brownian path refined."""
+    rows = []
+    h = float(modes.SIParameters().nondim_time(1e-5))
+    for M in Ms:
+        scene = modes.thesis_scene(noise=True, M=M)
+        n0 = int(round(scene.t_end / h))
+        for seed in seeds:
+            xi = np.random.default_rng(seed).standard_normal((8 * n0, M - 1, 2))
+            lev = [xi]
+            for _ in range(3):
+                lev.insert(0, (lev[0][0::2] + lev[0][1::2]) / math.sqrt(2.0))
+            errs = []
+            for k, x in zip((1, 2, 4, 8), lev, strict=True):
+                r = modes.simulate(scene, "heun", scene.t_end / (n0 * k), xi=x, progress=False)
+                errs.append(r.delta_drift if r.status == 0 else float("nan"))
+            e = np.array(errs)
+            loc = np.log2(e[:-1] / e[1:])
+            fit = float(np.polyfit(np.log([1, 0.5, 0.25, 0.125]), np.log(e), 1)[0])
+            rows.append({"M": M, "seed": seed, "err": errs, "local_order": loc.tolist(),
+                         "fitted_order": fit})  # fmt: skip
+            print(f"M={M:3d} seed={seed}  Err " + " ".join(f"{v:.3e}" for v in errs)
+                  + "  local orders " + " ".join(f"{v:.2f}" for v in loc)
+                  + f"  fit {fit:.2f}", flush=True)  # fmt: skip
+    print("thesis Table 3.1 stochastic RK2: 4.2e-7 at h, order 2.0 (h = 1e-5 s = "
+          f"{h:.4g} tau)")  # fmt: skip
+    return rows
+
+
+def validation() -> None:
+    """Print the measured numbers of tests/test_stochastic.py (same code, same seeds)."""
+    spec = importlib.util.spec_from_file_location("ts", ROOT / "tests" / "test_stochastic.py")
+    assert spec is not None and spec.loader is not None
+    ts = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ts)
+    print("== Ito vs Stratonovich: Delta drift rate per tau (M=16, Theta=0.01, Delta0=0.05)")
+    em_r, he_r = [], []
+    for dt in ts.ITO_DTS:
+        meas, pred = ts._ito_runs("em", dt)
+        h, _ = ts._ito_runs("heun", dt)
+        se = (meas - pred).std(ddof=1) / math.sqrt(ts.ITO_R)
+        em_r.append(meas.mean())
+        he_r.append(h.mean())
+        print(
+            f"dt={dt:.1e}  EM {meas.mean():.4f} (predicted {pred.mean():.4f}, SE of diff "
+            f"{se:.4f})  Heun {h.mean():.3e} +- {h.std(ddof=1) / math.sqrt(ts.ITO_R):.1e}"
+        )
+    print(
+        f"Heun fitted order {ts.fit_order(ts.ITO_DTS, he_r):.2f};  EM dt->0 limit tr(W P C P^T)"
+        f" ~ Theta sum(m)/(1+lam) = {ts.ITO_THETA * np.sum(np.arange(2, ts.ITO_M + 1)) / 2:.4f}"
+    )
+    print("== expou, fixed tension s0 = 5, M = 16, Theta = 0.1: <|p_m|^2> E_m(s0) / Theta")
+    for factor, n_steps in ((0.5, 400_000), (100.0, 40_000)):
+        dt = factor * ts._explicit_limit(16, ts.S0)
+        r = modes.simulate(ts._fixed_scene(16, 0.1, n_steps * dt), "expou", dt, seed=5)
+        a2 = np.abs(r.p[n_steps // 10 :]) ** 2 * ts.E_m(16, ts.S0) / 0.1
+        stats = [ts.mean_and_se(a2[None, :, k]) for k in range(15)]
+        dev = [abs(s[0] - 1) / s[1] for s in stats]
+        print(
+            f"dt = {factor}x limit ({dt:.3g}), {n_steps} steps: ratios "
+            + " ".join(f"{s[0]:.3f}" for s in stats)
+            + f"; SE {min(s[1] for s in stats):.3f}..{max(s[1] for s in stats):.3f};"
+            f" max |ratio - 1| / SE = {max(dev):.2f}"
+        )
+    print("== equipartition numbers: see tests/test_stochastic.py::equipartition_numbers")
+    num = ts.equipartition_numbers()
+    print(
+        f"sigma_bar {num['sbar']:.3f}; Delta drift over a run: mean {np.mean(num['drift']):.4f}"
+        f" max {np.max(num['drift']):.4f}"
+    )
+    print(" m   heun    SE      CB      surface  z_CB  z_surf")
+    for k in range(len(num["heun"])):
+        z1 = (num["heun"][k] - num["cb"][k]) / math.hypot(num["se"][k], num["se_cb"][k])
+        z2 = (num["heun"][k] - num["surf"][k]) / math.hypot(num["se"][k], num["se_surf"][k])
+        print(
+            f"{k + 2:2d}  {num['heun'][k]:.4f}  {num['se'][k]:.4f}  {num['cb'][k]:.4f}  "
+            f"{num['surf'][k]:.4f}  {z1:5.1f}  {z2:5.1f}"
+        )
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="fewer repetitions")
+    ap.add_argument("--table31", action="store_true", help="stochastic column of Table 3.1")
+    ap.add_argument("--validation", action="store_true", help="numbers behind the tests")
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "bench_stochastic.json"))
+    a = ap.parse_args(argv)
+    if a.table31:
+        table31([16, 24, 32, 48, 64, 96], [1])
+        table31([32], [2, 3])
+        return
+    if a.validation:
+        validation()
+        return
+    reps = 3 if a.quick else 9
+    info = machine()
+    print(json.dumps(info))
+    speed = run_speed(reps, [16, 32, 64, 128, 256, 512])
+    sde = run_sdeint(64, 3 if a.quick else 5)
+    m64 = speed["per_M"]["64"]
+    summary = {
+        "M64_ratio_to_draw": m64["ratio_to_draw"],
+        "target_ratio_to_draw": 1.2,
+        "M64_meets_draw_target": {k: v <= 1.2 for k, v in m64["ratio_to_draw"].items()},
+        "sdeint_speedup_M64": sde["speedup"],
+        "target_sdeint_speedup": 15.0,
+        "loglog_slope": speed["loglog_slope"],
+    }
+    out = {"machine": info, "scene": {"theta": THETA, "delta": DELTA, "lam": 1.0, "chi": 0.0,
+           "dt": "1/4 of heun's explicit limit at the mean-field tension"},
+           "summary": summary, "speed": speed, "sdeint": sde}  # fmt: skip
+    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(a.out).write_text(json.dumps(out, indent=2) + "\n")
+    print(json.dumps(summary, indent=2))
+    print(f"wrote {a.out}")
+
+
+if __name__ == "__main__":
+    main()
