@@ -111,6 +111,21 @@ def _table31(a: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep(a: argparse.Namespace) -> int:
+    from modes.sweep import run_sweep
+
+    df = run_sweep(a.spec, out=a.out, workers=a.workers, scheduler=a.scheduler,
+                   progress=not a.no_progress, max_points=a.max_points,
+                   retry_failed=a.retry_failed, save_results=a.save_results)  # fmt: skip
+    n = df.attrs
+    print(f"{n['n_points']} points: {n['computed']} computed, {n['reused']} reused from "
+          f"{a.out}/points.jsonl, {n['failed']} failed, {n['missing']} missing")  # fmt: skip
+    for _, row in df[df["error"].notna()].iterrows():
+        print(f"  point {row['point']} ({row['key']}): {row['error']}")
+    print(f"wrote {a.out}/sweep.csv")
+    return 0 if n["failed"] == 0 and n["missing"] == 0 else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="modes", description=__doc__)
     sub = ap.add_subparsers(dest="cmd")
@@ -147,6 +162,21 @@ def build_parser() -> argparse.ArgumentParser:
                        help="project back onto the length constraint after each step")  # fmt: skip
         r.add_argument("--out", default="modes-out", help="output folder")
         r.set_defaults(func=_run, scene=None) if name == "demo" else r.set_defaults(func=_run)
+    s = sub.add_parser("sweep", help="run a parameter sweep (docs/sweeps.md)")
+    s.add_argument("spec", help="SWEEP.toml: a base scene plus a [sweep] table")
+    s.add_argument("--out", default="sweep-out", help="output folder (points.jsonl, sweep.csv)")
+    s.add_argument("--workers", type=int, default=1, help="local worker processes")
+    s.add_argument("--scheduler", help="dask.distributed scheduler address (extra [dask])")
+    s.add_argument("--max-points", type=int, help="compute at most this many new points")
+    s.add_argument("--retry-failed", action="store_true", help="rerun points that raised")
+    s.add_argument(
+        "--save-results",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="write results/KEY.npz/.json per point (default: the spec's [run])",
+    )
+    s.add_argument("--no-progress", action="store_true", help="no progress bar")
+    s.set_defaults(func=_sweep)
     t = sub.add_parser("table31", help="print the thesis's Table 3.1 (constraint drift vs dt)")
     t.add_argument("--M", type=int, default=32)
     t.add_argument("--h-factor", type=float, default=1.0,

@@ -1,0 +1,647 @@
+"""Parameter sweeps: many runs of one base scene, one tidy row of diagnostics per run.
+
+A sweep is a base scene (the format of `modes.Scene.from_toml`) plus a `[sweep]` table that
+maps dotted paths into the scene ("flow.chi", "params.lam", "shape.delta", "M", ...) or into the
+numerical settings ("method", "dt", "seed", "save_every", "project") to lists of values, and
+`mode = "grid"` (Cartesian product) or `"zip"` (the lists side by side). `seeds` replicates
+every point. Each point runs `modes.simulate` and `modes.diagnostics.summarize`; the returned
+DataFrame has one row per point: the swept values, the seed, the status and error, and the
+summary's columns. Docs and the SWEEP.toml format: docs/sweeps.md.
+
+Execution: in this process (workers=1), a local process pool (workers=n,
+concurrent.futures.ProcessPoolExecutor with spawned processes) or a dask.distributed cluster
+(scheduler=ADDRESS or a Client; optional extra [dask]). Every point has its own explicit seed,
+so the numbers do not depend on where or in which order points run.
+
+Resumable: with `out`, each finished point is appended as one JSON line to OUT/points.jsonl,
+keyed by a stable hash of the point (the resolved scene dict, the numerical settings and the
+seed); a rerun skips the keys already there. A point that raises (e.g. an invalid parameter)
+is recorded with its error and the sweep goes on; an explicit scheme blowing up is a result
+(status 1), not an error.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+import time
+import traceback
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from modes.diagnostics import Summary
+
+POINTS_FILE = "points.jsonl"
+RECORD_VERSION = 1
+
+#: numerical settings a point may set (arguments of modes.simulate)
+RUN_KEYS = ("method", "dt", "seed", "save_every", "project")
+#: top-level scene keys (modes.Scene.from_dict)
+SCENE_KEYS = ("name", "M", "t_end", "noise")
+#: short names accepted in [sweep]; the column keeps the name as written
+ALIASES = {
+    "chi": "flow.chi",
+    "lambda": "params.lam",
+    "lam": "params.lam",
+    "Theta": "params.theta",
+    "theta": "params.theta",
+    "Delta": "shape.delta",
+    "delta": "shape.delta",
+    "C_h": "flow.threshold",
+    "threshold": "flow.threshold",
+    "psi": "params.psi",
+    "Pi0": "params.Pi0",
+}
+_RESERVED = ("mode", "seeds")
+_SUMMARY_FIELDS = [f.name for f in dataclasses.fields(Summary)]
+_WALL_COLUMNS = ("wall_time_s", "point_wall_s")
+
+
+# --------------------------------------------------------------------------------------------
+# spec
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Point:
+    """One run of a sweep: the swept values (by column name), the resolved scene dict (input of
+    modes.Scene.from_dict), the numerical settings and the stable key."""
+
+    index: int
+    values: dict[str, Any]
+    scene: dict[str, Any]
+    run: dict[str, Any]
+    key: str
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A base scene (a dict in the format of modes.Scene.from_dict), default numerical settings
+    (`run`: method, dt, seed, save_every, project), the swept axes (column name -> list of
+    values, in the order given) and how they combine (`mode`: grid or zip); `seeds` (optional)
+    replicates every point with each seed. `save_results` writes OUT/results/KEY.npz/.json."""
+
+    base: dict[str, Any]
+    axes: dict[str, list[Any]]
+    mode: str = "grid"
+    seeds: list[int] | None = None
+    run: dict[str, Any] = field(default_factory=dict)
+    name: str = "sweep"
+    save_results: bool = False
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("grid", "zip"):
+            raise ValueError(f"sweep mode must be 'grid' or 'zip', got {self.mode!r}")
+        unknown = set(self.run) - set(RUN_KEYS)
+        if unknown:
+            raise ValueError(f"unknown [run] keys {sorted(unknown)}; known: {list(RUN_KEYS)}")
+        paths = {}
+        for col, values in self.axes.items():
+            path = canonical_path(col)
+            if path in paths.values():
+                raise ValueError(f"sweep key {col!r} names the same parameter ({path}) twice")
+            paths[col] = path
+            if not isinstance(values, list) or not values:
+                raise ValueError(f"sweep key {col!r} must map to a non-empty list of values")
+        if self.seeds is not None:
+            if "seed" in paths.values():
+                raise ValueError("give seeds either as [sweep] seeds = ... or as a seed axis")
+            if not self.seeds or any(not _is_int(s) for s in self.seeds):
+                raise ValueError(f"seeds must be a non-empty list of integers, got {self.seeds}")
+        if self.mode == "zip":
+            lengths = {col: len(v) for col, v in self.axes.items()}
+            if len(set(lengths.values())) > 1:
+                raise ValueError(f"zip mode needs lists of equal length, got {lengths}")
+        _check_paths(self.base, paths, self.axes)
+
+    # ---- construction -------------------------------------------------------------------
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> SweepSpec:
+        """From the parsed SWEEP.toml: the base scene at the top level (or under [scene]),
+        [run] numerical defaults and [sweep] (axes, mode, seeds)."""
+        d = copy.deepcopy(dict(d))
+        sweep = d.pop("sweep", None)
+        if not isinstance(sweep, dict) or not sweep:
+            raise ValueError("a sweep needs a [sweep] table of parameter lists")
+        run = d.pop("run", {})
+        save_results = bool(run.pop("save_results", False)) if isinstance(run, dict) else False
+        base = d.pop("scene", None)
+        if base is None:
+            base = d
+        elif d:
+            raise ValueError(f"keys {sorted(d)} next to [scene]; put the scene in one place")
+        base = _resolve_si(dict(base))
+        mode = sweep.pop("mode", "grid")
+        seeds = sweep.pop("seeds", None)
+        if _is_int(seeds):
+            if seeds < 1:
+                raise ValueError(f"seeds = N needs N >= 1, got {seeds}")
+            seeds = list(range(int(seeds)))
+        axes = {k: _expand_values(k, v) for k, v in _flatten(sweep).items()}
+        name = str(base.get("name", "sweep"))
+        return cls(base=base, axes=axes, mode=mode, seeds=seeds, run=run, name=name,
+                   save_results=save_results)  # fmt: skip
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> SweepSpec:
+        import tomllib
+
+        with open(path, "rb") as fh:
+            return cls.from_dict(tomllib.load(fh))
+
+    # ---- points -------------------------------------------------------------------------
+    def points(self) -> list[Point]:
+        """All points in sweep order: grid = product (last axis fastest), zip = side by side;
+        each repeated for every seed (fastest)."""
+        cols = list(self.axes)
+        lists = [self.axes[c] for c in cols]
+        combos = itertools.product(*lists) if self.mode == "grid" else zip(*lists, strict=True)
+        seeds: list[int | None] = list(self.seeds) if self.seeds is not None else [None]
+        out: list[Point] = []
+        seen: dict[str, int] = {}
+        for combo in combos:
+            for seed in seeds:
+                values = dict(zip(cols, combo, strict=True))
+                scene = copy.deepcopy(self.base)
+                run = {"method": None, "dt": None, "seed": 0, "save_every": 1, "project": False}
+                run.update(self.run)
+                for col, v in values.items():
+                    path = canonical_path(col)
+                    if path in RUN_KEYS:
+                        run[path] = v
+                    else:
+                        _set_path(scene, path, v)
+                if seed is not None:
+                    run["seed"] = int(seed)
+                    values["seed"] = int(seed)
+                if run["method"] is None:
+                    run["method"] = "heun" if scene.get("noise", False) else "rk2"
+                key = point_key(scene, run)
+                if key in seen:
+                    raise ValueError(
+                        f"points {seen[key]} and {len(out)} of the sweep are the same run "
+                        f"({values}); remove the duplicate values"
+                    )
+                seen[key] = len(out)
+                out.append(Point(len(out), values, scene, run, key))
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "mode": self.mode,
+            "axes": self.axes,
+            "seeds": self.seeds,
+            "run": self.run,
+            "base": self.base,
+            "save_results": self.save_results,
+        }
+
+
+def canonical_path(col: str) -> str:
+    """The dotted path a [sweep] key stands for (aliases such as chi -> flow.chi)."""
+    return ALIASES.get(col, col)
+
+
+def point_key(scene: Mapping[str, Any], run: Mapping[str, Any]) -> str:
+    """Stable 16-hex-digit key of a point: sha256 of the canonical JSON (sorted keys) of the
+    resolved scene dict and the numerical settings, seed included."""
+    blob = json.dumps({"scene": scene, "run": run}, sort_keys=True, default=_json_default)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+# --------------------------------------------------------------------------------------------
+# running one point (in a worker)
+# --------------------------------------------------------------------------------------------
+def _run_point(point: Point, keep_result: bool = False) -> tuple[dict[str, Any], Any]:
+    """Run one point; never raises for the point's own errors (they go in the record).
+    Returns (record, Result or None)."""
+    from modes.diagnostics import summarize
+    from modes.scene import Scene
+    from modes.solve import simulate
+
+    t0 = time.perf_counter()
+    rec: dict[str, Any] = {
+        "version": RECORD_VERSION,
+        "key": point.key,
+        "values": point.values,
+        "seed": point.run["seed"],
+        "status": -1,
+        "summary": None,
+        "error": None,
+        "traceback": None,
+    }
+    res = None
+    try:
+        scene = Scene.from_dict(copy.deepcopy(point.scene))
+        r = point.run
+        res = simulate(scene, r["method"], r["dt"], save_every=r["save_every"], seed=r["seed"],
+                       project=r["project"], progress=False)  # fmt: skip
+        rec["summary"] = summarize(res).to_dict()
+        rec["status"] = int(res.status)
+    except Exception as e:  # a failing point is a recorded result of the sweep
+        rec["error"] = f"{type(e).__name__}: {e}"
+        rec["traceback"] = traceback.format_exc()
+        res = None
+    rec["point_wall_s"] = time.perf_counter() - t0
+    return rec, (res if keep_result else None)
+
+
+# --------------------------------------------------------------------------------------------
+# executors: yield (point, record, result, persist) as points finish
+# --------------------------------------------------------------------------------------------
+def _not_run(point: Point, err: BaseException) -> dict[str, Any]:
+    return {
+        "version": RECORD_VERSION,
+        "key": point.key,
+        "values": point.values,
+        "seed": point.run["seed"],
+        "status": -1,
+        "summary": None,
+        "error": f"not run: {type(err).__name__}: {err}",
+        "traceback": None,
+        "point_wall_s": None,
+    }
+
+
+def _serial(points: list[Point], keep: bool) -> Iterator[tuple[Point, dict, Any, bool]]:
+    for p in points:
+        rec, res = _run_point(p, keep)
+        yield p, rec, res, True
+
+
+def _pool(points: list[Point], keep: bool, workers: int) -> Iterator[tuple[Point, dict, Any, bool]]:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
+        futs = {ex.submit(_run_point, p, keep): p for p in points}
+        try:
+            for f in as_completed(futs):
+                p = futs[f]
+                try:
+                    rec, res = f.result()
+                except Exception as e:  # the pool broke (a worker died): not the point's fault
+                    yield p, _not_run(p, e), None, False
+                else:
+                    yield p, rec, res, True
+        finally:
+            for f in futs:
+                f.cancel()
+
+
+def _dask(
+    points: list[Point], keep: bool, scheduler: Any
+) -> Iterator[tuple[Point, dict, Any, bool]]:
+    try:
+        from distributed import Client, as_completed
+    except ImportError as e:  # pragma: no cover - depends on the optional extra
+        raise ImportError(
+            "--scheduler needs dask.distributed: pip install 'vesicle-modes[dask]'"
+        ) from e
+    own = not isinstance(scheduler, Client)
+    client = Client(scheduler, set_as_default=False) if own else scheduler
+    try:
+        futs = {client.submit(_run_point, p, keep, pure=False): p for p in points}
+        try:
+            for f in as_completed(list(futs)):
+                p = futs[f]
+                try:
+                    rec, res = f.result()
+                except Exception as e:  # worker lost, task cancelled: the point is missing
+                    yield p, _not_run(p, e), None, False
+                else:
+                    yield p, rec, res, True
+        finally:
+            client.cancel(list(futs))
+    finally:
+        if own:
+            client.close()
+
+
+# --------------------------------------------------------------------------------------------
+# public API
+# --------------------------------------------------------------------------------------------
+def run_sweep(
+    spec: SweepSpec | Mapping[str, Any] | str | Path,
+    out: str | Path | None = None,
+    workers: int = 1,
+    scheduler: Any = None,
+    progress: bool = True,
+    *,
+    max_points: int | None = None,
+    retry_failed: bool = False,
+    save_results: bool | None = None,
+) -> pd.DataFrame:
+    """Run every point of `spec` (a SweepSpec, the dict of a SWEEP.toml, or its path) and return
+    one row per point, in sweep order.
+
+    out: folder for points.jsonl (resume), sweep.csv, sweep.json and, with save_results,
+    results/KEY.npz/.json; None keeps nothing on disk (and nothing to resume). workers: 1 runs
+    in this process, n > 1 a pool of n spawned processes. scheduler: a dask.distributed
+    scheduler address or Client (then `workers` is ignored). max_points: compute at most this
+    many new points in this call (the rest stay missing for a later call). retry_failed: rerun
+    the points recorded with an error. save_results: default from the spec's [run] table.
+
+    Columns: point, key, the swept values (named as in [sweep]), seed, status (0 success,
+    1 numerical blow-up, 2 solver failure as in modes.Result; -1 the point raised), error,
+    the fields of modes.diagnostics.Summary (dt as dt_used: the step the run used), and
+    point_wall_s. df.attrs holds the counts n_points, computed, reused, failed, missing.
+    """
+    if not isinstance(spec, SweepSpec):
+        spec = SweepSpec.from_toml(spec) if isinstance(spec, str | Path) else (
+            SweepSpec.from_dict(spec))  # fmt: skip
+    if int(workers) != workers or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    if max_points is not None and (int(max_points) != max_points or max_points < 0):
+        raise ValueError(f"max_points must be an integer >= 0, got {max_points!r}")
+    keep = spec.save_results if save_results is None else bool(save_results)
+    points = spec.points()
+    outdir = Path(out) if out is not None else None
+    done: dict[str, dict[str, Any]] = {}
+    if outdir is not None:
+        outdir.mkdir(parents=True, exist_ok=True)
+        (outdir / "sweep.json").write_text(
+            json.dumps(spec.to_dict(), indent=2, default=_json_default)
+        )
+        done = read_points(outdir / POINTS_FILE)
+        if keep:
+            (outdir / "results").mkdir(exist_ok=True)
+    keep = keep and outdir is not None
+    wanted = {p.key for p in points}
+    records: dict[str, dict[str, Any]] = {k: v for k, v in done.items() if k in wanted}
+    if retry_failed:
+        records = {k: v for k, v in records.items() if v.get("error") is None}
+    todo = [p for p in points if p.key not in records]
+    if max_points is not None:
+        todo = todo[: int(max_points)]
+    reused = len(points) - len([p for p in points if p.key not in records])
+
+    if not todo:
+        it: Iterator = iter(())
+    elif scheduler is not None:
+        it = _dask(todo, keep, scheduler)
+    elif workers == 1:
+        it = _serial(todo, keep)
+    else:
+        it = _pool(todo, keep, int(workers))
+
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=len(points), initial=reused, desc=spec.name, unit="pt",
+               disable=not progress)  # fmt: skip
+    computed = failed = 0
+    fh = _open_append(outdir / POINTS_FILE) if outdir is not None else None
+    try:
+        for p, rec, res, persist in it:
+            if res is not None and outdir is not None:
+                res.save(outdir / "results" / p.key)
+                rec["result_file"] = f"results/{p.key}"
+            if persist:
+                computed += 1
+                if fh is not None:
+                    fh.write(json.dumps(rec, default=_json_default) + "\n")
+                    fh.flush()
+            failed += rec["error"] is not None
+            records[p.key] = rec
+            bar.update(1)
+            if failed:
+                bar.set_postfix(failed=failed)
+    finally:
+        if fh is not None:
+            fh.close()
+        bar.close()
+
+    df = _frame(points, records, spec)
+    df.attrs.update(
+        n_points=len(points),
+        computed=computed,
+        reused=reused,
+        failed=int((df["error"].notna()).sum()) if len(df) else 0,
+        missing=len(points) - len(df),
+    )
+    if outdir is not None:
+        df.to_csv(outdir / "sweep.csv", index=False)
+    return df
+
+
+def read_points(path: str | Path) -> dict[str, dict[str, Any]]:
+    """The records of a points.jsonl by key (a later line for the same key wins). A line cut
+    short by a killed sweep is ignored (that point is simply missing)."""
+    path = Path(path)
+    out: dict[str, dict[str, Any]] = {}
+    if not path.exists():
+        return out
+    for line in path.read_text().splitlines():
+        if not line.strip():
+            continue
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if isinstance(rec, dict) and "key" in rec:
+            out[rec["key"]] = rec
+    return out
+
+
+def numeric_columns(df: pd.DataFrame) -> list[str]:
+    """The numeric columns of a sweep frame that do not depend on timing (for comparisons)."""
+    return [
+        c for c in df.columns if c not in _WALL_COLUMNS and pd.api.types.is_numeric_dtype(df[c])
+    ]
+
+
+# --------------------------------------------------------------------------------------------
+# internals
+# --------------------------------------------------------------------------------------------
+def _frame(
+    points: list[Point], records: dict[str, dict[str, Any]], spec: SweepSpec
+) -> pd.DataFrame:
+    value_cols = list(spec.axes) + ([] if "seed" in spec.axes else ["seed"])
+    summary_cols = [c for c in _SUMMARY_FIELDS if c not in value_cols and c != "status"]
+    rows = []
+    for p in points:
+        rec = records.get(p.key)
+        if rec is None:
+            continue
+        row: dict[str, Any] = {"point": p.index, "key": p.key}
+        for c in value_cols:
+            row[c] = p.values[c] if c in p.values else p.run["seed"]
+        row["status"] = rec["status"]
+        row["error"] = rec["error"]
+        s = rec.get("summary") or {}
+        for c in summary_cols:
+            row["dt_used" if c == "dt" else c] = s.get(c)
+        row["result_file"] = rec.get("result_file")
+        row["point_wall_s"] = rec.get("point_wall_s")
+        rows.append(row)
+    cols = (["point", "key", *value_cols, "status", "error"]
+            + ["dt_used" if c == "dt" else c for c in summary_cols]
+            + ["result_file", "point_wall_s"])  # fmt: skip
+    df = pd.DataFrame(rows, columns=cols)
+    for c in (
+        "t_reversal",
+        "t_star",
+        "m_star_at_t_star",
+        "min_sigma",
+        "t_min_sigma",
+        "delta0",
+        "delta_drift",
+        "dt_used",
+        "wall_time_s",
+        "point_wall_s",
+        "chi",
+        "lam",
+        "theta",
+    ):
+        if c in df.columns:
+            df[c] = pd.to_numeric(df[c], errors="coerce").astype(float)
+    return df
+
+
+def _open_append(path: Path):  # noqa: ANN202
+    """Open for appending, first ending a line cut short by a killed run."""
+    if path.exists() and path.stat().st_size > 0:
+        with open(path, "rb") as fh:
+            fh.seek(-1, 2)
+            last = fh.read(1)
+        if last != b"\n":
+            with open(path, "a") as fh:
+                fh.write("\n")
+    return open(path, "a")
+
+
+def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """[sweep] keys: "flow.chi" (quoted) and flow.chi (a TOML subtable) both give flow.chi;
+    a table {linspace = [...]} / {geomspace = [...]} / {values = [...]} is a value list."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        name = f"{prefix}{k}"
+        if isinstance(v, dict) and not (set(v) and set(v) <= {"linspace", "geomspace", "values"}):
+            out.update(_flatten(v, name + "."))
+        else:
+            out[name] = v
+    return out
+
+
+def _expand_values(col: str, v: Any) -> list[Any]:
+    if isinstance(v, dict):
+        if len(v) != 1:
+            raise ValueError(f"sweep key {col!r}: give one of linspace, geomspace, values")
+        ((kind, args),) = v.items()
+        if kind == "values":
+            return _expand_values(col, args)
+        if not (isinstance(args, list) and len(args) == 3 and _is_int(args[2])):
+            raise ValueError(f"sweep key {col!r}: {kind} = [start, stop, n], got {args!r}")
+        fn = np.linspace if kind == "linspace" else np.geomspace
+        return [float(x) for x in fn(float(args[0]), float(args[1]), int(args[2]))]
+    if isinstance(v, list):
+        return list(v)
+    raise ValueError(f"sweep key {col!r} must map to a list of values, got {v!r}")
+
+
+def _set_path(d: dict[str, Any], path: str, value: Any) -> None:
+    parts = path.split(".")
+    for part in parts[:-1]:
+        nxt = d.get(part)
+        if not isinstance(nxt, dict):
+            nxt = {}
+            d[part] = nxt
+        d = nxt
+    d[parts[-1]] = value
+
+
+def _init_fields(cls: type) -> set[str]:
+    return {f.name for f in dataclasses.fields(cls) if f.init}
+
+
+def _check_paths(base: dict[str, Any], paths: dict[str, str], axes: dict[str, list]) -> None:
+    """Fail fast on a path that names no parameter (a typo); bad values fail per point."""
+    from modes.flows import FLOWS
+    from modes.scene import SHAPES, ModelParams
+
+    tables = {"shape": (SHAPES, "ellipse"), "flow": (FLOWS, "steady")}
+    for col, path in paths.items():
+        if path in RUN_KEYS or path in SCENE_KEYS:
+            continue
+        head, _, rest = path.partition(".")
+        if not rest or "." in rest:
+            raise ValueError(
+                f"unknown sweep key {col!r}: use {list(RUN_KEYS) + list(SCENE_KEYS)}, "
+                f"params.X, shape.X, flow.X or an alias {sorted(ALIASES)}"
+            )
+        if head == "params":
+            known = _init_fields(ModelParams)
+            if rest not in known:
+                raise ValueError(f"sweep key {col!r}: ModelParams has no field {rest!r} "
+                                 f"(fields: {sorted(known)})")  # fmt: skip
+            continue
+        if head not in tables:
+            raise ValueError(f"unknown sweep key {col!r} (path {path!r})")
+        if rest == "kind":
+            continue
+        table, default = tables[head]
+        kind_col = next((c for c, q in paths.items() if q == f"{head}.kind"), None)
+        kinds = axes[kind_col] if kind_col else [base.get(head, {}).get("kind", default)]
+        for kind in kinds:
+            if kind not in table:
+                raise ValueError(f"unknown {head} kind {kind!r}; choose from {sorted(table)}")
+            known = _init_fields(table[kind])
+            if rest not in known:
+                raise ValueError(f"sweep key {col!r}: {head} kind {kind!r} has no parameter "
+                                 f"{rest!r} (it has {sorted(known)})")  # fmt: skip
+
+
+def _resolve_si(d: dict[str, Any]) -> dict[str, Any]:
+    """SI input under [si], as modes.Scene.from_toml reads it (docs/model.md 1)."""
+    if "si" not in d:
+        return d
+    from modes.scene import SIParameters
+
+    si = SIParameters(**d.pop("si"))
+    params = dict(d.get("params", {}))
+    params.setdefault("lam", si.lam)
+    params.setdefault("theta", si.theta)
+    d["params"] = params
+    flow = dict(d.get("flow", {"kind": "steady"}))
+    flow.setdefault("chi", si.chi)
+    if "t0_seconds" in flow:
+        flow["t0"] = float(si.nondim_time(flow.pop("t0_seconds")))
+    d["flow"] = flow
+    if "t_end_seconds" in d:
+        d["t_end"] = float(si.nondim_time(d.pop("t_end_seconds")))
+    return d
+
+
+def _is_int(x: Any) -> bool:
+    return isinstance(x, int | np.integer) and not isinstance(x, bool)
+
+
+def _json_default(x: Any) -> Any:
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    raise TypeError(f"cannot store {type(x).__name__} in a sweep record")
+
+
+__all__ = [
+    "ALIASES",
+    "Point",
+    "SweepSpec",
+    "canonical_path",
+    "numeric_columns",
+    "point_key",
+    "read_points",
+    "run_sweep",
+]
