@@ -133,6 +133,89 @@ def _phi12(z):
 
 
 @njit(cache=True)
+def _one_step(scheme, p, t, dt, j, sign, code, fp, tab, A, G, w, bdw, has_noise, fixed,
+              sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2):  # fmt: skip
+    """Advance p (in place) by one step of `scheme` from t to t + dt; returns sigma*dt, the
+    tension impulse the step applied. bdw: this step's noise increments b dW."""
+    n = p.shape[0]
+    sdt = 0.0
+    if scheme == EULER or scheme == EM:
+        c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
+        sdt = _increment(p, c0, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, k1)
+        for k in range(n):
+            p[k] += k1[k]
+    elif scheme == HEUN or scheme == SHEUN:
+        c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
+        c1 = _stage_chi(code, fp, tab, j, 1, t, 1.0, dt, sign)
+        s1 = _increment(p, c0, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, k1)
+        for k in range(n):
+            q[k] = p[k] + k1[k]
+        s2 = _increment(q, c1, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, k2)
+        for k in range(n):
+            p[k] += 0.5 * (k1[k] + k2[k])
+        sdt = 0.5 * (s1 + s2)
+    elif scheme == RK4:
+        c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
+        ch = _stage_chi(code, fp, tab, j, 1, t, 0.5, dt, sign)
+        c1 = _stage_chi(code, fp, tab, j, 2, t, 1.0, dt, sign)
+        s1 = _increment(p, c0, dt, A, G, w, bdw, False, fixed, sigma_fixed, k1)
+        for k in range(n):
+            q[k] = p[k] + 0.5 * k1[k]
+        s2 = _increment(q, ch, dt, A, G, w, bdw, False, fixed, sigma_fixed, k2)
+        for k in range(n):
+            q[k] = p[k] + 0.5 * k2[k]
+        s3 = _increment(q, ch, dt, A, G, w, bdw, False, fixed, sigma_fixed, k3)
+        for k in range(n):
+            q[k] = p[k] + k3[k]
+        s4 = _increment(q, c1, dt, A, G, w, bdw, False, fixed, sigma_fixed, k4)
+        for k in range(n):
+            p[k] += (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k]) / 6.0
+        sdt = (s1 + 2.0 * s2 + 2.0 * s3 + s4) / 6.0
+    elif scheme == ETD2:
+        # ETD2RK (Cox-Matthews) on the linear part frozen at this step's tension:
+        # L_m = -(A_m sigma_n + Gamma_m); remainder N(p) = f(p) - L p (docs/model.md 7).
+        c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
+        c1 = _stage_chi(code, fp, tab, j, 1, t, 1.0, dt, sign)
+        sig_n = _tension_state(p, c0, A, G, w, fixed, sigma_fixed)
+        for k in range(n):
+            z = -(A[k] * sig_n + G[k]) * dt
+            ex[k] = math.exp(z)
+            ph1[k], ph2[k] = _phi12(z)
+        s1 = _increment(p, c0, dt, A, G, w, bdw, False, fixed, sigma_fixed, k1)
+        for k in range(n):
+            # N dt = f dt - L p dt ; f dt = k1
+            k1[k] = k1[k] + (A[k] * sig_n + G[k]) * dt * p[k]
+            q[k] = ex[k] * p[k] + ph1[k] * k1[k]
+        s2 = _increment(q, c1, dt, A, G, w, bdw, False, fixed, sigma_fixed, k2)
+        for k in range(n):
+            k2[k] = k2[k] + (A[k] * sig_n + G[k]) * dt * q[k]
+            p[k] = q[k] + ph2[k] * (k2[k] - k1[k])
+        sdt = 0.5 * (s1 + s2)
+    elif scheme == EXPOU:
+        # exponential Euler on the frozen-tension linear part, exact Ornstein-Uhlenbeck
+        # noise increment of that part, then the tension projection (docs/model.md 7)
+        c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
+        sig_n = _tension_state(p, c0, A, G, w, fixed, sigma_fixed)
+        for k in range(n):
+            rate = A[k] * sig_n + G[k]
+            z = -rate * dt
+            e = math.exp(z)
+            phi1, _ = _phi12(z)
+            p[k] = e * p[k]
+            if has_noise:
+                x = 2.0 * rate * dt
+                if abs(x) < 1e-8:
+                    f = 1.0 - 0.5 * x
+                else:
+                    f = -math.expm1(-x) / x
+                p[k] += bdw[k] * math.sqrt(f)
+            if k == 0:
+                p[k] += phi1 * c0 * dt
+        sdt = sig_n * dt
+    return sdt
+
+
+@njit(cache=True)
 def integrate_chunk(
     scheme,
     p,
@@ -169,9 +252,15 @@ def integrate_chunk(
     """Advance p (in place) by nsteps steps, global step index n0..n0+nsteps-1.
 
     xi: (nsteps, n, 2) standard normals (ignored without noise). Saves at global steps that are
-    multiples of save_every and at n_total. Returns (status, isave, nrev, accumulated sigma dt
-    since the last save [in st[3]]): status 0 ok, 1 blow-up (non-finite, |p| > 10 or, with
-    the constraint, Delta > blowup * delta0); on blow-up p holds the last finite state.
+    multiples of save_every and at n_total. Returns (status, isave, nrev): status 0 ok,
+    1 blow-up (non-finite, or Delta > blowup * delta0 with the constraint, or Delta > 100 at
+    fixed tension); on blow-up p holds the last finite state.
+
+    Threshold reversals (docs/model.md 8): when |p_2| crosses C_h upward during a step, a
+    deterministic run locates the crossing by linear interpolation of |p_2| in the step and
+    redoes the step in two parts, old flow up to the crossing and reversed flow after it, so
+    the reversal time is not quantized to the grid. A stochastic run reverses at the end of
+    the step (splitting dW would need a Brownian bridge draw).
     """
     n = p.shape[0]
     k1 = np.empty(n, np.complex128)
@@ -179,6 +268,7 @@ def integrate_chunk(
     k3 = np.empty(n, np.complex128)
     k4 = np.empty(n, np.complex128)
     q = np.empty(n, np.complex128)
+    prev = np.empty(n, np.complex128)
     bdw = np.zeros(n, np.complex128)
     ex = np.empty(n)
     ph1 = np.empty(n)
@@ -188,94 +278,47 @@ def integrate_chunk(
     for j in range(nsteps):
         gstep = n0 + j
         t = gstep * dt
-        sign = st[0]
         # ---- threshold protocol: the first reversal at t_first (fp[1])
         if code == THRESHOLD and st[2] == 0.0 and t >= fp[1] - 1e-9 * dt:
             st[0] = -st[0]
-            sign = st[0]
             st[2] = 1.0
             if nrev < rev.shape[0]:
                 rev[nrev] = t
             nrev += 1
+        sign = st[0]
         if has_noise:
             for k in range(n):
                 bdw[k] = b[k] * sq * (xi[j, k, 0] + 1j * xi[j, k, 1])
         for k in range(n):
-            q[k] = p[k]
-        sdt = 0.0
-        if scheme == EULER or scheme == EM:
-            c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
-            sdt = _increment(p, c0, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, k1)
-            for k in range(n):
-                p[k] += k1[k]
-        elif scheme == HEUN or scheme == SHEUN:
-            c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
-            c1 = _stage_chi(code, fp, tab, j, 1, t, 1.0, dt, sign)
-            s1 = _increment(p, c0, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, k1)
-            for k in range(n):
-                k3[k] = p[k] + k1[k]
-            s2 = _increment(k3, c1, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, k2)
-            for k in range(n):
-                p[k] += 0.5 * (k1[k] + k2[k])
-            sdt = 0.5 * (s1 + s2)
-        elif scheme == RK4:
-            c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
-            ch = _stage_chi(code, fp, tab, j, 1, t, 0.5, dt, sign)
-            c1 = _stage_chi(code, fp, tab, j, 2, t, 1.0, dt, sign)
-            s1 = _increment(p, c0, dt, A, G, w, bdw, False, fixed, sigma_fixed, k1)
-            for k in range(n):
-                q[k] = p[k] + 0.5 * k1[k]
-            s2 = _increment(q, ch, dt, A, G, w, bdw, False, fixed, sigma_fixed, k2)
-            for k in range(n):
-                q[k] = p[k] + 0.5 * k2[k]
-            s3 = _increment(q, ch, dt, A, G, w, bdw, False, fixed, sigma_fixed, k3)
-            for k in range(n):
-                q[k] = p[k] + k3[k]
-            s4 = _increment(q, c1, dt, A, G, w, bdw, False, fixed, sigma_fixed, k4)
-            for k in range(n):
-                p[k] += (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k]) / 6.0
-            sdt = (s1 + 2.0 * s2 + 2.0 * s3 + s4) / 6.0
-        elif scheme == ETD2:
-            # ETD2RK (Cox-Matthews) on the linear part frozen at this step's tension:
-            # L_m = -(A_m sigma_n + Gamma_m); remainder N(p) = f(p) - L p (docs/model.md 7).
-            c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
-            c1 = _stage_chi(code, fp, tab, j, 1, t, 1.0, dt, sign)
-            sig_n = _tension_state(p, c0, A, G, w, fixed, sigma_fixed)
-            for k in range(n):
-                z = -(A[k] * sig_n + G[k]) * dt
-                ex[k] = math.exp(z)
-                ph1[k], ph2[k] = _phi12(z)
-            s1 = _increment(p, c0, dt, A, G, w, bdw, False, fixed, sigma_fixed, k1)
-            for k in range(n):
-                # N dt = f dt - L p dt ; f dt = k1
-                k1[k] = k1[k] + (A[k] * sig_n + G[k]) * dt * p[k]
-                k3[k] = ex[k] * p[k] + ph1[k] * k1[k]
-            s2 = _increment(k3, c1, dt, A, G, w, bdw, False, fixed, sigma_fixed, k2)
-            for k in range(n):
-                k2[k] = k2[k] + (A[k] * sig_n + G[k]) * dt * k3[k]
-                p[k] = k3[k] + ph2[k] * (k2[k] - k1[k])
-            sdt = 0.5 * (s1 + s2)
-        elif scheme == EXPOU:
-            # exponential Euler on the frozen-tension linear part, exact Ornstein-Uhlenbeck
-            # noise increment of that part, then the tension projection (docs/model.md 7)
-            c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
-            sig_n = _tension_state(p, c0, A, G, w, fixed, sigma_fixed)
-            for k in range(n):
-                rate = A[k] * sig_n + G[k]
-                z = -rate * dt
-                e = math.exp(z)
-                phi1, _ = _phi12(z)
-                p[k] = e * p[k]
-                if has_noise:
-                    x = 2.0 * rate * dt
-                    if abs(x) < 1e-8:
-                        f = 1.0 - 0.5 * x
-                    else:
-                        f = -math.expm1(-x) / x
-                    p[k] += bdw[k] * math.sqrt(f)
-                if k == 0:
-                    p[k] += phi1 * c0 * dt
-            sdt = sig_n * dt
+            prev[k] = p[k]
+        sdt = _one_step(scheme, p, t, dt, j, sign, code, fp, tab, A, G, w, bdw, has_noise,
+                        fixed, sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2)  # fmt: skip
+        tn = (gstep + 1) * dt
+        # ---- threshold protocol: reverse when |p_2| rises through the threshold
+        if code == THRESHOLD and st[2] == 1.0:
+            a_old = math.sqrt(prev[0].real * prev[0].real + prev[0].imag * prev[0].imag)
+            a_new = math.sqrt(p[0].real * p[0].real + p[0].imag * p[0].imag)
+            if st[1] == 0.0 and a_new < fp[2]:
+                st[1] = 1.0
+            elif st[1] == 1.0 and a_new >= fp[2]:
+                t_rev = tn
+                if not has_noise and a_new > a_old and a_old < fp[2]:
+                    theta = (fp[2] - a_old) / (a_new - a_old)
+                    if theta > 1e-12 and theta < 1.0 - 1e-12:
+                        for k in range(n):
+                            p[k] = prev[k]
+                        sdt = _one_step(scheme, p, t, theta * dt, j, sign, code, fp, tab, A,
+                                        G, w, bdw, has_noise, fixed, sigma_fixed, k1, k2, k3,
+                                        k4, q, ex, ph1, ph2)  # fmt: skip
+                        sdt += _one_step(scheme, p, t + theta * dt, (1.0 - theta) * dt, j,
+                                         -sign, code, fp, tab, A, G, w, bdw, has_noise, fixed,
+                                         sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2)  # fmt: skip
+                        t_rev = t + theta * dt
+                st[0] = -st[0]
+                st[1] = 0.0
+                if nrev < rev.shape[0]:
+                    rev[nrev] = t_rev
+                nrev += 1
         # optional projection back onto the constraint (always for expou; docs/model.md 7)
         if (project or scheme == EXPOU) and not fixed:
             sdt += _project(p, A, w, delta0)
@@ -295,7 +338,7 @@ def integrate_chunk(
                 bad = True
         if bad:
             for k in range(n):
-                p[k] = q[k]
+                p[k] = prev[k]
             status = 1
             st[4] = gstep * dt
             break
@@ -308,18 +351,6 @@ def integrate_chunk(
                     st[6] = sg
         elif sdt / dt > st[6]:
             st[6] = sdt / dt
-        tn = (gstep + 1) * dt
-        # ---- threshold protocol: reverse when |p_2| rises through the threshold
-        if code == THRESHOLD and st[2] == 1.0:
-            a2 = math.sqrt(p[0].real * p[0].real + p[0].imag * p[0].imag)
-            if st[1] == 0.0 and a2 < fp[2]:
-                st[1] = 1.0
-            elif st[1] == 1.0 and a2 >= fp[2]:
-                st[0] = -st[0]
-                st[1] = 0.0
-                if nrev < rev.shape[0]:
-                    rev[nrev] = tn
-                nrev += 1
         if (gstep + 1) % save_every == 0 or gstep + 1 == n_total:
             chi_now = _chi(code, fp, tn - _NUDGE * dt, st[0])
             if code == TABLE:

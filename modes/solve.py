@@ -118,6 +118,11 @@ def simulate(
     step sizes). rtol/atol: for the scipy methods. blowup: a constrained run whose Delta
     exceeds blowup * Delta0 is stopped as numerically unstable.
     """
+    if scene.permeable:  # psi > 0: shrinking R(t) (modes/permeable.py, docs/permeable.md)
+        from modes.permeable import simulate_permeable
+
+        return simulate_permeable(scene, method, dt, save_every=save_every, seed=seed, xi=xi,
+                                  progress=progress, blowup=blowup)  # fmt: skip
     scheme = get_scheme(method)
     p0 = _validate(scene, scheme, dt, save_every)
     if scheme.code is None and scheme.kind == "deterministic":
@@ -394,8 +399,9 @@ def _simulate_scipy(
             if sol.status < 0:
                 status, message = 2, f"scipy {scheme.name}: {sol.message}"
                 break
-            ts.append(sol.t)
-            ys.append(sol.y.T)
+            if len(sol.t):
+                ts.append(sol.t)
+                ys.append(np.asarray(sol.y).reshape(y.size, -1).T)
             if sol.status == 1:  # event
                 te_ = float(sol.t_events[0][0])
                 y = sol.y_events[0][0].copy()

@@ -61,13 +61,15 @@ def test_threshold_reversals_recorded_and_consistent():
     assert rev[0] == 0.0 and len(rev) >= 3
     a2 = np.abs(r.mode(2))
     for tr in rev[1:]:
-        i = int(np.argmin(np.abs(r.t - tr)))
-        assert a2[i] >= C and a2[i - 1] < C  # crossed upward at that step
+        i = int(np.searchsorted(r.t, tr))  # the step in which the crossing was located
+        assert r.t[i - 1] < tr <= r.t[i]
+        # crossed upward in that step (at its end the reversed flow has just begun to act)
+        assert a2[i - 1] < C and a2[i] > C * (1 - 1e-3)
         seg = a2[(r.t > rev[0]) & (r.t < tr)]
         assert seg.min() < C  # it had fallen below since the previous reversal
     # the applied flow changes sign exactly at the recorded times
-    flips = r.t[1:][np.sign(r.chi[1:]) != np.sign(r.chi[:-1])]
-    assert np.allclose(flips, rev[1:], atol=1e-12)
+    flips = np.nonzero(np.sign(r.chi[1:]) != np.sign(r.chi[:-1]))[0] + 1
+    assert np.array_equal(flips, np.searchsorted(r.t, rev[1:]))
 
 
 def test_threshold_absolute_equals_relative():
