@@ -155,25 +155,33 @@ def work_precision_stochastic(
              "error": float(np.mean(acc[name][k])) if acc[name][k] else None}
             for k in range(n_levels) if walls[name][k] > 0
         ]  # fmt: skip
-    # (b) weak error of the stationary variance, fixed tension
+    # (b) weak error of the stationary variance, fixed tension: max over m >= M/2 of
+    # |<|p_m|^2> / (Theta / E_m(s0)) - 1| (the stiff modes, where the schemes differ; their
+    # short correlation times give many independent samples)
     s0 = 5.0
-    ou = thermal_scene(M, tension=s0).replace(t_end=2.0)
+    ou = thermal_scene(M, tension=s0).replace(t_end=10.0)
     m = np.arange(2, M + 1)
-    exact = float(np.sum(1e-3 / ((m * m - 1) * (m * m - 1.5 + s0))))
-    k2 = 2 * (2 * 2 - 1.5 + s0) / 4  # slowest rate (m = 2)
+    exact = 1e-3 / ((m * m - 1) * (m * m - 1.5 + s0))
+    hi = m >= M // 2
+    k_lo = (M // 2) * ((M // 2) ** 2 - 1.5 + s0) / 4  # slowest rate among those modes
     lim_ou = modes.stable_dt(ou, "euler", s0)
+    n_real = 32
     for name in ("em", "heun", "expou"):
         rows = []
-        for f in (0.9, 0.45, 0.2, 0.1, 0.05)[:n_levels] if name != "expou" else (
-                100, 30, 10, 3, 1)[:n_levels]:  # fmt: skip
+        fs = (0.9, 0.45, 0.2, 0.1, 0.05) if name != "expou" else (100, 30, 10, 3, 1)
+        for f in fs[:n_levels]:
             dt = f * lim_ou
-            ens, wall = _timed(lambda dt=dt, name=name: modes.simulate_ensemble(
-                ou, 16, name, dt, seed=4, save_every=max(1, int(0.01 / dt))), 1)  # fmt: skip
-            keep = ens.t > 5 / k2
-            var = float(np.mean(np.sum(np.abs(ens.p[:, keep]) ** 2, axis=-1)))
-            rows.append({"dt": dt, "wall_s": wall, "error": abs(var / exact - 1)})
+            every = max(1, int(0.5 / (k_lo * dt)))
+            ens, wall = _timed(lambda dt=dt, name=name, every=every: modes.simulate_ensemble(
+                ou, n_real, name, dt, seed=4, save_every=every, progress=False), 1)  # fmt: skip
+            keep = ens.t > 10 / k_lo
+            var = np.mean(np.abs(ens.p[:, keep]) ** 2, axis=(0, 1))
+            n_samp = n_real * int(keep.sum())
+            rows.append({"dt": dt, "wall_s": wall,
+                         "error": float(np.max(np.abs(var[hi] / exact[hi] - 1))),
+                         "samples_per_mode": n_samp})  # fmt: skip
         out["weak"][name] = rows
-    out["weak_exact_sum_var"] = exact
+    out["weak_samples"] = "32 realizations x saves every 0.5/k_(M/2) after 10/k_(M/2)"
     out["machine"] = machine_info()
     return out
 

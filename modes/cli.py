@@ -111,6 +111,29 @@ def _table31(a: argparse.Namespace) -> int:
     return 0
 
 
+def _bench(a: argparse.Namespace) -> int:
+    """Speed-accuracy charts (docs/speed_accuracy.md); JSON + PNG into --out."""
+    from modes import bench
+
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if a.what == "work-precision":
+        det = bench.work_precision_deterministic(n_levels=4 if a.quick else 6,
+                                                 repeat=1 if a.quick else 3)  # fmt: skip
+        sto = bench.work_precision_stochastic(n_levels=3 if a.quick else 5,
+                                              n_paths=2 if a.quick else 8,
+                                              repeat=1 if a.quick else 3)  # fmt: skip
+        data = {"deterministic": det, "stochastic": sto}
+        (out / "work_precision.json").write_text(json.dumps(data, indent=1))
+        bench.plot_work_precision(det, sto, str(out / "work_precision.png"))
+    else:
+        data = bench.stability_map()
+        (out / "stability_map.json").write_text(json.dumps(data, indent=1))
+        bench.plot_stability_map(data, str(out / "stability_map.png"))
+    print(f"wrote {out}/{a.what.replace('-', '_')}.json and .png")
+    return 0
+
+
 def _sweep(a: argparse.Namespace) -> int:
     from modes.sweep import run_sweep
 
@@ -177,6 +200,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
     s.set_defaults(func=_sweep)
+    b = sub.add_parser("bench", help="work-precision chart or stability map (JSON + PNG)")
+    b.add_argument("what", choices=["work-precision", "stability-map"])
+    b.add_argument("--out", default="benchmarks/results", help="output folder")
+    b.add_argument("--quick", action="store_true", help="fewer levels and paths")
+    b.set_defaults(func=_bench)
     t = sub.add_parser("table31", help="print the thesis's Table 3.1 (constraint drift vs dt)")
     t.add_argument("--M", type=int, default=32)
     t.add_argument("--h-factor", type=float, default=1.0,
