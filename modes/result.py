@@ -16,6 +16,7 @@ import pandas as pd
 from modes.scene import Scene
 
 _ARRAYS = ("t", "m", "p", "sigma", "sigma_avg", "chi", "delta", "reversal_times")
+_OPTIONAL = ("R", "area", "Pi")  # permeable runs only (modes/permeable.py)
 
 
 @dataclass(frozen=True, eq=False)
@@ -29,6 +30,9 @@ class Result:
     length sum (m^2 - 1)|p_m|^2. reversal_times: when the flow changed sign.
     status: 0 success, 1 numerical blow-up detected (arrays stop at the last good save),
     2 solver failure. message says which, with the predicted stable step for explicit schemes.
+    R, area, Pi: permeable runs only (None otherwise; docs/permeable.md): R / R0, area / R0^2
+    (= pi (R/R0)^2) and the osmotic pressure in kappa / R0^3 at t; then t is in tau0 and delta
+    is Delta(t) = L / R(t) - 2 pi.
     """
 
     t: np.ndarray
@@ -47,6 +51,9 @@ class Result:
     save_every: int
     seed: int | None
     info: dict[str, Any] = field(default_factory=dict)
+    R: np.ndarray | None = None
+    area: np.ndarray | None = None
+    Pi: np.ndarray | None = None
 
     @property
     def success(self) -> bool:
@@ -77,15 +84,15 @@ class Result:
 
     def series_frame(self) -> pd.DataFrame:
         """One row per saved time: t, sigma, sigma_avg, chi, Delta."""
-        return pd.DataFrame(
-            {
-                "t": self.t,
-                "sigma": self.sigma,
-                "sigma_avg": self.sigma_avg,
-                "chi": self.chi,
-                "delta": self.delta,
-            }
-        )
+        cols = {
+            "t": self.t,
+            "sigma": self.sigma,
+            "sigma_avg": self.sigma_avg,
+            "chi": self.chi,
+            "delta": self.delta,
+        }
+        cols.update({k: getattr(self, k) for k in _OPTIONAL if getattr(self, k) is not None})
+        return pd.DataFrame(cols)
 
     def metadata(self) -> dict[str, Any]:
         return {
@@ -104,7 +111,9 @@ class Result:
         """Write path.npz (arrays) and path.json (metadata). Returns the .npz path."""
         path = Path(path)
         base = path.with_suffix("") if path.suffix in (".npz", ".json") else path
-        np.savez(base.with_suffix(".npz"), **{k: getattr(self, k) for k in _ARRAYS})
+        arrays = {k: getattr(self, k) for k in _ARRAYS}
+        arrays.update({k: getattr(self, k) for k in _OPTIONAL if getattr(self, k) is not None})
+        np.savez(base.with_suffix(".npz"), **arrays)
         base.with_suffix(".json").write_text(json.dumps(self.metadata(), indent=2))
         return base.with_suffix(".npz")
 
@@ -115,6 +124,7 @@ class Result:
         meta = json.loads(base.with_suffix(".json").read_text())
         with np.load(base.with_suffix(".npz"), allow_pickle=False) as z:
             arrays = {k: z[k] for k in _ARRAYS}
+            arrays.update({k: z[k] for k in _OPTIONAL if k in z.files})
         sd = meta["scene"]
         if sd["flow"].get("kind") == "custom":  # a callable cannot be stored
             sd = dict(sd, flow={"kind": "steady", "chi": 0.0})

@@ -26,6 +26,7 @@ from modes.flows import (  # noqa: F401  (re-exported: scenes are built from the
     Steady,
     ThresholdReversal,
 )
+from modes.osmosis import OsmoticLaw, law_from_dict
 
 K_BOLTZMANN = 1.380649e-23  # J/K
 
@@ -60,11 +61,21 @@ class ModelParams:
         every instant (docs/model.md section 4). A number: sigma_hat is held fixed and the
         length is *not* conserved -- the linear, exactly solvable problem used to measure the
         order of every scheme.
+    psi:
+        Permeability psi_hat0 = eta_out psi / R0 (>= 0; docs/model.md 6, docs/permeable.md).
+        0 (default): impermeable, the scene runs on the impermeable kernel. > 0: R(t) shrinks
+        or grows by permeation (modes.permeable), in units of the initial R0, tau0.
+    mobility:
+        Permeable mobility (docs/permeable.md 2): "exact" (default; the linear Stokes solution
+        with inextensibility kept, docs/model.md 6, and its flow forcing chi_psi) or
+        "additive" (the thesis's (beta_m + psi_hat) E_m with forcing chi, eqs. 5.19-5.20).
     """
 
     lam: float = 1.0
     theta: float = 0.0
     tension: float | None = None
+    psi: float = 0.0
+    mobility: str = "exact"
 
     def __post_init__(self) -> None:
         if _check_finite("lam", self.lam) < 0.0:
@@ -73,6 +84,10 @@ class ModelParams:
             raise ValueError(f"theta (thermal energy) must be >= 0, got {self.theta!r}")
         if self.tension is not None:
             _check_finite("tension", self.tension)
+        if _check_finite("psi", self.psi) < 0.0:
+            raise ValueError(f"psi (permeability psi_hat0) must be >= 0, got {self.psi!r}")
+        if self.mobility not in ("exact", "additive"):
+            raise ValueError(f"mobility must be 'exact' or 'additive', got {self.mobility!r}")
 
 
 @dataclass(frozen=True)
@@ -304,6 +319,7 @@ class Scene:
     t_end: float = 1.0
     noise: bool = False
     name: str = "scene"
+    osmosis: OsmoticLaw | None = None  # Pi(t) law of a permeable scene (modes/osmosis.py)
 
     def __post_init__(self) -> None:
         if int(self.M) != self.M or self.M < 3:
@@ -312,6 +328,11 @@ class Scene:
         _check_positive("t_end", self.t_end)
         if self.noise and self.params.theta <= 0:
             raise ValueError("noise=True needs params.theta > 0")
+
+    @property
+    def permeable(self) -> bool:
+        """True when params.psi > 0: modes.simulate then runs modes.permeable."""
+        return self.params.psi > 0.0
 
     @property
     def m(self) -> np.ndarray:
@@ -343,6 +364,7 @@ class Scene:
             "params": asdict(self.params),
             "shape": shape,
             "flow": flow,
+            **({"osmosis": self.osmosis.to_dict()} if self.osmosis is not None else {}),
         }
 
     @classmethod
@@ -362,11 +384,13 @@ class Scene:
         if fkind not in FLOWS:
             raise ValueError(f"unknown flow kind {fkind!r}; choose from {sorted(FLOWS)}")
         flow = FLOWS[fkind](**flow_d)
+        osm = d.pop("osmosis", None)
+        osmosis = law_from_dict(osm) if osm is not None else None
         known = {"name", "M", "t_end", "noise"}
         unknown = set(d) - known
         if unknown:
             raise ValueError(f"unknown scene keys {sorted(unknown)}; known: {sorted(known)}")
-        return cls(params=params, shape=shape, flow=flow, **d)
+        return cls(params=params, shape=shape, flow=flow, osmosis=osmosis, **d)
 
     @classmethod
     def from_toml(cls, path: str) -> Scene:
