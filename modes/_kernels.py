@@ -51,27 +51,35 @@ def _stage_chi(code, fp, tab, j, s, t, c, dt, sign):
 
 @njit(cache=True)
 def _increment(p, chi, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, out):
-    """out = increment of p over dt (see module doc); returns the tension impulse sigma*dt."""
+    """out = increment of p over dt (see module doc); returns the tension impulse sigma*dt.
+    Real arithmetic, the first passes fused: the same operations per element in the same order
+    as the complex form (a real times a complex compiles to a full complex multiplication),
+    so the results are bit-identical and the step is ~1.2-1.5x faster (docs/performance.md)."""
     n = p.shape[0]
+    num = 0.0
+    den = 0.0
     for k in range(n):
-        out[k] = -G[k] * p[k] * dt
-    out[0] += chi * dt
-    if has_noise:
-        for k in range(n):
-            out[k] += bdw[k]
+        pr = p[k].real
+        pi = p[k].imag
+        g = -G[k]
+        orr = g * pr * dt
+        oi = g * pi * dt
+        if k == 0:
+            orr += chi * dt
+        if has_noise:
+            orr += bdw[k].real
+            oi += bdw[k].imag
+        out[k] = complex(orr, oi)
+        if not fixed:
+            num += w[k] * (pr * orr + pi * oi)
+            den += w[k] * A[k] * (pr * pr + pi * pi)
     if fixed:
         sdt = sigma_fixed * dt
     else:
-        num = 0.0
-        den = 0.0
-        for k in range(n):
-            pr = p[k].real
-            pi = p[k].imag
-            num += w[k] * (pr * out[k].real + pi * out[k].imag)
-            den += w[k] * A[k] * (pr * pr + pi * pi)
         sdt = num / den
     for k in range(n):
-        out[k] -= A[k] * p[k] * sdt
+        a = A[k]
+        out[k] = complex(out[k].real - a * p[k].real * sdt, out[k].imag - a * p[k].imag * sdt)
     return sdt
 
 
@@ -288,7 +296,8 @@ def integrate_chunk(
         sign = st[0]
         if has_noise:
             for k in range(n):
-                bdw[k] = b[k] * sq * (xi[j, k, 0] + 1j * xi[j, k, 1])
+                bs = b[k] * sq
+                bdw[k] = complex(bs * xi[j, k, 0], bs * xi[j, k, 1])
         for k in range(n):
             prev[k] = p[k]
         sdt = _one_step(scheme, p, t, dt, j, sign, code, fp, tab, A, G, w, bdw, has_noise,
