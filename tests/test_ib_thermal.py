@@ -1,0 +1,57 @@
+"""Thermal fluctuations: the Odijk filament (small size) and equipartition (slow).
+
+Full curves: python benchmarks/ib_thermal.py (docs/ibcheck.md, "Thermal checks")."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ibcheck import simulate
+from ibcheck.filament import simulate_filament
+from modes.scene import ExcessInP2, ModelParams, Scene
+
+
+def test_filament_prefers_c_quarter() -> None:
+    # 2D: one transverse direction, Odijk's constant c = 1/4 (docs/model.md "The filament
+    # test"), predicted deficit L0 c Theta / sqrt(F) = 0.02 (c = 1/4) or 0.04 (c = 1/2).
+    # One seed, t in [0.3, 2]: measured 0.0163. The std of the mean from spring and bending
+    # fluctuations over ~15 slow relaxation times is ~0.003; the test (closer to 0.02 than to
+    # 0.04, i.e. below 0.03) has a margin of about 4 standard errors.
+    r = simulate_filament(Ns=20, L0=2.0, F=25.0, theta=0.2, n=32, box=4.0, dt=1e-4, t_end=2.0)
+    d = r.L_hook - r.mean_length
+    assert abs(d - r.odijk_deficit(0.25)) < abs(d - r.odijk_deficit(0.5))
+    assert d > 0.0
+
+
+def test_filament_without_noise_is_hookean() -> None:
+    r = simulate_filament(Ns=20, theta=0.0, n=32, box=4.0, dt=1e-4, t_end=0.05, t_burn=0.0)
+    assert abs(r.mean_length - r.L_hook) < 1e-9
+
+
+def test_filament_bad_input() -> None:
+    with pytest.raises(ValueError, match="Ns"):
+        simulate_filament(Ns=2)
+    with pytest.raises(ValueError, match="F"):
+        simulate_filament(F=float("nan"))
+    with pytest.raises(ValueError, match="box"):
+        simulate_filament(box=2.1, n=16)
+
+
+@pytest.mark.slow
+def test_equipartition_m3_to_8() -> None:
+    # <|p_m|^2> = Theta / E_m(sigma) within 10 % for m = 3..8, sigma the measured spring
+    # tension; 40 tau, decorrelation ~0.15 tau (m = 3): ~250 samples per mode, relative
+    # std ~7 % for m = 3, less for higher m. See benchmarks/results/ib_thermal.json.
+    th, M = 0.01, 12
+    sc = Scene(
+        params=ModelParams(theta=th), shape=ExcessInP2(delta=0.006), noise=True, t_end=40.0, M=M
+    )
+    r = simulate(sc, n=32, N=64, box=4.0, save_every=20, seed=1, M=M)
+    sel = r.t >= 2.0
+    P = np.mean(np.abs(r.modes[sel]) ** 2, axis=0)
+    s = float(np.mean(r.tension[sel]))
+    m = np.arange(2, M + 1)
+    ratio = P / (th / ((m * m - 1) * (m * m - 1.5 + s)))
+    assert np.all(np.abs(ratio[1:7] - 1) < 0.10), ratio
+    assert math.isfinite(s)
