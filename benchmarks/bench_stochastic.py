@@ -10,7 +10,9 @@ constraint, no flow, an equilibrium start, dt = 1/4 of the explicit limit, one s
 the cost of drawing the same normal numbers alone, rng.standard_normal((n_steps, M - 1, 2))
 with the same bit generator, in the same process; repetitions interleaved, medians reported.
 Against sdeint.stratHeun on the same SDE (modes.solve.sdeint_functions, dW given), per step.
-Then the per-step cost against M = 16..512 with a log-log slope. docs/performance.md quotes it.
+Then the per-step cost against M = 16..512 with a log-log slope. Times are this thread's CPU
+time (time.thread_time; every timed piece is single-threaded), which a busy shared machine
+perturbs much less than wall time (also recorded). docs/performance.md quotes the results.
 """
 
 from __future__ import annotations
@@ -90,37 +92,47 @@ def step_for(M: int) -> tuple[float, int]:
     return dt, n
 
 
-def time_sim(M: int, method: str, seed: int) -> float:
+class Clock:
+    """CPU time of this thread (what a busy shared machine perturbs least) and wall time."""
+
+    def __enter__(self) -> Clock:
+        self.c0, self.w0 = time.thread_time(), time.perf_counter()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.cpu = time.thread_time() - self.c0
+        self.wall = time.perf_counter() - self.w0
+
+
+def time_sim(M: int, method: str, seed: int) -> tuple[float, float]:
     dt, n = step_for(M)
     sc = bench_scene(M, t_end=n * dt)
-    t0 = time.perf_counter()
-    r = modes.simulate(sc, method, dt, save_every=n, seed=seed, progress=False)
-    el = time.perf_counter() - t0
+    with Clock() as c:
+        r = modes.simulate(sc, method, dt, save_every=n, seed=seed, progress=False)
     if r.status != 0:
         raise RuntimeError(f"{method} M={M}: {r.message}")
-    return el / n
+    return c.cpu / n, c.wall / n
 
 
-def time_draw(M: int, seed: int) -> float:
+def time_draw(M: int, seed: int) -> tuple[float, float]:
     _, n = step_for(M)
     rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed)))
-    t0 = time.perf_counter()
-    x = rng.standard_normal((n, M - 1, 2))
-    el = time.perf_counter() - t0
+    with Clock() as c:
+        x = rng.standard_normal((n, M - 1, 2))
     del x
-    return el / n
+    return c.cpu / n, c.wall / n
 
 
-def time_kernel_only(M: int, method: str, xi: np.ndarray) -> float:
+def time_kernel_only(M: int, method: str, xi: np.ndarray) -> tuple[float, float]:
     """simulate with xi given: the kernel and the Python setup, no drawing."""
     dt, n = step_for(M)
     sc = bench_scene(M, t_end=n * dt)
-    t0 = time.perf_counter()
-    modes.simulate(sc, method, dt, save_every=n, xi=xi, progress=False)
-    return (time.perf_counter() - t0) / n
+    with Clock() as c:
+        modes.simulate(sc, method, dt, save_every=n, xi=xi, progress=False)
+    return c.cpu / n, c.wall / n
 
 
-def time_sdeint(M: int, n: int = 400) -> float:
+def time_sdeint(M: int, n: int = 400) -> tuple[float, float]:
     import sdeint
 
     dt, _ = step_for(M)
@@ -130,11 +142,10 @@ def time_sdeint(M: int, n: int = 400) -> float:
     y0 = np.concatenate([p0.real, p0.imag])
     dW = np.random.default_rng(0).standard_normal((n, 2 * (M - 1))) * math.sqrt(dt)
     tspan = np.linspace(0.0, n * dt, n + 1)
-    t0 = time.perf_counter()
-    with warnings.catch_warnings():
+    with Clock() as c, warnings.catch_warnings():
         warnings.simplefilter("ignore")
         sdeint.stratHeun(f, G, y0, tspan, dW=dW)
-    return (time.perf_counter() - t0) / n
+    return c.cpu / n, c.wall / n
 
 
 def run_speed(reps: int, Ms: list[int]) -> dict[str, Any]:
@@ -142,25 +153,33 @@ def run_speed(reps: int, Ms: list[int]) -> dict[str, Any]:
         for m in METHODS:
             dt, _ = step_for(M)
             modes.simulate(bench_scene(M, 50 * dt), m, dt, seed=0, progress=False)
-    out: dict[str, Any] = {"per_M": {}}
+    out: dict[str, Any] = {"per_M": {}, "clock": "thread CPU time (time.thread_time)"}
+    keys = [*METHODS, "draw"]
     for M in Ms:
         _, n = step_for(M)
         xi = np.random.default_rng(1).standard_normal((n, M - 1, 2))
-        rec: dict[str, list[float]] = {k: [] for k in [*METHODS, "draw"]}
+        cpu: dict[str, list[float]] = {k: [] for k in keys}
+        wall: dict[str, list[float]] = {k: [] for k in keys}
         kern: dict[str, list[float]] = {k: [] for k in METHODS}
         for rep in range(reps):
             for m in METHODS:
-                rec["draw"].append(time_draw(M, 1000 + rep))
-                rec[m].append(time_sim(M, m, 1000 + rep))
-                kern[m].append(time_kernel_only(M, m, xi))
-        med = {k: float(np.median(v)) for k, v in rec.items()}
+                for k, (c, w) in (("draw", time_draw(M, 1000 + rep)),
+                                  (m, time_sim(M, m, 1000 + rep))):  # fmt: skip
+                    cpu[k].append(c)
+                    wall[k].append(w)
+                kern[m].append(time_kernel_only(M, m, xi)[0])
+        med = {k: float(np.median(v)) for k, v in cpu.items()}
+        ratio_cpu = {m: float(np.median(np.array(cpu[m]) / np.array(cpu["draw"][i::3])))
+                     for i, m in enumerate(METHODS)}  # fmt: skip
         row: dict[str, Any] = {
             "n_steps_per_run": n,
             "dt": step_for(M)[0],
             "repetitions": reps,
             "median_s_per_step": med,
+            "median_wall_s_per_step": {k: float(np.median(v)) for k, v in wall.items()},
             "median_s_per_step_xi_given": {k: float(np.median(v)) for k, v in kern.items()},
             "ratio_to_draw": {m: med[m] / med["draw"] for m in METHODS},
+            "median_paired_ratio_to_draw": ratio_cpu,
         }
         out["per_M"][str(M)] = row
         print(
@@ -170,7 +189,7 @@ def run_speed(reps: int, Ms: list[int]) -> dict[str, Any]:
         )
     logM = np.log([float(M) for M in Ms])
     out["loglog_slope"] = {}
-    for k in [*METHODS, "draw"]:
+    for k in keys:
         y = np.log([out["per_M"][str(M)]["median_s_per_step"][k] for M in Ms])
         big = [i for i, M in enumerate(Ms) if M >= 64]
         out["loglog_slope"][k] = {
@@ -181,8 +200,8 @@ def run_speed(reps: int, Ms: list[int]) -> dict[str, Any]:
 
 
 def run_sdeint(M: int, reps: int) -> dict[str, Any]:
-    t_sde = [time_sdeint(M) for _ in range(reps)]
-    t_heun = [time_sim(M, "heun", 2000 + i) for i in range(reps)]
+    t_sde = [time_sdeint(M)[0] for _ in range(reps)]
+    t_heun = [time_sim(M, "heun", 2000 + i)[0] for i in range(reps)]
     a, b = float(np.median(t_sde)), float(np.median(t_heun))
     print(f"M={M}: sdeint.stratHeun {a * 1e6:.1f} us/step, heun {b * 1e9:.0f} ns/step: "
           f"{a / b:.0f}x faster")  # fmt: skip
@@ -287,7 +306,7 @@ def main(argv: list[str] | None = None) -> None:
     if a.validation:
         validation()
         return
-    reps = 3 if a.quick else 9
+    reps = 3 if a.quick else 11
     info = machine()
     print(json.dumps(info))
     speed = run_speed(reps, [16, 32, 64, 128, 256, 512])
