@@ -22,7 +22,9 @@ from ibcheck.membrane import membrane_forces
 
 @dataclass(frozen=True)
 class FilamentResult:
-    """t, end-to-end distance L(t), and the run's parameters; mean over t >= t_burn."""
+    """t, the end-to-end length projected on the force direction x, L(t) = x_N - x_0 (the L of
+    Odijk's formula; |X_N - X_0| would add the rigid-rotation term kT / (2F)), and the run's
+    parameters; means over t >= t_burn."""
 
     t: np.ndarray
     L: np.ndarray
@@ -115,7 +117,7 @@ def simulate_filament(
             raise FloatingPointError(f"filament unstable at step {k}: reduce dt = {dt}")
         if (k + 1) % sample_every == 0:
             ts.append((k + 1) * dt)
-            Ls.append(math.hypot(X[-1] - X[0], Y[-1] - Y[0]))
+            Ls.append(X[-1] - X[0])  # length projected on the force direction (Odijk's L)
             if keep_shapes:
                 shapes.append(np.stack([X, Y]))
     return FilamentResult(
