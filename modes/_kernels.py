@@ -224,6 +224,77 @@ def _one_step(scheme, p, t, dt, j, sign, code, fp, tab, A, G, w, bdw, has_noise,
 
 
 @njit(cache=True)
+def _heun_fused(p, prev, xi, j, bsq, c0, c1, dt, A, G, w, has_noise, fixed, sigma_fixed,
+                euler, r1r, r1i, r2r, r2i, qr, qi):  # fmt: skip
+    """The hot path of euler/em and rk2/heun: the same operations in the same order as
+    `_one_step` with `_increment` (docs/model.md 4-5), so bit-identical to it, fused into
+    three passes over real and imaginary parts.
+    Copies p into prev; returns (sigma*dt applied, Delta of the new state)."""
+    n = p.shape[0]
+    num = 0.0
+    den = 0.0
+    for k in range(n):
+        pr = p[k].real
+        pim = p[k].imag
+        prev[k] = p[k]
+        ar = -G[k] * pr * dt
+        ai = -G[k] * pim * dt
+        if k == 0:
+            ar += c0 * dt
+        if has_noise:
+            ar += bsq[k] * xi[j, k, 0]
+            ai += bsq[k] * xi[j, k, 1]
+        r1r[k] = ar
+        r1i[k] = ai
+        num += w[k] * (pr * ar + pim * ai)
+        den += w[k] * A[k] * (pr * pr + pim * pim)
+    s1 = sigma_fixed * dt if fixed else num / den
+    dnow = 0.0
+    if euler:
+        for k in range(n):
+            pr = prev[k].real
+            pim = prev[k].imag
+            nr = pr + (r1r[k] - A[k] * pr * s1)
+            ni = pim + (r1i[k] - A[k] * pim * s1)
+            p[k] = complex(nr, ni)
+            dnow += w[k] * (nr * nr + ni * ni)
+        return s1, dnow
+    num = 0.0
+    den = 0.0
+    for k in range(n):
+        pr = prev[k].real
+        pim = prev[k].imag
+        k1r = r1r[k] - A[k] * pr * s1
+        k1i = r1i[k] - A[k] * pim * s1
+        r1r[k] = k1r
+        r1i[k] = k1i
+        xr = pr + k1r
+        xq = pim + k1i
+        qr[k] = xr
+        qi[k] = xq
+        br = -G[k] * xr * dt
+        bi = -G[k] * xq * dt
+        if k == 0:
+            br += c1 * dt
+        if has_noise:
+            br += bsq[k] * xi[j, k, 0]
+            bi += bsq[k] * xi[j, k, 1]
+        r2r[k] = br
+        r2i[k] = bi
+        num += w[k] * (xr * br + xq * bi)
+        den += w[k] * A[k] * (xr * xr + xq * xq)
+    s2 = sigma_fixed * dt if fixed else num / den
+    for k in range(n):
+        k2r = r2r[k] - A[k] * qr[k] * s2
+        k2i = r2i[k] - A[k] * qi[k] * s2
+        nr = prev[k].real + 0.5 * (r1r[k] + k2r)
+        ni = prev[k].imag + 0.5 * (r1i[k] + k2i)
+        p[k] = complex(nr, ni)
+        dnow += w[k] * (nr * nr + ni * ni)
+    return 0.5 * (s1 + s2), dnow
+
+
+@njit(cache=True)
 def integrate_chunk(
     scheme,
     p,
@@ -282,6 +353,17 @@ def integrate_chunk(
     ph1 = np.empty(n)
     ph2 = np.empty(n)
     sq = math.sqrt(0.5 * dt)
+    bsq = b * sq
+    r1r = np.empty(n)
+    r1i = np.empty(n)
+    r2r = np.empty(n)
+    r2i = np.empty(n)
+    qr = np.empty(n)
+    qi = np.empty(n)
+    fused = (scheme == EULER or scheme == EM or scheme == HEUN or scheme == SHEUN) and (
+        code != TABLE
+    )
+    euler = scheme == EULER or scheme == EM
     status = 0
     for j in range(nsteps):
         gstep = n0 + j
@@ -294,14 +376,21 @@ def integrate_chunk(
                 rev[nrev] = t
             nrev += 1
         sign = st[0]
-        if has_noise:
+        dnow = -1.0
+        if fused:
+            c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
+            c1 = _stage_chi(code, fp, tab, j, 1, t, 1.0, dt, sign)
+            sdt, dnow = _heun_fused(p, prev, xi, j, bsq, c0, c1, dt, A, G, w, has_noise, fixed,
+                                    sigma_fixed, euler, r1r, r1i, r2r, r2i, qr, qi)  # fmt: skip
+        else:
+            if has_noise:
+                for k in range(n):
+                    bs = b[k] * sq
+                    bdw[k] = complex(bs * xi[j, k, 0], bs * xi[j, k, 1])
             for k in range(n):
-                bs = b[k] * sq
-                bdw[k] = complex(bs * xi[j, k, 0], bs * xi[j, k, 1])
-        for k in range(n):
-            prev[k] = p[k]
-        sdt = _one_step(scheme, p, t, dt, j, sign, code, fp, tab, A, G, w, bdw, has_noise,
-                        fixed, sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2)  # fmt: skip
+                prev[k] = p[k]
+            sdt = _one_step(scheme, p, t, dt, j, sign, code, fp, tab, A, G, w, bdw, has_noise,
+                            fixed, sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2)  # fmt: skip
         tn = (gstep + 1) * dt
         # ---- threshold protocol: reverse when |p_2| rises through the threshold
         if code == THRESHOLD and st[2] == 1.0:
@@ -323,6 +412,7 @@ def integrate_chunk(
                                          -sign, code, fp, tab, A, G, w, bdw, has_noise, fixed,
                                          sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2)  # fmt: skip
                         t_rev = t + theta * dt
+                        dnow = -1.0
                 st[0] = -st[0]
                 st[1] = 0.0
                 if nrev < rev.shape[0]:
@@ -331,15 +421,12 @@ def integrate_chunk(
         # optional projection back onto the constraint (always for expou; docs/model.md 7)
         if (project or scheme == EXPOU) and not fixed:
             sdt += _project(p, A, w, delta0)
-        # ---- health check (numerical failure is a result, docs/model.md 7)
-        bad = False
-        dnow = 0.0
-        for k in range(n):
-            a = p[k]
-            if not (math.isfinite(a.real) and math.isfinite(a.imag)):
-                bad = True
-                break
-            dnow += w[k] * (a.real * a.real + a.imag * a.imag)
+            dnow = -1.0
+        # ---- health check (numerical failure is a result, docs/model.md 7): a NaN or inf in
+        # any mode makes Delta non-finite
+        if dnow < 0.0:
+            dnow = _delta(p, w)
+        bad = not math.isfinite(dnow)
         if not bad:
             if not fixed and dnow > blowup * delta0:
                 bad = True
