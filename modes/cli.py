@@ -134,6 +134,23 @@ def _bench(a: argparse.Namespace) -> int:
     return 0
 
 
+def _compare(a: argparse.Namespace) -> int:
+    """Run one scene through modes and ibcheck; figures + summary into --out."""
+    from modes.compare import compare, write_figures
+
+    sc = Scene.from_toml(a.scene) if a.scene else default_scene()
+    if a.t_end is not None:
+        sc = sc.replace(t_end=a.t_end)
+    c = compare(sc, n=a.n, N=a.N, box=a.box, save_every=a.save_every, seed=a.seed,
+                progress=True)  # fmt: skip
+    write_figures(c, a.out)
+    print(c.summary().to_string(index=False))
+    rd = c.relative_difference()
+    print("max relative difference per mode:", np.round(rd.max(axis=0), 4))
+    print(f"wrote {a.out}/compare_*.png summary.csv modes.csv info.json")
+    return 0 if c.info["ib_status"] == 0 and c.info["modes_status"] == 0 else 1
+
+
 def _sweep(a: argparse.Namespace) -> int:
     from modes.sweep import run_sweep
 
@@ -200,6 +217,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
     s.set_defaults(func=_sweep)
+    c = sub.add_parser("compare", help="one scene through modes and ibcheck, side by side")
+    c.add_argument("scene", nargs="?", help="scene TOML (default: the demo scene)")
+    c.add_argument("--n", type=int, default=64, help="IB grid points per side")
+    c.add_argument("--N", type=int, default=128, help="IB membrane nodes")
+    c.add_argument("--box", type=float, default=8.0, help="IB box side L_C / R")
+    c.add_argument("--save-every", type=int, default=20, help="IB steps between snapshots")
+    c.add_argument("--t-end", dest="t_end", type=float, help="override the scene's t_end")
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--out", default="compare-out")
+    c.set_defaults(func=_compare)
     b = sub.add_parser("bench", help="work-precision chart or stability map (JSON + PNG)")
     b.add_argument("what", choices=["work-precision", "stability-map"])
     b.add_argument("--out", default="benchmarks/results", help="output folder")
