@@ -394,7 +394,10 @@ def run_sweep(
     else:
         it = _pool(todo, keep, int(workers))
 
-    from tqdm.auto import tqdm
+    if progress:
+        from tqdm.auto import tqdm
+    else:  # tqdm.auto warns in a notebook without ipywidgets, even for a disabled bar
+        from tqdm import tqdm
 
     bar = tqdm(total=len(points), initial=reused, desc=spec.name, unit="pt",
                disable=not progress)  # fmt: skip
