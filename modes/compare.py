@@ -140,6 +140,7 @@ def write_figures(c: Comparison, out: str | Path, modes_to_show: tuple[int, ...]
         ax.semilogy(c.t, np.abs(c.p_ib[:, m - 2]) + 1e-300, "--", color=f"C{k}", label=f"m={m} IB")
     ax.set_xlabel(r"$t/\tau$")
     ax.set_ylabel(r"$|p_m|$")
+    ax.set_ylim(1e-7, 1.0)
     ax.legend(fontsize=7, ncol=2)
     ax.set_title("linear (solid) vs immersed boundary (dashed)", fontsize=9)
     paths.append(_save(fig, out / "compare_modes.png"))
