@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from ibcheck import simulate
-from modes.scene import Ellipse, ExcessInP2, FromArray, Scene, Steady
+from modes.scene import Ellipse, ExcessInP2, FromArray, ModelParams, Scene, Steady
 
 
 def linear_rate(m: int, s0: float) -> float:
@@ -145,3 +145,33 @@ def test_large_excess_ellipse_becomes_biconcave() -> None:
     w0, wmax = widths(len(r.t) - 1)
     assert w0 < 0.995 * wmax
     assert abs(r.area[-1] / r.area[0] - 1) < 2e-5
+
+
+def test_stochastic_same_noise_refinement_converges() -> None:
+    # Same Brownian path at every dt (each half-step increment is the sum of 2^k finer ones).
+    # The pathwise area differences must shrink: measured rms over 4 seeds (benchmarks/
+    # ib_convergence.py) 8.3e-6, 4.1e-6, 2.0e-6 (orders 1.03, 1.05), then ~0.25 at smaller dt
+    # (strong order 1/2 of the midpoint rule for this non-commutative multiplicative noise; the
+    # thesis's order 2, Table A.1, is not reproduced). The rms over 4 seeds is itself noisy,
+    # so the check is on two refinements together: d(dt/4, dt/8) < d(dt, dt/2) / 2 (measured
+    # ratio 4.2). With inconsistent increments the differences do not shrink at all.
+    sc = Scene(
+        params=ModelParams(theta=0.01), shape=Ellipse(axis_ratio=0.8), t_end=0.01, M=8, noise=True
+    )
+    A = np.zeros((4, 4))
+    for i, seed in enumerate((0, 1, 2, 3)):
+        for k in range(4):
+            r = simulate(
+                sc,
+                n=32,
+                N=64,
+                box=4.0,
+                dt=sc.t_end / (31 * 2**k),
+                noise_substeps=2 ** (5 - k),
+                save_every=10**6,
+                seed=seed,
+            )
+            assert r.ok
+            A[i, k] = r.area[-1]
+    d = np.sqrt(np.mean(np.diff(A, axis=1) ** 2, axis=0))
+    assert d[2] < 0.5 * d[0], d
