@@ -212,8 +212,10 @@ def canonical_path(col: str) -> str:
 
 def point_key(scene: Mapping[str, Any], run: Mapping[str, Any]) -> str:
     """Stable 16-hex-digit key of a point: sha256 of the canonical JSON (sorted keys) of the
-    resolved scene dict and the numerical settings, seed included."""
-    blob = json.dumps({"scene": scene, "run": run}, sort_keys=True, default=_json_default)
+    resolved scene dict (without its cosmetic `name`) and the numerical settings, seed
+    included."""
+    physics = {k: v for k, v in scene.items() if k != "name"}
+    blob = json.dumps({"scene": physics, "run": run}, sort_keys=True, default=_json_default)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 

@@ -120,7 +120,9 @@ def test_keys_are_stable_and_depend_on_everything_that_matters():
     other_base = {"M": 16, "t_end": 0.02, "sweep": {"chi": [1.0, 2.0], "seed": [3]}}
     for dd in (other_seed, other_base):
         assert not set(k1) & {p.key for p in sweep.SweepSpec.from_dict(dd).points()}
-    # the key is the point, not the name of its column: an alias gives the same run
+    # the key is the run, not the names: an alias or another scene name gives the same keys
+    renamed = {**d, "name": "another name"}
+    assert [p.key for p in sweep.SweepSpec.from_dict(renamed).points()] == k1
     alias = {"M": 16, "t_end": 0.01, "sweep": {"flow.chi": [1.0, 2.0], "seed": [3]}}
     assert [p.key for p in sweep.SweepSpec.from_dict(alias).points()] == k1
 
