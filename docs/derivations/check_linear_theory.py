@@ -93,8 +93,17 @@ def _integrate_series(integrand, order, subs):
 # ----------------------------------------------------------------------------------------
 # Section 1: units and the SI example
 # ----------------------------------------------------------------------------------------
-SI = dict(kappa=1e-19, eta=1e-3, A=1.0053e-9, T=293.0, L_d=4e-4, gammadot=4.0, lam=1.0,
-          kB=1.380649e-23, L=1.1345e-4)
+SI = dict(
+    kappa=1e-19,
+    eta=1e-3,
+    A=1.0053e-9,
+    T=293.0,
+    L_d=4e-4,
+    gammadot=4.0,
+    lam=1.0,
+    kB=1.380649e-23,
+    L=1.1345e-4,
+)
 
 
 def si_groups(p=SI):
@@ -102,8 +111,14 @@ def si_groups(p=SI):
     tau = p["eta"] * R**3 / p["kappa"]
     chi = math.sqrt(2 * math.pi) * p["gammadot"] * tau / (1 + p["lam"])
     Theta = p["kB"] * p["T"] * R / (p["kappa"] * p["L_d"])
-    return dict(R=R, tau=tau, chi=chi, Theta=Theta, gdtau=p["gammadot"] * tau,
-                Delta=p["L"] / R - 2 * math.pi)
+    return dict(
+        R=R,
+        tau=tau,
+        chi=chi,
+        Theta=Theta,
+        gdtau=p["gammadot"] * tau,
+        Delta=p["L"] / R - 2 * math.pi,
+    )
 
 
 def check_si_numbers():
@@ -116,8 +131,10 @@ def check_si_numbers():
     # the thesis's R = sqrt(A/(2 pi)) (3.1) would give a very different Delta
     R2 = math.sqrt(SI["A"] / (2 * math.pi))
     assert SI["L"] / R2 - 2 * math.pi > 2.0
-    return (f"R={g['R']:.5e} m, tau={g['tau']:.3f} s, gammadot*tau={g['gdtau']:.2f}, "
-            f"chi={g['chi']:.2f}, Theta={g['Theta']:.4e}, L/R-2pi={g['Delta']:.4f}")
+    return (
+        f"R={g['R']:.5e} m, tau={g['tau']:.3f} s, gammadot*tau={g['gdtau']:.2f}, "
+        f"chi={g['chi']:.2f}, Theta={g['Theta']:.4e}, L/R-2pi={g['Delta']:.4f}"
+    )
 
 
 def check_inertia_numbers(rho=1e3, L_C=4e-4):
@@ -129,8 +146,10 @@ def check_inertia_numbers(rho=1e3, L_C=4e-4):
     assert abs(t_R / g["tau"] - 5.59e-6) < 1e-8
     assert abs(g["tau"] / t_box - 357.8) < 0.5
     assert abs(Re_R - 1.28e-3) < 1e-5
-    return (f"rho R^2/eta = {t_R:.2e} s = {t_R / g['tau']:.2e} tau; box rho L_C^2/eta = "
-            f"{t_box:.3f} s = tau/{g['tau'] / t_box:.0f}; Re = rho gammadot R^2/eta = {Re_R:.2e}")
+    return (
+        f"rho R^2/eta = {t_R:.2e} s = {t_R / g['tau']:.2e} tau; box rho L_C^2/eta = "
+        f"{t_box:.3f} s = tau/{g['tau'] / t_box:.0f}; Re = rho gammadot R^2/eta = {Re_R:.2e}"
+    )
 
 
 # ----------------------------------------------------------------------------------------
@@ -150,14 +169,17 @@ def check_area_length():
     # (3.12): p0/sqrt(2pi) = -(1/4pi) sum_{m!=0} |p_m|^2 = -(1/2pi) sum_{m>=1}
     assert _zero(c0sol + S2 / (2 * sp.pi))
     # length: sqrt(r^2 + r_phi^2)
-    L = _integrate_series(sp.sqrt((1 + eps * P0 + eps**2 * c0) ** 2 + eps**2 * P1**2), 2,
-                          {P0: p, P1: _dphi(p)})
+    L = _integrate_series(
+        sp.sqrt((1 + eps * P0 + eps**2 * c0) ** 2 + eps**2 * P1**2), 2, {P0: p, P1: _dphi(p)}
+    )
     L = sp.expand(L.subs(c0, c0sol))
     Delta = sp.expand(L - 2 * sp.pi)
     target = eps**2 * sum((k**2 - 1) * P[k] * Q[k] for k in modes)
     assert _zero(Delta - target), Delta
-    return ("area (3.11)-(3.12) and L/R - 2pi = sum_{m>=2}(m^2-1)|p_m|^2 + O(p^3) "
-            "(m=1 drops out); (3.15)'s 1/(4pi) form equals (L/R-2pi)/(2pi)")
+    return (
+        "area (3.11)-(3.12) and L/R - 2pi = sum_{m>=2}(m^2-1)|p_m|^2 + O(p^3) "
+        "(m=1 drops out); (3.15)'s 1/(4pi) form equals (L/R-2pi)/(2pi)"
+    )
 
 
 def ellipse_spectrum(ratio, n=4096):
@@ -170,7 +192,7 @@ def ellipse_spectrum(ratio, n=4096):
     # p = sum p_m e^{i m phi}/sqrt(2pi)  =>  p_m = (1/sqrt(2pi)) int p e^{-i m phi} dphi
     pm = np.fft.fft(pp) * (2 * np.pi / n) / np.sqrt(2 * np.pi)
     mm = np.arange(n // 2)
-    dq = float(np.sum((mm[2:] ** 2 - 1) * np.abs(pm[2:n // 2]) ** 2))
+    dq = float(np.sum((mm[2:] ** 2 - 1) * np.abs(pm[2 : n // 2]) ** 2))
     # exact perimeter (Ramanujan-free: direct quadrature of the parametrization)
     t = 2 * np.pi * np.arange(n) / n
     L = float(np.sum(np.sqrt((a * np.sin(t)) ** 2 + (b * np.cos(t)) ** 2)) * 2 * np.pi / n)
@@ -184,9 +206,11 @@ def check_ellipse_spectra():
     assert abs(dq - 0.0600) < 1e-4 and abs(dx - 0.05868) < 1e-5, (dq, dx)
     ap4, dq4, dx4 = ellipse_spectrum(0.4)
     assert abs(dx4 - 0.994) < 1e-3, dx4
-    return (f"ratio 0.8: |p2|={ap[2]:.4f} |p4|={ap[4]:.4f} |p6|={ap[6]:.5f}, quadratic "
-            f"Delta={dq:.4f}, exact L/R-2pi={dx:.4f}; ratio 0.4: exact {dx4:.4f}, "
-            f"quadratic {dq4:.4f}")
+    return (
+        f"ratio 0.8: |p2|={ap[2]:.4f} |p4|={ap[4]:.4f} |p6|={ap[6]:.5f}, quadratic "
+        f"Delta={dq:.4f}, exact L/R-2pi={dx:.4f}; ratio 0.4: exact {dx4:.4f}, "
+        f"quadratic {dq4:.4f}"
+    )
 
 
 # ----------------------------------------------------------------------------------------
@@ -227,10 +251,12 @@ def check_normal_force():
     sm, Rr = sp.symbols("sigma_m R", positive=True)
     Ft = sp.diff(sm * sp.exp(sp.I * mi * phi) / sp.sqrt(2 * sp.pi), phi) / Rr
     assert _zero(Ft - sp.I * mi * sm * sp.exp(sp.I * mi * phi) / (sp.sqrt(2 * sp.pi) * Rr))
-    return ("F_n = (kappa/R^3)[(1/2 - sigma_hat) - E_m p_m], E_m=(m^2-1)(m^2-3/2+sigma_hat); "
-            "kappa H_ss gives -(m^2-1)m^2, kappa H^3/2 gives +(3/2)(m^2-1), -sigma H gives "
-            "-sigma_hat(m^2-1); printed (3.16) numerator (+r r'') would give 1 - p + p''; "
-            "F_t = i m sigma_m e^{im phi}/sqrt(2pi) (units kappa/R^3)")
+    return (
+        "F_n = (kappa/R^3)[(1/2 - sigma_hat) - E_m p_m], E_m=(m^2-1)(m^2-3/2+sigma_hat); "
+        "kappa H_ss gives -(m^2-1)m^2, kappa H^3/2 gives +(3/2)(m^2-1), -sigma H gives "
+        "-sigma_hat(m^2-1); printed (3.16) numerator (+r r'') would give 1 - p + p''; "
+        "F_t = i m sigma_m e^{im phi}/sqrt(2pi) (units kappa/R^3)"
+    )
 
 
 def check_energy():
@@ -245,13 +271,14 @@ def check_energy():
     r2 = eps * P2
     g = sp.sqrt(rr**2 + r1**2)
     H = (rr**2 + 2 * r1**2 - rr * r2) / g**3
-    W = _integrate_series(H**2 * g / 2 + sig * g, 2,
-                          {P0: p, P1: _dphi(p), P2: _dphi(_dphi(p))})
+    W = _integrate_series(H**2 * g / 2 + sig * g, 2, {P0: p, P1: _dphi(p), P2: _dphi(_dphi(p))})
     W = sp.expand(W.subs(c0, c0sol))
     target = sp.pi + 2 * sp.pi * sig + eps**2 * sum(E(k) * P[k] * Q[k] for k in modes)
     assert _zero(W - target), sp.simplify(W - target)
-    return ("(1/2)int H^2 ds + sigma L = pi + 2 pi sigma_hat + sum_{m>=2} E_m |p_m|^2 "
-            "(units kappa/R), area held fixed; its gradient (Parseval) is -R^2 F_n")
+    return (
+        "(1/2)int H^2 ds + sigma L = pi + 2 pi sigma_hat + sum_{m>=2} E_m |p_m|^2 "
+        "(units kappa/R), area held fixed; its gradient (Parseval) is -R^2 F_n"
+    )
 
 
 # ----------------------------------------------------------------------------------------
@@ -280,8 +307,9 @@ def stokes_fields(terms, eta, mm):
     pr = pr * sp.cos(mm * phi)
     res = (
         sp.simplify(eta * (_lap(ur) - ur / r**2 - 2 / r**2 * sp.diff(up, phi)) - sp.diff(pr, r)),
-        sp.simplify(eta * (_lap(up) - up / r**2 + 2 / r**2 * sp.diff(ur, phi))
-                    - sp.diff(pr, phi) / r),
+        sp.simplify(
+            eta * (_lap(up) - up / r**2 + 2 / r**2 * sp.diff(ur, phi)) - sp.diff(pr, phi) / r
+        ),
         sp.simplify(sp.diff(r * ur, r) / r + sp.diff(up, phi) / r),
     )
     Trr = -pr + 2 * eta * sp.diff(ur, r)
@@ -341,9 +369,11 @@ def check_stokes_mobility():
     assert _zero(beta(m) * E(m) - (A_(m) * sig + Gam(m)))
     # flat-membrane limit at lambda = 1: rate ~ m^3/4 = kappa k^3/(4 eta) with k = m/R
     assert sp.limit((A_(m, 1) * sig + Gam(m, 1)) / m**3, m, sp.oo) == sp.Rational(1, 4)
-    return ("normal velocity = +|m|/(2(1+lambda)(m^2-1)) f_m (outward force -> outward "
-            "motion), tension perturbation s_m = 0; beta_m E_m = A_m sigma_hat + Gamma_m; "
-            "large m: kappa k^3/(4 eta) at lambda=1")
+    return (
+        "normal velocity = +|m|/(2(1+lambda)(m^2-1)) f_m (outward force -> outward "
+        "motion), tension perturbation s_m = 0; beta_m E_m = A_m sigma_hat + Gamma_m; "
+        "large m: kappa k^3/(4 eta) at lambda=1"
+    )
 
 
 def check_flow_forcing():
@@ -355,8 +385,10 @@ def check_flow_forcing():
     forcing = sp.sqrt(2 * sp.pi) * res["V"] / 2
     assert _zero(forcing - sp.sqrt(2 * sp.pi) * gd / (1 + lam))
     # without inextensibility (a drop with uniform tension) the answer would differ:
-    return ("u=gammadot(x,-y) on an inextensible circle: V = 2 gammadot R cos2phi/(1+lambda), "
-            "sigma_2 = -2 eta gammadot R cos2phi; tau dp_{+-2}/dt = chi")
+    return (
+        "u=gammadot(x,-y) on an inextensible circle: V = 2 gammadot R cos2phi/(1+lambda), "
+        "sigma_2 = -2 eta gammadot R cos2phi; tau dp_{+-2}/dt = chi"
+    )
 
 
 def check_tension_formula():
@@ -371,7 +403,8 @@ def check_tension_formula():
     sol = sp.solve(sp.Eq(sp.expand(dDelta), 0), sig)[0]
     ab2 = {k: x[k] ** 2 + y[k] ** 2 for k in modes}
     target = (3 * chi * x[2] - sum((k**2 - 1) * Gam(k) * ab2[k] for k in modes)) / sum(
-        (k**2 - 1) * A_(k) * ab2[k] for k in modes)
+        (k**2 - 1) * A_(k) * ab2[k] for k in modes
+    )
     assert _zero(sol - target)
     # thesis (3.28): sums over +-m double numerator and denominator: 6 chi Re p2 form
     Gbar_pm = 2 * sum((k**2 - 1) * Gam(k) * ab2[k] for k in modes)
@@ -385,9 +418,11 @@ def check_tension_formula():
     assert _zero(t_only2 - sig_ss)
     # right after a reversal chi -> -chi with the same shape
     assert _zero(t_only2.subs(chi, -chi) - (-(1 + lam) * chi / p2 - sp.Rational(5, 2)))
-    return ("sigma_hat = (3 chi Re p2 - sum (m^2-1)Gamma_m|p_m|^2)/sum (m^2-1)A_m|p_m|^2 "
-            "(= thesis 3.28 with +-m sums); steady (1+lambda)chi/|p2| - 5/2; after reversal "
-            "-(1+lambda)chi/|p2| - 5/2")
+    return (
+        "sigma_hat = (3 chi Re p2 - sum (m^2-1)Gamma_m|p_m|^2)/sum (m^2-1)A_m|p_m|^2 "
+        "(= thesis 3.28 with +-m sums); steady (1+lambda)chi/|p2| - 5/2; after reversal "
+        "-(1+lambda)chi/|p2| - 5/2"
+    )
 
 
 def check_unstable_band():
@@ -404,8 +439,10 @@ def check_unstable_band():
     best = max(g_int, key=g_int.get)
     mstar = float(crit[0].subs(sig, s_ex))
     assert best in (math.floor(mstar), math.ceil(mstar))
-    return (f"unstable iff m^2 < 3/2 - sigma_hat; growth max at m = sqrt((3/2 - sigma_hat)/3) "
-            f"exactly for continuous m (e.g. sigma_hat=-100: {mstar:.2f}, best integer {best})")
+    return (
+        f"unstable iff m^2 < 3/2 - sigma_hat; growth max at m = sqrt((3/2 - sigma_hat)/3) "
+        f"exactly for continuous m (e.g. sigma_hat=-100: {mstar:.2f}, best integer {best})"
+    )
 
 
 # ----------------------------------------------------------------------------------------
@@ -426,8 +463,10 @@ def check_ou_equipartition():
     lhs = E(2) * x2 + E(3) * x3
     rhs = E(2, 0) * x2 + E(3, 0) * x3 + sig * (3 * x2 + 8 * x3)
     assert _zero(lhs - rhs)
-    return ("<|p_m|^2> = Theta/E_m; exact OU increment variance Theta(1-e^{-2 beta E h})/E_m; "
-            "sum E_m(sigma)|p_m|^2 = sum E_m(0)|p_m|^2 + sigma Delta")
+    return (
+        "<|p_m|^2> = Theta/E_m; exact OU increment variance Theta(1-e^{-2 beta E h})/E_m; "
+        "sum E_m(sigma)|p_m|^2 = sum E_m(0)|p_m|^2 + sigma Delta"
+    )
 
 
 def ito_drift_rate_symbolic(modes=(2, 3)):
@@ -447,8 +486,10 @@ def ito_drift_rate_symbolic(modes=(2, 3)):
     # noisy tension increment from d Delta = 0 at first order: S = sum (m^2-1) Re(conj(p) xi)/Abar
     S = sum((k**2 - 1) * (x[k] * xr[k] + y[k] * xi[k]) for k in modes) / Abar
     # projected noise eta_m = xi_m - A_m p_m S ; second-order (Ito) change of Delta
-    quad = sum((k**2 - 1) * ((xr[k] - Am[k] * x[k] * S) ** 2 + (xi[k] - Am[k] * y[k] * S) ** 2)
-               for k in modes)
+    quad = sum(
+        (k**2 - 1) * ((xr[k] - Am[k] * x[k] * S) ** 2 + (xi[k] - Am[k] * y[k] * S) ** 2)
+        for k in modes
+    )
     quad = sp.expand(quad)
     gs = [g1[k] for k in modes] + [g2[k] for k in modes]
     poly = sp.Poly(quad, *gs)
@@ -471,8 +512,10 @@ def check_ito_drift():
     rate, closed, x, y = ito_drift_rate_symbolic()
     assert _zero(rate - closed), sp.simplify(rate - closed)
     assert not rate.has(sp.Symbol("dt", positive=True))
-    return ("Ito-EM: E[dDelta]/dt = sum (m^2-1) E|projected noise|^2/dt = Theta[2 sum_m A_m - "
-            "sum (m^2-1)A_m^2|p_m|^2 / sum (m^2-1)A_m|p_m|^2] > 0, independent of dt")
+    return (
+        "Ito-EM: E[dDelta]/dt = sum (m^2-1) E|projected noise|^2/dt = Theta[2 sum_m A_m - "
+        "sum (m^2-1)A_m^2|p_m|^2 / sum (m^2-1)A_m|p_m|^2] > 0, independent of dt"
+    )
 
 
 def check_ito_drift_montecarlo(nsamp=200000, seed=1):
@@ -486,8 +529,11 @@ def check_ito_drift_montecarlo(nsamp=200000, seed=1):
     p = rng.normal(size=ms.size) * 0.05 + 1j * rng.normal(size=ms.size) * 0.05
     w = ms**2 - 1
     Abar = np.sum(w * Am * np.abs(p) ** 2)
-    xi = bm * np.sqrt(dt / 2) * (rng.normal(size=(nsamp, ms.size))
-                                 + 1j * rng.normal(size=(nsamp, ms.size)))
+    xi = (
+        bm
+        * np.sqrt(dt / 2)
+        * (rng.normal(size=(nsamp, ms.size)) + 1j * rng.normal(size=(nsamp, ms.size)))
+    )
     S = np.sum(w * np.real(np.conj(p) * xi), axis=1) / Abar
     pn = p + xi - Am * p * S[:, None]
     dD = np.sum(w * (np.abs(pn) ** 2 - np.abs(p) ** 2), axis=1)
@@ -533,8 +579,10 @@ def check_heun_vs_em():
     h2, _ = _constrained_run("heun", 1e-4, T)
     assert abs(em1 / pred - 1) < 0.05 and abs(em2 / pred - 1) < 0.05, (em1, em2, pred)
     assert abs(h1) < 1e-3 * abs(em1) and abs(h2) < abs(h1) / 3, (h1, h2)
-    return (f"mean Delta drift over t=0.04 tau (M=6, Theta=1e-3): EM {em1:.2e} (dt=4e-4), "
-            f"{em2:.2e} (dt=1e-4), predicted {pred:.2e}; stochastic Heun {h1:.1e}, {h2:.1e}")
+    return (
+        f"mean Delta drift over t=0.04 tau (M=6, Theta=1e-3): EM {em1:.2e} (dt=4e-4), "
+        f"{em2:.2e} (dt=1e-4), predicted {pred:.2e}; stochastic Heun {h1:.1e}, {h2:.1e}"
+    )
 
 
 # ----------------------------------------------------------------------------------------
@@ -544,8 +592,11 @@ def check_permeable():
     fm = sp.symbols("f_m", real=True)
     res = solve_circle(m, fm, perm=psih)
     mob = sp.simplify(res["V"] / fm)
-    target = m**2 * (1 + 2 * (1 + lam) * m * psih) / (
-        2 * (1 + lam) * (m + 2 * (1 + lam) * psih) * (m**2 - 1))
+    target = (
+        m**2
+        * (1 + 2 * (1 + lam) * m * psih)
+        / (2 * (1 + lam) * (m + 2 * (1 + lam) * psih) * (m**2 - 1))
+    )
     assert _zero(mob - target), mob
     # first order in psihat: beta_m + psihat
     ser = sp.series(mob, psih, 0, 2).removeO()
@@ -559,9 +610,11 @@ def check_permeable():
     fac = sp.simplify(rf["V"] / (2 * gd / (1 + lam)))
     assert _zero(fac - (1 + 2 * (1 + lam) * psih) / (1 + (1 + lam) * psih)), fac
     assert _zero(sp.series(fac, psih, 0, 2).removeO() - (1 + (1 + lam) * psih))
-    return ("tau*rate_m = m^2(1+2(1+l)m psihat)(m^2-3/2+sigma)/(2(1+l)(m+2(1+l)psihat)) "
-            "= (beta_m+psihat)E_m + O(psihat^2); sigma_m = 2(1+l)psihat f_m/(m+2(1+l)psihat); "
-            "flow forcing multiplied by (1+2(1+l)psihat)/(1+(1+l)psihat) = 1+(1+l)psihat+...")
+    return (
+        "tau*rate_m = m^2(1+2(1+l)m psihat)(m^2-3/2+sigma)/(2(1+l)(m+2(1+l)psihat)) "
+        "= (beta_m+psihat)E_m + O(psihat^2); sigma_m = 2(1+l)psihat f_m/(m+2(1+l)psihat); "
+        "flow forcing multiplied by (1+2(1+l)psihat)/(1+(1+l)psihat) = 1+(1+l)psihat+..."
+    )
 
 
 def check_permeable_m0_and_length():
@@ -575,27 +628,33 @@ def check_permeable_m0_and_length():
     x2, x3 = sp.symbols("x2 x3", real=True)
     modes = {2: x2, 3: x3}
     rho = Rdot  # tau R'/R
-    dp = {k: (chi if k == 2 else 0) - rho * v - (beta(k) + psih) * E(k) * v
-          for k, v in modes.items()}
+    dp = {
+        k: (chi if k == 2 else 0) - rho * v - (beta(k) + psih) * E(k) * v for k, v in modes.items()
+    }
     Delta = sum((k**2 - 1) * v**2 for k, v in modes.items())
     dDelta = sum((k**2 - 1) * 2 * v * dp[k] for k, v in modes.items())
     eq = sp.expand(rho * (2 * sp.pi + Delta) + dDelta)
     assert sp.degree(eq, sig) == 1  # affine in sigma: one linear equation
     sol = sp.solve(eq, sig)[0]
     B = sum((k**2 - 1) ** 2 * (beta(k) + psih) * v**2 for k, v in modes.items())
-    G = sum((k**2 - 1) ** 2 * (beta(k) + psih) * (k**2 - sp.Rational(3, 2)) * v**2
-            for k, v in modes.items())
+    G = sum(
+        (k**2 - 1) ** 2 * (beta(k) + psih) * (k**2 - sp.Rational(3, 2)) * v**2
+        for k, v in modes.items()
+    )
     Pp = psih * (2 * sp.pi - Delta)
     closed = (Pp * (sp.Rational(1, 2) - Pih) + 6 * chi * x2 - 2 * G) / (Pp + 2 * B)
     assert _zero(sol - closed)
     # impermeable limit reduces to section 4
     s0 = closed.subs(psih, 0)
     t4 = (3 * chi * x2 - 3 * Gam(2) * x2**2 - 8 * Gam(3) * x3**2) / (
-        3 * A_(2) * x2**2 + 8 * A_(3) * x3**2)
+        3 * A_(2) * x2**2 + 8 * A_(3) * x3**2
+    )
     assert _zero(s0 - t4)
-    return ("dR/dt = psi[(kappa/R^3)(1/2-sigma_hat)-Pi]; length constraint is affine in "
-            "sigma_hat; sigma_hat = [psihat(2pi-Delta)(1/2-Pihat)+6chi Re p2-2G]/"
-            "[psihat(2pi-Delta)+2B] (real p_m shown; complex identical)")
+    return (
+        "dR/dt = psi[(kappa/R^3)(1/2-sigma_hat)-Pi]; length constraint is affine in "
+        "sigma_hat; sigma_hat = [psihat(2pi-Delta)(1/2-Pihat)+6chi Re p2-2G]/"
+        "[psihat(2pi-Delta)+2B] (real p_m shown; complex identical)"
+    )
 
 
 def check_flow_field_and_printed_518():
@@ -614,14 +673,17 @@ def check_flow_field_and_printed_518():
     # stream function used in solve_circle: psi = gammadot r^2 sin(2phi)/2
     psi = gd * r**2 * sp.sin(2 * phi) / 2
     assert _zero(sp.diff(psi, phi) / r - ur) and _zero(-sp.diff(psi, r) - up)
-    return ("u=gammadot(x,-y) is u_r = gammadot r cos2phi, u_phi = -gammadot r sin2phi; printed "
-            "(5.18) has div u = 4 S cos2phi/sqrt(2pi) != 0")
+    return (
+        "u=gammadot(x,-y) is u_r = gammadot r cos2phi, u_phi = -gammadot r sin2phi; printed "
+        "(5.18) has div u = 4 S cos2phi/sqrt(2pi) != 0"
+    )
 
 
 def check_rescaling_R0():
     """Mode equations with a shrinking R written in tau0 = eta R0^3/kappa units, rho = R/R0."""
-    R0, Rt, kap, eta, psi, Pi, T, kB, c = sp.symbols("R0 R kappa eta psi Pi Theta_d kBT c",
-                                                     positive=True)
+    R0, Rt, kap, eta, psi, Pi, T, kB, c = sp.symbols(
+        "R0 R kappa eta psi Pi Theta_d kBT c", positive=True
+    )
     rho = Rt / R0
     tau0, tauR = eta * R0**3 / kap, eta * Rt**3 / kap
     # dimensional rates
@@ -636,8 +698,10 @@ def check_rescaling_R0():
     Th0 = T * R0 / kap
     var_tau0 = 2 * ThR / tauR * tau0  # variance per unit tau0-time (per 2 beta)
     assert _zero(var_tau0 - 2 * Th0 * rho**-2)
-    return ("tau0 dp_m = chi0 delta - tau0(R'/R)p - [rho^-3 beta_m + psihat0 rho^-4]E_m p + "
-            "sqrt(2 beta_m Theta0) rho^-1 dW; tau0 d rho/dt = psihat0[rho^-3(1/2-sigma) - Pihat0]")
+    return (
+        "tau0 dp_m = chi0 delta - tau0(R'/R)p - [rho^-3 beta_m + psihat0 rho^-4]E_m p + "
+        "sqrt(2 beta_m Theta0) rho^-1 dW; tau0 d rho/dt = psihat0[rho^-3(1/2-sigma) - Pihat0]"
+    )
 
 
 # ----------------------------------------------------------------------------------------
@@ -645,8 +709,7 @@ def check_rescaling_R0():
 # ----------------------------------------------------------------------------------------
 def check_explicit_stability():
     z = sp.symbols("z", positive=True)
-    amp = {"euler": 1 - z, "heun": 1 - z + z**2 / 2,
-           "rk4": 1 - z + z**2 / 2 - z**3 / 6 + z**4 / 24}
+    amp = {"euler": 1 - z, "heun": 1 - z + z**2 / 2, "rk4": 1 - z + z**2 / 2 - z**3 / 6 + z**4 / 24}
     lim = {}
     for name, a in amp.items():
         roots = [sp.N(x) for x in sp.solve(sp.Eq(a, -1), z) if x.is_real and x > 0]
@@ -657,8 +720,10 @@ def check_explicit_stability():
         lim[name] = float(min(roots))
     assert abs(lim["euler"] - 2) < 1e-12 and abs(lim["heun"] - 2) < 1e-12
     assert abs(lim["rk4"] - 2.785293563) < 1e-8, lim
-    return (f"real-axis stability: Euler {lim['euler']:.3f}, Heun {lim['heun']:.3f}, "
-            f"RK4 {lim['rk4']:.4f}  (dt < limit/max rate)")
+    return (
+        f"real-axis stability: Euler {lim['euler']:.3f}, Heun {lim['heun']:.3f}, "
+        f"RK4 {lim['rk4']:.4f}  (dt < limit/max rate)"
+    )
 
 
 # ----------------------------------------------------------------------------------------
@@ -760,8 +825,10 @@ def stokeslet_flow_check(n=4000, delta=0.02, gdot=1.0):
 def check_stokeslet_flow():
     Vn, s = stokeslet_flow_check()
     assert abs(Vn - 1.0) < 2e-3 and abs(s + 2.0) < 4e-3, (Vn, s)
-    return (f"lambda=1 Stokeslet sum: V/(gammadot R) = {Vn:.4f} (theory 2/(1+lambda) = 1), "
-            f"tension mode {s:.4f} (theory -2)")
+    return (
+        f"lambda=1 Stokeslet sum: V/(gammadot R) = {Vn:.4f} (theory 2/(1+lambda) = 1), "
+        f"tension mode {s:.4f} (theory -2)"
+    )
 
 
 CHECKS = [
