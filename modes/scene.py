@@ -328,6 +328,8 @@ class Scene:
         _check_positive("t_end", self.t_end)
         if self.noise and self.params.theta <= 0:
             raise ValueError("noise=True needs params.theta > 0")
+        if self.osmosis is not None and not isinstance(self.osmosis, OsmoticLaw):
+            raise ValueError(f"osmosis must be a modes.osmosis law or None, got {self.osmosis!r}")
 
     @property
     def permeable(self) -> bool:

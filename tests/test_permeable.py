@@ -286,3 +286,34 @@ def test_save_load_and_scene_round_trip(tmp_path):
     assert q.scene == sc
     frame = r.series_frame()
     assert {"R", "area", "Pi"} <= set(frame.columns)
+
+
+def test_equipartition_follows_R_at_osmotic_equilibrium():
+    """Statistical: a permeable vesicle held by van 't Hoff at R = 0.9 R0 (c_in0/c_out = 0.81)
+    with noise Theta0 = 0.01, psi = 0.01: <|p_m|^2> = Theta(R) / E_m = Theta0 rho / E_m
+    (docs/permeable.md 2: noise rho^-1 sqrt(2 beta F Theta0)). Sample: one path, stochastic
+    Heun dt = 5e-5, t = 0.2..2 tau0 saved every 20 steps (about 1000 correlation times per
+    mode), pooled over m = 10..20 (relative standard error about 1 %). Tolerance: the pooled
+    ratio to Theta0 rho / E_m within 0.03 of 1 (measured 0.997); the prediction without the
+    rho factor (ratio 0.90) is excluded."""
+    sc = modes.Scene(
+        params=modes.ModelParams(psi=0.01, theta=0.01),
+        shape=modes.Ellipse(axis_ratio=0.8),
+        M=24,
+        t_end=2.0,
+        noise=True,
+        osmosis=VantHoff(c_out=1e4, c_in0=0.81e4),
+    )
+    r = simulate_permeable(sc, "heun", 5e-5, seed=3, save_every=20)
+    assert r.status == 0
+    keep = r.t > 0.2
+    rho = r.R[keep].mean()
+    assert abs(rho - 0.9) < 1e-3
+    sig = r.sigma_avg[keep].mean()
+    m = r.m
+    sel = (m >= 10) & (m <= 20)
+    var = (np.abs(r.p[keep]) ** 2).mean(axis=0)
+    E = (m * m - 1.0) * (m * m - 1.5 + sig)
+    ratio = float(np.mean((var / (0.01 * rho / E))[sel]))
+    assert abs(ratio - 1.0) < 0.03, ratio
+    assert abs(ratio * rho - 1.0) > 0.07  # Theta0 / E_m (noise not following R) is excluded
