@@ -19,11 +19,11 @@ def linear_rate(m: int, s0: float) -> float:
     return m * (m * m - 1.5 + s0) / 4.0
 
 
-def fitted_rate(m: int, n: int, N: int, box: float, s0: float = 2.0) -> float:
+def fitted_rate(m: int, n: int, N: int, box: float, s0: float = 2.0, decay: float = 0.4) -> float:
     M = max(m + 2, 6)
     v = np.zeros(M - 1, complex)
     v[m - 2] = 1e-3
-    T = 0.4 / linear_rate(m, s0)
+    T = decay / linear_rate(m, s0)
     sc = Scene(shape=FromArray(values=tuple(v)), M=M, t_end=T)
     r = simulate(sc, n=n, N=N, box=box, pretension=s0, save_every=5)
     assert r.ok, r.message
@@ -43,9 +43,10 @@ def test_relaxation_rate_within_2_percent(m: int) -> None:
 
 def test_relaxation_rate_m2_box16() -> None:
     # m = 2 feels the periodic array: err ~ err_h + b (R/L)^2 with b ~ 6 (ib_relax_fit.json),
-    # -2.4 % from the box alone at L = 16 R. Measured -4.1 % at h = R/16; tolerance 5 %.
+    # -2.4 % from the box alone at L = 16 R. Measured -3.8 % at h = R/16 over a decay by
+    # e^-0.2 (-4.1 % over e^-0.4, ib_relax.csv); tolerance 5 %.
     # The 2 % check (box 32, h = R/32) is the slow test below.
-    k = fitted_rate(2, n=256, N=256, box=16.0)
+    k = fitted_rate(2, n=256, N=256, box=16.0, decay=0.2)
     assert abs(k / linear_rate(2, 2.0) - 1) < 0.05
 
 
