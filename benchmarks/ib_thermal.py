@@ -5,7 +5,8 @@
    t in [2, t_end] against Theta / E_m(sigma), E_m = (m^2 - 1)(m^2 - 3/2 + sigma), with sigma
    (a) the mean-field sigma_bar solving <Delta> = sum_{m=2}^{N/2-1} Theta / (m^2 - 3/2 + sigma)
    with the measured <Delta> = <L/R> - 2 pi, and (b) the measured mean spring tension (A.12).
-   Standard errors from 10 blocks.
+   (c) the mean field restricted to the measured band m = 2..12 (Delta_band from the measured
+   <|p_m|^2>). Standard errors from 10 blocks.
 2. Odijk filament: N_s = 20 springs, L0 = 2, lambda_L = 2e4, Theta = 0.2, forces F at the ends;
    <L> - L_hook against -L0 c Theta / sqrt(F) for c = 1/4 and 1/2, and the exact equipartition
    sum of the discrete chain (small angles): (ds / 2) tr(Theta K^{-1}).
@@ -55,6 +56,10 @@ def equipartition(t_end: float, seed: int = 1) -> dict:
     sbar = brentq(resid, -2.5 + 1e-6, 1e4)
     sten = float(np.mean(r.tension[sel]))
     m = np.arange(2, M + 1)
+    # (c) the mean field restricted to the measured band m = 2..M: Delta_band =
+    # sum (m^2 - 1) <|p_m|^2> = sum_{m=2}^{M} Theta / (m^2 - 3/2 + sigma)
+    dband = float(np.sum((m * m - 1) * P))
+    sband = brentq(lambda s: float(np.sum(th / (m * m - 1.5 + s)) - dband), -2.5 + 1e-6, 1e4)
     out = {
         "theta": th,
         "n": 32,
@@ -67,12 +72,14 @@ def equipartition(t_end: float, seed: int = 1) -> dict:
         "delta_measured": delta,
         "sigma_bar_meanfield": sbar,
         "sigma_springs": sten,
+        "delta_band": dband,
+        "sigma_bar_band": sband,
         "rms_stretch": float(np.sqrt(np.mean((r.stretch[sel]) ** 2))),
         "m": m.tolist(),
         "p2_mean": P.tolist(),
         "p2_stderr": dP.tolist(),
     }
-    for key, s in (("meanfield", sbar), ("springs", sten)):
+    for key, s in (("meanfield", sbar), ("springs", sten), ("band", sband)):
         pred = th / ((m * m - 1) * (m * m - 1.5 + s))
         out[f"ratio_{key}"] = (P / pred).tolist()
         out[f"ratio_{key}_stderr"] = (dP / pred).tolist()
