@@ -317,3 +317,60 @@ def test_equipartition_follows_R_at_osmotic_equilibrium():
     ratio = float(np.mean((var / (0.01 * rho / E))[sel]))
     assert abs(ratio - 1.0) < 0.03, ratio
     assert abs(ratio * rho - 1.0) > 0.07  # Theta0 / E_m (noise not following R) is excluded
+
+
+@pytest.mark.parametrize("mobility", ["exact", "additive"])
+def test_kernel_against_independent_scipy_reference(mobility):
+    """The kernel (rk4, small dt) against scipy DOP853 on the equations written out here from
+    docs/model.md 6 ("Units with a shrinking R", the exact rate and chi_psi), with sigma found
+    numerically from d/dt [rho (2 pi + Delta)] = 0 (affine in sigma: two evaluations), not
+    from the kernel's closed form. Steady flow, van 't Hoff, large psi so the permeable terms
+    matter: agreement to 1e-10 (measured 2e-15; R falls to 0.970 exact, 0.972 additive)."""
+    from scipy.integrate import solve_ivp
+
+    lam, psi0, chi = 0.5, 0.05, 5.0
+    law = VantHoff(c_out=200.0, c_in0=190.0)
+    sc = modes.Scene(
+        params=modes.ModelParams(lam=lam, psi=psi0, mobility=mobility),
+        shape=modes.Ellipse(axis_ratio=0.85, seed_amplitude=1e-3),
+        flow=modes.Steady(chi=chi),
+        M=10,
+        t_end=0.05,
+        osmosis=law,
+    )
+    p0 = sc.initial_modes()
+    m = sc.m.astype(float)
+    nm = m.size
+
+    def parts(rho, p, sig):
+        ps = psi0 / rho
+        if mobility == "exact":
+            rate = m**2 * (1 + 2 * (1 + lam) * m * ps) * (m**2 - 1.5 + sig)
+            rate = rate / (2 * (1 + lam) * (m + 2 * (1 + lam) * ps))
+            force = chi * (1 + 2 * (1 + lam) * ps) / (1 + (1 + lam) * ps)
+        else:
+            beta = m / (2 * (1 + lam) * (m**2 - 1))
+            rate = (beta + ps) * (m**2 - 1) * (m**2 - 1.5 + sig)
+            force = chi
+        drho = psi0 * (rho**-3 * (0.5 - sig) - (law.c_out - law.c_in0 / rho**2))
+        dp = -(drho / rho) * p - rho**-3 * rate * p
+        dp[0] += force
+        dL = drho * (2 * np.pi + np.sum((m**2 - 1) * abs(p) ** 2)) + rho * 2 * np.sum(
+            (m**2 - 1) * (np.conj(p) * dp).real
+        )
+        return drho, dp, dL
+
+    def rhs(t, y):
+        rho, p = y[0], y[1 : nm + 1] + 1j * y[nm + 1 :]
+        l0, l1 = parts(rho, p, 0.0)[2], parts(rho, p, 1.0)[2]
+        drho, dp, _ = parts(rho, p, -l0 / (l1 - l0))
+        return np.concatenate([[drho], dp.real, dp.imag])
+
+    y0 = np.concatenate([[1.0], p0.real, p0.imag])
+    ref = solve_ivp(rhs, (0, sc.t_end), y0, method="DOP853", rtol=1e-12, atol=1e-14)
+    r = simulate_permeable(sc, "rk4", 5e-6, save_every=10000)
+    assert r.status == 0 and ref.success
+    yr = ref.y[:, -1]
+    assert abs(r.R[-1] - yr[0]) < 1e-10
+    assert np.max(np.abs(r.p[-1] - (yr[1 : nm + 1] + 1j * yr[nm + 1 :]))) < 1e-10
+    assert abs(r.R[-1] - 1.0) > 1e-3  # the permeable terms did something
