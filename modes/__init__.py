@@ -5,6 +5,7 @@ Entry point: `simulate(scene, method, dt)`. Physics in docs/model.md.
 
 from modes.flows import Custom, Periodic, Reversal, Steady, ThresholdReversal
 from modes.integrators import SCHEMES, get_scheme
+from modes.osmosis import ExponentialDecay, PermeableSI, VantHoff
 from modes.result import Ensemble, Result
 from modes.scene import (
     Ellipse,
@@ -22,12 +23,14 @@ from modes.solve import simulate, simulate_ensemble, stable_dt, suggest_dt
 __all__ = [
     "Custom",
     "Ellipse",
+    "ExponentialDecay",
     "Ensemble",
     "Equilibrium",
     "ExcessInP2",
     "FromArray",
     "ModelParams",
     "Periodic",
+    "PermeableSI",
     "Result",
     "Reversal",
     "SCHEMES",
@@ -35,6 +38,7 @@ __all__ = [
     "Scene",
     "Steady",
     "ThresholdReversal",
+    "VantHoff",
     "default_scene",
     "get_scheme",
     "simulate",

@@ -61,8 +61,11 @@ class Result:
 
     @property
     def delta_drift(self) -> float:
-        """(max Delta - min Delta) / max Delta over the run (the thesis's Err, section 3.2.2)."""
-        return float((self.delta.max() - self.delta.min()) / self.delta.max())
+        """Drift of the conserved length: (max Delta - min Delta) / max Delta over the run (the
+        thesis's Err, section 3.2.2); for a permeable run, where Delta changes while R shrinks,
+        the same for the total length L / R0 = (R / R0)(2 pi + Delta) (docs/model.md 6)."""
+        q = self.delta if self.R is None else self.R * (2 * np.pi + self.delta)
+        return float((q.max() - q.min()) / q.max())
 
     def mode(self, m: int) -> np.ndarray:
         if not 2 <= m <= int(self.m[-1]):

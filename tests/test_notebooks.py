@@ -19,7 +19,7 @@ BUDGET_S = 120.0  # whole notebook; each measured at 6-21 s on the 2-core machin
 
 
 def test_there_are_notebooks():
-    assert [p.name[:2] for p in PATHS] == ["01", "02", "03", "04", "06"]
+    assert [p.name[:2] for p in PATHS] == ["01", "02", "03", "04", "05", "06"]
 
 
 @pytest.mark.parametrize("path", PATHS, ids=lambda p: p.stem)
