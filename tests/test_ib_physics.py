@@ -176,3 +176,33 @@ def test_stochastic_same_noise_refinement_converges() -> None:
             A[i, k] = r.area[-1]
     d = np.sqrt(np.mean(np.diff(A, axis=1) ** 2, axis=0))
     assert d[2] < 0.5 * d[0], d
+
+
+def constraint_tension(p: np.ndarray) -> np.ndarray:
+    """docs/model.md "Tension" without flow: sigma_hat = -sum (m^2-1) Gamma_m |p_m|^2 /
+    sum (m^2-1) A_m |p_m|^2, A_m = m/4, Gamma_m = m (m^2 - 3/2)/4 (lambda = 1)."""
+    m = np.arange(2, p.shape[-1] + 2)
+    w, A, G = m * m - 1.0, m / 4.0, m * (m * m - 1.5) / 4.0
+    a2 = np.abs(p) ** 2
+    return -np.sum(w * G * a2, axis=-1) / np.sum(w * A * a2, axis=-1)
+
+
+def test_two_modes_exchange_excess_length() -> None:
+    # p_2 = p_3 = 0.03 on a circle, no flow: the length constraint makes sigma_hat negative
+    # (-6.5 at t = 0), p_3 decays and hands its excess length to p_2, which grows. The spring
+    # tension must follow the constraint value of the measured modes; measured at
+    # n = 64, N = 128, box 8: within 1 % for t > 0.02 (ib_exchange_n64_N128_L8.json: mean
+    # -5.53 vs -5.52 over t in (0.02, 0.3]). Tolerance 3 %. The modes exchange at the IB's own
+    # (10-15 % slower at h = R/8) rates, see docs/ibcheck.md.
+    v = np.zeros(5, complex)
+    v[0] = v[1] = 0.03
+    sc = Scene(shape=FromArray(values=tuple(v)), M=6, t_end=0.04)
+    r = simulate(sc, n=64, N=128, box=8.0, stretch_tol=2e-5, save_every=500)
+    assert r.ok
+    a = np.abs(r.modes)
+    assert a[-1, 0] > a[0, 0] * 1.02 and a[-1, 1] < a[0, 1] * 0.98
+    sel = r.t > 0.02
+    s_model = constraint_tension(r.modes[sel, :2])
+    assert np.max(np.abs(r.tension[sel] / s_model - 1)) < 0.03
+    d = r.length / r.R - 2 * np.pi
+    assert abs(d[-1] / d[0] - 1) < 0.01  # the excess length is kept
