@@ -65,7 +65,11 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="coarse grids only")
     ap.add_argument("--m2", action="store_true", help="only the m = 2 box study (n up to 1024)")
+    ap.add_argument("--refit", action="store_true", help="only redo the fit from ib_relax.csv")
     args = ap.parse_args()
+    if args.refit:
+        fit_table(pd.read_csv(OUT / "ib_relax.csv"))
+        return
     grids = [(64, 128, 8.0), (128, 128, 16.0), (128, 256, 8.0), (256, 256, 16.0)]
     if not args.quick:
         grids += [(256, 256, 8.0), (512, 256, 32.0)]
@@ -84,7 +88,10 @@ def main() -> None:
             pd.DataFrame(rows).to_csv(OUT / f"{name}.csv", index=False)
     if args.m2:
         return
-    df = pd.DataFrame(rows)
+    fit_table(pd.DataFrame(rows))
+
+
+def fit_table(df: pd.DataFrame) -> None:
     # observed order in h at fixed box 8 (m >= 3 show no box effect: square-lattice sums of
     # their image fields vanish below angular order 8) and the m = 2 box coefficient b in
     # err = err_h + b (R / L)^2 from boxes 8 and 16 at h = 0.125

@@ -9,7 +9,8 @@
    <|p_m|^2>). Standard errors from 10 blocks.
 2. Odijk filament: N_s = 20 springs, L0 = 2, lambda_L = 2e4, Theta = 0.2, forces F at the ends;
    <L> - L_hook against -L0 c Theta / sqrt(F) for c = 1/4 and 1/2, and the exact equipartition
-   sum of the discrete chain (small angles): (ds / 2) tr(Theta K^{-1}).
+   sum of the discrete chain (small angles): (ds / 2) tr(Theta K^{-1}); dt = 5e-5 (dt = 1e-4
+   biases the deficit low by 14 % at F = 50, 20 % at F = 100).
 Writes benchmarks/results/ib_thermal.json.
 
 Command: python benchmarks/ib_thermal.py [--t-eq 40] [--t-fil 20]
@@ -92,7 +93,7 @@ def filament(t_end: float) -> list[dict]:
     ds = L0 / Ns
     for F in (10.0, 25.0, 50.0, 100.0):
         t0 = time.perf_counter()
-        r = simulate_filament(Ns=Ns, L0=L0, F=F, theta=th, n=32, box=4.0, dt=1e-4, t_end=t_end)
+        r = simulate_filament(Ns=Ns, L0=L0, F=F, theta=th, n=32, box=4.0, dt=5e-5, t_end=t_end)
         K = np.zeros((Ns, Ns))
         for i in range(Ns - 1):
             K[i, i] += 1 / ds
@@ -122,7 +123,7 @@ def filament(t_end: float) -> list[dict]:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--t-eq", type=float, default=40.0)
-    ap.add_argument("--t-fil", type=float, default=20.0)
+    ap.add_argument("--t-fil", type=float, default=10.0)
     args = ap.parse_args()
     res = {"filament": filament(args.t_fil)}
     (OUT / "ib_thermal.json").write_text(json.dumps(res, indent=1))
