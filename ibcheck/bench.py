@@ -1,0 +1,295 @@
+"""Speed against accuracy for ibcheck: work-precision data and stability maps
+(docs/speed_accuracy.md section 5; the solver is docs/ibcheck.md).
+
+Each function returns plain data (JSON-ready dicts of lists) and has a plotting companion, as
+in `modes.bench`. Costs are the CPU time of this process (`time.process_time`; the FFTs run on
+one thread, `fft_workers = 1`) and the wall time, of the whole `ibcheck.simulate` call
+(set-up and the stable-step estimate included); the machine is recorded.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ibcheck.result import STATUS_OK, IBResult
+from ibcheck.solve import IBSettings, simulate
+from modes.bench import _stamp, machine_info
+from modes.scene import Ellipse, FromArray, Scene
+
+PRETENSION = 2.0  # sigma_hat of the pre-tensioned circle (docs/ibcheck.md 6, "Relaxation rates")
+
+
+# --------------------------------------------------------------------------------------------
+# scenes
+# --------------------------------------------------------------------------------------------
+def ellipse_scene(axis_ratio: float = 0.9, t_end: float = 0.05) -> Scene:
+    """A relaxing ellipse, no flow, sigma from the springs (docs/ibcheck.md 6, "Shapes")."""
+    return Scene(shape=Ellipse(axis_ratio=axis_ratio), M=16, t_end=t_end,
+                 name=f"ellipse {axis_ratio:g} relaxation")  # fmt: skip
+
+
+def pretensioned_scene(amp: float = 1e-3, t_end: float = 0.1) -> Scene:
+    """The pre-tensioned circle (sigma_hat = 2 from the spring rest length, docs/ibcheck.md 6)
+    with p_2 = p_3 = p_4 = amp: each relaxes at |m|(m^2 - 3/2 + 2)/4 (docs/model.md 3)."""
+    v = np.zeros(5, complex)
+    v[:3] = amp
+    return Scene(shape=FromArray(values=tuple(v)), M=6, t_end=t_end,
+                 name="pre-tensioned circle p2=p3=p4=1e-3")  # fmt: skip
+
+
+# --------------------------------------------------------------------------------------------
+# helpers
+# --------------------------------------------------------------------------------------------
+def _timed(fn: Callable[[], IBResult]) -> tuple[IBResult, float, float]:
+    c0, w0 = time.process_time(), time.perf_counter()
+    r = fn()
+    return r, time.process_time() - c0, time.perf_counter() - w0
+
+
+def estimated_dt(scene: Scene, settings: IBSettings) -> dict[str, float]:
+    """The solver's own stable-step estimate at the initial state (docs/ibcheck.md 3): a one-step
+    run's info["dt_stable"] (2 / lam_max of M H by power iteration) and info["dt_formula"]."""
+    r = simulate(scene, settings, t_end=1e-12, save_every=1)
+    return {k: float(r.info[k]) for k in ("dt_stable", "dt_formula", "k_spring", "h")}
+
+
+def _run(scene: Scene, s: IBSettings, dt: float, nsteps: int, n_save: int) -> IBResult:
+    return simulate(scene, s, dt=dt, t_end=nsteps * dt, save_every=max(1, nsteps // n_save))
+
+
+# --------------------------------------------------------------------------------------------
+# work-precision
+# --------------------------------------------------------------------------------------------
+def work_precision(
+    scene: Scene,
+    ns: tuple[int, ...] = (32, 64, 128),
+    fractions: tuple[float, ...] = (0.9, 0.5, 0.25, 0.125),
+    box: float = 4.0,
+    nodes_per_n: int = 2,
+    n_ref: int = 256,
+    ref_fraction: float = 0.25,
+    low_modes: tuple[int, ...] = (2, 3, 4),
+    pretension: float = 0.0,
+    n_save: int = 10,
+) -> dict[str, Any]:
+    """Error against cost for grids n (fixed box, N = nodes_per_n * n so the node spacing is
+    2 pi / (nodes_per_n box) h = 0.79 h at box 4) and steps dt = f * dt_stable
+    (docs/ibcheck.md 3), f in `fractions`, each run on a step grid of n_save saves.
+    Errors: max over the n_save + 1 saved times of max over `low_modes` of |p_m - p_ref| (also
+    divided by max |p_ref|), against the reference run n_ref (N = nodes_per_n n_ref) at
+    ref_fraction * its dt_stable, same box, same saved times; and the run's own area drift
+    max |A/A0 - 1|; and the time-stepping error alone, against the same grid at
+    min(fractions) / 4 (p_err_time_rel). reference_vs_half: the n_ref / 2 line's error (an upper
+    bound of the reference's own error for a method of order >= 1 in h)."""
+    T = scene.t_end
+    cols = [m - 2 for m in low_modes]
+
+    def setting(n: int) -> IBSettings:
+        return IBSettings(n=n, N=nodes_per_n * n, box=box, pretension=pretension, M=max(low_modes))
+
+    def steps_for(est: float, f: float) -> int:
+        return n_save * max(1, math.ceil(T / (f * est * n_save)))
+
+    def perr(r: IBResult, ref: IBResult) -> tuple[float, float]:
+        a = np.max(np.abs(r.modes[:, cols] - ref.modes[:, cols]))
+        return float(a), float(a / np.max(np.abs(ref.modes[:, cols])))
+
+    s_ref = setting(n_ref)
+    est_ref = estimated_dt(scene, s_ref)
+    k_ref = steps_for(est_ref["dt_stable"], ref_fraction)
+    ref, c_ref, w_ref = _timed(lambda: _run(scene, s_ref, T / k_ref, k_ref, n_save))
+    if not ref.ok:
+        raise RuntimeError(f"reference run failed: {ref.message}")
+    out: dict[str, Any] = {
+        "scene": scene.name,
+        "t_end": T,
+        "box": box,
+        "low_modes": list(low_modes),
+        "pretension": pretension,
+        "reference": {
+            "n": n_ref,
+            "N": s_ref.N,
+            "dt": T / k_ref,
+            "cpu_s": c_ref,
+            "wall_s": w_ref,
+            "dt_stable": est_ref["dt_stable"],
+        },  # fmt: skip
+        "lines": {},
+    }
+    for n in ns:
+        s = setting(n)
+        est = estimated_dt(scene, s)
+        # same-grid fine-step run: the time-stepping error alone
+        k_fine = steps_for(est["dt_stable"], min(fractions) / 4)
+        fine = _run(scene, s, T / k_fine, k_fine, n_save)
+        rows = []
+        for f in fractions:
+            k = steps_for(est["dt_stable"], f)
+            r, cpu, wall = _timed(lambda s=s, k=k: _run(scene, s, T / k, k, n_save))
+            row: dict[str, Any] = {"n": n, "N": s.N, "h": box / n, "fraction": f, "dt": T / k,
+                                   "steps": k, "cpu_s": cpu, "wall_s": wall,
+                                   "status": r.status}  # fmt: skip
+            if r.ok and r.t.size == ref.t.size:
+                row["p_err_abs"], row["p_err_rel"] = perr(r, ref)
+                row["area_drift"] = float(np.max(np.abs(r.area / r.area[0] - 1.0)))
+                if fine.ok:
+                    row["p_err_time_rel"] = perr(r, fine)[1]
+            rows.append(row)
+        out["lines"][str(n)] = {"dt_stable": est["dt_stable"], "dt_fine": T / k_fine,
+                                "rows": rows}  # fmt: skip
+    out["reference"]["area_drift"] = float(np.max(np.abs(ref.area / ref.area[0] - 1.0)))
+    # the reference's own error is below its difference from the n_ref / 2 line (order >= 1)
+    half = out["lines"].get(str(n_ref // 2))
+    out["reference_vs_half"] = (
+        min(r["p_err_rel"] for r in half["rows"] if "p_err_rel" in r) if half else None
+    )
+    out["machine"] = machine_info()
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# stability maps
+# --------------------------------------------------------------------------------------------
+def largest_stable_dt(
+    scene: Scene, settings: IBSettings, est: float, steps: int = 600, iters: int = 9
+) -> dict[str, Any]:
+    """Largest dt with status == 0 on runs of `steps` steps (status 1 = the solver's instability
+    stop, docs/ibcheck.md 3), by geometric bisection from [0.45 est, 2.3 est] (widened until
+    the ends are stable / unstable); resolution 5.1^(1 / 2^iters)."""
+    runs = 0
+
+    def stable(dt: float) -> bool:
+        nonlocal runs
+        runs += 1
+        r = simulate(scene, settings, dt=dt, t_end=steps * dt, save_every=steps)
+        return r.status == STATUS_OK
+
+    lo, hi = 0.45 * est, 2.3 * est  # asymmetric: no midpoint lands on est itself
+    while not stable(lo):
+        lo, hi = 0.5 * lo, lo
+    while stable(hi):
+        lo, hi = hi, 2.0 * hi
+    for _ in range(iters):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return {"dt_max": lo, "dt_unstable": hi, "runs": runs, "steps": steps}
+
+
+def stability_map(
+    scene: Scene | None = None,
+    box: float = 8.0,
+    ns: tuple[int, ...] = (32, 48, 64, 96, 128),
+    N_h: int = 128,
+    k_factors: tuple[float, ...] = (0.01, 0.1, 1.0, 10.0),
+    Ns: tuple[int, ...] = (64, 128, 256, 512),
+    n_fixed: int = 64,
+    steps: int = 600,
+    iters: int = 9,
+) -> dict[str, Any]:
+    """Measured largest stable dt against (a) h = box / n at fixed N = N_h, (b) the spring
+    constant k_spring = factor * (the solver's default, `ibcheck.solve.spring_constant`) at
+    n_fixed, N = 128, (c) the node count N (bending stiffness ~ kappa / ds^3) at n_fixed, over
+    the solver's estimate info["dt_stable"] and the cruder info["dt_formula"] (docs/ibcheck.md
+    3). The default step of `simulate` is dt_safety (0.5) * dt_stable."""
+    sc = scene if scene is not None else ellipse_scene(0.9, t_end=1.0)
+    out: dict[str, Any] = {"scene": sc.name, "box": box, "steps": steps, "iters": iters,
+                           "vs_h": [], "vs_k": [], "vs_N": []}  # fmt: skip
+    k_default = estimated_dt(sc, IBSettings(n=n_fixed, N=128, box=box))["k_spring"]
+    out["k_default"] = k_default
+    plan = (
+        [("vs_h", IBSettings(n=n, N=N_h, box=box), {"n": n}) for n in ns]
+        + [("vs_k", IBSettings(n=n_fixed, N=128, box=box, k_spring=f * k_default),
+            {"k_factor": f}) for f in k_factors]
+        + [("vs_N", IBSettings(n=n_fixed, N=N, box=box), {"N": N}) for N in Ns]
+    )  # fmt: skip
+    for key, s, tag in plan:
+        est = estimated_dt(sc, s)
+        c0 = time.process_time()
+        meas = largest_stable_dt(sc, s, est["dt_stable"], steps, iters)
+        row = {**tag, "n": s.n, "N": s.N, "h": s.h, "ds": 2 * math.pi / s.N, **est, **meas,
+               "ratio": meas["dt_max"] / est["dt_stable"],
+               "ratio_formula": meas["dt_max"] / est["dt_formula"],
+               "cpu_s": time.process_time() - c0}  # fmt: skip
+        out[key].append(row)
+    out["machine"] = machine_info()
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# plots
+# --------------------------------------------------------------------------------------------
+def plot_work_precision(data: list[dict[str, Any]], path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(data), 3, figsize=(15, 4.2 * len(data)), squeeze=False)
+    titles = {"p_err_time_rel": "time-step error alone (same n, dt 4x below the smallest)",
+              "area_drift": "area drift of each run"}  # fmt: skip
+    for row_axes, d in zip(axes, data, strict=True):
+        for ax, key, lab in ((row_axes[0], "p_err_rel", "max |p_m - p_ref| / max |p_ref|"),
+                             (row_axes[1], "p_err_time_rel", "max |p_m - p_fine| / max |p_fine|"),
+                             (row_axes[2], "area_drift", "max |A/A0 - 1|")):  # fmt: skip
+            for n, line in d["lines"].items():
+                pts = [(r["cpu_s"], r[key], r["fraction"]) for r in line["rows"] if key in r]
+                if not pts:
+                    continue
+                c, e, f = zip(*pts, strict=True)
+                ax.loglog(c, e, "o-", ms=4, label=f"n = {n}, N = {line['rows'][0]['N']}")
+                for ci, ei, fi in pts[:1] + pts[-1:]:
+                    ax.annotate(f"{fi:g}", (ci, ei), fontsize=6, xytext=(3, 3),
+                                textcoords="offset points")  # fmt: skip
+            ax.set_xlabel("CPU time [s] (labels: dt / dt_stable)")
+            ax.set_ylabel(lab)
+            modes_ = ",".join(str(m) for m in d["low_modes"])
+            ref = d["reference"]
+            ax.set_title(f"{d['scene']}, box {d['box']:g}, t_end {d['t_end']:g}\n"
+                         f"m = {modes_}; ref n = {ref['n']}, N = {ref['N']}, dt = {ref['dt']:.2g}"
+                         if key == "p_err_rel" else f"{d['scene']}: {titles[key]}",
+                         fontsize=8)  # fmt: skip
+            ax.legend(fontsize=7)
+    _stamp(fig, data[0])
+    fig.tight_layout(rect=(0, 0.03, 1, 1))
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_stability_map(data: dict[str, Any], path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+    panels = (
+        ("vs_h", "h", "grid spacing h / R (n at box {box:g}, N = {N})"),
+        ("vs_k", "k_spring", "spring constant k_spring (n = {n}, N = {N})"),
+        ("vs_N", "ds", "node spacing ds = 2 pi R / N (n = {n}, bending ~ 1/ds^3)"),
+    )
+    for ax, (key, xk, lab) in zip(axes, panels, strict=True):
+        rows = data[key]
+        x = np.array([r[xk] for r in rows])
+        ax.loglog(x, [r["dt_max"] for r in rows], "o", color="C0", label="measured (bisection)")
+        ax.loglog(x, [r["dt_stable"] for r in rows], "-", color="C1",
+                  label="estimate dt_stable = 2 / lam_max")  # fmt: skip
+        ax.loglog(x, [0.5 * r["dt_stable"] for r in rows], "--", color="C1", lw=0.8,
+                  label="default dt = 0.5 dt_stable")  # fmt: skip
+        ax.loglog(x, [r["dt_formula"] for r in rows], ":", color="C2",
+                  label="crude formula 2 / (mu0 (4 k + 16 / ds^3))")  # fmt: skip
+        for xi, r in zip(x, rows, strict=True):
+            ax.annotate(f"{r['ratio']:.2f}", (xi, r["dt_max"]), fontsize=6, xytext=(3, 4),
+                        textcoords="offset points")  # fmt: skip
+        ax.set_xlabel(lab.format(box=data["box"], N=rows[0]["N"], n=rows[0]["n"]), fontsize=8)
+        ax.set_ylabel("largest stable dt [tau]")
+        ax.set_title(f"{data['scene']}: labels measured / estimated", fontsize=8)
+        ax.legend(fontsize=6)
+    _stamp(fig, data)
+    fig.tight_layout(rect=(0, 0.03, 1, 1))
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
