@@ -25,24 +25,12 @@ from modes.flows import (  # noqa: F401  (re-exported: scenes are built from the
     Reversal,
     Steady,
     ThresholdReversal,
+    _check_finite,
+    _check_positive,
 )
 from modes.osmosis import OsmoticLaw, law_from_dict
 
 K_BOLTZMANN = 1.380649e-23  # J/K
-
-
-def _check_finite(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return value
-
-
-def _check_positive(name: str, value: float) -> float:
-    value = _check_finite(name, value)
-    if value <= 0.0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
-    return value
 
 
 # --------------------------------------------------------------------------------------------
