@@ -68,6 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=8)
     ap.add_argument("--dt", type=float, default=1e-7)
+    ap.add_argument("--repeat", type=int, default=1, help="alternate serial/pool; keep the best")
     ap.add_argument("--no-dask", action="store_true")
     ap.add_argument("--out", default=str(OUT))
     a = ap.parse_args(argv)
@@ -78,11 +79,16 @@ def main(argv: list[str] | None = None) -> int:
     run_sweep(warm, progress=False)  # numba cache load in this process, not timed
 
     loads = [os.getloadavg()[0]]
-    serial, t1 = _timed("serial (workers=1)", lambda: run_sweep(spec, progress=False))
     tiny = make_spec(1, 1e-5)  # 5 points of 837 steps: the time is the pool's start-up
-    _, t_start = _timed("pool start-up (5 tiny points)", lambda: _pool2(tiny))
-    pool, t2 = _timed("process pool (workers=2)", lambda: _pool2(spec))
-    loads.append(os.getloadavg()[0])
+    t1s, t2s, starts = [], [], []
+    for _ in range(a.repeat):
+        serial, t = _timed("serial (workers=1)", lambda: run_sweep(spec, progress=False))
+        t1s.append(t)
+        starts.append(_timed("pool start-up (5 tiny points)", lambda: _pool2(tiny))[1])
+        pool, t = _timed("process pool (workers=2)", lambda: _pool2(spec))
+        t2s.append(t)
+        loads.append(os.getloadavg()[0])
+    t1, t2, t_start = min(t1s), min(t2s), min(starts)
     cols = [c for c in serial.columns if c not in ("wall_time_s", "point_wall_s")]
     pd.testing.assert_frame_equal(pool[cols], serial[cols], check_exact=True)
     res: dict = {
@@ -101,6 +107,9 @@ def main(argv: list[str] | None = None) -> int:
             "points": n,
             "axes": "flow.chi x 5, seeds x " + str(a.seeds),
         },
+        "repeat": a.repeat,
+        "serial_s_all": t1s,
+        "pool2_s_all": t2s,
         "serial_s": t1,
         "pool2_s": t2,
         "speedup_pool2": t1 / t2,
