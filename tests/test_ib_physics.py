@@ -60,12 +60,12 @@ def test_inclined_vesicle_turns_toward_axis() -> None:
     # p_2 = |p_2| e^{-2 i theta}, theta = 45 deg: Re p_2 = 0 so sigma_hat = -5/2, E_2 = 0 and
     # dp_2/dt = chi (docs/model.md "Applied flow"): d arg(p_2)/dt = chi / |p_2| (arg p_2 goes
     # from -pi/2 toward 0, i.e. the long axis turns toward x at chi / (2 |p_2|)).
-    # Measured +1.8 % at n = 128, box 16 (box 32, h = R/8: +1.0 %); tolerance 3 %.
+    # Measured +1.0 % at n = 256, N = 128, box 32 (+1.8 % at n = 128, box 16); tolerance 3 %.
     chi = 1.0
     sc = Scene(
         shape=ExcessInP2(delta=0.0587, angle=math.pi / 4), flow=Steady(chi=chi), t_end=0.004, M=8
     )
-    r = simulate(sc, n=128, N=128, box=16.0, save_every=2)
+    r = simulate(sc, n=256, N=128, box=32.0, save_every=2)
     assert r.ok
     ph = np.unwrap(np.angle(r.modes[:, 0]))
     assert abs(ph[0] + math.pi / 2) < 1e-3
@@ -73,6 +73,19 @@ def test_inclined_vesicle_turns_toward_axis() -> None:
     assert abs(rate / (chi / abs(r.modes[0, 0])) - 1) < 0.03
     # and the inclination angle of the gyration tensor decreases from 45 deg
     assert r.angle[0] == pytest.approx(math.pi / 4, abs=1e-3) and r.angle[-1] < r.angle[0]
+
+
+def test_aligned_vesicle_tension_within_3_percent() -> None:
+    # as below, at the documented grid n = 256, N = 128, box 32 (h = R/8): measured +1.4 %
+    # over t in (0.002, 0.004] and +2.3 % over (0.004, 0.006] (ib_flow.csv); tolerance 3 %.
+    chi = 1.0
+    sc = Scene(shape=ExcessInP2(delta=0.0587), flow=Steady(chi=chi), t_end=0.006, M=8)
+    r = simulate(sc, n=256, N=128, box=32.0, save_every=5, stretch_tol=1e-4)
+    assert r.ok
+    for a, b in ((0.002, 0.004), (0.004, 0.006)):
+        sel = (r.t > a) & (r.t <= b)
+        pred = np.mean(2 * chi / np.abs(r.modes[sel, 0]) - 2.5)
+        assert abs(np.mean(r.tension[sel]) / pred - 1) < 0.03
 
 
 def test_aligned_vesicle_tension_coarse() -> None:
