@@ -146,3 +146,19 @@ def test_threshold_reversal_on_measured_shape() -> None:
     p2 = np.abs(r.modes[:, 0])
     i = flips[0] + 1
     assert p2[i] >= thr * 0.97 and np.min(p2[:i]) < thr
+
+
+def test_initial_nodes_carry_the_scene_modes() -> None:
+    # docs/model.md "Shape": an ellipse of axis ratio 0.8 has |p_2| = 0.1390, |p_4| = 0.0116,
+    # Delta = L/R - 2 pi = 0.0588 (exact). The IB nodes (equal arclength, area pi) measured by
+    # ibcheck.extract must give the same numbers: one normalization for both solvers.
+    from ibcheck import extract
+
+    sc = Scene(shape=Ellipse(axis_ratio=0.8), M=8)
+    X, Y = initial_nodes(sc, 256, 8.0)
+    info = extract.measure(X, Y, 8, 0.02, 1.0)
+    assert abs(info.modes[0]) == pytest.approx(0.1390, abs=2e-4)
+    assert abs(info.modes[2]) == pytest.approx(0.0116, abs=2e-4)
+    assert abs(info.modes[1]) < 1e-12 and info.R == pytest.approx(1.0, abs=1e-12)
+    assert extract.excess_length(info.length, info.R) == pytest.approx(0.0588, abs=3e-4)
+    assert info.centroid == pytest.approx((4.0, 4.0), abs=1e-12)
