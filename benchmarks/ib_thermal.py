@@ -13,7 +13,7 @@
    biases the deficit low by 14 % at F = 50, 20 % at F = 100).
 Writes benchmarks/results/ib_thermal.json.
 
-Command: python benchmarks/ib_thermal.py [--t-eq 40] [--t-fil 20]
+Command: python benchmarks/ib_thermal.py [--t-eq 40] [--t-fil 10]   (~12 min on 2 cores)
 """
 
 from __future__ import annotations
