@@ -5,6 +5,7 @@ periodic box, steady Stokes by FFT, Peskin's 4-point kernel, springs + discrete 
 It runs the same `modes.scene.Scene` as the Fourier-mode model, in the same units.
 """
 
+from ibcheck.permeable import simulate_permeable as simulate_permeable
 from ibcheck.result import IBResult
 from ibcheck.solve import IBSettings, resume, simulate
 
