@@ -4,9 +4,11 @@
     python benchmarks/ib_permeable.py --scene b    # one reversal, impermeable vs permeable (5.2)
     python benchmarks/ib_permeable.py --scene d    # |p_2| and m*, linear vs IB (Fig. 5.5)
     python benchmarks/ib_permeable.py --scene fdt  # equipartition of a permeable vesicle (slow)
+    python benchmarks/ib_permeable.py --scene d --n 128 --N 256 --seeds 1   # finer IB grid
 
-Each writes benchmarks/results/ib_permeable_<scene>.png, .csv and .json. IB grid n = 64,
-N = 128, box 8 (h = R/8) unless stated; modes with M = 32 (the IB's measured modes, N / 4).
+Each writes benchmarks/results/ib_permeable_<scene>.png, .csv and .json (with a grid other
+than the default: ib_permeable_<scene>_n<n>.*). IB grid n = 64, N = 128, box 8 (h = R/8) unless
+stated; modes with M = 32 (the IB's measured modes, N / 4).
 IB units are kappa = eta = R0 = 1, so psi = psi_hat0 and Pi = Pi_hat0 (docs/permeable.md 1, 8).
 """
 
@@ -86,7 +88,7 @@ def _clean(x: Any) -> Any:
 # --------------------------------------------------------------------------------------------
 # (a) quiescent osmotic shrinkage
 # --------------------------------------------------------------------------------------------
-def scene_a() -> dict[str, Any]:
+def scene_a(tag: str = "a") -> dict[str, Any]:
     """Ellipse 0.8 (Delta = 0.060; the thesis's 0.058), quiescent. Exponential law psi = 0.002,
     Pi = 100 exp(-10 t) (predicted shrinkage psi Pi0 / k = 2 % of R without the tension),
     t_end = 0.5, IB with normal and with full-vector permeation; van 't Hoff psi = 0.01,
@@ -159,13 +161,13 @@ def scene_a() -> dict[str, Any]:
     ax[0, 1].set_ylim(-0.1, 0.1)
     fig.suptitle("IB scene a: quiescent osmotic shrinkage, n = 64, N = 128, box 8 vs modes M = 32")
     fig.tight_layout()
-    fig.savefig(RES / "ib_permeable_a.png", dpi=100)
+    fig.savefig(RES / f"ib_permeable_{tag}.png", dpi=100)
     plt.close(fig)
     for j in range(rf.t.size):
         rows.append(dict(case="exp", permeation="full", t=rf.t[j], R_ib=rf.R[j],
                          area_ib=rf.area[j] / np.pi, sigma_ib=rf.tension[j],
                          p2_ib=abs(rf.modes[j, 0])))  # fmt: skip
-    pd.DataFrame(rows).to_csv(RES / "ib_permeable_a.csv", index=False)
+    pd.DataFrame(rows).to_csv(RES / f"ib_permeable_{tag}.csv", index=False)
 
     def edge_tension_sd(r: IBResult) -> float:
         e = np.hypot(np.roll(r.X[-1], -1) - r.X[-1], np.roll(r.Y[-1], -1) - r.Y[-1])
@@ -227,14 +229,14 @@ def _rev_summary(t: np.ndarray, p: np.ndarray, sigma: np.ndarray, area: np.ndarr
     )
 
 
-def scene_b() -> dict[str, Any]:
+def scene_b(tag: str = "b") -> dict[str, Any]:
     scenes = _reversal_scenes()
     t0 = scenes["impermeable"].flow.t0
     ib = {k: simulate_permeable(sc, save_every=20, seed=5, **GRID) for k, sc in scenes.items()}
     md = {k: modes.simulate(sc, "heun", 2e-6, seed=5, save_every=10) for k, sc in scenes.items()}
     fig, ax = plt.subplots(3, 3, figsize=(15, 12))
     for j, k in enumerate(scenes):
-        _heat(ax[0, j], ib[k].t, ib[k].modes, f"IB (n = 64, N = 128), {k}")
+        _heat(ax[0, j], ib[k].t, ib[k].modes, f"IB (n = {GRID['n']}, N = {GRID['N']}), {k}")
         _heat(ax[1, j], md[k].t, md[k].p, f"modes (M = 32, heun), {k}")
     out: dict[str, Any] = {}
     rows = []
@@ -278,31 +280,33 @@ def scene_b() -> dict[str, Any]:
     fig.suptitle("IB scene b: one reversal (chi = 287), impermeable vs psi = 5.59e-5, "
                  "Pi = 1e5 exp(-250 t); stochastic, seed 5")  # fmt: skip
     fig.tight_layout()
-    fig.savefig(RES / "ib_permeable_b.png", dpi=100)
+    fig.savefig(RES / f"ib_permeable_{tag}.png", dpi=100)
     plt.close(fig)
-    pd.DataFrame(rows).to_csv(RES / "ib_permeable_b.csv", index=False)
+    pd.DataFrame(rows).to_csv(RES / f"ib_permeable_{tag}.csv", index=False)
     out["params"] = dict(grid=GRID, t0=t0, psi=PSI_B, Pi0=1e5, k=250.0, seed=5, modes_dt=2e-6)
     return out
 
 
-def scene_d(seeds: tuple[int, ...] = (1, 2, 3)) -> dict[str, Any]:
+def scene_d(seeds: tuple[int, ...] = (1, 2, 3), tag: str = "d") -> dict[str, Any]:
     """|p_2|(t) and m*(t) (eq. 3.2, floor 1e-5) of the permeable and impermeable reversal of
     scene b: modes (linear, M = 32 and M = 96) vs IB (N = 128), 3 stochastic seeds each."""
     scenes = _reversal_scenes()
     t0 = scenes["impermeable"].flow.t0
+    IBLAB = f"IB N={GRID['N']}"
+    M_ib = GRID["N"] // 4
     fig, ax = plt.subplots(2, 2, figsize=(13, 9))
     out: dict[str, Any] = {}
     rows = []
     for col, (k, sc) in enumerate(scenes.items()):
-        series: dict[str, list] = {"IB N=128": [], "modes M=32": [], "modes M=96": []}
+        series: dict[str, list] = {IBLAB: [], "modes M=32": [], "modes M=96": []}
         for s in seeds:
-            r = simulate_permeable(sc, save_every=20, seed=s, **GRID)
-            series["IB N=128"].append((r.t, r.modes))
+            r = simulate_permeable(sc.replace(M=max(M_ib, 32)), save_every=20, seed=s, **GRID)
+            series[IBLAB].append((r.t, r.modes))
             m = modes.simulate(sc, "heun", 2e-6, seed=s, save_every=10)
             series["modes M=32"].append((m.t, m.p))
             m96 = modes.simulate(sc.replace(M=96), "heun", 2e-6, seed=s, save_every=10)
             series["modes M=96"].append((m96.t, m96.p))
-        for lab, c in (("IB N=128", "r"), ("modes M=32", "k"), ("modes M=96", "b")):
+        for lab, c in ((IBLAB, "r"), ("modes M=32", "k"), ("modes M=96", "b")):
             tt = series[lab][0][0]
             p2 = np.array([np.interp(tt, t, np.abs(p[:, 0])) for t, p in series[lab]])
             ms = np.array([np.interp(tt, t, D.dominant_mode(p)) for t, p in series[lab]])
@@ -331,9 +335,9 @@ def scene_d(seeds: tuple[int, ...] = (1, 2, 3)) -> dict[str, Any]:
         ax[1, col].set_title(f"m* (eq. 3.2), {k}", fontsize=9)
     fig.suptitle("IB scene d (Fig. 5.5): linear modes vs IB, one reversal, chi = 287")
     fig.tight_layout()
-    fig.savefig(RES / "ib_permeable_d.png", dpi=100)
+    fig.savefig(RES / f"ib_permeable_{tag}.png", dpi=100)
     plt.close(fig)
-    pd.DataFrame(rows).to_csv(RES / "ib_permeable_d.csv", index=False)
+    pd.DataFrame(rows).to_csv(RES / f"ib_permeable_{tag}.csv", index=False)
     out["params"] = dict(grid=GRID, seeds=list(seeds), t0=t0, psi=PSI_B, Pi0=1e5, k=250.0)
     return out
 
@@ -389,19 +393,25 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--scene", choices=["a", "b", "d", "fdt"], required=True)
     ap.add_argument("--t-end", type=float, default=6.0, help="fdt only: run length (tau)")
+    ap.add_argument("--n", type=int, default=64, help="a, b, d: IB grid points per side")
+    ap.add_argument("--N", type=int, default=128, help="a, b, d: IB membrane nodes")
+    ap.add_argument("--seeds", type=int, default=3, help="d only: stochastic seeds 1..seeds")
     args = ap.parse_args(argv)
     RES.mkdir(parents=True, exist_ok=True)
     t = time.perf_counter()
     s = args.scene
+    GRID.update(n=args.n, N=args.N)
+    tag = s if (args.n, args.N) == (64, 128) or s == "fdt" else f"{s}_n{args.n}"
     if s == "fdt":
         out = scene_fdt(args.t_end)
+    elif s == "d":
+        out = scene_d(tuple(range(1, args.seeds + 1)), tag)
     else:
-        out = {"a": scene_a, "b": scene_b, "d": scene_d}[s]()
+        out = {"a": scene_a, "b": scene_b}[s](tag)
     out["wall_time_s"] = time.perf_counter() - t
-    out["command"] = f"python benchmarks/ib_permeable.py --scene {s}" + (
-        f" --t-end {args.t_end}" if s == "fdt" else "")  # fmt: skip
-    (RES / f"ib_permeable_{s}.json").write_text(json.dumps(_clean(out), indent=1, default=float))
-    print(f"scene {s}: {out['wall_time_s']:.1f} s -> {RES}/ib_permeable_{s}.png/.csv/.json")
+    out["command"] = "python benchmarks/ib_permeable.py " + " ".join(argv or sys.argv[1:])
+    (RES / f"ib_permeable_{tag}.json").write_text(json.dumps(_clean(out), indent=1, default=float))
+    print(f"scene {s}: {out['wall_time_s']:.1f} s -> {RES}/ib_permeable_{tag}.png/.csv/.json")
 
 
 if __name__ == "__main__":

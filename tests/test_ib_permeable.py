@@ -23,7 +23,7 @@ from ibcheck.permeable import (
 from ibcheck.solve import IBSettings
 from modes import geometry
 from modes.osmosis import ExponentialDecay, VantHoff
-from modes.scene import Ellipse, ModelParams, Scene, Steady
+from modes.scene import Ellipse, ExcessInP2, ModelParams, Scene, Steady
 
 SMALL = dict(n=32, N=64, box=4.0)  # h = R/8, the grid of ibcheck's own fast tests
 
@@ -181,3 +181,24 @@ def test_permeation_noise_increment(permeation: str) -> None:
     ratio = acc / n / (2.0 * psi * th * dt * (np.sin(x) / x) ** 4)
     assert abs(ratio.mean() - 1.0) < 0.03, ratio
     assert np.all(np.abs(ratio - 1.0) < 0.10), ratio
+
+
+@pytest.mark.slow
+def test_equipartition_fluid_and_permeation() -> None:
+    # <|p_m|^2> = Theta / E_m(sigma), E_m = (m^2 - 1)(m^2 - 3/2 + sigma) (docs/model.md), sigma
+    # the mean spring tension, with fluid + normal permeation (psi = 0.1: 37 % of the m = 2
+    # mobility, 83 % of m = 12's) and both noises; van 't Hoff c_out = c_in0 = 1000 pins the area.
+    # Without the permeation noise the ratios would be beta_m / (beta_m + psi) = 0.48 (m = 3) to
+    # 0.17 (m = 12). Measured (benchmarks/ib_permeable.py --scene fdt, 6 tau, ~3 min): 0.97-1.06
+    # for m = 3..12 (block stderr 9 % at m = 3 down to 1-2 %), sigma = 0.72.
+    th, M = 0.01, 12
+    sc = Scene(params=ModelParams(theta=th, psi=0.1), shape=ExcessInP2(delta=0.006), noise=True,
+               t_end=6.0, M=M, osmosis=VantHoff(c_out=1000.0, c_in0=1000.0))  # fmt: skip
+    r = simulate_permeable(sc, save_every=20, seed=1, M=M, **SMALL)
+    sel = r.t >= 0.5
+    P = np.mean(np.abs(r.modes[sel]) ** 2, axis=0)
+    s = float(np.mean(r.tension[sel]))
+    m = np.arange(2, M + 1)
+    ratio = P / (th / ((m * m - 1) * (m * m - 1.5 + s)))
+    assert np.all(np.abs(ratio[1:] - 1.0) < 0.15), ratio  # m = 3..12
+    assert abs(np.mean(ratio[1:]) - 1.0) < 0.05, ratio
