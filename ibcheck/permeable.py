@@ -229,6 +229,8 @@ class PermeableStepper(_Stepper):
         is ibcheck's own estimate (same numbers)."""
         if self.psi == 0.0 and self.with_fluid:
             return super().stable_dt(X, Y, iters)
+        if self.psi == 0.0:  # neither fluid nor permeation: only the applied flow moves nodes
+            return math.inf, math.inf
         rng = np.random.default_rng(12345)
         F0x, F0y = self.forces(X, Y)
         V0x, V0y = self.perm(X, Y, 0.0) if self.psi > 0 else (0.0 * X, 0.0 * Y)
