@@ -26,7 +26,7 @@ def main(argv: list[str] | None = None) -> None:
         data = stability_map()
     (RES / "ib_stability_map.json").write_text(json.dumps(data, indent=1))
     plot_stability_map(data, str(RES / "ib_stability_map.png"))
-    for key in ("vs_h", "vs_k", "vs_N"):
+    for key in ("vs_h", "vs_k", "vs_N", "vs_N_soft"):
         for r in data[key]:
             print(key, f"n={r['n']} N={r['N']} h={r['h']:.4g} k={r['k_spring']:.3g}",
                   f"est={r['dt_stable']:.4g} meas={r['dt_max']:.4g} ratio={r['ratio']:.3f}",

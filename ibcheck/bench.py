@@ -72,7 +72,7 @@ def work_precision(
     box: float = 4.0,
     nodes_per_n: int = 2,
     n_ref: int = 256,
-    ref_fraction: float = 0.25,
+    ref_fraction: float = 0.5,
     low_modes: tuple[int, ...] = (2, 3, 4),
     pretension: float = 0.0,
     n_save: int = 10,
@@ -84,7 +84,8 @@ def work_precision(
     divided by max |p_ref|), against the reference run n_ref (N = nodes_per_n n_ref) at
     ref_fraction * its dt_stable, same box, same saved times; and the run's own area drift
     max |A/A0 - 1|; and the time-stepping error alone, against the same grid at
-    min(fractions) / 4 (p_err_time_rel). reference_vs_half: the n_ref / 2 line's error (an upper
+    min(fractions) / 2 (p_err_time_rel; at order 2 that is 3/4 of the
+    smallest step's own time error). reference_vs_half: the n_ref / 2 line's error (an upper
     bound of the reference's own error for a method of order >= 1 in h)."""
     T = scene.t_end
     cols = [m - 2 for m in low_modes]
@@ -125,7 +126,7 @@ def work_precision(
         s = setting(n)
         est = estimated_dt(scene, s)
         # same-grid fine-step run: the time-stepping error alone
-        k_fine = steps_for(est["dt_stable"], min(fractions) / 4)
+        k_fine = steps_for(est["dt_stable"], min(fractions) / 2)
         fine = _run(scene, s, T / k_fine, k_fine, n_save)
         rows = []
         for f in fractions:
@@ -185,27 +186,33 @@ def stability_map(
     box: float = 8.0,
     ns: tuple[int, ...] = (32, 48, 64, 96, 128),
     N_h: int = 128,
-    k_factors: tuple[float, ...] = (0.01, 0.1, 1.0, 10.0),
-    Ns: tuple[int, ...] = (64, 128, 256, 512),
+    k_factors: tuple[float, ...] = (0.001, 0.01, 0.1, 1.0, 10.0),
+    Ns: tuple[int, ...] = (64, 128, 256, 512, 1024),
+    soft: float = 0.01,
     n_fixed: int = 64,
     steps: int = 600,
     iters: int = 9,
 ) -> dict[str, Any]:
     """Measured largest stable dt against (a) h = box / n at fixed N = N_h, (b) the spring
-    constant k_spring = factor * (the solver's default, `ibcheck.solve.spring_constant`) at
-    n_fixed, N = 128, (c) the node count N (bending stiffness ~ kappa / ds^3) at n_fixed, over
+    constant k_spring = factor * k_default (the solver's default at N = 128,
+    `ibcheck.solve.spring_constant`) at n_fixed, N = 128, (c) the node count N (bending
+    stiffness ~ kappa / ds^3) at n_fixed with k_spring held at k_default ("vs_N") and at
+    soft * k_default ("vs_N_soft", where bending matters more), over
     the solver's estimate info["dt_stable"] and the cruder info["dt_formula"] (docs/ibcheck.md
     3). The default step of `simulate` is dt_safety (0.5) * dt_stable."""
     sc = scene if scene is not None else ellipse_scene(0.9, t_end=1.0)
     out: dict[str, Any] = {"scene": sc.name, "box": box, "steps": steps, "iters": iters,
-                           "vs_h": [], "vs_k": [], "vs_N": []}  # fmt: skip
+                           "vs_h": [], "vs_k": [], "vs_N": [], "vs_N_soft": []}  # fmt: skip
     k_default = estimated_dt(sc, IBSettings(n=n_fixed, N=128, box=box))["k_spring"]
     out["k_default"] = k_default
     plan = (
         [("vs_h", IBSettings(n=n, N=N_h, box=box), {"n": n}) for n in ns]
         + [("vs_k", IBSettings(n=n_fixed, N=128, box=box, k_spring=f * k_default),
             {"k_factor": f}) for f in k_factors]
-        + [("vs_N", IBSettings(n=n_fixed, N=N, box=box), {"N": N}) for N in Ns]
+        + [("vs_N", IBSettings(n=n_fixed, N=N, box=box, k_spring=k_default), {"N": N})
+           for N in Ns]
+        + [("vs_N_soft", IBSettings(n=n_fixed, N=N, box=box, k_spring=soft * k_default),
+            {"N": N}) for N in Ns]
     )  # fmt: skip
     for key, s, tag in plan:
         est = estimated_dt(sc, s)
@@ -230,7 +237,7 @@ def plot_work_precision(data: list[dict[str, Any]], path: str) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(len(data), 3, figsize=(15, 4.2 * len(data)), squeeze=False)
-    titles = {"p_err_time_rel": "time-step error alone (same n, dt 4x below the smallest)",
+    titles = {"p_err_time_rel": "time-step error alone (same n, vs dt half the smallest)",
               "area_drift": "area drift of each run"}  # fmt: skip
     for row_axes, d in zip(axes, data, strict=True):
         for ax, key, lab in ((row_axes[0], "p_err_rel", "max |p_m - p_ref| / max |p_ref|"),
@@ -273,19 +280,31 @@ def plot_stability_map(data: dict[str, Any], path: str) -> None:
         ("vs_N", "ds", "node spacing ds = 2 pi R / N (n = {n}, bending ~ 1/ds^3)"),
     )
     for ax, (key, xk, lab) in zip(axes, panels, strict=True):
-        rows = data[key]
-        x = np.array([r[xk] for r in rows])
-        ax.loglog(x, [r["dt_max"] for r in rows], "o", color="C0", label="measured (bisection)")
-        ax.loglog(x, [r["dt_stable"] for r in rows], "-", color="C1",
-                  label="estimate dt_stable = 2 / lam_max")  # fmt: skip
-        ax.loglog(x, [0.5 * r["dt_stable"] for r in rows], "--", color="C1", lw=0.8,
-                  label="default dt = 0.5 dt_stable")  # fmt: skip
-        ax.loglog(x, [r["dt_formula"] for r in rows], ":", color="C2",
-                  label="crude formula 2 / (mu0 (4 k + 16 / ds^3))")  # fmt: skip
-        for xi, r in zip(x, rows, strict=True):
-            ax.annotate(f"{r['ratio']:.2f}", (xi, r["dt_max"]), fontsize=6, xytext=(3, 4),
-                        textcoords="offset points")  # fmt: skip
-        ax.set_xlabel(lab.format(box=data["box"], N=rows[0]["N"], n=rows[0]["n"]), fontsize=8)
+        series = [(key, "")] + ([("vs_N_soft", " (soft springs)")] if key == "vs_N" else [])
+        for j, (k2, suffix) in enumerate(series):
+            rows = data.get(k2, [])
+            if not rows:
+                continue
+            x = np.array([r[xk] for r in rows])
+            mk = "o" if j == 0 else "s"
+            ax.loglog(x, [r["dt_max"] for r in rows], mk, color="C0",
+                      label="measured (bisection)" + suffix)  # fmt: skip
+            ax.loglog(x, [r["dt_stable"] for r in rows], "-", color="C1",
+                      label="estimate dt_stable = 2 / lam_max" if j == 0 else None)  # fmt: skip
+            ax.loglog(x, [0.5 * r["dt_stable"] for r in rows], "--", color="C1", lw=0.8,
+                      label="default dt = 0.5 dt_stable" if j == 0 else None)  # fmt: skip
+            ax.loglog(
+                x,
+                [r["dt_formula"] for r in rows],
+                ":",
+                color="C2",
+                label="crude formula 2 / (mu0 (4 k + 16 / ds^3))" if j == 0 else None,
+            )
+            for xi, r in zip(x, rows, strict=True):
+                ax.annotate(f"{r['ratio']:.2f}", (xi, r["dt_max"]), fontsize=6, xytext=(3, 4),
+                            textcoords="offset points")  # fmt: skip
+        r0 = data[key][0]
+        ax.set_xlabel(lab.format(box=data["box"], N=r0["N"], n=r0["n"]), fontsize=8)
         ax.set_ylabel("largest stable dt [tau]")
         ax.set_title(f"{data['scene']}: labels measured / estimated", fontsize=8)
         ax.legend(fontsize=6)
@@ -293,3 +312,39 @@ def plot_stability_map(data: dict[str, Any], path: str) -> None:
     fig.tight_layout(rect=(0, 0.03, 1, 1))
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+# --------------------------------------------------------------------------------------------
+# model no more than a scene needs: the grid of ibcheck.autogrid against one step coarser
+# --------------------------------------------------------------------------------------------
+def autogrid_check(cases: tuple[tuple[int, float], ...] = ((3, 0.02), (2, 0.05))) -> list[dict]:
+    """For each (m, tol): the pre-tensioned circle with p_m = 1e-3 (docs/ibcheck.md 6), the grid
+    of `ibcheck.autogrid.plan_grid(scene, tol)` and one step coarser (n / 2, same box and N):
+    the measured relaxation rate (log|p_m| fitted on [0.1 T, T], T = 0.4 / rate) against the
+    linear rate |m|(m^2 - 3/2 + 2)/4 (docs/model.md 3), and the CPU time of each run."""
+    from ibcheck.autogrid import plan_grid, predicted_rate_error
+    from modes.scene import ModelParams
+
+    out = []
+    for m, tol in cases:
+        rate = m * (m * m - 1.5 + PRETENSION) / 4.0
+        M = max(m + 2, 6)
+        v = np.zeros(M - 1, complex)
+        v[m - 2] = 1e-3
+        sc = Scene(params=ModelParams(tension=PRETENSION), shape=FromArray(values=tuple(v)),
+                   M=M, t_end=0.4 / rate, name=f"pre-tensioned circle p_{m} = 1e-3")  # fmt: skip
+        c0 = time.process_time()
+        g = plan_grid(sc, tol)
+        row: dict[str, Any] = {"m": m, "tol": tol, "plan": g.to_dict(),
+                               "plan_cpu_s": time.process_time() - c0}  # fmt: skip
+        for key, n in (("chosen", g.n), ("coarser", g.n // 2)):
+            s = IBSettings(n=n, N=g.N, box=g.box, pretension=PRETENSION, save_every=5)
+            r, cpu, wall = _timed(lambda sc=sc, s=s: simulate(sc, s))
+            sel = r.t >= 0.1 * sc.t_end
+            k = -np.polyfit(r.t[sel], np.log(np.abs(r.modes[sel, m - 2])), 1)[0]
+            row[key] = {"n": n, "N": g.N, "box": g.box, "h": g.box / n, "status": r.status,
+                        "rate": float(k), "rel_err": float(k / rate - 1.0),
+                        "predicted": -predicted_rate_error(m, g.box / n, g.box),
+                        "cpu_s": cpu, "wall_s": wall, "steps": r.info["steps_done"]}  # fmt: skip
+        out.append(row)
+    return out
