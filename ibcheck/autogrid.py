@@ -133,6 +133,11 @@ def needed_modes(
 
     if not isinstance(scene, Scene):
         raise ValueError(f"scene must be a modes.scene.Scene, got {type(scene).__name__}")
+    if abs(scene.params.lam - 1.0) > 1e-12:
+        raise ValueError(
+            f"scene.params.lam = {scene.params.lam}: ibcheck's single-viscosity FFT Stokes solver "
+            "needs viscosity ratio lambda = 1 (docs/ibcheck.md 1)"
+        )
     if not (math.isfinite(content_tol) and 0 < content_tol < 1):
         raise ValueError(f"content_tol must be in (0, 1), got {content_tol!r}")
     if pilot_M is not None:

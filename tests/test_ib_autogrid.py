@@ -92,6 +92,10 @@ def test_bad_input() -> None:
             plan_grid(sc, tol=tol)
     with pytest.raises(ValueError, match="scene"):
         plan_grid("not a scene", tol=0.02)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="lam"):
+        plan_grid(Scene(params=ModelParams(lam=3.0), M=8, t_end=0.05), tol=0.02)
+    with pytest.raises(ValueError, match="content_tol"):
+        plan_grid(sc, tol=0.02, content_tol=0.0)
     with pytest.raises(ValueError, match="margin"):
         plan_grid(sc, tol=0.02, margin=1.5)
     with pytest.raises(ValueError, match="node_ratio"):
