@@ -10,7 +10,8 @@
 2. Odijk filament: N_s = 20 springs, L0 = 2, lambda_L = 2e4, Theta = 0.2, forces F at the ends;
    <L> - L_hook against -L0 c Theta / sqrt(F) for c = 1/4 and 1/2, and the exact equipartition
    sum of the discrete chain (small angles): (ds / 2) tr(Theta K^{-1}); dt = 5e-5 (dt = 1e-4
-   biases the deficit low by 14 % at F = 50, 20 % at F = 100).
+   changes it by < 2 %), and the same sum with the springs' extensibility and the entropic
+   stretch kT / (lambda_L dL) per spring ("discrete_chain_full").
 Writes benchmarks/results/ib_thermal.json.
 
 Command: python benchmarks/ib_thermal.py [--t-eq 40] [--t-fil 10]   (~12 min on 2 cores)
@@ -89,11 +90,13 @@ def equipartition(t_end: float, seed: int = 1) -> dict:
 
 def filament(t_end: float) -> list[dict]:
     rows = []
-    Ns, L0, th = 20, 2.0, 0.2
+    Ns, L0, th, k_s = 20, 2.0, 0.2, 2e4
     ds = L0 / Ns
     for F in (10.0, 25.0, 50.0, 100.0):
         t0 = time.perf_counter()
-        r = simulate_filament(Ns=Ns, L0=L0, F=F, theta=th, n=32, box=4.0, dt=5e-5, t_end=t_end)
+        r = simulate_filament(
+            Ns=Ns, L0=L0, F=F, k_spring=k_s, theta=th, n=32, box=4.0, dt=5e-5, t_end=t_end
+        )
         K = np.zeros((Ns, Ns))
         for i in range(Ns - 1):
             K[i, i] += 1 / ds
@@ -102,6 +105,10 @@ def filament(t_end: float) -> list[dict]:
             K[i + 1, i] -= 1 / ds
         K += F * ds * np.eye(Ns)
         discrete = 0.5 * ds * th * np.trace(np.linalg.inv(K))
+        # extensible springs (docs/ibcheck.md 6): segment length l = dL + F cos(phi) / k adds
+        # (F/k) <phi^2> per segment to the deficit, and the polar Jacobian l dl dphi of each
+        # segment lengthens it by kT / (k dL) on average (entropic stretch, absent in 2.15)
+        full = discrete * (1 + 2 * F / (k_s * ds)) - Ns * th / (k_s * ds)
         sel = r.t >= r.t_burn
         mean, err = blocks(r.L[sel])
         rows.append(
@@ -112,6 +119,7 @@ def filament(t_end: float) -> list[dict]:
                 "odijk_c_quarter": r.odijk_deficit(0.25),
                 "odijk_c_half": r.odijk_deficit(0.5),
                 "discrete_chain": discrete,
+                "discrete_chain_full": full,
                 "c_measured": r.measured_c(),
                 "wall_s": time.perf_counter() - t0,
             }
