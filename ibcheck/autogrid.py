@@ -240,5 +240,6 @@ def plan_grid(
 
 def choose_grid(scene: Scene, tol: float = 0.02, **kw: Any) -> tuple[int, int, float]:
     """(n, N, box) of `plan_grid(scene, tol, **kw)`: pass them to `ibcheck.simulate` (dt = None
-    keeps the solver's stable-step estimate, docs/ibcheck.md 3)."""
+    keeps the solver's stable-step estimate, docs/ibcheck.md 3). The IB extracts modes up to
+    min(scene.M, N // 4) (docs/ibcheck.md 5): keep scene.M (or IBSettings.M) >= m_top."""
     return plan_grid(scene, tol, **kw).as_tuple()
