@@ -67,9 +67,15 @@ SIZES: dict[str, dict[str, dict[str, Any]]] = {
         "full": {"n_sto": 32, "M_quasi": 128, "M_elong": 64, "tp_end": 3.0},
     },
     "threshold": {
-        "toy": {"M": 32, "tp_end": 15.0, "n_sto": 2, "n_frames": 3000},
-        "default": {"M": 64, "tp_end": 300.0, "n_sto": 6, "n_frames": 30_000},
-        "full": {"M": 64, "tp_end": 600.0, "n_sto": 32, "n_frames": 60_000},
+        "toy": {"M": 32, "tp_end": 15.0, "n_sto": 2, "n_frames": 3000, "asym": ("quasi",)},
+        "default": {"M": 64, "tp_end": 300.0, "n_sto": 6, "n_frames": 30_000, "asym": ("quasi",)},
+        "full": {
+            "M": 64,
+            "tp_end": 600.0,
+            "n_sto": 32,
+            "n_frames": 60_000,
+            "asym": ("quasi", "elong"),
+        },
     },
     "mstar-vs-chi": {
         "toy": {"M": 32, "tp_end": 8.0, "n_sto": 1},
@@ -192,6 +198,14 @@ def seed_even(p: np.ndarray, amplitude: float = SEED, rng: int = 0) -> np.ndarra
     return q * math.sqrt(excess_length(p) / excess_length(q))
 
 
+def seed_all(p: np.ndarray, amplitude: float = SEED, rng: int = 0) -> np.ndarray:
+    """Add a complex seed of the given modulus, random phase, to every mode (no symmetry kept:
+    odd modes and Im p_2 are seeded too); keep Delta."""
+    phase = np.random.default_rng(rng).uniform(0.0, 2 * np.pi, p.size)
+    q = p + amplitude * np.exp(1j * phase)
+    return q * math.sqrt(excess_length(p) / excess_length(q))
+
+
 def run_deterministic(
     case: Case,
     protocol: Callable[[float], modes.flows.FlowProtocol],
@@ -199,16 +213,17 @@ def run_deterministic(
     t_end: float,
     save_every: int,
     method: str = "rk2",
+    symmetric: bool = True,
 ) -> tuple[Result, Result, float]:
-    """Steady flow until t0 (t' = 1), then the seed (seed_even), then `protocol(chi)` (which
-    must reverse at its own t = 0). Returns (steady part, protocol part, t0); the protocol
-    part's times are shifted by t0 in `stitch`."""
+    """Steady flow until t0 (t' = 1), then the seed (seed_even; seed_all if not symmetric),
+    then `protocol(chi)` (which must reverse at its own t = 0). Returns (steady part, protocol
+    part, t0); the protocol part's times are shifted by t0 in `stitch`."""
     dt = case.dt(M, method)
     chi = case.si.chi
     pre = _run(
         case.scene(modes.Steady(chi=chi), M, case.t0, False), method, dt, save_every=save_every
     )
-    p0 = seed_even(pre.p[-1])
+    p0 = seed_even(pre.p[-1]) if symmetric else seed_all(pre.p[-1])
     shape = modes.FromArray(values=tuple(p0))
     post = _run(
         case.scene(protocol(chi), M, t_end - case.t0, False, shape),
@@ -633,12 +648,18 @@ def _thr(frac: float) -> Callable[[float], modes.flows.FlowProtocol]:
 
 
 def threshold_runs(
-    case: Case, frac: float, M: int, tp_end: float, n_sto: int, n_frames: int, seed0: int
+    case: Case,
+    frac: float,
+    M: int,
+    tp_end: float,
+    n_sto: int,
+    n_frames: int,
+    seed0: int,
+    symmetric: bool = True,
 ) -> tuple[Series, list[Series]]:
     t_end = case.that(tp_end)
-    pre, post, t0 = run_deterministic(
-        case, _thr(frac), M, t_end, _save_every(case, M, "rk2", t_end, n_frames)
-    )
+    se = _save_every(case, M, "rk2", t_end, n_frames)
+    pre, post, t0 = run_deterministic(case, _thr(frac), M, t_end, se, symmetric=symmetric)
     det = stitch(pre, post, t0)
     flow = modes.ThresholdReversal(chi=case.si.chi, threshold=frac, relative=True, t_first=t0)
     se = _save_every(case, M, "heun", t_end, n_frames)
@@ -654,8 +675,17 @@ def study_threshold(out: Path, size: str) -> dict[str, Any]:
     for case in (quasi(), elong()):
         t1 = time.perf_counter()
         det, sto = threshold_runs(case, frac, M, tp_end, n_sto, n_frames, 2000)
+        runs = [("det", 0, det)]
+        if case.name in z["asym"]:  # deterministic, asymmetric seed (odd modes, Im p_2)
+            runs.append(
+                (
+                    "det_asym",
+                    0,
+                    threshold_runs(case, frac, M, tp_end, 0, n_frames, 0, symmetric=False)[0],
+                )
+            )
         timing[f"{case.name}_s"] = time.perf_counter() - t1
-        for kind, k, s in [("det", 0, det)] + [("sto", k, s) for k, s in enumerate(sto)]:
+        for kind, k, s in runs + [("sto", k, s) for k, s in enumerate(sto)]:
             tp = np.asarray(case.tprime(s.t))
             stg = stages(case, s, window_prime=2.0)
             last = tp >= 0.9 * tp_end
@@ -767,23 +797,37 @@ def study_threshold(out: Path, size: str) -> dict[str, Any]:
     }
 
 
+def _wrap(deg: pd.Series | np.ndarray) -> np.ndarray:
+    """Angles of an axis (period 180 deg) shown in [-45, 135): +-90 are the same axis."""
+    return (np.asarray(deg) + 45.0) % 180.0 - 45.0
+
+
 def _plot_threshold(path: Path, ser: pd.DataFrame, inc: pd.DataFrame) -> None:
     plt = _plt()
-    fig, ax = plt.subplots(4, 3, figsize=(17, 13))
-    for col, (case, kind) in enumerate([("quasi", "det"), ("quasi", "sto"), ("elong", "det")]):
+    panels = [
+        ("quasi", "det"),
+        ("quasi", "det_asym"),
+        ("quasi", "sto"),
+        ("elong", "det"),
+        ("elong", "det_asym"),
+    ]
+    panels = [(c, k) for c, k in panels if ((ser.case == c) & (ser.kind == k)).any()]
+    fig, ax = plt.subplots(4, len(panels), figsize=(5.6 * len(panels), 13), squeeze=False)
+    for col, (case, kind) in enumerate(panels):
         g = ser[(ser.case == case) & (ser.kind == kind)]
         for m, c in ((2, "C0"), (3, "C1"), (4, "C2")):
             ax[0, col].semilogy(g.t_prime, g[f"p{m}"], color=c, lw=0.6, label=f"|p{m}|")
+        ax[0, col].set_ylim(1e-12, 2)
         ax[0, col].set_title(f"{case} {kind}: low modes (C_h = 100 -> f = {ch_fraction(100)})")
         ax[1, col].plot(g.t_prime, g.sigma, lw=0.4)
         ax[1, col].set_yscale("symlog", linthresh=10)
         ax[1, col].set_title("tension sigma")
         ax[2, col].plot(g.t_prime, g.m_star, lw=0.6)
         ax[2, col].set_title("m*(t')")
-        ax[3, col].plot(g.t_prime, g.incl_deg, lw=0.6)
+        ax[3, col].plot(g.t_prime, _wrap(g.incl_deg), lw=0.6)
         ax[3, col].axhline(45, color="k", lw=0.5, ls="--")
         ax[3, col].axhline(-45, color="k", lw=0.5, ls="--")
-        ax[3, col].set_title("inclination angle (deg)")
+        ax[3, col].set_title("inclination angle (deg, axis: shown in [-45, 135))")
         ax[0, col].legend(fontsize=7)
         for a in ax[:, col]:
             a.set_xlabel("t' = S t")
@@ -801,17 +845,17 @@ def _plot_threshold(path: Path, ser: pd.DataFrame, inc: pd.DataFrame) -> None:
     ax[0, 1].set_title("elong sto: tension")
     ax[0, 2].plot(g.t_prime, g.m_star, lw=0.6)
     ax[0, 2].set_title("elong sto: m*(t') (thesis Fig 3.24)")
-    ax[1, 0].plot(g.t_prime, g.incl_deg, lw=0.6)
+    ax[1, 0].plot(g.t_prime, _wrap(g.incl_deg), lw=0.6)
     ax[1, 0].axhline(45, color="k", lw=0.5, ls="--")
     ax[1, 0].axhline(-45, color="k", lw=0.5, ls="--")
     ax[1, 0].set_title("elong sto: inclination (deg) (thesis Fig 3.25a)")
     for j, case in enumerate(("quasi", "elong")):
         g = inc[(inc.case == case) & (inc.kind == "sto")]
-        v = g.incl_final_deg
-        bins = np.arange(-90, 91, 7.5)
+        v = _wrap(g.incl_final_deg)
+        bins = np.arange(-45, 136, 7.5)
         ax[1, 1 + j].hist(v, bins=bins, color="C3", alpha=0.6, label="at the end of the run")
         ax[1, 1 + j].hist(
-            g.incl_before_last_rev_deg,
+            _wrap(g.incl_before_last_rev_deg),
             bins=bins,
             color="C0",
             alpha=0.6,

@@ -57,7 +57,7 @@ def test_reversal(studies, tmp_path: Path) -> None:  # noqa: ANN001
 def test_threshold(studies, tmp_path: Path) -> None:  # noqa: ANN001
     _run(studies, "threshold", tmp_path)
     df = pd.read_csv(tmp_path / "threshold.csv")
-    assert set(df.kind) == {"det", "sto"}
+    assert set(df.kind) == {"det", "det_asym", "sto"}
     _finite(df, ["n_reversals", "m_star_t1_5", "incl_final_deg", "delta_drift"])
     assert (df.n_reversals >= 2).all()  # the threshold rule reverses the flow repeatedly
     assert (df.incl_final_deg.abs() <= 90).all()
