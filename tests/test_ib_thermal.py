@@ -23,6 +23,16 @@ def test_filament_prefers_c_quarter() -> None:
     d = r.L_hook - r.mean_length
     assert abs(d - r.odijk_deficit(0.25)) < abs(d - r.odijk_deficit(0.5))
     assert d > 0.0
+    # the extensible-chain prediction (docs/ibcheck.md 6: equipartition sum of the 20-segment
+    # chain, (F/lambda_L) <phi^2> per segment and the entropic stretch kT / (lambda_L dL)):
+    # 0.0198; within 0.005 (~3 standard errors of a 2 tau run)
+    Ns, ds, k = 20, 0.1, 2e4
+    K = np.diag(np.full(Ns, 25.0 * ds))
+    for i in range(Ns - 1):
+        K[i : i + 2, i : i + 2] += np.array([[1, -1], [-1, 1]]) / ds
+    chain = 0.5 * ds * 0.2 * np.trace(np.linalg.inv(K))
+    full = chain * (1 + 2 * 25.0 / (k * ds)) - Ns * 0.2 / (k * ds)
+    assert abs(d - full) < 0.005
 
 
 def test_filament_without_noise_is_hookean() -> None:
