@@ -93,7 +93,16 @@ def test_quiescent_shrinkage_follows_modes() -> None:
     assert 1.0 - r.R[-1] > 0.01  # it did shrink (by 1.2 %)
     # the area is the polygon's: R = sqrt(A / pi), and the pressure was recorded
     assert np.allclose(r.R, np.sqrt(r.area / np.pi), rtol=1e-12)
-    assert np.allclose(r.info["Pi"], 100.0 * np.exp(-10.0 * r.t), rtol=1e-12)
+    Pi = np.asarray(r.info["Pi"])
+    assert np.allclose(Pi, 100.0 * np.exp(-10.0 * r.t), rtol=1e-12)
+    # the m = 0 law of docs/model.md 6 (docs/permeable.md 8, "to check first") with the IB's own
+    # tension, sigma_hat = sigma_spring rho^2: dR/dt = psi [rho^-3 (1/2 - sigma_hat) - Pi].
+    # Interior points after the spring load-up; measured +1.5 to +2.0 % (O(|p_2|^2) = 4 %
+    # corrections to the circle's normal force are not in the law); asserted 5 %.
+    dR = np.gradient(r.R, r.t)
+    law = 0.002 * (r.R**-3 * (0.5 - r.tension * r.R**2) - Pi)
+    inner = slice(2, -1)
+    assert np.all(np.abs(dR[inner] / law[inner] - 1.0) < 0.05), dR[inner] / law[inner]
 
 
 def test_vanthoff_final_area() -> None:
