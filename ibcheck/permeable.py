@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
@@ -181,7 +182,9 @@ class PermeableStepper(_Stepper):
         FX, FY = self.forces(X, Y)
         return permeation_velocity(X, Y, FX, FY, self.psi, self.pressure(t, X, Y), self.full)
 
-    def drift(self, X, Y, t, chi, wh):  # noqa: ANN001, ANN201
+    def drift(
+        self, X: np.ndarray, Y: np.ndarray, t: float, chi: float, wh: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Fluid (+ thermal grid velocity wh) + applied flow + permeation velocity."""
         if self.with_fluid:
             UX, UY = self.velocity(X, Y, chi, wh)
@@ -193,7 +196,9 @@ class PermeableStepper(_Stepper):
             UX, UY = UX + VX, UY + VY
         return UX, UY
 
-    def perm_increments(self, rng: np.random.Generator, dt: float, N: int):  # noqa: ANN201
+    def perm_increments(
+        self, rng: np.random.Generator, dt: float, N: int
+    ) -> tuple[np.ndarray | None, np.ndarray | None]:
         """Brownian increments (B1 over dt/2, B2 over the second half) of the permeation noise,
         each the sum of noise_substeps finer ones (as the fluid's, ibcheck/solve.py)."""
         if self.kT <= 0.0 or self.psi <= 0.0:
@@ -203,7 +208,15 @@ class PermeableStepper(_Stepper):
         sc = math.sqrt(0.5 * dt / K)
         return xi[:K].sum(axis=0) * sc, xi[K:].sum(axis=0) * sc
 
-    def step(self, X, Y, t, dt, chi_fn, rng):  # noqa: ANN001, ANN201
+    def step(
+        self,
+        X: np.ndarray,
+        Y: np.ndarray,
+        t: float,
+        dt: float,
+        chi_fn: Callable[[float], float],
+        rng: np.random.Generator,
+    ) -> tuple[np.ndarray, np.ndarray]:
         if self.with_fluid:
             w1, w2 = self.noise(rng, dt)
         else:
