@@ -365,6 +365,13 @@ def simulate(
     Returns an IBResult; an unstable step stops the run with status 1 and a message naming the
     estimated stable dt (never NaN arrays).
     """
+    if scene.params.psi > 0 or scene.osmosis is not None:
+        # a permeable scene (docs/ibcheck_permeable.md): never run it as impermeable
+        if resume_from is not None:
+            raise ValueError("resume_from: checkpoints are not supported for permeable scenes")
+        from ibcheck.permeable import simulate_permeable
+
+        return simulate_permeable(scene, settings, progress=progress, **overrides)
     settings = replace(settings or IBSettings(), **overrides)
     validate(scene, settings)
     s = settings
