@@ -23,6 +23,11 @@ STEADY, REVERSAL, THRESHOLD, SQUARE, SINE, TABLE = 0, 1, 2, 3, 4, 5
 EULER, HEUN, RK4, ETD2, EM, SHEUN, EXPOU = 0, 1, 2, 3, 4, 5, 6
 
 _NUDGE = 1e-9  # stage times are taken inside the step (docs/model.md 8: piecewise protocols)
+# Parts of a mode below _TINY are set to zero after each step. A deterministic run damps every
+# mode it does not drive by tens of decades; left alone they become subnormal numbers, which
+# made the arithmetic 5-7x slower (the thesis scene, rk2). A mode would have to grow by
+# e^460 from there to reach 1e-0 (docs/numerics.md 1).
+_TINY = 1e-200
 
 
 @njit(cache=True)
@@ -125,6 +130,16 @@ def _project(p, A, w, delta0):
     for k in range(n):
         p[k] *= math.exp(-A[k] * s)
     return s
+
+
+@njit(cache=True)
+def _flush_tiny(p):
+    """Set the parts of p below _TINY to zero (no subnormal arithmetic; see _TINY)."""
+    for k in range(p.shape[0]):
+        a = p[k]
+        if abs(a.real) < _TINY or abs(a.imag) < _TINY:
+            p[k] = complex(0.0 if abs(a.real) < _TINY else a.real,
+                           0.0 if abs(a.imag) < _TINY else a.imag)  # fmt: skip
 
 
 @njit(cache=True)
@@ -256,6 +271,10 @@ def _heun_fused(p, prev, xi, j, bsq, c0, c1, dt, A, G, w, has_noise, fixed, sigm
             pim = prev[k].imag
             nr = pr + (r1r[k] - A[k] * pr * s1)
             ni = pim + (r1i[k] - A[k] * pim * s1)
+            if abs(nr) < _TINY:
+                nr = 0.0
+            if abs(ni) < _TINY:
+                ni = 0.0
             p[k] = complex(nr, ni)
             dnow += w[k] * (nr * nr + ni * ni)
         return s1, dnow
@@ -289,6 +308,10 @@ def _heun_fused(p, prev, xi, j, bsq, c0, c1, dt, A, G, w, has_noise, fixed, sigm
         k2i = r2i[k] - A[k] * qi[k] * s2
         nr = prev[k].real + 0.5 * (r1r[k] + k2r)
         ni = prev[k].imag + 0.5 * (r1i[k] + k2i)
+        if abs(nr) < _TINY:
+            nr = 0.0
+        if abs(ni) < _TINY:
+            ni = 0.0
         p[k] = complex(nr, ni)
         dnow += w[k] * (nr * nr + ni * ni)
     return 0.5 * (s1 + s2), dnow
@@ -391,6 +414,7 @@ def integrate_chunk(
                 prev[k] = p[k]
             sdt = _one_step(scheme, p, t, dt, j, sign, code, fp, tab, A, G, w, bdw, has_noise,
                             fixed, sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2)  # fmt: skip
+            _flush_tiny(p)
         tn = (gstep + 1) * dt
         # ---- threshold protocol: reverse when |p_2| rises through the threshold
         if code == THRESHOLD and st[2] == 1.0:
