@@ -29,7 +29,6 @@ psi = 0 run reproduces modes.simulate to round-off (tests/test_permeable.py).
 from __future__ import annotations
 
 import math
-import time
 from typing import Any
 
 import numpy as np
@@ -47,8 +46,6 @@ from modes.scene import Scene
 TWO_PI = 2.0 * math.pi
 METHODS = ("euler", "rk2", "rk4", "etd2", "em", "heun")
 MAX_SLOPE = 0.3  # quasi-circular bound on the slope |r_phi / r| one mode may reach (docs 5)
-
-_CHUNK_VALUES = 1 << 21
 
 
 # --------------------------------------------------------------------------------------------
@@ -409,7 +406,7 @@ def simulate_permeable(
 
     The Result's t is in tau0, sigma in kappa / R(t)^2, delta = Delta(t) = L/R(t) - 2 pi, and
     R = R/R0, area = pi (R/R0)^2 (in R0^2), Pi (kappa / R0^3) are filled."""
-    from modes.solve import _progress, _table, suggest_dt
+    from modes.solve import run_chunks, suggest_dt
 
     if method not in METHODS:
         raise ValueError(f"method {method!r} has no permeable kernel; choose from {METHODS}")
@@ -471,33 +468,19 @@ def simulate_permeable(
     st = np.array([1.0, 0.0, 0.0, 0.0, -1.0, 0.0, sig0])
     p = p0.copy()
     rs = np.array([1.0])
-    chunk = max(1, min(n_steps, _CHUNK_VALUES // nm))
-    empty_xi = np.zeros((0, nm, 2))
-    show = progress if progress is not None else n_steps * nm > 3e7
-    bar = _progress(n_steps, show, f"{scene.name} [{method}, permeable]")
-    isave, nrev, n0, status = 1, 0, 0, 0
-    t_wall = time.perf_counter()
-    while n0 < n_steps:
-        ns = min(chunk, n_steps - n0)
-        if has_noise:
-            x = xi[n0 : n0 + ns] if xi is not None else rng.standard_normal((ns, nm, 2))
-        else:
-            x = empty_xi
-        tab = _table(flow, scheme, n0, ns, dt_used)
-        status, isave, nrev = integrate_permeable(
+
+    def chunk_fn(n0: int, ns: int, x: np.ndarray, tab: np.ndarray, isave: int, nrev: int):
+        return integrate_permeable(
             scheme.code, p, rs, n0, ns, dt_used, float(par.psi), float(par.lam), exact, mm,
             coef.A, coef.Gamma, coef.w, coef.b, x, has_noise, lawc, lawp, flow.code, fp, tab,
             st, int(save_every), n_steps, save_p, save_t, save_sigma, save_savg, save_chi,
             save_delta, save_rho, save_pi, isave, rev, nrev, dmax,
         )  # fmt: skip
-        n0 += ns
-        if bar is not None:
-            bar.update(ns)
-        if status != 0:
-            break
-    if bar is not None:
-        bar.close()
-    wall = time.perf_counter() - t_wall
+
+    status, isave, nrev, wall = run_chunks(
+        chunk_fn, n_steps, nm, has_noise, xi, rng, flow, scheme, dt_used, progress,
+        f"{scene.name} [{method}, permeable]",
+    )  # fmt: skip
     info: dict[str, Any] = {
         "n_steps": n_steps,
         "dt_requested": dt,

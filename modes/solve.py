@@ -168,34 +168,20 @@ def simulate(
     rev = np.zeros(10_000)
     # sign, armed, first_done, sigma*dt since save, t_fail, step of last save, max sigma
     st = np.array([1.0, 0.0, 0.0, 0.0, -1.0, 0.0, save_sigma[0]])
-    p = p0.copy()
-    chunk = max(1, min(n_steps, _CHUNK_VALUES // nm))
-    empty_xi = np.zeros((0, nm, 2))
-    show = progress if progress is not None else n_steps * nm > 3e7
-    bar = _progress(n_steps, show, f"{scene.name} [{method}]")
-    isave, nrev, n0, status = 1, 0, 0, 0
-    t_wall = time.perf_counter()
-    while n0 < n_steps:
-        ns = min(chunk, n_steps - n0)
-        if has_noise:
-            x = xi[n0 : n0 + ns] if xi is not None else rng.standard_normal((ns, nm, 2))
-        else:
-            x = empty_xi
-        tab = _table(flow, scheme, n0, ns, dt_used)
-        status, isave, nrev = K.integrate_chunk(
+
+    def chunk_fn(n0: int, ns: int, x: np.ndarray, tab: np.ndarray, isave: int, nrev: int):
+        return K.integrate_chunk(
             scheme.code, p, n0, ns, dt_used, coef.A, coef.Gamma, coef.w, coef.b, x,
             has_noise, fixed, sigma_fixed, project, delta0, code, fp, tab, st,
             int(save_every), n_steps, save_p, save_t, save_sigma, save_savg, save_chi,
             save_delta, isave, rev, nrev, blowup,
         )  # fmt: skip
-        n0 += ns
-        if bar is not None:
-            bar.update(ns)
-        if status != 0:
-            break
-    if bar is not None:
-        bar.close()
-    wall = time.perf_counter() - t_wall
+
+    p = p0.copy()
+    status, isave, nrev, wall = run_chunks(
+        chunk_fn, n_steps, nm, has_noise, xi, rng, flow, scheme, dt_used, progress,
+        f"{scene.name} [{method}]",
+    )  # fmt: skip
 
     info: dict[str, Any] = {
         "n_steps": n_steps,
@@ -280,6 +266,47 @@ def simulate_ensemble(
 # --------------------------------------------------------------------------------------------
 # internals
 # --------------------------------------------------------------------------------------------
+def run_chunks(
+    chunk_fn: Any,
+    n_steps: int,
+    nm: int,
+    has_noise: bool,
+    xi: np.ndarray | None,
+    rng: np.random.Generator | None,
+    flow: Any,
+    scheme: Scheme,
+    dt: float,
+    progress: bool | None,
+    desc: str,
+) -> tuple[int, int, int, float]:
+    """Drive a numba kernel chunk by chunk (shared by the impermeable and permeable solvers):
+    draw each chunk's normals in step order (so the stream does not depend on the chunk size),
+    tabulate a custom flow, advance the progress bar, stop at the first failure.
+    chunk_fn(n0, ns, xi_chunk, table, isave, nrev) -> (status, isave, nrev).
+    Returns (status, isave, nrev, wall time of the kernels)."""
+    chunk = max(1, min(n_steps, _CHUNK_VALUES // nm))
+    empty_xi = np.zeros((0, nm, 2))
+    show = progress if progress is not None else n_steps * nm > 3e7
+    bar = _progress(n_steps, show, desc)
+    isave, nrev, n0, status = 1, 0, 0, 0
+    t_wall = time.perf_counter()
+    while n0 < n_steps:
+        ns = min(chunk, n_steps - n0)
+        if has_noise:
+            x = xi[n0 : n0 + ns] if xi is not None else rng.standard_normal((ns, nm, 2))
+        else:
+            x = empty_xi
+        status, isave, nrev = chunk_fn(n0, ns, x, _table(flow, scheme, n0, ns, dt), isave, nrev)
+        n0 += ns
+        if bar is not None:
+            bar.update(ns)
+        if status != 0:
+            break
+    if bar is not None:
+        bar.close()
+    return status, isave, nrev, time.perf_counter() - t_wall
+
+
 def _progress(total: int, show: bool, desc: str) -> Any:
     if not show:
         return None
