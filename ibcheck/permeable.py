@@ -41,7 +41,7 @@ from numba import njit
 
 from ibcheck import extract
 from ibcheck.membrane import edge_lengths
-from ibcheck.result import STATUS_GEOMETRY, STATUS_OK, STATUS_UNSTABLE, IBResult
+from ibcheck.result import IBResult
 from ibcheck.solve import (
     KAPPA,
     SQRT2PI,
@@ -50,6 +50,7 @@ from ibcheck.solve import (
     _Record,
     _Stepper,
     initial_nodes,
+    run_loop,
     spring_constant,
     validate,
 )
@@ -378,49 +379,11 @@ def simulate_permeable(
         "permeation": permeation,
         "fluid": bool(fluid),
     }
-    status, message = STATUS_OK, "ok"
     t0 = time.perf_counter()
-    step = 0
-    limit = s.max_step_move * s.h
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=nsteps, unit="step")
-    try:
-        while step < nsteps:
-            t = step * dt
-            Xn, Yn = st.step(X, Y, t, dt, flow.chi, rng)
-            move = max(np.max(np.abs(Xn - X)), np.max(np.abs(Yn - Y))) if Xn.size else 0.0
-            strain = np.max(np.abs(edge_lengths(Xn, Yn) / dL - 1.0))
-            if not (np.isfinite(move) and move <= limit and strain < 0.5):
-                status = STATUS_UNSTABLE
-                message = (
-                    f"unstable at step {step + 1} (t = {t + dt:.6g}): a node moved "
-                    f"{move:.3g} (limit {limit:.3g} = {s.max_step_move} h), max stretch "
-                    f"{strain:.3g}; dt = {dt:.4g} vs estimated stable dt = {dt_stable:.4g} "
-                    f"(use dt <= {s.dt_safety * dt_stable:.4g})"
-                )
-                break
-            X, Y = Xn, Yn
-            step += 1
-            flow.update(step * dt, X, Y)
-            if step % s.save_every == 0 or step == nsteps:
-                rec.add(step * dt, X, Y, flow.chi(step * dt), dL, k_s)
-                Pi.append(st.pressure(step * dt, X, Y))
-            if bar is not None:
-                bar.update(1)
-    except ValueError as err:  # shape no longer star-shaped about its centroid
-        status, message = STATUS_GEOMETRY, f"shape measurement failed at step {step}: {err}"
-    finally:
-        if bar is not None:
-            bar.close()
-    if status == STATUS_UNSTABLE and rec.cols["t"][-1] != step * dt:
-        try:
-            rec.add(step * dt, X, Y, flow.chi(step * dt), dL, k_s)
-            Pi.append(st.pressure(step * dt, X, Y))
-        except ValueError:
-            pass
+    X, Y, step, status, message = run_loop(
+        st, X, Y, 0, nsteps, dt, dt_stable, flow, rng, rec, s, dL, k_s, progress,
+        on_save=lambda t, X, Y: Pi.append(st.pressure(t, X, Y)),
+    )  # fmt: skip
     arrays = rec.arrays(s.N)
     info["Pi"] = [float(p) for p in Pi[: arrays["t"].size]]
     info["steps_done"] = step

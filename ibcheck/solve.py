@@ -428,16 +428,50 @@ def simulate(
         "nsteps": nsteps,
         "h": s.h,
     }
-    status, message = STATUS_OK, "ok"
     t0 = time.perf_counter()
-    step = step0
-    limit = s.max_step_move * s.h
 
-    def ckpt(path: str) -> None:
+    def ckpt(path: str, X: np.ndarray, Y: np.ndarray, step: int) -> None:
         _write_checkpoint(
             path, scene, s, rec, X, Y, step, nsteps, dt, dt_stable, dt_formula, rng, flow, info
         )
 
+    X, Y, step, status, message = run_loop(
+        st, X, Y, step0, nsteps, dt, dt_stable, flow, rng, rec, s, dL, k_s, progress,
+        checkpoint=ckpt,
+    )  # fmt: skip
+    info["steps_done"] = step
+    info["wall_time"] = time.perf_counter() - t0
+    return IBResult(
+        **rec.arrays(s.N), status=status, message=message, scene=scene, settings=s, info=info
+    )
+
+
+def run_loop(
+    st: Any,
+    X: np.ndarray,
+    Y: np.ndarray,
+    step0: int,
+    nsteps: int,
+    dt: float,
+    dt_stable: float,
+    flow: _Flow,
+    rng: np.random.Generator,
+    rec: _Record,
+    s: IBSettings,
+    dL: float,
+    k_s: float,
+    progress: bool,
+    on_save: Any = None,
+    checkpoint: Any = None,
+) -> tuple[np.ndarray, np.ndarray, int, int, str]:
+    """The stepping loop shared by `simulate` and `ibcheck.permeable.simulate_permeable`:
+    step, stop an unstable step with a message naming the estimated stable dt (never NaN),
+    update the flow protocol, record every save_every steps (and call on_save(t, X, Y)),
+    checkpoint every checkpoint_every steps and on Ctrl-C (checkpoint(path, X, Y, step); without
+    a checkpoint callable Ctrl-C propagates). Returns (X, Y, step, status, message)."""
+    status, message = STATUS_OK, "ok"
+    step = step0
+    limit = s.max_step_move * s.h
     bar = None
     if progress:
         from tqdm import tqdm
@@ -463,13 +497,18 @@ def simulate(
             flow.update(step * dt, X, Y)
             if step % s.save_every == 0 or step == nsteps:
                 rec.add(step * dt, X, Y, flow.chi(step * dt), dL, k_s)
-            if s.checkpoint_every and s.checkpoint_path and step % s.checkpoint_every == 0:
-                ckpt(s.checkpoint_path)
+                if on_save is not None:
+                    on_save(step * dt, X, Y)
+            if (checkpoint is not None and s.checkpoint_every and s.checkpoint_path
+                    and step % s.checkpoint_every == 0):  # fmt: skip
+                checkpoint(s.checkpoint_path, X, Y, step)
             if bar is not None:
                 bar.update(1)
     except KeyboardInterrupt:
+        if checkpoint is None:
+            raise
         path = s.checkpoint_path or "ibcheck_interrupted.npz"
-        ckpt(path)
+        checkpoint(path, X, Y, step)
         status, message = STATUS_INTERRUPTED, f"interrupted at step {step}; checkpoint {path}"
     except ValueError as err:  # shape no longer star-shaped about its centroid
         status, message = STATUS_GEOMETRY, f"shape measurement failed at step {step}: {err}"
@@ -479,13 +518,11 @@ def simulate(
     if status == STATUS_UNSTABLE and rec.cols["t"][-1] != step * dt:
         try:
             rec.add(step * dt, X, Y, flow.chi(step * dt), dL, k_s)
+            if on_save is not None:
+                on_save(step * dt, X, Y)
         except ValueError:
             pass
-    info["steps_done"] = step
-    info["wall_time"] = time.perf_counter() - t0
-    return IBResult(
-        **rec.arrays(s.N), status=status, message=message, scene=scene, settings=s, info=info
-    )
+    return X, Y, step, status, message
 
 
 def _write_checkpoint(
