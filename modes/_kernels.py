@@ -25,9 +25,10 @@ EULER, HEUN, RK4, ETD2, EM, SHEUN, EXPOU = 0, 1, 2, 3, 4, 5, 6
 _NUDGE = 1e-9  # stage times are taken inside the step (docs/model.md 8: piecewise protocols)
 # Parts of a mode below _TINY are set to zero after each step. A deterministic run damps every
 # mode it does not drive by tens of decades; left alone they become subnormal numbers, which
-# made the arithmetic 5-7x slower (the thesis scene, rk2). A mode would have to grow by
-# e^460 from there to reach 1e-0 (docs/numerics.md 1).
-_TINY = 1e-200
+# made the arithmetic 5-7x slower (the thesis scene, rk2). 1e-150, so that squares in the
+# tension sums stay normal too. A mode would have to grow by e^345 from there to reach 1
+# (docs/numerics.md 1).
+_TINY = 1e-150
 
 
 @njit(cache=True)
