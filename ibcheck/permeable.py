@@ -49,7 +49,7 @@ from ibcheck.solve import (
     _Flow,
     _Record,
     _Stepper,
-    initial_nodes,
+    checked_initial_nodes,
     run_loop,
     spring_constant,
     validate,
@@ -292,19 +292,7 @@ def make_stepper(
     with the input checks of ibcheck.simulate (ValueError naming the argument)."""
     _check(scene, permeation)
     validate(scene, s)
-    X, Y = initial_nodes(scene, s.N, s.box)
-    extent = max(np.ptp(X), np.ptp(Y))
-    if extent + 8 * s.h >= s.box:
-        raise ValueError(
-            f"box = {s.box} must exceed the vesicle extent {extent:.3g} plus the kernel support "
-            f"of both images (8 h = {8 * s.h:.3g})"
-        )
-    ds = edge_lengths(X, Y)
-    if ds.max() > s.h:
-        raise ValueError(
-            f"N = {s.N} nodes are spaced up to {ds.max():.3g} > h = {s.h:.3g}: fluid would leak "
-            f"between nodes; use N >= {int(np.ceil(s.N * ds.max() / s.h))}"
-        )
+    X, Y, ds = checked_initial_nodes(scene, s)
     p2_0 = extract.p2_modulus(X, Y)
     delta0 = extract.excess_length(geometry.polygon_length(X, Y), 1.0)
     k_s, tol, tscale = spring_constant(scene, s, float(ds.mean()), p2_0)

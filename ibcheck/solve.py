@@ -138,6 +138,26 @@ def initial_nodes(scene: Scene, N: int, box: float) -> tuple[np.ndarray, np.ndar
     return (X - cx) * scale + 0.5 * box, (Y - cy) * scale + 0.5 * box
 
 
+def checked_initial_nodes(scene: Scene, s: IBSettings) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Initial nodes and their edge lengths, with the checks that need them (ValueError naming
+    the argument): the box must hold the vesicle plus the kernel support of both images, and
+    the node spacing must not exceed h (docs/ibcheck.md 2)."""
+    X, Y = initial_nodes(scene, s.N, s.box)
+    extent = max(np.ptp(X), np.ptp(Y))
+    if extent + 8 * s.h >= s.box:
+        raise ValueError(
+            f"box = {s.box} must exceed the vesicle extent {extent:.3g} plus the kernel support "
+            f"of both images (8 h = {8 * s.h:.3g})"
+        )
+    ds = edge_lengths(X, Y)
+    if ds.max() > s.h:
+        raise ValueError(
+            f"N = {s.N} nodes are spaced up to {ds.max():.3g} > h = {s.h:.3g}: fluid would leak "
+            f"between nodes; use N >= {int(np.ceil(s.N * ds.max() / s.h))}"
+        )
+    return X, Y, ds
+
+
 def spring_constant(
     scene: Scene, settings: IBSettings, ds0: float, p2: float
 ) -> tuple[float, float, float]:
@@ -380,19 +400,7 @@ def simulate(
     if M > s.N // 2 - 2:
         raise ValueError(f"M = {M} needs N >= {2 * M + 4} nodes, got N = {s.N}")
 
-    X, Y = initial_nodes(scene, s.N, s.box)
-    extent = max(np.ptp(X), np.ptp(Y))
-    if extent + 8 * s.h >= s.box:
-        raise ValueError(
-            f"box = {s.box} must exceed the vesicle extent {extent:.3g} plus the kernel support "
-            f"of both images (8 h = {8 * s.h:.3g})"
-        )
-    ds = edge_lengths(X, Y)
-    if ds.max() > s.h:
-        raise ValueError(
-            f"N = {s.N} nodes are spaced up to {ds.max():.3g} > h = {s.h:.3g}: fluid would leak "
-            f"between nodes; use N >= {int(np.ceil(s.N * ds.max() / s.h))}"
-        )
+    X, Y, ds = checked_initial_nodes(scene, s)
     p2_0 = extract.p2_modulus(X, Y)
     k_s, tol, tscale = spring_constant(scene, s, float(ds.mean()), p2_0)
     dL = float(ds.mean()) - s.pretension / k_s

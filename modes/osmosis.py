@@ -29,30 +29,22 @@ from typing import Any
 
 import numpy as np
 
+from modes.flows import _check_finite, _check_positive
+
 K_BOLTZMANN = 1.380649e-23  # J/K
 N_AVOGADRO = 6.02214076e23  # 1/mol
 
 LAW_NONE, LAW_EXP, LAW_VANTHOFF = 0, 1, 2  # codes read by the kernel (modes/permeable.py)
 
 
-def _finite(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return value
+_finite = _check_finite
+_positive = _check_positive
 
 
 def _nonneg(name: str, value: float) -> float:
     value = _finite(name, value)
     if value < 0.0:
         raise ValueError(f"{name} must be >= 0, got {value!r}")
-    return value
-
-
-def _positive(name: str, value: float) -> float:
-    value = _finite(name, value)
-    if value <= 0.0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
     return value
 
 
