@@ -15,6 +15,7 @@ STATUS_OK = 0
 STATUS_UNSTABLE = 1
 STATUS_INTERRUPTED = 2
 STATUS_GEOMETRY = 3
+STATUS_INACCURATE = 4
 
 _ARRAYS = (
     "t",
@@ -42,7 +43,9 @@ class IBResult:
     thesis eq. A.12, kappa / R0^2), stretch (max local |ds/dL - 1|), angle (inclination, rad),
     chi (flow strength in force at that time, sign included).
     status: 0 ok, 1 unstable (stopped), 2 interrupted (checkpoint written), 3 shape lost
-    (not star-shaped about its centroid). info: dt, dt_stable, k_spring, dL, steps, wall time.
+    (not star-shaped about its centroid), 4 a deterministic run whose local time-step error
+    estimate exceeded settings.time_tol (docs/ibcheck.md 3b). info: dt, dt_stable, k_spring,
+    dL, steps, wall time.
     """
 
     t: np.ndarray
@@ -127,7 +130,7 @@ class IBResult:
 
     @classmethod
     def load(cls, path: str) -> IBResult:
-        from ibcheck.solve import IBSettings
+        from ibcheck.setup import IBSettings
 
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in _ARRAYS}

@@ -1,18 +1,14 @@
-"""`ibcheck.simulate`: the immersed-boundary run of a `modes.scene.Scene` (docs/ibcheck.md 3).
+"""`ibcheck.simulate`: the immersed-boundary run of a `modes.scene.Scene` (docs/ibcheck.md 3;
+permeable scenes: docs/ibcheck_permeable.md).
 
 Units (docs/model.md "Units and groups"): kappa = 1, eta = 1, R0 = 1 (the initial shape is
 scaled to area pi), time in tau = eta R0^3 / kappa, kT_2D = scene.params.theta.
 
-Time stepping is the explicit midpoint rule (RK2), in the overdamped stochastic form of
-Delong et al. 2014 (docs/ibcheck.md 3-4):
-  X_mid = X + (dt/2) [J(X) G (S(X) F(X) + w1) + u_inf(X, t)],
-  X_new = X + dt [J(X_mid) G (S(X_mid) F(X_mid) + w2) + u_inf(X_mid, t + dt/2)],
-where the thermal grid velocities are G^{1/2}-filtered white noise with Brownian increments
-B1 (first half step) and B1 + B2 (whole step): w1 ~ sqrt(2 kT) B1 / (h dt/2),
-w2 ~ sqrt(2 kT) (B1 + B2) / (h dt) (see ibcheck/fluid.py for the covariance).
-Membrane velocity = interpolated fluid velocity + applied flow (thesis eq. 2.18), with
-u_inf = gamma_dot (x - x_c, -(y - y_c)) about the box centre and
-gamma_dot = chi (1 + lambda) / sqrt(2 pi) (docs/model.md "Applied flow").
+The equation (its terms: fluid, thermal noise, applied flow, permeation) is
+`ibcheck.dynamics.Dynamics`; the time stepper a scheme of `ibcheck.schemes.SCHEMES`
+(explicit "midpoint", the default, or semi-implicit "ros2"); this module owns the run: set-up
+(ibcheck/setup.py), the stepping loop with its guards, the flow protocol, the saved record and
+checkpoints.
 """
 
 from __future__ import annotations
@@ -21,264 +17,49 @@ import json
 import math
 import os
 import time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, replace
 from typing import Any
 
 import numpy as np
 
 from ibcheck import extract
-from ibcheck.fluid import PeriodicStokes
-from ibcheck.kernel import interpolate, spread
-from ibcheck.membrane import edge_lengths, membrane_forces
+from ibcheck.dynamics import KAPPA, SQRT2PI, Dynamics
+from ibcheck.membrane import edge_lengths
 from ibcheck.result import (
+    _ARRAYS,
     STATUS_GEOMETRY,
+    STATUS_INACCURATE,
     STATUS_INTERRUPTED,
     STATUS_OK,
     STATUS_UNSTABLE,
     IBResult,
 )
-from modes import geometry
+from ibcheck.schemes import make_scheme
+from ibcheck.setup import (
+    IBSettings,
+    checked_initial_nodes,
+    initial_nodes,
+    make_dynamics,
+    spring_constant,
+    validate,
+)
 from modes.scene import Scene, ThresholdReversal
 
-SQRT2PI = math.sqrt(2.0 * math.pi)
-KAPPA = 1.0
-ETA = 1.0
+__all__ = [
+    "KAPPA",
+    "SQRT2PI",
+    "Dynamics",
+    "IBSettings",
+    "checked_initial_nodes",
+    "initial_nodes",
+    "resume",
+    "simulate",
+    "simulate_permeable",
+    "spring_constant",
+    "validate",
+]
 
-
-@dataclass(frozen=True)
-class IBSettings:
-    """Numerical settings of an immersed-boundary run (docs/ibcheck.md 3).
-
-    n: grid points per side; N: membrane nodes; box: L_C / R0; dt: time step (None: dt_safety
-    times the estimated stable step); t_end: None = scene.t_end; save_every: steps between
-    snapshots; seed: noise seed; M: highest mode extracted (None: min(scene.M, N // 4));
-    k_spring: spring constant lambda_L of eq. (A.7) (None: from stretch_tol, see
-    `spring_constant`); stretch_tol: bound on the local length error (None: 1e-3 without
-    noise, 3e-3 with noise, as in thesis A.2.2); tension_scale: |sigma_hat| the springs must carry
-    at that error (None: estimated from the scene); pretension: sigma_hat of the initial
-    shape (rest length dL = ds0 - pretension / k_spring); noise_substeps: each half-step
-    Brownian increment is the sum of this many finer ones (same-noise refinement studies);
-    checkpoint_every / checkpoint_path: periodic checkpoints (Ctrl-C also writes one);
-    max_step_move: a step moving a node by more than this many h is called unstable;
-    fft_workers: threads for scipy.fft.
-    """
-
-    n: int = 64
-    N: int = 128
-    box: float = 8.0
-    dt: float | None = None
-    dt_safety: float = 0.5
-    t_end: float | None = None
-    save_every: int = 10
-    seed: int = 0
-    M: int | None = None
-    k_spring: float | None = None
-    stretch_tol: float | None = None
-    tension_scale: float | None = None
-    pretension: float = 0.0
-    noise_substeps: int = 1
-    checkpoint_every: int = 0
-    checkpoint_path: str | None = None
-    max_step_move: float = 0.5
-    fft_workers: int = 1
-
-    def __post_init__(self) -> None:
-        for name in ("box", "dt_safety", "pretension", "max_step_move"):
-            _finite(name, getattr(self, name))
-        for name in ("dt", "t_end", "k_spring", "stretch_tol", "tension_scale"):
-            v = getattr(self, name)
-            if v is not None and _finite(name, v) <= 0:
-                raise ValueError(f"{name} must be > 0, got {v!r}")
-        for name in ("n", "N", "save_every", "noise_substeps", "fft_workers"):
-            v = getattr(self, name)
-            if int(v) != v or v < 1:
-                raise ValueError(f"{name} must be a positive integer, got {v!r}")
-        if self.N < 16:
-            raise ValueError(f"N (number of membrane nodes) must be >= 16, got {self.N}")
-        if self.n < 8:
-            raise ValueError(f"n (grid points per side) must be >= 8, got {self.n}")
-        if self.box <= 0:
-            raise ValueError(f"box (L_C / R) must be > 0, got {self.box}")
-        if not 0 < self.dt_safety <= 1:
-            raise ValueError(f"dt_safety must be in (0, 1], got {self.dt_safety}")
-        if self.M is not None and (int(self.M) != self.M or self.M < 2):
-            raise ValueError(f"M must be an integer >= 2, got {self.M!r}")
-        if self.checkpoint_every < 0:
-            raise ValueError(f"checkpoint_every must be >= 0, got {self.checkpoint_every}")
-
-    @property
-    def h(self) -> float:
-        return self.box / self.n
-
-
-def _finite(name: str, v: float) -> float:
-    v = float(v)
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {v!r}")
-    return v
-
-
-# ---------------------------------------------------------------------------------------------
-# Set-up
-# ---------------------------------------------------------------------------------------------
-def initial_nodes(scene: Scene, N: int, box: float) -> tuple[np.ndarray, np.ndarray]:
-    """N nodes on the scene's initial shape, equally spaced in arclength (thesis A.2.1), on the
-    exact curve r(phi) of the modes, scaled to area pi (R0 = 1) and centred in the box."""
-    p = scene.initial_modes()
-    nf = max(32 * N, 4096)
-    phi = np.linspace(0.0, 2.0 * np.pi, nf + 1)
-    r = geometry.radius_function(p, phi)
-    x, y = r * np.cos(phi), r * np.sin(phi)
-    s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
-    phik = np.interp(np.linspace(0.0, s[-1], N, endpoint=False), s, phi)
-    rk = geometry.radius_function(p, phik)
-    X, Y = rk * np.cos(phik), rk * np.sin(phik)
-    area, cx, cy = geometry.polygon_area_centroid(X, Y)
-    scale = 1.0 / math.sqrt(abs(area) / math.pi)
-    return (X - cx) * scale + 0.5 * box, (Y - cy) * scale + 0.5 * box
-
-
-def checked_initial_nodes(scene: Scene, s: IBSettings) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Initial nodes and their edge lengths, with the checks that need them (ValueError naming
-    the argument): the box must hold the vesicle plus the kernel support of both images, and
-    the node spacing must not exceed h (docs/ibcheck.md 2)."""
-    X, Y = initial_nodes(scene, s.N, s.box)
-    extent = max(np.ptp(X), np.ptp(Y))
-    if extent + 8 * s.h >= s.box:
-        raise ValueError(
-            f"box = {s.box} must exceed the vesicle extent {extent:.3g} plus the kernel support "
-            f"of both images (8 h = {8 * s.h:.3g})"
-        )
-    ds = edge_lengths(X, Y)
-    if ds.max() > s.h:
-        raise ValueError(
-            f"N = {s.N} nodes are spaced up to {ds.max():.3g} > h = {s.h:.3g}: fluid would leak "
-            f"between nodes; use N >= {int(np.ceil(s.N * ds.max() / s.h))}"
-        )
-    return X, Y, ds
-
-
-def spring_constant(
-    scene: Scene, settings: IBSettings, ds0: float, p2: float
-) -> tuple[float, float, float]:
-    """(k_spring, stretch_tol, tension_scale): lambda_L so that the local length error
-    eps = |T| / (k_s dL) stays below stretch_tol for tensions up to tension_scale
-    (deterministic bound), and, with noise, the thermal rms stretch sqrt(kT / k_s) / dL is below
-    it as well (equipartition of one spring, eq. A.7). tension_scale defaults to
-    10 + |pretension| + (1 + lambda) |chi| / max(|p_2|, 0.05) + 5/2 (the aligned steady tension,
-    docs/model.md "Tension")."""
-    tol = settings.stretch_tol or (3e-3 if scene.noise else 1e-3)
-    lam = scene.params.lam
-    ts = settings.tension_scale
-    if ts is None:
-        ts = 10.0 + abs(settings.pretension) + (1 + lam) * abs(scene.flow.chi) / max(p2, 0.05)
-        ts += 2.5
-    if settings.k_spring is not None:
-        return float(settings.k_spring), tol, ts
-    k = ts / (tol * ds0)
-    if scene.noise:
-        k = max(k, scene.params.theta / (tol * ds0) ** 2)
-    return float(k), tol, ts
-
-
-def validate(scene: Scene, settings: IBSettings) -> None:
-    """Raise ValueError naming the argument for inputs the solver cannot run honestly."""
-    if not isinstance(scene, Scene):
-        raise ValueError(f"scene must be a modes.scene.Scene, got {type(scene).__name__}")
-    if abs(scene.params.lam - 1.0) > 1e-12:
-        raise ValueError(
-            f"scene.params.lam = {scene.params.lam}: the single-viscosity FFT Stokes solver "
-            "needs viscosity ratio lambda = 1"
-        )
-    h = settings.h
-    if h > 0.25:
-        raise ValueError(
-            f"n = {settings.n} is too coarse for box = {settings.box}: h = {h:.3g} R but the "
-            "4-point kernel (support 4h) needs h <= R/4"
-        )
-
-
-class _Stepper:
-    """Forces, Stokes solve and midpoint step for one run."""
-
-    def __init__(self, scene: Scene, s: IBSettings, dL: float, k_s: float) -> None:
-        self.n, self.h, self.L = s.n, s.h, s.box
-        self.fluid = PeriodicStokes(s.n, s.box, ETA, workers=s.fft_workers)
-        self.dL, self.k_s = dL, k_s
-        self.lam = scene.params.lam
-        self.kT = scene.params.theta if scene.noise else 0.0
-        self.centre = 0.5 * s.box
-        self.K = s.noise_substeps
-
-    def forces(self, X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return membrane_forces(X, Y, self.dL, self.k_s, KAPPA, True)
-
-    def mobility(self, X, Y, FX, FY):  # noqa: ANN001, ANN201
-        u = self.fluid.solve(spread(X, Y, FX, FY, self.n, self.h))
-        return interpolate(u, X, Y, self.h)
-
-    def velocity(self, X, Y, chi, wh):  # noqa: ANN001, ANN201
-        FX, FY = self.forces(X, Y)
-        uh = self.fluid.apply_G(self.fluid.fft(spread(X, Y, FX, FY, self.n, self.h)))
-        if wh is not None:
-            uh += wh
-        UX, UY = interpolate(self.fluid.ifft(uh), X, Y, self.h)
-        if chi != 0.0:
-            # applied flow, docs/model.md "Applied flow": gamma_dot = chi (1 + lam) / sqrt(2 pi)
-            g = chi * (1.0 + self.lam) / SQRT2PI
-            UX = UX + g * (X - self.centre)
-            UY = UY - g * (Y - self.centre)
-        return UX, UY
-
-    def noise(self, rng: np.random.Generator, dt: float):  # noqa: ANN201
-        """Transformed thermal grid velocities (w1, w2) of one step (see module docstring)."""
-        if self.kT <= 0.0:
-            return None, None
-        K, n = self.K, self.n
-        xi = rng.standard_normal((2 * K, 2, n, n))
-        sc = math.sqrt(0.5 * dt / K)
-        b1 = self.fluid.fft(xi[:K].sum(axis=0) * sc)
-        b2 = self.fluid.fft(xi[K:].sum(axis=0) * sc)
-        amp = math.sqrt(2.0 * self.kT) / self.h
-        w1 = self.fluid.apply_sqrtG(b1) * (amp / (0.5 * dt))
-        w2 = self.fluid.apply_sqrtG(b1 + b2) * (amp / dt)
-        return w1, w2
-
-    def step(self, X, Y, t, dt, chi_fn, rng):  # noqa: ANN001, ANN201
-        w1, w2 = self.noise(rng, dt)
-        U1x, U1y = self.velocity(X, Y, chi_fn(t), w1)
-        Xm, Ym = X + 0.5 * dt * U1x, Y + 0.5 * dt * U1y
-        U2x, U2y = self.velocity(Xm, Ym, chi_fn(t + 0.5 * dt), w2)
-        return X + dt * U2x, Y + dt * U2y
-
-    def stable_dt(self, X: np.ndarray, Y: np.ndarray, iters: int = 60) -> tuple[float, float]:
-        """Estimated stable step of the explicit midpoint rule (docs/ibcheck.md 3).
-
-        Power iteration for the largest eigenvalue lam_max of the linearized deterministic
-        operator M H (M = J G S the IB mobility at X, H the Hessian of the spring + bending
-        energy by a finite difference of the forces); the RK2 stability interval on the negative
-        real axis is dt lam_max <= 2, so dt_stable = 2 / lam_max. Also returns the cruder
-        formula 2 / (mu0 (4 k_s + 16 kappa / ds^3)) with mu0 the self-mobility of one node
-        (the largest spring and bending Hessian eigenvalues of a zigzag, docs/ibcheck.md 3)."""
-        rng = np.random.default_rng(12345)
-        F0x, F0y = self.forces(X, Y)
-        vx, vy = rng.standard_normal(X.size), rng.standard_normal(X.size)
-        lam = 0.0
-        eps = 1e-6 * self.dL
-        for _ in range(iters):
-            nv = math.sqrt(np.sum(vx**2 + vy**2) / X.size)
-            vx, vy = vx / nv, vy / nv
-            Fx, Fy = self.forces(X + eps * vx, Y + eps * vy)
-            hx, hy = -(Fx - F0x) / eps, -(Fy - F0y) / eps
-            ax, ay = self.mobility(X, Y, hx, hy)
-            lam = math.sqrt(np.sum(ax**2 + ay**2) / X.size)
-            vx, vy = ax, ay
-        ex = np.zeros(X.size)
-        ex[0] = 1.0
-        mu0 = float(self.mobility(X, Y, ex, np.zeros(X.size))[0][0])
-        ds = float(np.mean(edge_lengths(X, Y)))
-        formula = 2.0 / (mu0 * (4.0 * self.k_s + 16.0 * KAPPA / ds**3))
-        return 2.0 / lam, formula
+DEFAULT_TIME_TOL = 1e-6
 
 
 # ---------------------------------------------------------------------------------------------
@@ -317,7 +98,7 @@ class _Flow:
 class _Record:
     def __init__(self, M: int) -> None:
         self.M = M
-        self.cols: dict[str, list] = {k: [] for k in _COLS}
+        self.cols: dict[str, list] = {k: [] for k in _ARRAYS}
 
     def add(self, t, X, Y, chi, dL, k_s) -> None:  # noqa: ANN001
         info = extract.measure(X, Y, self.M, dL, k_s)
@@ -347,26 +128,9 @@ class _Record:
     @classmethod
     def from_arrays(cls, M: int, a: dict[str, np.ndarray]) -> _Record:
         r = cls(M)
-        for k in _COLS:
+        for k in _ARRAYS:
             r.cols[k] = list(a[k])
         return r
-
-
-_COLS = (
-    "t",
-    "X",
-    "Y",
-    "modes",
-    "area",
-    "length",
-    "R",
-    "cx",
-    "cy",
-    "tension",
-    "stretch",
-    "angle",
-    "chi",
-)
 
 
 def simulate(
@@ -375,55 +139,65 @@ def simulate(
     *,
     resume_from: str | None = None,
     progress: bool = False,
+    permeation: str = "normal",
+    fluid: bool = True,
     **overrides: Any,
 ) -> IBResult:
     """Run `scene` with the immersed-boundary method (docs/ibcheck.md).
 
-    settings: an IBSettings; keyword overrides (n=, N=, box=, dt=, save_every=, seed=, ...)
-    replace its fields. resume_from: a checkpoint written by an earlier run of the same scene and
-    settings; the run continues from it and gives the same numbers as an uninterrupted run.
-    Returns an IBResult; an unstable step stops the run with status 1 and a message naming the
-    estimated stable dt (never NaN arrays).
+    settings: an IBSettings; keyword overrides (n=, N=, box=, dt=, scheme=, save_every=, seed=,
+    ...) replace its fields. A permeable scene (scene.params.psi > 0 and/or scene.osmosis) adds
+    the permeation velocity and noise (docs/ibcheck_permeable.md): permeation "normal"
+    (default) or "full" (the whole force vector, thesis eq. 5.4); fluid=False drops the fluid
+    (permeation + applied flow only). resume_from: a checkpoint written by an earlier run of
+    the same scene and settings; the run continues from it and gives the same numbers as an
+    uninterrupted run (noise included). Returns an IBResult: status 0 ok; 1 an unstable step
+    (stopped, message naming the estimated stable dt; never NaN arrays); 2 interrupted
+    (checkpoint written); 3 the shape was lost; 4 a deterministic run whose local time-step
+    error estimate exceeded time_tol (message naming a dt that would meet it).
     """
-    if scene.params.psi > 0 or scene.osmosis is not None:
-        # a permeable scene (docs/ibcheck_permeable.md): never run it as impermeable
-        if resume_from is not None:
-            raise ValueError("resume_from: checkpoints are not supported for permeable scenes")
-        from ibcheck.permeable import simulate_permeable
-
-        return simulate_permeable(scene, settings, progress=progress, **overrides)
     settings = replace(settings or IBSettings(), **overrides)
-    validate(scene, settings)
     s = settings
+    dyn, X, Y, (k_s, tol, tscale), delta0 = make_dynamics(scene, s, permeation, fluid)
     t_end = s.t_end if s.t_end is not None else scene.t_end
     M = s.M if s.M is not None else min(scene.M, s.N // 4)
     if M > s.N // 2 - 2:
         raise ValueError(f"M = {M} needs N >= {2 * M + 4} nodes, got N = {s.N}")
-
-    X, Y, ds = checked_initial_nodes(scene, s)
-    p2_0 = extract.p2_modulus(X, Y)
-    k_s, tol, tscale = spring_constant(scene, s, float(ds.mean()), p2_0)
-    dL = float(ds.mean()) - s.pretension / k_s
-    st = _Stepper(scene, s, dL, k_s)
-    flow = _Flow(scene, extract.excess_length(geometry.polygon_length(X, Y), 1.0))
+    dL = dyn.dL
+    flow = _Flow(scene, delta0)
     rng = np.random.default_rng(s.seed)
+    permeable = dyn.psi > 0.0 or scene.osmosis is not None
+    Pi: list[float] = []
+    # the scheme's set-up (ros2: the mobility symbol) always from the initial nodes, so a
+    # resumed run is the uninterrupted one
+    scheme = make_scheme(s.scheme, dyn, X, Y, **(s.scheme_options or {}))
 
     if resume_from is not None:
-        ck = _load_checkpoint(resume_from, scene, s)
+        ck = _load_checkpoint(resume_from, scene, s, permeation, fluid)
         X, Y = ck["X_now"], ck["Y_now"]
         step0, dt, dt_stable, dt_formula = ck["step"], ck["dt"], ck["dt_stable"], ck["dt_formula"]
         rng.bit_generator.state = ck["rng_state"]
         flow.flip, flow.armed = ck["flip"], ck["armed"]
         rec = _Record.from_arrays(M, ck["arrays"])
         nsteps = ck["nsteps"]
+        Pi = list(ck.get("Pi", []))
+        err = ck.get("err", {})
+        if (step0 % s.save_every == 0 or step0 == nsteps) and rec.cols["t"][-1] != step0 * dt:
+            # interrupted between a step and its save: make the save now
+            rec.add(step0 * dt, X, Y, flow.chi(step0 * dt), dL, k_s)
+            if permeable:
+                Pi.append(dyn.pressure(step0 * dt, X, Y))
     else:
-        dt_stable, dt_formula = st.stable_dt(X, Y)
-        dt = s.dt if s.dt is not None else s.dt_safety * dt_stable
+        dt_stable, dt_formula = dyn.stable_dt(X, Y)
+        dt = s.dt if s.dt is not None else default_dt(scene, s, dyn, dt_stable, tscale)
         nsteps = max(1, int(math.ceil(t_end / dt - 1e-9)))
         dt = t_end / nsteps
         step0 = 0
         rec = _Record(M)
         rec.add(0.0, X, Y, flow.chi(0.0), dL, k_s)
+        if permeable:
+            Pi.append(dyn.pressure(0.0, X, Y))
+        err = {}
 
     info: dict[str, Any] = {
         "dt": dt,
@@ -435,18 +209,43 @@ def simulate(
         "dL": dL,
         "nsteps": nsteps,
         "h": s.h,
+        "scheme": s.scheme,
     }
+    info.update(scheme.setup_info())
+    if permeable:
+        info.update(psi=dyn.psi, permeation=permeation, fluid=bool(fluid))
     t0 = time.perf_counter()
+    on_save = (lambda t, X, Y: Pi.append(dyn.pressure(t, X, Y))) if permeable else None
 
-    def ckpt(path: str, X: np.ndarray, Y: np.ndarray, step: int) -> None:
-        _write_checkpoint(
-            path, scene, s, rec, X, Y, step, nsteps, dt, dt_stable, dt_formula, rng, flow, info
-        )
+    def ckpt(path: str, X: np.ndarray, Y: np.ndarray, step: int, rng_state: dict, errs: dict):  # noqa: ANN202
+        state = {
+            "step": step,
+            "nsteps": nsteps,
+            "dt": dt,
+            "dt_stable": dt_stable,
+            "dt_formula": dt_formula,
+            "rng_state": rng_state,
+            "flip": flow.flip,
+            "armed": flow.armed,
+            "Pi": Pi[: len(rec.cols["t"])],
+            "err": errs,
+            "permeation": permeation,
+            "fluid": bool(fluid),
+        }
+        _write_checkpoint(path, scene, s, rec, X, Y, state, info)
 
-    X, Y, step, status, message = run_loop(
-        st, X, Y, step0, nsteps, dt, dt_stable, flow, rng, rec, s, dL, k_s, progress,
-        checkpoint=ckpt,
+    loop = run_loop(
+        scheme, X, Y, step0, nsteps, dt, dt_stable, flow, rng, rec, s, dL, k_s, tol, progress,
+        on_save=on_save, checkpoint=ckpt, err=err, dyn=dyn,
     )  # fmt: skip
+    X, Y, step, status, message = loop.X, loop.Y, loop.step, loop.status, loop.message
+    info.update(loop.info)
+    if hasattr(scheme, "stats"):
+        info.update(scheme.stats())
+    if status == STATUS_OK and not (dyn.kT > 0.0):
+        status, message = _accuracy_verdict(s, info, dt)
+    if permeable:
+        info["Pi"] = [float(p) for p in Pi[: len(rec.cols["t"])]]
     info["steps_done"] = step
     info["wall_time"] = time.perf_counter() - t0
     return IBResult(
@@ -454,8 +253,68 @@ def simulate(
     )
 
 
+def simulate_permeable(
+    scene: Scene,
+    settings: IBSettings | None = None,
+    *,
+    permeation: str = "normal",
+    fluid: bool = True,
+    progress: bool = False,
+    **overrides: Any,
+) -> IBResult:
+    """`simulate` of a permeable scene (docs/ibcheck_permeable.md); kept for existing callers:
+    the same run as ibcheck.simulate(scene, settings, permeation=..., fluid=...)."""
+    return simulate(
+        scene, settings, permeation=permeation, fluid=fluid, progress=progress, **overrides
+    )
+
+
+def default_dt(
+    scene: Scene, s: IBSettings, dyn: Dynamics, dt_stable: float, tension_scale: float
+) -> float:
+    """Default time step (docs/ibcheck.md 3b). midpoint: dt_safety x the estimated stable
+    step. ros2: from an accuracy criterion, dt = dt_safety / rate_max with rate_max the fastest
+    physical linear rate |beta_m E_m(sigma)| (docs/model.md 3) over the modes the run resolves
+    and records (m <= min(scene.M, N/4)) at the tensions sigma = +-tension_scale the springs
+    were sized for, capped at 1000 x the explicit stable step."""
+    if s.scheme == "midpoint":
+        return s.dt_safety * dt_stable
+    from modes.model import rates
+
+    M = max(2, min(scene.M, s.N // 4))
+    lam = scene.params.lam
+    rmax = max(float(np.max(np.abs(rates(M, lam, sg)))) for sg in (tension_scale, -tension_scale))
+    return min(s.dt_safety / rmax, 1000.0 * dt_stable)
+
+
+def _accuracy_verdict(s: IBSettings, info: dict[str, Any], dt: float) -> tuple[int, str]:
+    """Status 4 when a deterministic run's largest local error estimate exceeds time_tol
+    (docs/ibcheck.md 3b); the suggested dt scales it by (tol / err)^(1/2) (a local error of the
+    embedded first-order solution ~ dt^2)."""
+    tol = s.time_tol if s.time_tol is not None else DEFAULT_TIME_TOL
+    info["time_tol"] = tol
+    emax = info.get("local_error_max", math.nan)
+    if math.isfinite(emax) and emax > tol:
+        sug = 0.9 * dt * math.sqrt(tol / emax)
+        return STATUS_INACCURATE, (
+            f"time step too coarse for accuracy: local error estimate {emax:.3g} R0 at "
+            f"t = {info.get('local_error_t', math.nan):.6g} exceeds time_tol = {tol:.3g}; "
+            f"use dt <= {sug:.4g} (dt = {dt:.4g})"
+        )
+    return STATUS_OK, "ok"
+
+
+class _Loop:
+    """What run_loop returns: final state, steps done, status, message, info entries."""
+
+    def __init__(self, X, Y, step, status, message, info) -> None:  # noqa: ANN001
+        self.X, self.Y, self.step, self.status, self.message, self.info = (
+            X, Y, step, status, message, info,
+        )  # fmt: skip
+
+
 def run_loop(
-    st: Any,
+    scheme: Any,
     X: np.ndarray,
     Y: np.ndarray,
     step0: int,
@@ -468,40 +327,76 @@ def run_loop(
     s: IBSettings,
     dL: float,
     k_s: float,
+    stretch_tol: float,
     progress: bool,
     on_save: Any = None,
     checkpoint: Any = None,
-) -> tuple[np.ndarray, np.ndarray, int, int, str]:
-    """The stepping loop shared by `simulate` and `ibcheck.permeable.simulate_permeable`:
-    step, stop an unstable step with a message naming the estimated stable dt (never NaN),
-    update the flow protocol, record every save_every steps (and call on_save(t, X, Y)),
-    checkpoint every checkpoint_every steps and on Ctrl-C (checkpoint(path, X, Y, step); without
-    a checkpoint callable Ctrl-C propagates). Returns (X, Y, step, status, message)."""
+    err: dict[str, float] | None = None,
+    dyn: Dynamics | None = None,
+) -> _Loop:
+    """The stepping loop (docs/ibcheck.md 3): step with `scheme`, stop an unstable step with a
+    message naming the estimated stable dt (never NaN): non-finite positions, a node moving
+    more than max_step_move h, or a local stretch above stretch_guard x stretch_tol (or 50 %);
+    for the explicit scheme re-estimate the stable step when the mean spring tension has grown
+    by 4x since the last estimate. Update the flow protocol, record every save_every steps
+    (and call on_save(t, X, Y)), checkpoint every checkpoint_every steps and on Ctrl-C
+    (checkpoint(path, X, Y, step, rng_state, err) with the random state *before* the step not
+    yet taken, so a resume redraws exactly its noise); without a checkpoint callable Ctrl-C
+    propagates. Tracks the scheme's local error estimate (max and time of the max)."""
     status, message = STATUS_OK, "ok"
     step = step0
     limit = s.max_step_move * s.h
+    guard = min(0.5, s.stretch_guard * stretch_tol)
+    err = dict(err or {})
+    emax = float(err.get("max", -math.inf))
+    et = float(err.get("t", math.nan))
+    esum = float(err.get("sum", 0.0))
+    explicit = not scheme.info.implicit
+    t_ref = abs(k_s * (float(np.sum(edge_lengths(X, Y))) / X.size - dL))
+    dt_stable_min = dt_stable
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=nsteps, initial=step0, unit="step")
+        bar = tqdm(total=nsteps, initial=step0, unit="step", desc=f"ibcheck {s.scheme}")
+    rng_state = rng.bit_generator.state  # the random state before the step not yet taken
     try:
         while step < nsteps:
             t = step * dt
-            Xn, Yn = st.step(X, Y, t, dt, flow.chi, rng)
+            Xn, Yn = scheme.step(X, Y, t, dt, flow.chi, rng)
             move = max(np.max(np.abs(Xn - X)), np.max(np.abs(Yn - Y))) if Xn.size else 0.0
-            strain = np.max(np.abs(edge_lengths(Xn, Yn) / dL - 1.0))
-            if not (np.isfinite(move) and move <= limit and strain < 0.5):
+            el = edge_lengths(Xn, Yn)
+            strain = np.max(np.abs(el / dL - 1.0))
+            if not (np.isfinite(move) and move <= limit and strain < guard):
                 status = STATUS_UNSTABLE
+                hint = (
+                    f"use dt <= {s.dt_safety * dt_stable_min:.4g}"
+                    if explicit
+                    else "the semi-implicit step is not stiffness-limited: reduce dt for the "
+                    "physical rates"
+                )
                 message = (
                     f"unstable at step {step + 1} (t = {t + dt:.6g}): a node moved "
                     f"{move:.3g} (limit {limit:.3g} = {s.max_step_move} h), max stretch "
-                    f"{strain:.3g}; dt = {dt:.4g} vs estimated stable dt = {dt_stable:.4g} "
-                    f"(use dt <= {s.dt_safety * dt_stable:.4g})"
+                    f"{strain:.3g} (guard {guard:.3g} = {s.stretch_guard} x stretch_tol); "
+                    f"scheme {s.scheme}, dt = {dt:.4g} vs estimated explicit stable dt = "
+                    f"{dt_stable_min:.4g} ({hint})"
                 )
+                rng.bit_generator.state = rng_state
                 break
             X, Y = Xn, Yn
             step += 1
+            rng_state = rng.bit_generator.state
+            e = scheme.last_error
+            if math.isfinite(e):
+                esum += e
+                if e > emax:
+                    emax, et = e, step * dt
+            if explicit and dyn is not None:
+                t_now = abs(k_s * (float(np.sum(el)) / X.size - dL))
+                if t_now > 4.0 * max(t_ref, 1.0):
+                    t_ref = t_now
+                    dt_stable_min = min(dt_stable_min, dyn.stable_dt(X, Y, iters=30)[0])
             flow.update(step * dt, X, Y)
             if step % s.save_every == 0 or step == nsteps:
                 rec.add(step * dt, X, Y, flow.chi(step * dt), dL, k_s)
@@ -509,17 +404,20 @@ def run_loop(
                     on_save(step * dt, X, Y)
             if (checkpoint is not None and s.checkpoint_every and s.checkpoint_path
                     and step % s.checkpoint_every == 0):  # fmt: skip
-                checkpoint(s.checkpoint_path, X, Y, step)
+                checkpoint(s.checkpoint_path, X, Y, step, rng.bit_generator.state,
+                           {"max": emax, "t": et, "sum": esum})  # fmt: skip
             if bar is not None:
                 bar.update(1)
     except KeyboardInterrupt:
         if checkpoint is None:
             raise
-        path = s.checkpoint_path or "ibcheck_interrupted.npz"
-        checkpoint(path, X, Y, step)
+        path = s.checkpoint_path or s.interrupt_path or "ibcheck_interrupted.npz"
+        # X, Y are the state after `step` steps; the random state is the one before the step
+        # that was interrupted (the draws of an unfinished step are redrawn on resume)
+        checkpoint(path, X, Y, step, rng_state, {"max": emax, "t": et, "sum": esum})
         status, message = STATUS_INTERRUPTED, f"interrupted at step {step}; checkpoint {path}"
-    except ValueError as err:  # shape no longer star-shaped about its centroid
-        status, message = STATUS_GEOMETRY, f"shape measurement failed at step {step}: {err}"
+    except ValueError as exc:  # shape no longer star-shaped about its centroid
+        status, message = STATUS_GEOMETRY, f"shape measurement failed at step {step}: {exc}"
     finally:
         if bar is not None:
             bar.close()
@@ -530,26 +428,29 @@ def run_loop(
                 on_save(step * dt, X, Y)
         except ValueError:
             pass
-    return X, Y, step, status, message
+    info = {
+        "local_error_max": emax if math.isfinite(emax) else math.nan,
+        "local_error_t": et,
+        "local_error_sum": esum,
+        "dt_stable_min": dt_stable_min,
+    }
+    return _Loop(X, Y, step, status, message, info)
 
 
 def _write_checkpoint(
-    path, scene, s, rec, X, Y, step, nsteps, dt, dt_stable, dt_formula, rng, flow, info
-) -> None:  # noqa: ANN001
-    state = {
-        "step": step,
-        "nsteps": nsteps,
-        "dt": dt,
-        "dt_stable": dt_stable,
-        "dt_formula": dt_formula,
-        "rng_state": rng.bit_generator.state,
-        "flip": flow.flip,
-        "armed": flow.armed,
-    }
+    path: str,
+    scene: Scene,
+    s: IBSettings,
+    rec: _Record,
+    X: np.ndarray,
+    Y: np.ndarray,
+    state: dict[str, Any],
+    info: dict[str, Any],
+) -> None:
     res = IBResult(
         **rec.arrays(s.N),
         status=STATUS_INTERRUPTED,
-        message=f"checkpoint at step {step}",
+        message=f"checkpoint at step {state['step']}",
         scene=scene,
         settings=s,
         info=info,
@@ -559,26 +460,44 @@ def _write_checkpoint(
     os.replace(tmp, path)
 
 
-def _load_checkpoint(path: str, scene: Scene, s: IBSettings) -> dict[str, Any]:
-    with np.load(path, allow_pickle=False) as z:
+def _load_checkpoint(
+    path: str, scene: Scene, s: IBSettings, permeation: str, fluid: bool
+) -> dict[str, Any]:
+    try:
+        z = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as exc:
+        msg = f"resume_from: {path} is not an ibcheck checkpoint (.npz): {exc}"
+        raise ValueError(msg) from None
+    with z:
+        if "state_json" not in z.files or "meta_json" not in z.files:
+            raise ValueError(f"resume_from: {path} is not an ibcheck checkpoint (no saved state)")
         meta = json.loads(str(z["meta_json"]))
         state = json.loads(str(z["state_json"]))
-        arrays = {k: z[k] for k in _COLS}
+        arrays = {k: z[k] for k in _ARRAYS}
         X, Y = z["X_now"].copy(), z["Y_now"].copy()
-    mine = {k: v for k, v in asdict(s).items() if k not in ("checkpoint_path", "checkpoint_every")}
+    skip = ("checkpoint_path", "checkpoint_every", "interrupt_path")
+    mine = {k: v for k, v in asdict(s).items() if k not in skip}
     theirs = {k: v for k, v in meta["settings"].items() if k in mine}
     if mine != theirs:
         diff = sorted(k for k in mine if mine[k] != theirs.get(k))
         raise ValueError(f"resume_from: checkpoint settings differ in {diff}")
     if meta["scene"] is not None and meta["scene"] != json.loads(json.dumps(scene.to_dict())):
         raise ValueError("resume_from: checkpoint was written for a different scene")
+    if state.get("permeation", "normal") != permeation or state.get("fluid", True) != fluid:
+        raise ValueError("resume_from: checkpoint was written with other permeation/fluid")
     state.update(X_now=X, Y_now=Y, arrays=arrays)
     return state
 
 
 def resume(path: str, progress: bool = False, **overrides: Any) -> IBResult:
-    """Continue the run stored in checkpoint `path` (scene and settings read from it)."""
+    """Continue the run stored in checkpoint `path` (scene, settings, permeation read from it)."""
     res = IBResult.load(path)
     if res.scene is None:
         raise ValueError(f"checkpoint {path} holds no serializable scene; call simulate(...)")
-    return simulate(res.scene, res.settings, resume_from=path, progress=progress, **overrides)
+    with np.load(path, allow_pickle=False) as z:
+        state = json.loads(str(z["state_json"]))
+    return simulate(
+        res.scene, res.settings, resume_from=path, progress=progress,
+        permeation=state.get("permeation", "normal"), fluid=state.get("fluid", True),
+        **overrides,
+    )  # fmt: skip

@@ -61,10 +61,8 @@ def test_bad_input() -> None:
         simulate_permeable(sc, permeation="tangential", **SMALL)
     with pytest.raises(ValueError, match="lam"):
         simulate_permeable(sc.replace(params=ModelParams(psi=0.01, lam=2.0)), **SMALL)
-    with pytest.raises(ValueError, match="checkpoint"):
-        simulate_permeable(sc, checkpoint_every=10, checkpoint_path="x.npz", **SMALL)
     with pytest.raises(ValueError, match="resume_from"):
-        simulate_permeable(sc, resume_from="x.npz", **SMALL)
+        simulate_permeable(sc, resume_from="no-such-checkpoint.npz", **SMALL)
     with pytest.raises(ValueError, match="c_out"):
         VantHoff(c_out=-1.0, c_in0=1.0)
     with pytest.raises(ValueError, match="Pi0"):

@@ -1,0 +1,332 @@
+"""The implicit part of ibcheck's semi-implicit (Rosenbrock-W) step (docs/ibcheck.md 3b).
+
+The overdamped IB dynamics is dX/dt = f(X, t) = M(X) F(X) + u_inf(X, t) (+ thermal velocity),
+M = J G S the IB mobility, F = -grad E the spring + bending force. Its stiffness comes from
+the Jacobian -M H (H the Hessian of E): the springs' stretching stiffness k_s and the bending
+stiffness kappa / ds^3 at the node scale. The ROS2 W-method (ibcheck/schemes.py) needs only an
+approximation A of M H that is cheap to invert; it is second order for *any* A
+(Verwer et al. 1999), and stable at large dt when A captures the stiff part within a factor
+(docs/ibcheck.md 3b: the ratio of true to approximate stiffness must stay below 4 gamma = 6.8).
+
+A = C H_+ where
+- H_+ is the positive part of the Hessian of E at X, exactly (no small-scale approximation):
+  the Gauss-Newton terms of the springs, k_s grad l_e grad l_e^T, of the bending,
+  (kappa / l_i) grad theta_i grad theta_i^T (thesis eq. A.7, A.9), and the tension term
+  (T_e / l_e) n_e n_e^T of the stretched springs only (T_e > 0). Dropped: compressed springs'
+  T_e < 0 term (the physical wrinkling instability, which must be resolved, not damped) and
+  the second-derivative parts of theta and l (lower order at the node scale).
+- C is the IB mobility as a Lagrangian-Fourier multiplier in the local (normal, tangent)
+  frame of the nodes: C = Q^T F^H diag(mu_n(k), mu_t(k)) F Q, with mu measured at set-up by
+  applying M to Fourier modes of normal and tangential nodal forces on the initial shape
+  (`measure_mobility_symbol`). This is the small-scale decomposition of Hou & Shi (2008) with
+  the discrete (kernel-filtered) mobility measured instead of the continuum 1 / (4 eta |k|).
+
+The stage equation W k = b, W = I + g A (g = gamma dt), is solved as the symmetric positive
+definite system (C^{-1} + g H_+) k = C^{-1} b by preconditioned conjugate gradients, with the
+preconditioner Q^T F^H diag(1 / (1/mu + g s(k))) F Q, s(k) the Fourier symbols of H_+ for a
+uniform polygon (s_t = k_s (2 sin(pi k / N))^2, s_n = kappa (2 sin)^4 / l^3 + T+ (2 sin)^2 / l).
+Everything here is O(N log N) on the N nodes: no grid FFT.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from scipy import fft as sfft
+
+
+@njit(cache=True)
+def frame(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(cos a, sin a) of the local tangent of the chord X_{i+1} - X_{i-1} (counter-clockwise
+    nodes); the outward normal is (sin a, -cos a)."""
+    N = X.shape[0]
+    c = np.empty(N)
+    s = np.empty(N)
+    for i in range(N):
+        a = (i - 1) % N
+        b = (i + 1) % N
+        tx = X[b] - X[a]
+        ty = Y[b] - Y[a]
+        le = math.sqrt(tx * tx + ty * ty)
+        c[i] = tx / le
+        s[i] = ty / le
+    return c, s
+
+
+@njit(cache=True)
+def hessian_plus(
+    X: np.ndarray,
+    Y: np.ndarray,
+    VX: np.ndarray,
+    VY: np.ndarray,
+    dL: float,
+    k_s: float,
+    kappa: float,
+    HX: np.ndarray,
+    HY: np.ndarray,
+) -> None:
+    """HX, HY = H_+ V (module docstring) for a closed chain of nodes: Gauss-Newton spring and
+    bending terms and the stretched springs' tension term (docs/ibcheck.md 3b)."""
+    N = X.shape[0]
+    gx = np.zeros(N)
+    gy = np.zeros(N)
+    ex = np.empty(N)
+    ey = np.empty(N)
+    le = np.empty(N)
+    dex = np.empty(N)
+    dey = np.empty(N)
+    for i in range(N):
+        j = (i + 1) % N
+        ex[i] = X[j] - X[i]
+        ey[i] = Y[j] - Y[i]
+        le[i] = math.sqrt(ex[i] * ex[i] + ey[i] * ey[i])
+        dex[i] = VX[j] - VX[i]
+        dey[i] = VY[j] - VY[i]
+    for i in range(N):
+        tx = ex[i] / le[i]
+        ty = ey[i] / le[i]
+        dl = tx * dex[i] + ty * dey[i]
+        gx[i] += k_s * dl * tx
+        gy[i] += k_s * dl * ty
+        ten = k_s * (le[i] - dL)
+        if ten > 0.0:
+            # (T / l) n n^T: the tension's normal stiffness, stretched springs only
+            dn = -ty * dex[i] + tx * dey[i]
+            c = ten / le[i] * dn
+            gx[i] += -c * ty
+            gy[i] += c * tx
+    if kappa != 0.0:
+        for i in range(N):
+            a = (i - 1) % N
+            b = i
+            la2 = le[a] * le[a]
+            lb2 = le[b] * le[b]
+            # dtheta = perp(e_b) . de_b / |e_b|^2 - perp(e_a) . de_a / |e_a|^2, perp = (-y, x)
+            dth = (-ey[b] * dex[b] + ex[b] * dey[b]) / lb2
+            dth -= (-ey[a] * dex[a] + ex[a] * dey[a]) / la2
+            c = kappa / (0.5 * (le[a] + le[b])) * dth
+            gx[b] += c * (-ey[b]) / lb2
+            gy[b] += c * ex[b] / lb2
+            gx[a] -= c * (-ey[a]) / la2
+            gy[a] -= c * ex[a] / la2
+    # (H V)_j = g_{j-1} - g_j   (E = (1/2) sum_e g_e . de_e, de_e = V_{e+1} - V_e)
+    for j in range(N):
+        a = (j - 1) % N
+        HX[j] = gx[a] - gx[j]
+        HY[j] = gy[a] - gy[j]
+
+
+@njit(cache=True)
+def to_frame(c: np.ndarray, s: np.ndarray, VX: np.ndarray, VY: np.ndarray, out: np.ndarray) -> None:
+    """out[0] = normal, out[1] = tangential components of V (normal (s, -c), tangent (c, s))."""
+    for i in range(c.shape[0]):
+        out[0, i] = s[i] * VX[i] - c[i] * VY[i]
+        out[1, i] = c[i] * VX[i] + s[i] * VY[i]
+
+
+@njit(cache=True)
+def from_frame(c: np.ndarray, s: np.ndarray, W: np.ndarray, VX: np.ndarray, VY: np.ndarray) -> None:
+    """Inverse of to_frame."""
+    for i in range(c.shape[0]):
+        VX[i] = s[i] * W[0, i] + c[i] * W[1, i]
+        VY[i] = -c[i] * W[0, i] + s[i] * W[1, i]
+
+
+def stiffness_blocks(
+    N: int, l: float, k_s: float, kappa: float, tension: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Fourier symbols of H_+ for a regular N-gon of edge l with spring tension T (its positive
+    part only), as Hermitian 2 x 2 blocks over (normal, tangential) per k = 0..N/2:
+    (h_nn, h_nt, h_tt), h_tn = conj(h_nt) (docs/ibcheck.md 3b). Springs: the edge strain of a
+    mode is D = 2 sin(dphi/2) cos(pi k/N) n_hat + 2i cos(dphi/2) sin(pi k/N) t_hat
+    (dphi = 2 pi / N the turning per node), so k_s D^H D; bending kappa (2 sin(pi k/N))^4 / l^3
+    on the normal part; tension T+ (2 sin(pi k/N))^2 / l on the normal part."""
+    k = np.arange(N // 2 + 1)
+    sk = np.sin(np.pi * k / N)
+    ck = np.cos(np.pi * k / N)
+    dphi = 2.0 * np.pi / N
+    a = 2.0 * math.sin(0.5 * dphi) * ck
+    b = 2j * math.cos(0.5 * dphi) * sk
+    w2 = 4.0 * sk * sk
+    h_nn = k_s * a * a + kappa * w2 * w2 / l**3 + max(tension, 0.0) * w2 / l
+    h_nt = k_s * np.conj(a) * b
+    h_tt = k_s * np.abs(b) ** 2
+    return h_nn.astype(complex), h_nt, h_tt.astype(complex)
+
+
+@dataclass
+class MobilitySymbol:
+    """mu[c, k]: the IB mobility's diagonal in the local-frame Lagrangian Fourier basis
+    (c = 0 normal, 1 tangential; k = 0..N/2), measured on a set-up shape, floored at
+    `floor` times its median (the normal k = 0 mode, a change of area, has ~0 mobility)."""
+
+    mu: np.ndarray
+    probes: np.ndarray
+
+    @property
+    def N(self) -> int:
+        return 2 * (self.mu.shape[1] - 1)
+
+
+def measure_mobility_symbol(
+    X: np.ndarray,
+    Y: np.ndarray,
+    apply_mobility,  # noqa: ANN001  (X, Y, FX, FY) -> (UX, UY)
+    n_probe: int = 48,
+    floor: float = 1e-3,
+) -> MobilitySymbol:
+    """Measure mu_n(k), mu_t(k) by applying the IB mobility to cos and sin modes of normal and
+    tangential unit nodal forces at n_probe wavenumbers (log-spaced, all of 0..N/2 when there
+    are fewer), Rayleigh quotients v.Mv / v.v averaged over cos/sin, interpolated linearly in
+    log k between probes (docs/ibcheck.md 3b). Costs 4 n_probe mobility solves."""
+    N = X.size
+    kmax = N // 2
+    if kmax + 1 <= n_probe:
+        ks = np.arange(kmax + 1)
+    else:
+        ks = np.unique(
+            np.concatenate([np.arange(4), np.round(np.geomspace(4, kmax, n_probe - 4)).astype(int)])
+        )
+    c, s = frame(X, Y)
+    nx, ny = s, -c
+    tx, ty = c, s
+    j = np.arange(N)
+    meas = np.zeros((2, ks.size))
+    for a, k in enumerate(ks):
+        for comp, (ux, uy) in enumerate(((nx, ny), (tx, ty))):
+            acc = 0.0
+            cnt = 0
+            for trig in (np.cos, np.sin):
+                f = trig(2.0 * np.pi * k * j / N)
+                if not np.any(np.abs(f) > 1e-12):
+                    continue
+                FX, FY = f * ux, f * uy
+                UX, UY = apply_mobility(X, Y, FX, FY)
+                acc += float(np.dot(FX, UX) + np.dot(FY, UY)) / float(np.dot(f, f))
+                cnt += 1
+            meas[comp, a] = acc / max(cnt, 1)
+    kk = np.arange(kmax + 1)
+    mu = np.empty((2, kmax + 1))
+    for comp in range(2):
+        v = np.maximum(meas[comp], 1e-300)
+        lk = np.log(np.maximum(ks, 0.5))
+        mu[comp] = np.exp(np.interp(np.log(np.maximum(kk, 0.5)), lk, np.log(v)))
+        med = float(np.median(mu[comp]))
+        mu[comp] = np.maximum(mu[comp], floor * med)
+    return MobilitySymbol(mu=mu, probes=np.vstack([ks, meas]))
+
+
+class StageSolver:
+    """Solves (I + g C H_+(X)) k = b for the stage vectors of the W-method (module docstring).
+
+    `prepare(X, Y, g)` fixes the frame, H_+ and the preconditioner at X for one step;
+    `solve(bx, by)` returns k. rtol: PCG relative residual in the C^{-1} norm; max_iter caps it
+    (the count of the last solve is in `last_iters`). mode="diag" skips PCG and applies the
+    preconditioner only (the pure small-scale decomposition)."""
+
+    def __init__(
+        self,
+        mob: MobilitySymbol,
+        dL: float,
+        k_s: float,
+        kappa: float,
+        rtol: float = 1e-8,
+        max_iter: int = 200,
+        mode: str = "pcg",
+    ) -> None:
+        if mode not in ("pcg", "diag"):
+            raise ValueError(f"mode must be 'pcg' or 'diag', got {mode!r}")
+        self.mob, self.dL, self.k_s, self.kappa = mob, dL, k_s, kappa
+        self.rtol, self.max_iter, self.mode = rtol, max_iter, mode
+        self.inv_mu = 1.0 / mob.mu
+        self.last_iters = 0
+        self.total_iters = 0
+        self.n_solves = 0
+        self.failures = 0
+
+    # ---- the operators --------------------------------------------------------------------
+    def _fourier(self, VX: np.ndarray, VY: np.ndarray, sym: np.ndarray) -> tuple:
+        N = VX.size
+        W = np.empty((2, N))
+        to_frame(self.c, self.s, VX, VY, W)
+        W = sfft.irfft(sfft.rfft(W, axis=1) * sym, n=N, axis=1)
+        OX, OY = np.empty(N), np.empty(N)
+        from_frame(self.c, self.s, W, OX, OY)
+        return OX, OY
+
+    def prepare(self, X: np.ndarray, Y: np.ndarray, g: float) -> None:
+        self.X, self.Y, self.g = X, Y, g
+        self.c, self.s = frame(X, Y)
+        le = np.hypot(np.roll(X, -1) - X, np.roll(Y, -1) - Y)
+        lbar = float(le.mean())
+        ten = self.k_s * (lbar - self.dL)
+        h_nn, h_nt, h_tt = stiffness_blocks(X.size, lbar, self.k_s, self.kappa, ten)
+        # preconditioner: the inverse of the 2 x 2 blocks diag(1/mu) + g H_circ per k
+        b_nn = self.inv_mu[0] + g * h_nn
+        b_tt = self.inv_mu[1] + g * h_tt
+        b_nt = g * h_nt
+        det = b_nn * b_tt - b_nt * np.conj(b_nt)
+        self.pre = np.array([b_tt / det, -b_nt / det, -np.conj(b_nt) / det, b_nn / det])
+        self.HX, self.HY = np.empty(X.size), np.empty(X.size)
+
+    def _precondition(self, VX: np.ndarray, VY: np.ndarray) -> tuple:
+        N = VX.size
+        W = np.empty((2, N))
+        to_frame(self.c, self.s, VX, VY, W)
+        Wh = sfft.rfft(W, axis=1)
+        p = self.pre
+        Oh = np.empty_like(Wh)
+        Oh[0] = p[0] * Wh[0] + p[1] * Wh[1]
+        Oh[1] = p[2] * Wh[0] + p[3] * Wh[1]
+        W = sfft.irfft(Oh, n=N, axis=1)
+        OX, OY = np.empty(N), np.empty(N)
+        from_frame(self.c, self.s, W, OX, OY)
+        return OX, OY
+
+    def _A(self, VX: np.ndarray, VY: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        AX, AY = self._fourier(VX, VY, self.inv_mu)
+        hessian_plus(self.X, self.Y, VX, VY, self.dL, self.k_s, self.kappa, self.HX, self.HY)
+        return AX + self.g * self.HX, AY + self.g * self.HY
+
+    def solve(self, bx: np.ndarray, by: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """k with (I + g C H_+) k = b."""
+        rx, ry = self._fourier(bx, by, self.inv_mu)  # right-hand side C^{-1} b
+        kx, ky = self._precondition(rx, ry)  # initial guess: the preconditioned rhs
+        self.rz_rhs = float(np.dot(rx, kx) + np.dot(ry, ky))
+        self.n_solves += 1
+        if self.mode == "diag":
+            self.last_iters = 0
+            return kx, ky
+        ax, ay = self._A(kx, ky)
+        rx, ry = rx - ax, ry - ay
+        zx, zy = self._precondition(rx, ry)
+        px, py = zx.copy(), zy.copy()
+        rz = float(np.dot(rx, zx) + np.dot(ry, zy))
+        # stop when the preconditioned residual norm sqrt(r.Pr) is rtol times that of the
+        # right-hand side C^{-1} b (P ~ A^{-1}: an energy-norm measure of the error in k)
+        ref = self.rtol**2 * self.rz_rhs + 1e-300
+        it = 0
+        while it < self.max_iter:
+            if rz <= ref:
+                break
+            qx, qy = self._A(px, py)
+            alpha = rz / float(np.dot(px, qx) + np.dot(py, qy))
+            kx += alpha * px
+            ky += alpha * py
+            rx -= alpha * qx
+            ry -= alpha * qy
+            zx, zy = self._precondition(rx, ry)
+            rz_new = float(np.dot(rx, zx) + np.dot(ry, zy))
+            beta = rz_new / rz
+            rz = rz_new
+            px = zx + beta * px
+            py = zy + beta * py
+            it += 1
+        if it >= self.max_iter:
+            self.failures += 1
+        self.last_iters = it
+        self.total_iters += it
+        return kx, ky

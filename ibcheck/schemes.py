@@ -1,0 +1,175 @@
+"""Time-stepping schemes of ibcheck, in a registry (docs/ibcheck.md 3, 3b).
+
+Each scheme advances the node positions of an `ibcheck.dynamics.Dynamics` by one step and
+returns a local error estimate (the difference to its embedded first-order solution, in R0):
+
+- "midpoint": the explicit midpoint rule (RK2) in the overdamped stochastic form of Delong et
+  al. 2014 (docs/ibcheck.md 3-4); order 2 deterministic; its step is limited by the membrane
+  stiffness (dt <= 2 / lam_max of M H, `Dynamics.stable_dt`).
+- "ros2": the two-stage Rosenbrock-W method ROS2 of Verwer et al. (1999), linearly implicit in
+  the approximate stiffness A = C H_+ of ibcheck/implicit.py (docs/ibcheck.md 3b):
+      W = I + gamma dt A,  W k1 = f(X, t),  W k2 = f(X + dt k1, t + dt) - 2 k1,
+      X_new = X + dt (3/2 k1 + 1/2 k2),
+  second order for any A, and with gamma = 1 + 1/sqrt(2) stable far beyond the explicit limit
+  when A captures the stiff part within a factor 4 gamma. Stochastic form: the thermal
+  velocity of the whole step's Brownian increment (and the permeation noise of that increment)
+  enters both stages; with W = I this is the stochastic Heun (Stratonovich) scheme, and
+  Ito = Stratonovich = kinetic here since div_X M ~ 0 (docs/ibcheck.md 4, 3b).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ibcheck.dynamics import KAPPA, Dynamics
+from ibcheck.implicit import StageSolver, measure_mobility_symbol
+
+
+@dataclass(frozen=True)
+class SchemeInfo:
+    """name; order (deterministic, measured in tests/test_ib_schemes.py); implicit: whether the
+    step is free of the membrane-stiffness limit; stochastic: how the noise enters."""
+
+    name: str
+    order: int
+    implicit: bool
+    stochastic: str
+    description: str
+
+
+def midpoint_step(
+    dyn: Dynamics,
+    X: np.ndarray,
+    Y: np.ndarray,
+    t: float,
+    dt: float,
+    chi_fn: Callable[[float], float],
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Explicit midpoint step (module docstring; docs/ibcheck.md 3):
+    X_mid = X + (dt/2) U(X, t; w1) [+ permeation noise of B1],
+    X_new = X + dt U(X_mid, t + dt/2; w2) [+ permeation noise of B1 + B2 at X_mid]."""
+    w1, w2 = dyn.grid_noise(rng, dt)
+    z1, z2 = dyn.perm_increments(rng, dt, X.size)
+    U1x, U1y = dyn.drift(X, Y, t, chi_fn(t), w1)
+    Xm, Ym = X + 0.5 * dt * U1x, Y + 0.5 * dt * U1y
+    if z1 is not None:
+        DX, DY = dyn.perm_displacement(X, Y, z1)
+        Xm, Ym = Xm + DX, Ym + DY
+    U2x, U2y = dyn.drift(Xm, Ym, t + 0.5 * dt, chi_fn(t + 0.5 * dt), w2)
+    Xn, Yn = X + dt * U2x, Y + dt * U2y
+    if z1 is not None:
+        DX, DY = dyn.perm_displacement(Xm, Ym, z1 + z2)
+        Xn, Yn = Xn + DX, Yn + DY
+    return Xn, Yn
+
+
+class Midpoint:
+    """The explicit midpoint rule (module docstring)."""
+
+    info = SchemeInfo(
+        name="midpoint",
+        order=2,
+        implicit=False,
+        stochastic="Delong et al. 2014 midpoint (increments B1, B1 + B2)",
+        description="explicit midpoint (RK2); dt limited by the membrane stiffness",
+    )
+
+    def __init__(self, dyn: Dynamics, X: np.ndarray, Y: np.ndarray, **options: Any) -> None:
+        if options:
+            raise ValueError(f"scheme_options: midpoint takes none, got {sorted(options)}")
+        self.dyn = dyn
+        self.last_error = math.nan
+
+    def setup_info(self) -> dict[str, Any]:
+        return {}
+
+    def step(self, X, Y, t, dt, chi_fn, rng):  # noqa: ANN001, ANN201
+        Xn, Yn = midpoint_step(self.dyn, X, Y, t, dt, chi_fn, rng)
+        self.last_error = math.nan
+        return Xn, Yn
+
+
+class ROS2:
+    """The Rosenbrock-W method ROS2 with the implicit stiffness of ibcheck/implicit.py
+    (module docstring). Options: gamma (1 + 1/sqrt(2), the L-stable choice), rtol and max_iter
+    of the stage solves, n_probe (wavenumbers at which the mobility symbol is measured),
+    solve ("pcg" or "diag": the Fourier-diagonal approximation alone, for comparison)."""
+
+    info = SchemeInfo(
+        name="ros2",
+        order=2,
+        implicit=True,
+        stochastic="whole-step increment in both stages (stochastic Heun when W = I)",
+        description="Rosenbrock-W ROS2, linearly implicit in the spring + bending stiffness",
+    )
+
+    def __init__(
+        self,
+        dyn: Dynamics,
+        X: np.ndarray,
+        Y: np.ndarray,
+        gamma: float = 1.0 + 1.0 / math.sqrt(2.0),
+        rtol: float = 1e-7,
+        max_iter: int = 300,
+        n_probe: int = 48,
+        solve: str = "pcg",
+    ) -> None:
+        if not (math.isfinite(gamma) and gamma > 0.25):
+            raise ValueError(f"scheme_options gamma must be > 1/4 (ROS2 stability), got {gamma}")
+        self.dyn = dyn
+        self.gamma = float(gamma)
+        if dyn.with_fluid:
+            mob = measure_mobility_symbol(X, Y, dyn.mobility, n_probe=n_probe)
+        else:
+            raise ValueError("scheme='ros2' needs the fluid (fluid=True)")
+        self.solver = StageSolver(mob, dyn.dL, dyn.k_s, KAPPA, rtol=rtol, max_iter=max_iter,
+                                  mode=solve)  # fmt: skip
+        self.last_error = math.nan
+
+    def setup_info(self) -> dict[str, Any]:
+        return {"gamma": self.gamma, "stage_rtol": self.solver.rtol}
+
+    def stats(self) -> dict[str, Any]:
+        s = self.solver
+        return {
+            "stage_solves": s.n_solves,
+            "mean_stage_iterations": s.total_iters / max(s.n_solves, 1),
+            "stage_solve_failures": s.failures,
+        }
+
+    def step(self, X, Y, t, dt, chi_fn, rng):  # noqa: ANN001, ANN201
+        dyn = self.dyn
+        _, w = dyn.grid_noise(rng, dt)
+        z1, z2 = dyn.perm_increments(rng, dt, X.size)
+        z = None if z1 is None else z1 + z2
+        self.solver.prepare(X, Y, self.gamma * dt)
+        f1x, f1y = dyn.drift(X, Y, t, chi_fn(t), w)
+        if z is not None:
+            DX, DY = dyn.perm_displacement(X, Y, z)
+            f1x, f1y = f1x + DX / dt, f1y + DY / dt
+        k1x, k1y = self.solver.solve(f1x, f1y)
+        X2, Y2 = X + dt * k1x, Y + dt * k1y
+        f2x, f2y = dyn.drift(X2, Y2, t + dt, chi_fn(t + dt), w)
+        if z is not None:
+            DX, DY = dyn.perm_displacement(X2, Y2, z)
+            f2x, f2y = f2x + DX / dt, f2y + DY / dt
+        k2x, k2y = self.solver.solve(f2x - 2.0 * k1x, f2y - 2.0 * k1y)
+        # embedded first-order solution X + dt k1: local error estimate dt/2 |k1 + k2|
+        self.last_error = 0.5 * dt * float(np.max(np.hypot(k1x + k2x, k1y + k2y)))
+        return X + dt * (1.5 * k1x + 0.5 * k2x), Y + dt * (1.5 * k1y + 0.5 * k2y)
+
+
+SCHEMES: dict[str, type] = {"midpoint": Midpoint, "ros2": ROS2}
+
+
+def make_scheme(name: str, dyn: Dynamics, X: np.ndarray, Y: np.ndarray, **options: Any):  # noqa: ANN201
+    """The scheme `name` of SCHEMES for this run (ValueError naming the admissible names)."""
+    if name not in SCHEMES:
+        raise ValueError(f"scheme must be one of {sorted(SCHEMES)}, got {name!r}")
+    return SCHEMES[name](dyn, X, Y, **options)

@@ -1,0 +1,215 @@
+"""Set-up of an immersed-boundary run: numerical settings, input checks, initial nodes, spring
+constant and the run's `Dynamics` (docs/ibcheck.md 2-3; docs/ibcheck_permeable.md).
+
+Units (docs/model.md "Units and groups"): kappa = 1, eta = 1, R0 = 1 (the initial shape is
+scaled to area pi), time in tau = eta R0^3 / kappa, kT_2D = scene.params.theta.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from ibcheck import extract
+from ibcheck.dynamics import Dynamics
+from ibcheck.membrane import edge_lengths
+from ibcheck.permeation import check_permeation, osmotic_tension_scale
+from ibcheck.schemes import SCHEMES
+from modes import geometry
+from modes.scene import Scene
+
+
+@dataclass(frozen=True)
+class IBSettings:
+    """Numerical settings of an immersed-boundary run (docs/ibcheck.md 3).
+
+    n: grid points per side; N: membrane nodes; box: L_C / R0; dt: time step (None: dt_safety
+    times the estimated stable step); t_end: None = scene.t_end; save_every: steps between
+    snapshots; seed: noise seed; M: highest mode extracted (None: min(scene.M, N // 4));
+    k_spring: spring constant lambda_L of eq. (A.7) (None: from stretch_tol, see
+    `spring_constant`); stretch_tol: bound on the local length error (None: 1e-3 without
+    noise, 3e-3 with noise, as in thesis A.2.2); tension_scale: |sigma_hat| the springs must carry
+    at that error (None: estimated from the scene); pretension: sigma_hat of the initial
+    shape (rest length dL = ds0 - pretension / k_spring); noise_substeps: each half-step
+    Brownian increment is the sum of this many finer ones (same-noise refinement studies);
+    checkpoint_every / checkpoint_path: periodic checkpoints (Ctrl-C also writes one);
+    max_step_move: a step moving a node by more than this many h is called unstable;
+    stretch_guard: a step whose max local stretch exceeds stretch_guard * stretch_tol (and 0.5
+    in any case) is called unstable; fft_workers: threads for scipy.fft;
+    scheme: time stepper, a name of ibcheck.schemes.SCHEMES ("midpoint", the explicit default;
+    "ros2", semi-implicit); scheme_options: keyword options of that scheme;
+    time_tol: bound on the local time-step error estimate per step (R0) of a deterministic
+    run (None: 1e-6 R0; docs/ibcheck.md 3b); a run that exceeds it ends with status 4;
+    interrupt_path: where Ctrl-C writes its checkpoint when checkpoint_path is None.
+    """
+
+    n: int = 64
+    N: int = 128
+    box: float = 8.0
+    dt: float | None = None
+    dt_safety: float = 0.5
+    t_end: float | None = None
+    save_every: int = 10
+    seed: int = 0
+    M: int | None = None
+    k_spring: float | None = None
+    stretch_tol: float | None = None
+    tension_scale: float | None = None
+    pretension: float = 0.0
+    noise_substeps: int = 1
+    checkpoint_every: int = 0
+    checkpoint_path: str | None = None
+    max_step_move: float = 0.5
+    stretch_guard: float = 20.0
+    fft_workers: int = 1
+    scheme: str = "midpoint"
+    scheme_options: dict[str, Any] | None = None
+    time_tol: float | None = None
+    interrupt_path: str | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("box", "dt_safety", "pretension", "max_step_move", "stretch_guard"):
+            _finite(name, getattr(self, name))
+        for name in ("dt", "t_end", "k_spring", "stretch_tol", "tension_scale", "time_tol"):
+            v = getattr(self, name)
+            if v is not None and _finite(name, v) <= 0:
+                raise ValueError(f"{name} must be > 0, got {v!r}")
+        for name in ("n", "N", "save_every", "noise_substeps", "fft_workers"):
+            v = getattr(self, name)
+            if int(v) != v or v < 1:
+                raise ValueError(f"{name} must be a positive integer, got {v!r}")
+        if self.N < 16:
+            raise ValueError(f"N (number of membrane nodes) must be >= 16, got {self.N}")
+        if self.n < 8:
+            raise ValueError(f"n (grid points per side) must be >= 8, got {self.n}")
+        if self.box <= 0:
+            raise ValueError(f"box (L_C / R) must be > 0, got {self.box}")
+        if not 0 < self.dt_safety <= 1:
+            raise ValueError(f"dt_safety must be in (0, 1], got {self.dt_safety}")
+        if self.M is not None and (int(self.M) != self.M or self.M < 2):
+            raise ValueError(f"M must be an integer >= 2, got {self.M!r}")
+        if self.checkpoint_every < 0:
+            raise ValueError(f"checkpoint_every must be >= 0, got {self.checkpoint_every}")
+        if self.stretch_guard <= 1:
+            raise ValueError(f"stretch_guard must be > 1 (x stretch_tol), got {self.stretch_guard}")
+        if self.scheme not in SCHEMES:
+            raise ValueError(f"scheme must be one of {sorted(SCHEMES)}, got {self.scheme!r}")
+        if self.scheme_options is not None and not isinstance(self.scheme_options, dict):
+            raise ValueError(f"scheme_options must be a dict, got {self.scheme_options!r}")
+
+    @property
+    def h(self) -> float:
+        return self.box / self.n
+
+
+def _finite(name: str, v: float) -> float:
+    v = float(v)
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be finite, got {v!r}")
+    return v
+
+
+# ---------------------------------------------------------------------------------------------
+# Set-up
+# ---------------------------------------------------------------------------------------------
+def initial_nodes(scene: Scene, N: int, box: float) -> tuple[np.ndarray, np.ndarray]:
+    """N nodes on the scene's initial shape, equally spaced in arclength (thesis A.2.1), on the
+    exact curve r(phi) of the modes, scaled to area pi (R0 = 1) and centred in the box."""
+    p = scene.initial_modes()
+    nf = max(32 * N, 4096)
+    phi = np.linspace(0.0, 2.0 * np.pi, nf + 1)
+    r = geometry.radius_function(p, phi)
+    x, y = r * np.cos(phi), r * np.sin(phi)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
+    phik = np.interp(np.linspace(0.0, s[-1], N, endpoint=False), s, phi)
+    rk = geometry.radius_function(p, phik)
+    X, Y = rk * np.cos(phik), rk * np.sin(phik)
+    area, cx, cy = geometry.polygon_area_centroid(X, Y)
+    scale = 1.0 / math.sqrt(abs(area) / math.pi)
+    return (X - cx) * scale + 0.5 * box, (Y - cy) * scale + 0.5 * box
+
+
+def checked_initial_nodes(scene: Scene, s: IBSettings) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Initial nodes and their edge lengths, with the checks that need them (ValueError naming
+    the argument): the box must hold the vesicle plus the kernel support of both images, and
+    the node spacing must not exceed h (docs/ibcheck.md 2)."""
+    X, Y = initial_nodes(scene, s.N, s.box)
+    extent = max(np.ptp(X), np.ptp(Y))
+    if extent + 8 * s.h >= s.box:
+        raise ValueError(
+            f"box = {s.box} must exceed the vesicle extent {extent:.3g} plus the kernel support "
+            f"of both images (8 h = {8 * s.h:.3g})"
+        )
+    ds = edge_lengths(X, Y)
+    if ds.max() > s.h:
+        raise ValueError(
+            f"N = {s.N} nodes are spaced up to {ds.max():.3g} > h = {s.h:.3g}: fluid would leak "
+            f"between nodes; use N >= {int(np.ceil(s.N * ds.max() / s.h))}"
+        )
+    return X, Y, ds
+
+
+def spring_constant(
+    scene: Scene, settings: IBSettings, ds0: float, p2: float
+) -> tuple[float, float, float]:
+    """(k_spring, stretch_tol, tension_scale): lambda_L so that the local length error
+    eps = |T| / (k_s dL) stays below stretch_tol for tensions up to tension_scale
+    (deterministic bound), and, with noise, the thermal rms stretch sqrt(kT / k_s) / dL is below
+    it as well (equipartition of one spring, eq. A.7). tension_scale defaults to
+    10 + |pretension| + (1 + lambda) |chi| / max(|p_2|, 0.05) + 5/2 (the aligned steady tension,
+    docs/model.md "Tension")."""
+    tol = settings.stretch_tol or (3e-3 if scene.noise else 1e-3)
+    lam = scene.params.lam
+    ts = settings.tension_scale
+    if ts is None:
+        ts = 10.0 + abs(settings.pretension) + (1 + lam) * abs(scene.flow.chi) / max(p2, 0.05)
+        ts += 2.5
+    if settings.k_spring is not None:
+        return float(settings.k_spring), tol, ts
+    k = ts / (tol * ds0)
+    if scene.noise:
+        k = max(k, scene.params.theta / (tol * ds0) ** 2)
+    return float(k), tol, ts
+
+
+def validate(scene: Scene, settings: IBSettings) -> None:
+    """Raise ValueError naming the argument for inputs the solver cannot run honestly."""
+    if not isinstance(scene, Scene):
+        raise ValueError(f"scene must be a modes.scene.Scene, got {type(scene).__name__}")
+    if abs(scene.params.lam - 1.0) > 1e-12:
+        raise ValueError(
+            f"scene.params.lam = {scene.params.lam}: the single-viscosity FFT Stokes solver "
+            "needs viscosity ratio lambda = 1"
+        )
+    h = settings.h
+    if h > 0.25:
+        raise ValueError(
+            f"n = {settings.n} is too coarse for box = {settings.box}: h = {h:.3g} R but the "
+            "4-point kernel (support 4h) needs h <= R/4"
+        )
+
+
+def make_dynamics(
+    scene: Scene, s: IBSettings, permeation: str = "normal", fluid: bool = True
+) -> tuple[Dynamics, np.ndarray, np.ndarray, tuple[float, float, float], float]:
+    """(dynamics, X, Y, (k_spring, stretch_tol, tension_scale), Delta0) of a run's initial
+    state, with the input checks (ValueError naming the argument). With permeation and an
+    osmotic law, and tension_scale None, the springs are sized for the default tension plus
+    the osmotic one (`ibcheck.permeation.osmotic_tension_scale`)."""
+    check_permeation(scene, permeation)
+    validate(scene, s)
+    X, Y, ds = checked_initial_nodes(scene, s)
+    p2_0 = extract.p2_modulus(X, Y)
+    delta0 = extract.excess_length(geometry.polygon_length(X, Y), 1.0)
+    k_s, tol, tscale = spring_constant(scene, s, float(ds.mean()), p2_0)
+    extra = osmotic_tension_scale(scene, p2_0, delta0)
+    if s.tension_scale is None and extra > 0.0:
+        k_s, tol, tscale = spring_constant(
+            scene, replace(s, tension_scale=tscale + extra), float(ds.mean()), p2_0
+        )
+    dL = float(ds.mean()) - s.pretension / k_s
+    dyn = Dynamics(scene, s.n, s.box, dL, k_s, s.noise_substeps, s.fft_workers, permeation, fluid)
+    return dyn, X, Y, (k_s, tol, tscale), delta0
