@@ -159,16 +159,19 @@ def stiffness_blocks(
 
 @dataclass
 class MobilitySymbol:
-    """mu[c, k]: the IB mobility's diagonal in the local-frame Lagrangian Fourier basis
-    (c = 0 normal, 1 tangential; k = 0..N/2), measured on a set-up shape, floored at
-    `floor` times its median (the normal k = 0 mode, a change of area, has ~0 mobility)."""
+    """The IB mobility as Hermitian 2 x 2 blocks over (normal, tangential) in the local-frame
+    Lagrangian Fourier basis, k = 0..N/2: c[0] = mu_nn, c[1] = mu_nt, c[2] = mu_tn, c[3] = mu_tt
+    (complex; exact for a rotation-invariant operator such as a circle's), measured on the
+    set-up shape and kept positive definite (eigenvalues floored at `floor` x the median
+    diagonal: the normal k = 0 mode, a change of area, has ~0 mobility)."""
 
-    mu: np.ndarray
+    c: np.ndarray
     probes: np.ndarray
 
     @property
-    def N(self) -> int:
-        return 2 * (self.mu.shape[1] - 1)
+    def mu(self) -> np.ndarray:
+        """The diagonal (mu_nn, mu_tt), real."""
+        return np.vstack([self.c[0].real, self.c[3].real])
 
 
 def measure_mobility_symbol(
@@ -178,10 +181,14 @@ def measure_mobility_symbol(
     n_probe: int = 48,
     floor: float = 1e-3,
 ) -> MobilitySymbol:
-    """Measure mu_n(k), mu_t(k) by applying the IB mobility to cos and sin modes of normal and
-    tangential unit nodal forces at n_probe wavenumbers (log-spaced, all of 0..N/2 when there
-    are fewer), Rayleigh quotients v.Mv / v.v averaged over cos/sin, interpolated linearly in
-    log k between probes (docs/ibcheck.md 3b). Costs 4 n_probe mobility solves."""
+    """Measure the 2 x 2 blocks by applying the IB mobility to the cos and sin modes of normal
+    and tangential unit nodal forces at n_probe wavenumbers (log-spaced; all of 0..N/2 when
+    there are fewer) and projecting the velocities back on the four modes; for an input of
+    complex amplitude w e^{i theta k} the block maps (w_n, w_t) to the output amplitudes, so
+    mu_ab = (1/2) [P(a cos -> b cos) + P(a sin -> b sin) + i (P(a sin -> b cos) - P(a cos ->
+    b sin))] with P the projection coefficients; then symmetrized (M is symmetric), the
+    diagonal interpolated linearly in log k between probes and the off-diagonal as a fraction
+    of sqrt(mu_nn mu_tt) (docs/ibcheck.md 3b). Costs 4 n_probe mobility solves."""
     N = X.size
     kmax = N // 2
     if kmax + 1 <= n_probe:
@@ -191,32 +198,64 @@ def measure_mobility_symbol(
             np.concatenate([np.arange(4), np.round(np.geomspace(4, kmax, n_probe - 4)).astype(int)])
         )
     c, s = frame(X, Y)
-    nx, ny = s, -c
-    tx, ty = c, s
+    frames = ((s, -c), (c, s))  # normal, tangent
     j = np.arange(N)
-    meas = np.zeros((2, ks.size))
+    meas = np.zeros((4, ks.size), dtype=complex)
     for a, k in enumerate(ks):
-        for comp, (ux, uy) in enumerate(((nx, ny), (tx, ty))):
-            acc = 0.0
-            cnt = 0
-            for trig in (np.cos, np.sin):
+        basis = {}
+        for comp, (ux, uy) in enumerate(frames):
+            for trig, name in ((np.cos, "c"), (np.sin, "s")):
                 f = trig(2.0 * np.pi * k * j / N)
-                if not np.any(np.abs(f) > 1e-12):
-                    continue
-                FX, FY = f * ux, f * uy
-                UX, UY = apply_mobility(X, Y, FX, FY)
-                acc += float(np.dot(FX, UX) + np.dot(FY, UY)) / float(np.dot(f, f))
-                cnt += 1
-            meas[comp, a] = acc / max(cnt, 1)
+                basis[(comp, name)] = (f * ux, f * uy, float(np.dot(f, f)))
+        out = {}
+        for key, (FX, FY, nn) in basis.items():
+            if nn < 1e-12:
+                continue
+            out[key] = apply_mobility(X, Y, FX, FY)
+
+        def P(src, dst, out=out, basis=basis):  # noqa: ANN001, ANN202
+            if src not in out or basis[dst][2] < 1e-12:
+                return 0.0
+            UX, UY = out[src]
+            BX, BY, nn = basis[dst]
+            return float(np.dot(BX, UX) + np.dot(BY, UY)) / nn
+
+        for ia in range(2):
+            for ib in range(2):
+                re = P((ia, "c"), (ib, "c")) + P((ia, "s"), (ib, "s"))
+                im = P((ia, "s"), (ib, "c")) - P((ia, "c"), (ib, "s"))
+                if k == 0 or (N % 2 == 0 and k == kmax):  # a real mode: cos only
+                    re, im = 2.0 * P((ia, "c"), (ib, "c")), 0.0
+                # block entry [ib, ia]: input a -> output b
+                meas[2 * ib + ia, a] = 0.5 * (re + 1j * im)
+    # Hermitian part: mu_nt = conj(mu_tn)
+    nt = 0.5 * (meas[1] + np.conj(meas[2]))
+    dn, dt_ = meas[0].real, meas[3].real
     kk = np.arange(kmax + 1)
-    mu = np.empty((2, kmax + 1))
-    for comp in range(2):
-        v = np.maximum(meas[comp], 1e-300)
-        lk = np.log(np.maximum(ks, 0.5))
-        mu[comp] = np.exp(np.interp(np.log(np.maximum(kk, 0.5)), lk, np.log(v)))
-        med = float(np.median(mu[comp]))
-        mu[comp] = np.maximum(mu[comp], floor * med)
-    return MobilitySymbol(mu=mu, probes=np.vstack([ks, meas]))
+    lk = np.log(np.maximum(ks, 0.5))
+    lkk = np.log(np.maximum(kk, 0.5))
+    blocks = np.zeros((4, kmax + 1), dtype=complex)
+    diag = []
+    for v in (dn, dt_):
+        d = np.exp(np.interp(lkk, lk, np.log(np.maximum(v, 1e-300))))
+        diag.append(d)
+    med = float(np.median(np.concatenate(diag)))
+    fl = floor * med
+    d0 = np.maximum(diag[0], fl)
+    d1 = np.maximum(diag[1], fl)
+    rho = nt / np.sqrt(np.maximum(dn, fl) * np.maximum(dt_, fl))
+    rr = np.interp(lkk, lk, rho.real) + 1j * np.interp(lkk, lk, rho.imag)
+    mag = np.abs(rr)
+    rr = np.where(mag > 0.95, rr * 0.95 / np.maximum(mag, 1e-300), rr)  # keep it positive definite
+    off = rr * np.sqrt(d0 * d1)
+    blocks[0], blocks[1], blocks[2], blocks[3] = d0, off, np.conj(off), d1
+    return MobilitySymbol(c=blocks, probes=np.vstack([ks, meas]))
+
+
+def _inv2(b: np.ndarray) -> np.ndarray:
+    """Inverse of per-k 2 x 2 blocks stored as (b00, b01, b10, b11)."""
+    det = b[0] * b[3] - b[1] * b[2]
+    return np.array([b[3] / det, -b[1] / det, -b[2] / det, b[0] / det])
 
 
 class StageSolver:
@@ -241,18 +280,23 @@ class StageSolver:
             raise ValueError(f"mode must be 'pcg' or 'diag', got {mode!r}")
         self.mob, self.dL, self.k_s, self.kappa = mob, dL, k_s, kappa
         self.rtol, self.max_iter, self.mode = rtol, max_iter, mode
-        self.inv_mu = 1.0 / mob.mu
+        self.inv_c = _inv2(mob.c)
         self.last_iters = 0
         self.total_iters = 0
         self.n_solves = 0
         self.failures = 0
 
     # ---- the operators --------------------------------------------------------------------
-    def _fourier(self, VX: np.ndarray, VY: np.ndarray, sym: np.ndarray) -> tuple:
+    def _blocks(self, VX: np.ndarray, VY: np.ndarray, p: np.ndarray) -> tuple:
+        """Apply per-k 2 x 2 blocks p (local frame, Lagrangian Fourier) to a nodal vector."""
         N = VX.size
         W = np.empty((2, N))
         to_frame(self.c, self.s, VX, VY, W)
-        W = sfft.irfft(sfft.rfft(W, axis=1) * sym, n=N, axis=1)
+        Wh = sfft.rfft(W, axis=1)
+        Oh = np.empty_like(Wh)
+        Oh[0] = p[0] * Wh[0] + p[1] * Wh[1]
+        Oh[1] = p[2] * Wh[0] + p[3] * Wh[1]
+        W = sfft.irfft(Oh, n=N, axis=1)
         OX, OY = np.empty(N), np.empty(N)
         from_frame(self.c, self.s, W, OX, OY)
         return OX, OY
@@ -264,36 +308,29 @@ class StageSolver:
         lbar = float(le.mean())
         ten = self.k_s * (lbar - self.dL)
         h_nn, h_nt, h_tt = stiffness_blocks(X.size, lbar, self.k_s, self.kappa, ten)
-        # preconditioner: the inverse of the 2 x 2 blocks diag(1/mu) + g H_circ per k
-        b_nn = self.inv_mu[0] + g * h_nn
-        b_tt = self.inv_mu[1] + g * h_tt
-        b_nt = g * h_nt
-        det = b_nn * b_tt - b_nt * np.conj(b_nt)
-        self.pre = np.array([b_tt / det, -b_nt / det, -np.conj(b_nt) / det, b_nn / det])
+        # preconditioner: the inverse of the 2 x 2 blocks C^{-1} + g H_circ per k
+        ic = self.inv_c
+        self.pre = _inv2(
+            np.array(
+                [ic[0] + g * h_nn, ic[1] + g * h_nt, ic[2] + g * np.conj(h_nt), ic[3] + g * h_tt]
+            )
+        )
         self.HX, self.HY = np.empty(X.size), np.empty(X.size)
 
     def _precondition(self, VX: np.ndarray, VY: np.ndarray) -> tuple:
-        N = VX.size
-        W = np.empty((2, N))
-        to_frame(self.c, self.s, VX, VY, W)
-        Wh = sfft.rfft(W, axis=1)
-        p = self.pre
-        Oh = np.empty_like(Wh)
-        Oh[0] = p[0] * Wh[0] + p[1] * Wh[1]
-        Oh[1] = p[2] * Wh[0] + p[3] * Wh[1]
-        W = sfft.irfft(Oh, n=N, axis=1)
-        OX, OY = np.empty(N), np.empty(N)
-        from_frame(self.c, self.s, W, OX, OY)
-        return OX, OY
+        return self._blocks(VX, VY, self.pre)
 
     def _A(self, VX: np.ndarray, VY: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        AX, AY = self._fourier(VX, VY, self.inv_mu)
+        AX, AY = self._blocks(VX, VY, self.inv_c)
         hessian_plus(self.X, self.Y, VX, VY, self.dL, self.k_s, self.kappa, self.HX, self.HY)
         return AX + self.g * self.HX, AY + self.g * self.HY
 
-    def solve(self, bx: np.ndarray, by: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """k with (I + g C H_+) k = b."""
-        rx, ry = self._fourier(bx, by, self.inv_mu)  # right-hand side C^{-1} b
+    def solve(
+        self, bx: np.ndarray, by: np.ndarray, rtol: float | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """k with (I + g C H_+) k = b (relative tolerance rtol, default self.rtol)."""
+        rtol = self.rtol if rtol is None else rtol
+        rx, ry = self._blocks(bx, by, self.inv_c)  # right-hand side C^{-1} b
         kx, ky = self._precondition(rx, ry)  # initial guess: the preconditioned rhs
         self.rz_rhs = float(np.dot(rx, kx) + np.dot(ry, ky))
         self.n_solves += 1
@@ -307,7 +344,7 @@ class StageSolver:
         rz = float(np.dot(rx, zx) + np.dot(ry, zy))
         # stop when the preconditioned residual norm sqrt(r.Pr) is rtol times that of the
         # right-hand side C^{-1} b (P ~ A^{-1}: an energy-norm measure of the error in k)
-        ref = self.rtol**2 * self.rz_rhs + 1e-300
+        ref = rtol**2 * self.rz_rhs + 1e-300
         it = 0
         while it < self.max_iter:
             if rz <= ref:

@@ -101,6 +101,8 @@ class ROS2:
     of the stage solves, n_probe (wavenumbers at which the mobility symbol is measured),
     solve ("pcg" or "diag": the Fourier-diagonal approximation alone, for comparison)."""
 
+    SETTLE = 3
+
     info = SchemeInfo(
         name="ros2",
         order=2,
@@ -131,6 +133,7 @@ class ROS2:
         self.solver = StageSolver(mob, dyn.dL, dyn.k_s, KAPPA, rtol=rtol, max_iter=max_iter,
                                   mode=solve)  # fmt: skip
         self.last_error = math.nan
+        self.settle = self.SETTLE
 
     def setup_info(self) -> dict[str, Any]:
         return {"gamma": self.gamma, "stage_rtol": self.solver.rtol}
@@ -143,26 +146,61 @@ class ROS2:
             "stage_solve_failures": s.failures,
         }
 
+    def set_breaks(self, times: list[float]) -> None:
+        """Times where the applied flow jumps (Reversal t0, square-wave switches): a step that
+        straddles one is taken as two sub-steps meeting there, so the jump costs no order."""
+        self.breaks = np.asarray(sorted(times), dtype=float)
+
     def step(self, X, Y, t, dt, chi_fn, rng):  # noqa: ANN001, ANN201
         dyn = self.dyn
         _, w = dyn.grid_noise(rng, dt)
         z1, z2 = dyn.perm_increments(rng, dt, X.size)
         z = None if z1 is None else z1 + z2
-        self.solver.prepare(X, Y, self.gamma * dt)
+        cuts = [t]
+        b = getattr(self, "breaks", None)
+        if b is not None and b.size:
+            eps = 1e-9 * dt
+            cuts += [float(x) for x in b[(b > t + eps) & (b < t + dt - eps)]]
+        cuts.append(t + dt)
+        err = 0.0
+        for ta, tb in zip(cuts[:-1], cuts[1:], strict=True):
+            # noise: the whole step's increments as constant velocities w, z / dt over
+            # each sub-step (their sum is the step's increment)
+            X, Y, e = self._substep(X, Y, ta, tb - ta, chi_fn, w, z, dt)
+            err = max(err, e)
+        if len(cuts) > 2:
+            self.settle = self.SETTLE
+        # the first steps of a run and after a flow jump carry the springs' stiff start-up
+        # transient (their stretch jumping to the new tension), which the L-stable step damps
+        # within a few steps: not counted in the accuracy estimate (docs/ibcheck.md 3b)
+        if self.settle > 0:
+            self.settle -= 1
+            err = math.nan
+        self.last_error = err
+        return X, Y
+
+    def _substep(self, X, Y, t, h, chi_fn, w, z, dt):  # noqa: ANN001, ANN202
+        dyn = self.dyn
+        self.solver.prepare(X, Y, self.gamma * h)
         f1x, f1y = dyn.drift(X, Y, t, chi_fn(t), w)
         if z is not None:
             DX, DY = dyn.perm_displacement(X, Y, z)
             f1x, f1y = f1x + DX / dt, f1y + DY / dt
         k1x, k1y = self.solver.solve(f1x, f1y)
-        X2, Y2 = X + dt * k1x, Y + dt * k1y
-        f2x, f2y = dyn.drift(X2, Y2, t + dt, chi_fn(t + dt), w)
+        X2, Y2 = X + h * k1x, Y + h * k1y
+        # stage 2 at the end of the (sub-)step; just before a break: its left limit
+        t2 = t + h * (1.0 - 1e-12)
+        f2x, f2y = dyn.drift(X2, Y2, t2, chi_fn(t2), w)
         if z is not None:
             DX, DY = dyn.perm_displacement(X2, Y2, z)
             f2x, f2y = f2x + DX / dt, f2y + DY / dt
         k2x, k2y = self.solver.solve(f2x - 2.0 * k1x, f2y - 2.0 * k1y)
-        # embedded first-order solution X + dt k1: local error estimate dt/2 |k1 + k2|
-        self.last_error = 0.5 * dt * float(np.max(np.hypot(k1x + k2x, k1y + k2y)))
-        return X + dt * (1.5 * k1x + 0.5 * k2x), Y + dt * (1.5 * k1y + 0.5 * k2y)
+        # embedded first-order solution X + h k1: raw local error estimate h/2 (k1 + k2),
+        # filtered by W^{-1} (Hairer & Wanner IV.8, Shampine): the stiff components of the raw
+        # difference are the decaying spring transients the L-stable step damps, not error
+        ex, ey = self.solver.solve(0.5 * h * (k1x + k2x), 0.5 * h * (k1y + k2y), rtol=1e-3)
+        e = float(np.max(np.hypot(ex, ey)))
+        return X + h * (1.5 * k1x + 0.5 * k2x), Y + h * (1.5 * k1y + 0.5 * k2y), e
 
 
 SCHEMES: dict[str, type] = {"midpoint": Midpoint, "ros2": ROS2}

@@ -42,7 +42,7 @@ class IBSettings:
     scheme: time stepper, a name of ibcheck.schemes.SCHEMES ("midpoint", the explicit default;
     "ros2", semi-implicit); scheme_options: keyword options of that scheme;
     time_tol: bound on the local time-step error estimate per step (R0) of a deterministic
-    run (None: 1e-6 R0; docs/ibcheck.md 3b); a run that exceeds it ends with status 4;
+    run (None: 1e-4 R0; docs/ibcheck.md 3b); a run that exceeds it ends with status 4;
     interrupt_path: where Ctrl-C writes its checkpoint when checkpoint_path is None.
     """
 

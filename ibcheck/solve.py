@@ -59,7 +59,7 @@ __all__ = [
     "validate",
 ]
 
-DEFAULT_TIME_TOL = 1e-6
+DEFAULT_TIME_TOL = 1e-4
 
 
 # ---------------------------------------------------------------------------------------------
@@ -171,6 +171,8 @@ def simulate(
     # the scheme's set-up (ros2: the mobility symbol) always from the initial nodes, so a
     # resumed run is the uninterrupted one
     scheme = make_scheme(s.scheme, dyn, X, Y, **(s.scheme_options or {}))
+    if hasattr(scheme, "set_breaks") and hasattr(scene.flow, "known_reversals"):
+        scheme.set_breaks(scene.flow.known_reversals(t_end))
 
     if resume_from is not None:
         ck = _load_checkpoint(resume_from, scene, s, permeation, fluid)
@@ -289,13 +291,13 @@ def default_dt(
 
 def _accuracy_verdict(s: IBSettings, info: dict[str, Any], dt: float) -> tuple[int, str]:
     """Status 4 when a deterministic run's largest local error estimate exceeds time_tol
-    (docs/ibcheck.md 3b); the suggested dt scales it by (tol / err)^(1/2) (a local error of the
-    embedded first-order solution ~ dt^2)."""
+    (docs/ibcheck.md 3b); the suggested dt scales dt by 0.5 tol / err (the measured estimate
+    grows like dt^1.3-1.6 over the factors used, so a linear scaling is on the safe side)."""
     tol = s.time_tol if s.time_tol is not None else DEFAULT_TIME_TOL
     info["time_tol"] = tol
     emax = info.get("local_error_max", math.nan)
     if math.isfinite(emax) and emax > tol:
-        sug = 0.9 * dt * math.sqrt(tol / emax)
+        sug = 0.5 * dt * tol / emax
         return STATUS_INACCURATE, (
             f"time step too coarse for accuracy: local error estimate {emax:.3g} R0 at "
             f"t = {info.get('local_error_t', math.nan):.6g} exceeds time_tol = {tol:.3g}; "

@@ -1,0 +1,119 @@
+"""ibcheck's time-stepping schemes (docs/ibcheck.md 3, 3b): one parametrized order test over the
+registry, the semi-implicit scheme's stability gain where the explicit one blows up, agreement
+of the two at the same dt, the accuracy status, and bad input.
+
+Expected values come from theory (the declared order; a stable step bounded by the explicit
+estimate) or from the other scheme run at the same or a finer step, never from stored numbers.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ibcheck import SCHEMES, IBSettings, simulate
+from modes.scene import Ellipse, Reversal, Scene, Steady
+
+SMALL = dict(n=32, N=64, box=4.0)
+
+
+def _flow_scene(t_end: float = 0.002, flow=None) -> Scene:  # noqa: ANN001
+    return Scene(shape=Ellipse(axis_ratio=0.8), flow=flow or Steady(chi=20.0), t_end=t_end, M=8)
+
+
+def _dt_stable(sc: Scene) -> float:
+    return simulate(sc.replace(t_end=1e-9), **SMALL, dt=1e-9).info["dt_stable"]
+
+
+def test_every_scheme_declares_its_order() -> None:
+    for name, cls in SCHEMES.items():
+        assert cls.info.name == name and cls.info.order >= 1 and cls.info.stochastic
+
+
+@pytest.mark.parametrize("scheme", sorted(SCHEMES))
+def test_deterministic_order(scheme: str) -> None:
+    # Self-convergence on a smooth transient (the ellipse deforming toward its steady state in
+    # chi = 20, springs carrying sigma ~ 290): errors of the end node positions and of |p_2|(t)
+    # (max over 8 common save times; the area changes only by the kernel's leak, ~1e-10, and
+    # is pre-asymptotic here: benchmarks/ib_semi_implicit.py quotes its order) at dt0 / 2^k, k = 0..2, against dt0 / 16 of the same scheme; the
+    # fitted slope must be the declared order within 0.3. dt0 = 0.4 of the explicit stable
+    # step, so the same steps serve both schemes.
+    sc = _flow_scene(0.0016)
+    dts = _dt_stable(sc)
+    n0 = 8 * math.ceil(sc.t_end / (0.4 * dts) / 8)
+    runs = {}
+    for k in (0, 1, 2, 4):
+        nst = n0 * 2**k
+        runs[k] = simulate(sc, **SMALL, scheme=scheme, dt=sc.t_end / nst, save_every=nst // 8)
+        assert runs[k].ok, runs[k].message
+    ref = runs[4]
+    dts_k = [sc.t_end / (n0 * 2**k) for k in (0, 1, 2)]
+    ea = [np.max(np.abs(runs[k].X[-1] - ref.X[-1])) for k in (0, 1, 2)]
+    ep = [np.max(np.abs(np.abs(runs[k].modes[:, 0]) - np.abs(ref.modes[:, 0]))) for k in (0, 1, 2)]
+    order = SCHEMES[scheme].info.order
+    for e in (ea, ep):
+        slope = np.polyfit(np.log(dts_k), np.log(e), 1)[0]
+        assert abs(slope - order) < 0.3, (scheme, e, slope)
+
+
+def test_semi_implicit_is_stable_where_explicit_blows_up() -> None:
+    # The explicit midpoint rule at 2.5 x its estimated stable step stops (status 1, message
+    # naming the estimate, finite arrays); ROS2 at 40 x runs through a flow reversal (the
+    # tension going from +290 to about -290) and ends within 5 % of |p_2| of the explicit run
+    # at 0.4 x (measured 3.9 %: the time error of ROS2 at 40 x, not stiffness, sets it).
+    sc = _flow_scene(0.004, Reversal(chi=20.0, t0=0.002))
+    dts = _dt_stable(sc)
+    bad = simulate(sc, **SMALL, dt=2.5 * dts, save_every=10)
+    assert bad.status == 1 and "stable dt" in bad.message
+    assert np.all(np.isfinite(bad.X))
+    ref = simulate(sc, **SMALL, dt=0.4 * dts, save_every=100)
+    si = simulate(sc, **SMALL, scheme="ros2", dt=40 * dts, save_every=1, time_tol=1.0)
+    assert ref.ok and si.ok, (ref.message, si.message)
+    assert si.info["steps_done"] == si.info["nsteps"]
+    a, b = abs(si.modes[-1, 0]), abs(ref.modes[-1, 0])
+    assert abs(a / b - 1) < 0.05, (a, b)
+
+
+def test_both_schemes_converge_to_the_same_solution() -> None:
+    # At the same dt (0.4 x the explicit limit, through a flow reversal) the two schemes differ
+    # by what ROS2's own time error explains: its Richardson estimate (4/3)|x_dt - x_dt/2|,
+    # within a factor 2 (a wrong ROS2 limit would leave a difference no refinement explains).
+    # The explicit scheme's own error is ~40 x smaller at this dt (measured 1.4e-7 vs
+    # ROS2's 5.9e-6 in node positions): docs/ibcheck.md 3b, the W-method's error constant.
+    sc = _flow_scene(0.002, Reversal(chi=20.0, t0=0.001))
+    dts = _dt_stable(sc)
+    n = 4 * math.ceil(sc.t_end / (0.4 * dts) / 4)
+    m1 = simulate(sc, **SMALL, dt=sc.t_end / n, save_every=n // 4)
+    r1 = simulate(sc, **SMALL, scheme="ros2", dt=sc.t_end / n, save_every=n // 4)
+    r2 = simulate(sc, **SMALL, scheme="ros2", dt=sc.t_end / (2 * n), save_every=n // 2)
+    own = (4.0 / 3.0) * np.max(np.abs(r1.X - r2.X))
+    diff = np.max(np.abs(r1.X - m1.X))
+    assert 0.5 * own < diff < 2.0 * own, (diff, own)
+
+
+def test_accuracy_status_names_a_step_that_meets_it() -> None:
+    # A deterministic ROS2 run whose local error estimate exceeds time_tol ends with status 4
+    # and a message naming a dt; rerun at that dt it meets the tolerance (status 0).
+    sc = _flow_scene(0.002)
+    dts = _dt_stable(sc)
+    tol = 1e-5
+    r = simulate(sc, **SMALL, scheme="ros2", dt=20 * dts, time_tol=tol)
+    assert r.status == 4 and "use dt <=" in r.message, r.message
+    assert r.info["local_error_max"] > tol
+    dt_new = float(r.message.split("use dt <=")[1].split()[0])
+    again = simulate(sc, **SMALL, scheme="ros2", dt=dt_new, time_tol=tol)
+    assert again.ok, again.message
+
+
+def test_bad_scheme_input() -> None:
+    sc = _flow_scene()
+    with pytest.raises(ValueError, match="scheme must be one of"):
+        IBSettings(scheme="rk4")
+    with pytest.raises(ValueError, match="gamma"):
+        simulate(sc, **SMALL, scheme="ros2", scheme_options={"gamma": 0.1})
+    with pytest.raises(ValueError, match="scheme_options"):
+        simulate(sc, **SMALL, scheme="midpoint", scheme_options={"gamma": 2.0})
+    with pytest.raises(ValueError, match="time_tol"):
+        IBSettings(time_tol=-1.0)
