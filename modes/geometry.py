@@ -4,7 +4,8 @@ Convention (thesis eq. 3.10): p(phi) = sum_m p_m exp(i m phi) / sqrt(2 pi), p_{-
 so p_m = (1 / sqrt(2 pi)) int_0^{2 pi} (r / R - 1) exp(-i m phi) dphi with phi measured from the
 x-axis about the area centroid. Arrays of modes hold m = 2..M (index k <-> m = k + 2); m = 1 is
 a translation (zero about the centroid) and p_0 is fixed by the area (thesis eq. 3.12).
-`ibcheck` extracts its p_m with `modes_from_curve`, so both solvers share one normalization.
+`ibcheck` extracts its p_m with `modes_from_curve` (spectral in the node index, docs/ibcheck.md
+5), so both solvers share one normalization.
 """
 
 from __future__ import annotations
@@ -94,29 +95,76 @@ def polygon_length(x: np.ndarray, y: np.ndarray) -> float:
     return float(np.sum(np.hypot(np.roll(x, -1) - x, np.roll(y, -1) - y)))
 
 
+def _upsample_curve(z: np.ndarray, K: int) -> tuple[np.ndarray, np.ndarray]:
+    """The trigonometric interpolant z(alpha) = sum_k c_k e^{i k alpha} of the N nodes
+    z_j = x_j + i y_j at alpha_j = 2 pi j / N (|k| <= N/2, an even N's Nyquist coefficient split
+    half and half between +-N/2 so x and y stay real), and its derivative dz/dalpha, on the K
+    uniform points alpha = 2 pi l / K (K >= N), by a zero-padded FFT (docs/ibcheck.md 5)."""
+    N = z.size
+    c = np.fft.fft(z) / N
+    k = np.fft.fftfreq(N, 1.0 / N)  # 0, 1, .., -1 (the Nyquist index N/2 carries -N/2)
+    C = np.zeros(K, dtype=np.complex128)
+    D = np.zeros(K, dtype=np.complex128)
+    keep = np.abs(k) < N / 2
+    C[k[keep].astype(np.int64) % K] = c[keep]
+    D[k[keep].astype(np.int64) % K] = 1j * k[keep] * c[keep]
+    if N % 2 == 0:  # cos(N alpha / 2) of the Nyquist coefficient: derivative -(N/2) sin
+        h = N // 2
+        C[h % K] += 0.5 * c[h]
+        C[-h % K] += 0.5 * c[h]
+        D[h % K] += 0.5j * h * c[h]
+        D[-h % K] -= 0.5j * h * c[h]
+    return np.fft.ifft(C) * K, np.fft.ifft(D) * K
+
+
 def modes_from_curve(
     x: np.ndarray, y: np.ndarray, M: int, n_phi: int | None = None
 ) -> tuple[np.ndarray, float, tuple[float, float]]:
-    """p_m (m = 2..M), R = sqrt(A / pi) and the area centroid of a closed star-shaped curve
-    given by nodes (x, y). r(phi) about the centroid is interpolated periodically (linear in
-    phi between nodes) onto a uniform grid and transformed. Raises if the curve is not
-    star-shaped about its centroid (angles not monotone)."""
+    """p_m (m = 2..M), R = sqrt(A / pi) and the area centroid of the smooth closed curve
+    through the nodes (x, y), spectrally in the node index (docs/ibcheck.md 5).
+
+    The nodes (roughly equally spaced in arclength, either orientation) are taken as samples
+    of a smooth periodic parametrization z(alpha), alpha_j = 2 pi j / N, and z is its
+    trigonometric interpolant, evaluated with dz/dalpha on n_phi (default 2N, at least N)
+    uniform alpha by a zero-padded FFT. On that grid, by the trapezoid rule (spectrally
+    accurate for these smooth periodic integrands):
+    A = (1/2) int Im(conj(z) z') dalpha, centroid c = (1 / 3A) int z Im(conj(z) z') dalpha,
+    and with w = z - c, r = |w|, e^{-i phi} = conj(w) / r, dphi/dalpha = Im(conj(w) w') / r^2,
+    p_m = (1/sqrt(2 pi)) int (r/R - 1) e^{-i m phi} (dphi/dalpha) dalpha (docs/model.md 2,
+    thesis eq. 3.10). A, R and c are those of the smooth curve, not of the node polygon (whose
+    area is smaller by O(N^-2)). Raises ValueError if M > N/2 - 1 or if the curve is not
+    star-shaped about its centroid (dphi/dalpha <= 0 somewhere)."""
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
-    area, cx, cy = polygon_area_centroid(x, y)
-    if area < 0:  # clockwise: reverse to counter-clockwise
-        x, y = x[::-1], y[::-1]
-        area = -area
+    if x.ndim != 1 or x.shape != y.shape:
+        raise ValueError(f"x and y must be 1-d arrays of one length, got {x.shape}, {y.shape}")
+    N = x.size
+    if M < 2 or M > N // 2 - 1:
+        raise ValueError(f"M = {M} must be in [2, N/2 - 1] = [2, {N // 2 - 1}] for N = {N} nodes")
+    K = N * 2 if n_phi is None else int(n_phi)
+    if K < N:
+        raise ValueError(f"n_phi = {n_phi} must be >= the number of nodes N = {N}")
+    z, dz = _upsample_curve(x + 1j * y, K)
+    da = 2.0 * np.pi / K
+    jac = np.imag(np.conj(z) * dz)  # r^2 dphi/dalpha about the origin
+    area = 0.5 * float(np.sum(jac)) * da
+    if area < 0:  # clockwise: alpha -> -alpha flips the signs of dz and of the area
+        dz, jac, area = -dz, -jac, -area
+    c = complex(np.sum(z * jac) * da / (3.0 * area))
     R = math.sqrt(area / math.pi)
-    dx, dy = x - cx, y - cy
-    ang = np.unwrap(np.arctan2(dy, dx))
-    if np.any(np.diff(ang) <= 0) or abs(ang[-1] - ang[0]) >= 2 * np.pi:
+    w = z - c
+    r = np.abs(w)
+    dphi = np.imag(np.conj(w) * dz) / (r * r)
+    if not np.all(dphi > 0.0) or abs(np.sum(dphi) * da - 2.0 * np.pi) > np.pi:
         raise ValueError("curve is not star-shaped about its area centroid")
-    r = np.hypot(dx, dy)
-    n_phi = n_phi or max(4 * len(x), 4 * M + 8)
-    phi = np.linspace(0.0, 2.0 * np.pi, n_phi, endpoint=False)
-    rg = np.interp(phi, np.mod(ang, 2 * np.pi), r, period=2 * np.pi)
-    return modes_from_polar(rg / R - 1.0, M), R, (cx, cy)
+    u = np.conj(w) / r  # e^{-i phi}
+    g = ((r / R - 1.0) * dphi * (da / SQRT2PI)).astype(np.complex128)
+    p = np.empty(M - 1, dtype=np.complex128)
+    um = u * u
+    for k in range(M - 1):  # p_m = sum g u^m, m = 2..M (powers by recurrence)
+        p[k] = np.dot(g, um)
+        um *= u
+    return p, R, (c.real, c.imag)
 
 
 def exact_excess_length(p: np.ndarray, n_phi: int = 2048) -> float:

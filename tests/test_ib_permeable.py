@@ -165,13 +165,16 @@ def test_normal_vs_full_permeation() -> None:
 def test_permeation_noise_increment(permeation: str) -> None:
     # Fluctuation-dissipation of the permeation alone (fluid=False; docs/ibcheck_permeable.md
     # 3): the node noise sqrt(2 kT psi / ds_i) dW_i n_i gives each mode the increment variance
-    # E|dp_m|^2 = 2 psi Theta dt (the permeable mobility psi of docs/model.md 6, beta_m -> psi),
-    # times sinc^4(m pi / N) from modes_from_curve's linear interpolation between nodes (the
-    # hat function's transfer sinc^2 in amplitude). One step from a circle, noisy minus
+    # E|dp_m|^2 = 2 psi Theta dt (the permeable mobility psi of docs/model.md 6, beta_m -> psi);
+    # modes_from_curve is spectral in the node index, so its transfer of node displacements is
+    # 1 for m <= N/2 - 2 (the linear-in-phi interpolation it replaced multiplied the power by
+    # sinc^4(m pi / N)). One step from a circle, noisy minus
     # deterministic, 3000 samples: each mode's mean has a 1.8 % sampling sd, the pooled m = 2..12
-    # mean 0.6 %; asserted pooled within 3 %, each within 10 % (measured 1.000 +- 0.004 with
-    # 6000 samples). The tangential part of "full" does not move p_m at first order.
-    th, psi, M, N = 0.01, 1.0, 12, 64
+    # mean 0.6 %; asserted pooled within 3 %, each within 10 % (measured with 6000 samples:
+    # pooled 0.992 (normal) and 0.995 (full) +- 0.004, per mode 0.971-1.028; with the old
+    # extraction and sinc^4, 1.000). The tangential part of "full" does not move p_m at first
+    # order.
+    th, psi, M = 0.01, 1.0, 12  # N = 64 nodes (SMALL)
     sc = _scene(psi, VantHoff(c_out=1000.0, c_in0=1000.0), shape=Ellipse(axis_ratio=1.0),
                 theta=th, noise=True, M=M)  # fmt: skip
     s = IBSettings(**SMALL)
@@ -185,9 +188,7 @@ def test_permeation_noise_increment(permeation: str) -> None:
     for _ in range(n):
         Xn, Yn = st.step(X, Y, 0.0, dt, lambda t: 0.0, rng)
         acc += np.abs(geometry.modes_from_curve(Xn, Yn, M)[0] - p_det) ** 2
-    m = np.arange(2, M + 1)
-    x = m * np.pi / N
-    ratio = acc / n / (2.0 * psi * th * dt * (np.sin(x) / x) ** 4)
+    ratio = acc / n / (2.0 * psi * th * dt)
     assert abs(ratio.mean() - 1.0) < 0.03, ratio
     assert np.all(np.abs(ratio - 1.0) < 0.10), ratio
 
