@@ -128,7 +128,7 @@ def needed_modes(
     """(m_top, needs_m2, band_top, sigma_min, M, shares) from a `modes` pilot run (rk4, or
     stochastic heun with noise, at `modes.suggest_dt`). M: pilot_M, else scene.M for a
     `FromArray` shape (its length fixes M), else `modes.autotune.choose_M(scene).M`."""
-    from modes.autotune import _band_top, choose_M
+    from modes.autotune import band_top, choose_M
     from modes.solve import simulate, suggest_dt
 
     if not isinstance(scene, Scene):
@@ -156,7 +156,7 @@ def needed_modes(
     tot = w.sum(axis=-1, keepdims=True)
     share = np.max(np.where(tot > 0, w / np.where(tot > 0, tot, 1.0), 0.0), axis=0)
     sigma_min = float(np.min(r.sigma))
-    band = _band_top(sigma_min)  # docs/model.md 4: unstable while m^2 < 3/2 - sigma
+    band = band_top(sigma_min)  # docs/model.md 4: unstable while m^2 < 3/2 - sigma
     unstable_2 = 4.0 < 1.5 - sigma_min
     big = m[share >= content_tol]
     m_top = int(max(band, big.max() if big.size else 2))

@@ -39,7 +39,7 @@ class MChoice:
         return asdict(self)
 
 
-def _band_top(sigma_min: float) -> int:
+def band_top(sigma_min: float) -> int:
     """Largest unstable mode, m^2 < 3/2 - sigma (docs/model.md 4); 2 if none is unstable."""
     return max(2, int(math.floor(math.sqrt(max(1.5 - sigma_min, 0.0)) - 1e-12)))
 
@@ -71,7 +71,7 @@ def choose_M(
         method = "heun" if sc.noise else "rk4"
         r = simulate(sc, method, suggest_dt(sc, method), save_every=10, seed=seed)
         smin = float(np.min(r.sigma)) if r.success else -math.inf
-        band = _band_top(smin)
+        band = band_top(smin)
         tail = tail_fraction(r.p) if r.success else 1.0
         ok = r.success and band * margin <= M and tail < tol
         hist.append({"M": M, "sigma_min": smin, "band_top": band, "tail": tail,
