@@ -7,7 +7,8 @@ in substance, as `legacy_modes_from_curve`, for the comparison only).
    R = sqrt(1 + eps^2 / 2) (centroid at 0 for m >= 2), for N = 64, 128, 256, m from 2 to
    N/2 - 2 and slopes eps m = 0.02, 0.1, 0.3; and the ellipses 0.8 and 0.4 (R = 1) against
    scipy.integrate.quad of (1/sqrt(2 pi)) int (r - 1) cos(m phi) dphi (modes with
-   |p_m| > 1e-9; worst relative error, its m and |p_m|, for m <= N/4 and m > N/4).
+   |p_m| > 1e-9; worst relative error, its m and |p_m|, for m <= N/4 and m > N/4), also with
+   the fine alpha grid K = N, 2N (default), 4N.
 2. Cost: best of 5 x 20 calls, new and legacy in the same process, N = 64 .. 1024 and
    M = 3 (the threshold trigger, every step), 32, N/4, N/2 - 2.
 Writes benchmarks/results/bench_extract.json.
@@ -90,6 +91,11 @@ def ellipses() -> list[dict]:
             M = N // 2 - 2
             new = modes_from_curve(x, y, M)[0]
             old = legacy_modes_from_curve(x, y, M)
+            fine = {}
+            for K in (N, 2 * N, 4 * N):  # the fine alpha grid (default 2N)
+                pk = modes_from_curve(x, y, N // 4, n_phi=K)[0]
+                fine[str(K // N)] = max(abs(pk[m - 2] / ref[m] - 1) for m in ref
+                                        if m <= N // 4 and abs(ref[m]) > 1e-9)  # fmt: skip
             ms = [m for m in range(2, M + 1, 2) if m in ref and abs(ref[m]) > 1e-9]
             low = [m for m in ms if m <= N // 4]
             high = [m for m in ms if m > N // 4]
@@ -105,7 +111,8 @@ def ellipses() -> list[dict]:
                          "max_rel_err_legacy_m_le_N4": worst(old, low),
                          "p2_rel_err_new": abs(new[0] / ref[2] - 1),
                          "p2_rel_err_legacy": abs(old[0] / ref[2] - 1),
-                         "max_abs_odd_new": float(np.max(np.abs(new[1::2])))})  # fmt: skip
+                         "max_abs_odd_new": float(np.max(np.abs(new[1::2]))),
+                         "max_rel_err_m_le_N4_vs_K_over_N": fine})  # fmt: skip
     return rows
 
 

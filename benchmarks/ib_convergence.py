@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ibcheck import simulate
+from ibcheck.convergence import refinement_areas
 from modes.scene import Ellipse, ModelParams, Scene
 
 OUT = Path(__file__).parent / "results"
@@ -38,20 +39,7 @@ def time_convergence() -> dict:
             noise=noise,
         )
         seeds = (0, 1, 2, 3) if noise else (0,)
-        A = np.zeros((len(seeds), 6))
-        for i, seed in enumerate(seeds):
-            for k in range(6):
-                r = simulate(
-                    sc,
-                    n=32,
-                    N=64,
-                    box=4.0,
-                    dt=sc.t_end / (31 * 2**k),
-                    noise_substeps=2 ** (5 - k),
-                    save_every=10**6,
-                    seed=seed,
-                )
-                A[i, k] = r.area[-1]
+        A, _ = refinement_areas(sc, seeds, levels=6, n=32, N=64, box=4.0)
         d = np.sqrt(np.mean(np.diff(A, axis=1) ** 2, axis=0)) / math.pi
         out["stochastic" if noise else "deterministic"] = {
             "dt": [sc.t_end / (31 * 2**k) for k in range(1, 6)],

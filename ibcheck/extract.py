@@ -59,11 +59,12 @@ def max_extractable_mode(N: int) -> int:
     """Largest m whose p_m `modes_from_curve` measures from N nodes within 0.5 %: N // 2 - 2.
 
     Measured (docs/ibcheck.md 5, `python benchmarks/bench_extract.py`): on r = 1 + eps cos m phi
-    with nodes equally spaced in arclength the relative error is below 1e-12 for m < N/4 and
-    ~0.04 (eps m)^2 for N/4 <= m <= N/2 - 2 (0.1 % at slope eps m = 0.16), i.e. within 0.5 %
-    while the mode's slope eps m = sqrt(2/pi) m |p_m| stays below ~0.35. Mode m needs the node
-    frequencies m +- 1 below the Nyquist frequency N/2, hence N/2 - 2. This is the accuracy
-    of the measurement only: the IB's own dynamics of m is accurate only where m h is small
+    with nodes equally spaced in arclength the relative error is below 1e-8 for m <= N/8 (at
+    slopes eps m <= 0.1), ~0.02 (eps m)^2 at m = N/4 and ~0.06 (eps m)^2 for
+    N/3 <= m <= N/2 - 2 (6.3e-4 at slope 0.1, 5.5e-3 at 0.3): within 0.5 % up to N/2 - 2 while
+    the mode's slope eps m = sqrt(2/pi) m |p_m| stays below ~0.28. Mode m needs the node
+    frequencies m +- 1 below the Nyquist frequency N/2, hence N/2 - 2. This is the accuracy of
+    the measurement only: the IB's own dynamics of m is accurate only where m h is small
     (docs/ibcheck.md 6, `ibcheck.autogrid`)."""
     if isinstance(N, bool) or not isinstance(N, (int, np.integer)) or N < 8:
         raise ValueError(f"N = {N!r} must be an integer number of nodes >= 8")

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from ibcheck import simulate
+from ibcheck.convergence import refinement_areas
 from modes.scene import Ellipse, ExcessInP2, FromArray, ModelParams, Scene, Steady
 
 
@@ -112,13 +113,9 @@ def test_area_converges_in_time_order_two() -> None:
     # |A(dt) - A(dt/2)| over four halvings (dt exactly halved); order from the measured
     # differences: measured 1.58, 2.10, 2.09. Accept the last two in [1.8, 2.3].
     sc = Scene(shape=Ellipse(axis_ratio=0.8), t_end=0.01, M=8)
-    n0 = 31
-    A = []
-    for k in range(5):
-        r = simulate(sc, n=32, N=64, box=4.0, dt=sc.t_end / (n0 * 2**k), save_every=10**6)
-        assert r.ok
-        A.append(r.area[-1])
-    d = np.abs(np.diff(A))
+    A, ok = refinement_areas(sc, levels=5, n0=31, n=32, N=64, box=4.0)
+    assert ok.all()
+    d = np.abs(np.diff(A[0]))
     order = np.log2(d[:-1] / d[1:])
     assert np.all((order[1:] > 1.8) & (order[1:] < 2.3)), order
 
@@ -172,21 +169,8 @@ def test_stochastic_same_noise_refinement_converges() -> None:
     sc = Scene(
         params=ModelParams(theta=0.01), shape=Ellipse(axis_ratio=0.8), t_end=0.01, M=8, noise=True
     )
-    A = np.zeros((4, 4))
-    for i, seed in enumerate((0, 1, 2, 3)):
-        for k in range(4):
-            r = simulate(
-                sc,
-                n=32,
-                N=64,
-                box=4.0,
-                dt=sc.t_end / (31 * 2**k),
-                noise_substeps=2 ** (5 - k),
-                save_every=10**6,
-                seed=seed,
-            )
-            assert r.ok
-            A[i, k] = r.area[-1]
+    A, ok = refinement_areas(sc, (0, 1, 2, 3), levels=4, finest=5, n=32, N=64, box=4.0)
+    assert ok.all()
     d = np.sqrt(np.mean(np.diff(A, axis=1) ** 2, axis=0))
     assert d[2] < 0.5 * d[0], d
 
