@@ -12,8 +12,12 @@ in substance, as `legacy_modes_from_curve`, for the comparison only).
 2. Cost: best of 5 x 20 calls, new and legacy in the same process, N = 64 .. 1024 and
    M = 3 (the threshold trigger, every step), 32, N/4, N/2 - 2.
 Writes benchmarks/results/bench_extract.json.
+3. With --thermal: the same saved frames of a thermal IB run (the equipartition scene of
+   docs/ibcheck.md 6 at n = 32, N = 64, box 4, Theta = 0.01, 5 tau, frames after t = 0.5)
+   measured by both extractions: the ratio of <|p_m|^2>, against 1 / sinc^4(m pi / N).
+   Writes benchmarks/results/bench_extract_thermal.json.
 
-Command: python benchmarks/bench_extract.py   (~1 min)
+Command: python benchmarks/bench_extract.py [--thermal]   (~1 min; --thermal ~2 min more)
 """
 
 from __future__ import annotations
@@ -136,7 +140,36 @@ def timing() -> list[dict]:
     return rows
 
 
+def thermal() -> dict:
+    from ibcheck import simulate
+    from modes.scene import ExcessInP2, ModelParams, Scene
+
+    th, M, N = 0.01, 12, 64
+    sc = Scene(params=ModelParams(theta=th), shape=ExcessInP2(delta=0.006), noise=True,
+               t_end=5.0, M=M)  # fmt: skip
+    r = simulate(sc, n=32, N=N, box=4.0, save_every=20, seed=1, M=M)
+    sel = r.t >= 0.5
+    frames = list(zip(r.X[sel], r.Y[sel], strict=True))
+    new = np.array([modes_from_curve(x, y, M)[0] for x, y in frames])
+    old = np.array([legacy_modes_from_curve(x, y, M) for x, y in frames])
+    m = np.arange(2, M + 1)
+    x = m * np.pi / N
+    return {"machine": machine_info(), "n": 32, "N": N, "box": 4.0, "theta": th, "t_end": 5.0,
+            "frames": int(sel.sum()), "status": r.status, "m": m.tolist(),
+            "power_ratio_new_over_legacy": (np.mean(np.abs(new) ** 2, 0)
+                                            / np.mean(np.abs(old) ** 2, 0)).tolist(),
+            "inverse_sinc4": ((np.sin(x) / x) ** -4).tolist(),
+            "saved_modes_equal_new": bool(np.array_equal(new, r.modes[sel]))}  # fmt: skip
+
+
 def main() -> None:
+    import sys
+
+    if "--thermal" in sys.argv[1:]:
+        res = thermal()
+        (OUT / "bench_extract_thermal.json").write_text(json.dumps(res, indent=1))
+        print(json.dumps(res))
+        return
     res = {"machine": machine_info(), "single_modes": single_modes(), "ellipses": ellipses(),
            "timing": timing()}  # fmt: skip
     OUT.mkdir(exist_ok=True)
