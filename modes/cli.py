@@ -166,6 +166,18 @@ def _sweep(a: argparse.Namespace) -> int:
     return 0 if n["failed"] == 0 and n["missing"] == 0 else 1
 
 
+def _animate(a: argparse.Namespace) -> int:
+    """Shape movie of a run (modes/animate.py); --with adds a second run side by side."""
+    from modes.animate import animate, default_movie_path
+
+    out = a.out or default_movie_path(a.run)
+    srcs = [a.run, *([a.other] if a.other else [])]
+    print(f"animating {' vs '.join(map(str, srcs))} ({a.frames} frames)")
+    path = animate(srcs, out, n_frames=a.frames, fps=a.fps, dpi=a.dpi)
+    print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="modes", description=__doc__)
     sub = ap.add_subparsers(dest="cmd")
@@ -232,6 +244,16 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--out", default="benchmarks/results", help="output folder")
     b.add_argument("--quick", action="store_true", help="fewer levels and paths")
     b.set_defaults(func=_bench)
+    # --- animate (modes/animate.py): self-contained block ---
+    an = sub.add_parser("animate", help="movie of a run: shape, flow axis, |p_m| (GIF/MP4)")
+    an.add_argument("run", help="`modes run` output folder, modes result .npz, or ibcheck .npz")
+    an.add_argument("--with", dest="other", help="a second run shown side by side (e.g. IB)")
+    an.add_argument("--out", help="movie path, .gif or .mp4 (default RUN/movie.mp4 with "
+                    "ffmpeg, else RUN/movie.gif)")  # fmt: skip
+    an.add_argument("--frames", type=int, default=60, help="number of frames")
+    an.add_argument("--fps", type=int, default=12, help="frames per second")
+    an.add_argument("--dpi", type=int, default=80, help="resolution")
+    an.set_defaults(func=_animate)
     t = sub.add_parser("table31", help="print the thesis's Table 3.1 (constraint drift vs dt)")
     t.add_argument("--M", type=int, default=32)
     t.add_argument("--h-factor", type=float, default=1.0,
