@@ -27,6 +27,9 @@ def write_outputs(result: Result, out: str | Path) -> dict:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     summary = summarize(result).to_dict()
+    from modes.diagnostics import summary_warnings  # numbers that mean nothing (t* w/o a dip)
+
+    summary["warnings"] = summary_warnings(result)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     result.to_frame()[["t", "m", "re", "im"]].to_csv(out / "modes.csv", index=False)
     result.series_frame()[["t", "sigma", "chi", "delta"]].to_csv(out / "series.csv", index=False)
@@ -94,6 +97,8 @@ def _run(a: argparse.Namespace) -> int:
     for k in ("t_star", "m_star_at_t_star", "min_sigma", "delta_drift", "wall_time_s"):
         v = summary[k]
         print(f"  {k:18s} {v:.4g}" if isinstance(v, float) else f"  {k:18s} {v}")
+    for w in summary["warnings"]:
+        print(f"warning: {w}")
     print(
         f"wrote {a.out}/: summary.json modes.csv series.csv result.npz/json "
         "modes.png spectrum.png tension.png shapes.png"

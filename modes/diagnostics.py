@@ -126,3 +126,40 @@ def summarize(result, floor: float = 1e-5) -> Summary:  # noqa: ANN001  (modes.R
         delta_drift=result.delta_drift,
         wall_time_s=result.info.get("wall_time_s"),
     )
+
+
+def t_star_warning(
+    t: np.ndarray, p: np.ndarray, t_reversal: float, min_dip: float = 0.1
+) -> str | None:
+    """Why t* (thesis section 3.2.1, `t_star`) may mean nothing, or None when it is a real dip.
+
+    t* is the time of the smallest |p_2| after the reversal. It marks the wrinkling only when
+    |p_2| actually fell there: a warning is returned when that smallest value is at the last
+    saved time (|p_2| still falling at t_end, so the run ends before the dip) or when |p_2|
+    fell by less than `min_dip` (a fraction) from its value at the reversal, e.g. a run without
+    noise or seed, where the length constraint holds |p_2| = sqrt(Delta/3) and nothing dips."""
+    ts, i = t_star(t, p, t_reversal)
+    t = np.asarray(t)
+    a = np.abs(np.asarray(p)[:, 0])
+    i0 = int(np.nonzero(t >= t_reversal)[0][0])
+    fell = 1.0 - a[i] / a[i0] if a[i0] > 0 else 0.0
+    if fell < min_dip:
+        return (f"t* = {ts:.4g} means nothing: |p_2| never dipped after the reversal at "
+                f"{t_reversal:.4g} (it fell by {100 * fell:.1f} % at most): no wrinkles grew "
+                "to take up length (no noise, or a seed damped away before the reversal), or "
+                "the run ends too soon; m* there is not the wrinkles' mode")  # fmt: skip
+    if i == len(t) - 1:
+        return (f"t* = t_end = {ts:.4g}: |p_2| was still falling when the run ended, so the dip "
+                "and m* at t* lie beyond t_end; run longer")  # fmt: skip
+    return None
+
+
+def summary_warnings(result) -> list[str]:  # noqa: ANN001  (modes.Result)
+    """Warnings for the numbers of `summarize(result)` that mean nothing (t* without a dip)."""
+    out = []
+    rev = result.reversal_times
+    if len(rev) and result.t[-1] >= rev[0]:
+        w = t_star_warning(result.t, result.p, float(rev[0]))
+        if w:
+            out.append(w)
+    return out
