@@ -140,8 +140,10 @@ def _bench(a: argparse.Namespace) -> int:
 
 
 def _compare(a: argparse.Namespace) -> int:
-    """Run one scene through modes and ibcheck; figures + summary into --out."""
-    from modes.compare import compare, write_figures
+    """Run one scene through modes and ibcheck; figures + summary into --out. The comparison
+    lives in the layer above both packages (ibcheck/compare.py) and is imported here, inside
+    the command, so that no module of `modes` imports `ibcheck`."""
+    from ibcheck.compare import compare, write_figures
 
     sc = Scene.from_toml(a.scene) if a.scene else default_scene()
     if a.t_end is not None:

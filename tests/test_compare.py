@@ -1,9 +1,15 @@
-"""Linear vs nonlinear side by side (modes.compare): alignment and the small-amplitude limit."""
+"""Linear vs nonlinear side by side (ibcheck.compare, the layer above both packages):
+alignment, the small-amplitude limit, and that no module of `modes` imports `ibcheck`."""
+
+import ast
+from pathlib import Path
 
 import numpy as np
 
 import modes
-from modes.compare import compare, write_figures
+from ibcheck.compare import compare, write_figures
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _scene(eps):
@@ -35,3 +41,26 @@ def test_relative_difference_shrinks_with_amplitude(tmp_path):
     assert all(p.exists() for p in paths)
     s = c.summary()
     assert list(s.solver) == ["modes", "ibcheck"]
+
+
+def test_modes_never_imports_ibcheck():
+    """Arrows one way (issue 12 section 3): parse every module of modes/ (ast, so lazy imports
+    inside functions count too) and list its imports of ibcheck. The only one allowed is the
+    `modes compare` command function in modes/cli.py, which imports ibcheck.compare when run."""
+    found = []
+    for path in sorted((ROOT / "modes").rglob("*.py")):
+        tree = ast.parse(path.read_text())
+        funcs = {}
+        for node in ast.walk(tree):
+            if isinstance(node, ast.FunctionDef):
+                for sub in ast.walk(node):
+                    funcs.setdefault(id(sub), node.name)
+        for node in ast.walk(tree):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module]
+            if any(n == "ibcheck" or n.startswith("ibcheck.") for n in names):
+                found.append((path.relative_to(ROOT).as_posix(), funcs.get(id(node))))
+    assert found == [("modes/cli.py", "_compare")], found

@@ -1,8 +1,11 @@
 """Linear vs nonlinear, side by side: one scene through `modes` and through `ibcheck`.
 
-This module depends on both solvers; neither core imports it (layout: physics <- integrators
-<- API <- comparison). Both use the same scene, units (R0, tau) and p_m normalization
-(modes.geometry), so their modes are compared directly, at the IB's saved times.
+This module depends on both solvers, so it lives in the layer above both: `ibcheck` (which
+exists to check `modes`) imports `modes`, never the reverse. The `modes compare` command
+reaches it by importing `ibcheck.compare` inside its command function (modes/cli.py
+`_compare`), so no module of `modes` imports `ibcheck` (tests/test_compare.py checks that).
+Both solvers use the same scene, units (R0, tau) and p_m normalization (modes.geometry), so
+their modes are compared directly, at the IB's saved times.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ibcheck.solve import simulate as ib_simulate
 from modes.diagnostics import dominant_mode, t_star, tension_peak_periods
 from modes.result import Result
 from modes.scene import Scene
@@ -90,12 +94,10 @@ def compare(
     method/dt: for `modes` (default rk4, or heun with noise, at the suggested step). The same
     integer seed is given to both (their noise streams are different objects: the mode model's
     are per mode, the IB's per grid cell, so realizations are not the same path)."""
-    import ibcheck
-
     if scene.params.tension is not None and "pretension" not in ib_overrides:
         # a fixed-tension scene: the IB springs are pre-stretched to carry that tension
         ib_overrides["pretension"] = float(scene.params.tension)
-    ib = ibcheck.simulate(scene, ib_settings, seed=seed, progress=progress, **ib_overrides)
+    ib = ib_simulate(scene, ib_settings, seed=seed, progress=progress, **ib_overrides)
     M = ib.modes.shape[1] + 1
     sc = scene.replace(M=max(M, 3)) if scene.M != M else scene
     meth = method or ("heun" if sc.noise else "rk4")
