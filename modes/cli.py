@@ -154,6 +154,8 @@ def _compare(a: argparse.Namespace) -> int:
     print(c.summary().to_string(index=False))
     rd = c.relative_difference()
     print("max relative difference per mode:", np.round(rd.max(axis=0), 4))
+    for w in c.warnings():
+        print(f"warning: {w}")
     print(f"wrote {a.out}/compare_*.png summary.csv modes.csv info.json")
     return 0 if c.info["ib_status"] == 0 and c.info["modes_status"] == 0 else 1
 

@@ -64,3 +64,60 @@ def test_modes_never_imports_ibcheck():
             if any(n == "ibcheck" or n.startswith("ibcheck.") for n in names):
                 found.append((path.relative_to(ROOT).as_posix(), funcs.get(id(node))))
     assert found == [("modes/cli.py", "_compare")], found
+
+
+def test_startup_time_and_the_transient_warning():
+    """startup_time on hand-made series: the model's tension is 2 throughout, the IB's rises
+    from -5 and is within 10 % (0.2) of 2 from t = 0.3 on. A min_sigma taken at t = 0 lies in
+    the transient and is flagged; an IB tension that matches from the start is not."""
+    import dataclasses
+
+    from ibcheck.compare import startup_time
+
+    t = np.linspace(0.0, 1.0, 11)
+    ref = np.full(t.size, 2.0)
+    ib = np.where(t < 0.3, -5.0 + 20.0 * t, 2.05)
+    assert startup_time(t, ib, ref, 0.1) == t[3]
+    assert startup_time(t, np.full(t.size, 9.0), ref, 0.1) == t[-1]  # never catches up
+    c = compare(_scene(0.05), n=32, N=64, box=8.0, save_every=10)
+    n = len(c.t)
+    tt = np.linspace(0.0, float(c.t[-1]), n)
+    ramp = dataclasses.replace(
+        c,
+        sigma_modes=np.full(n, 2.0),
+        sigma_ib=np.where(tt < 0.3 * tt[-1], -5 + 7 * tt / tt[-1], 2.0),
+    )
+    w = ramp.warnings()
+    assert len(w) == 1 and "start-up transient" in w[0] and "-5" in w[0]
+    assert ramp.summary().min_sigma_after_startup.iloc[1] == 2.0
+    flat = dataclasses.replace(ramp, sigma_ib=np.full(n, 2.0))
+    assert flat.warnings() == []
+
+
+def test_figures_keep_legends_off_the_data_and_ticks_apart():
+    """Every legend of the comparison's figures hides no plotted point (no line vertex inside
+    the legend's box, display coordinates), and the time-axis tick labels do not overlap."""
+    from ibcheck.compare import make_figures
+
+    c = compare(_scene(0.05), n=32, N=64, box=8.0, save_every=10)
+    figs = make_figures(c)
+    for name, fig in figs.items():
+        fig.canvas.draw()
+        for ax in fig.axes:
+            leg = ax.get_legend()
+            if leg is not None:
+                box = leg.get_window_extent()
+                for ln in ax.get_lines():
+                    xy = ln.get_transform().transform(ln.get_xydata())
+                    inside = ((xy[:, 0] > box.x0) & (xy[:, 0] < box.x1) & (xy[:, 1] > box.y0)
+                              & (xy[:, 1] < box.y1))  # fmt: skip
+                    assert not inside.any(), (name, ln.get_label())
+            if ax.xaxis.get_visible() and ax.axison:
+                boxes = [lab.get_window_extent() for lab in ax.get_xticklabels()
+                         if lab.get_visible() and lab.get_text()]  # fmt: skip
+                boxes = [b for b in boxes if ax.get_window_extent().x0 - 5 <= b.x0]
+                for a, b in zip(boxes, boxes[1:], strict=False):
+                    assert a.x1 < b.x0, (name, a, b)
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
