@@ -293,24 +293,36 @@ def plot_stability_map(data: dict[str, Any], path: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.2))
+    fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.6))
     for ax, key, xk in ((axes[0], "vs_M", "M"), (axes[1], "vs_sigma", "sigma")):
         rows = data[key]
         x = np.array([r[xk] for r in rows], float)
         xs = np.where(x == 0, 1.0, x) if xk == "sigma" else x
+        # Euler and Heun's RK2 share the real-axis limit dt < 2 / max rate, so their points
+        # coincide: Euler is drawn as larger open rings around RK2's dots, and the legend says so
+        style = {"euler": dict(marker="o", ms=10, mfc="none", mew=1.3, ls="none"),
+                 "rk2": dict(marker="o", ms=4.5, ls="none"),
+                 "rk4": dict(marker="s", ms=5, ls="none")}  # fmt: skip
+        labels = {"euler": "euler measured (open rings: same limit as rk2, 2 / max rate)",
+                  "rk2": "rk2 measured", "rk4": "rk4 measured"}  # fmt: skip
         for name, c in (("euler", "C0"), ("rk2", "C1"), ("rk4", "C2")):
-            ax.loglog(xs, [r[name] for r in rows], "o", color=c, label=f"{name} measured")
-            ax.loglog(xs, [r[name + "_pred"] for r in rows], "-", color=c, lw=0.8,
-                      label=f"{name} predicted")  # fmt: skip
+            ax.loglog(xs, [r[name] for r in rows], color=c, label=labels[name], **style[name])
+            if name != "euler":  # euler's predicted line is rk2's
+                extra = " (= euler's)" if name == "rk2" else ""
+                ax.loglog(xs, [r[name + "_pred"] for r in rows], "-", color=c, lw=0.8,
+                          label=f"{name} predicted{extra}")  # fmt: skip
         ok = [r["etd2_stable_at_100x"] and r["expou_stable_at_100x"] for r in rows]
         big = [100 * r["euler_pred"] for r in rows]
-        ax.loglog(xs, big, "k^" , ms=6, label="etd2, expou stable at 100x" if all(ok) else
-                  "exponential (some unstable)")  # fmt: skip
+        ax.loglog(xs, big, "k^" , ms=6, label="etd2, expou stable at 100x the euler limit"
+                  if all(ok) else "exponential (some unstable)")  # fmt: skip
         ax.set_xlabel("M" if xk == "M" else "sigma (0 plotted at 1)")
         ax.set_ylabel("largest stable dt [tau]")
         ax.set_title("fixed tension sigma = 0" if xk == "M" else "M = 32", fontsize=9)
-        ax.legend(fontsize=7)
+    h, lab = axes[0].get_legend_handles_labels()
+    fig.legend(
+        h, lab, loc="lower center", bbox_to_anchor=(0.5, 0.035), ncol=3, fontsize=7, frameon=False
+    )  # below the data, above the machine stamp
     _stamp(fig, data)
-    fig.tight_layout(rect=(0, 0.03, 1, 1))
+    fig.tight_layout(rect=(0, 0.15, 1, 1))
     fig.savefig(path, dpi=120)
     plt.close(fig)
