@@ -143,7 +143,7 @@ def scene_a(quick: bool) -> dict[str, Any]:
     ax[1, 0].axhline(ratio, color="k", lw=0.6, ls=":", label="c_in0/c_out")
     ax[1, 0].set_title("[d] area A(t)/A0", fontsize=8)
     ax[1, 1].set_yscale("log")
-    ax[1, 1].set_title(f"W(t): share of Delta in modes m >= {M_WRINKLE}", fontsize=8)
+    ax[1, 1].set_title(f"[e] W(t): share of Delta in modes m >= {M_WRINKLE}", fontsize=8)
     for a in (ax[0, 2], ax[1, 0], ax[1, 1]):
         a.set_xlabel(r"$t/\tau_0$")
         a.legend(fontsize=7)
@@ -153,8 +153,13 @@ def scene_a(quick: bool) -> dict[str, Any]:
                       (-1, "b", f"end t = {rs.t[-1]:.3f}")):  # fmt: skip
         _shape(ax[1, 2], rs, i, color=c, lw=0.8, label=lab)
     ax[1, 2].set_aspect("equal")
-    ax[1, 2].legend(fontsize=7)
-    ax[1, 2].set_title("stochastic shapes (R in R0)", fontsize=8)
+    ax[1, 2].legend(fontsize=7, loc="center")  # inside the shapes, where no curve runs
+    ax[1, 2].set_title("[f] stochastic shapes (R in R0)", fontsize=8)
+    ax[1, 2].set_xlabel(r"$x/R_0$")
+    ax[1, 2].set_ylabel(r"$y/R_0$")
+    ax[0, 2].set_ylabel(r"$\hat\Pi = \Pi R_0^3/\kappa$")
+    ax[1, 0].set_ylabel(r"$A/A_0$")
+    ax[1, 1].set_ylabel("W")
     fig.suptitle(f"Scene a: quiescent osmotic shrinkage, psi_hat0 = {psi:.3g}, M = {M}")
     fig.tight_layout()
     fig.savefig(RES / "permeable_a.png", dpi=110)
