@@ -1,12 +1,19 @@
 """The teaching notebooks in notebooks/ are stored clean and run top to bottom (nbclient,
-kernel python3, cwd notebooks/), so a change that breaks one fails the suite."""
+kernel python3, cwd notebooks/), so a change that breaks one fails the suite. Each has two or
+three exercises: an exercise cell (tag "exercise", its variable set to `...`, the reference
+solution in the cell's metadata) followed by a hidden answer-check cell (metadata
+jupyter.source_hidden). The suite runs every notebook with the reference solutions put into
+the exercise cells, so each hidden check must print "correct"."""
 
 from __future__ import annotations
 
+import importlib.util
 import time
 from pathlib import Path
 
 import pytest
+
+from modes.exercises import check
 
 nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
@@ -14,12 +21,16 @@ pytest.importorskip("ipykernel")
 
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 PATHS = sorted(NOTEBOOKS.glob("*.ipynb"))
-SECTIONS = ("## Parameters", "## Setup", "## Run", "## Analysis")
+SECTIONS = ("## Parameters", "## Setup", "## Run", "## Analysis", "## Exercises")
 BUDGET_S = 120.0  # whole notebook; each measured at 6-21 s on the 2-core machine (docs/sweeps.md)
 
 
 def test_there_are_notebooks():
     assert [p.name[:2] for p in PATHS] == ["01", "02", "03", "04", "05", "06"]
+
+
+def _exercises(nb) -> list[tuple[int, dict]]:  # noqa: ANN001
+    return [(i, c) for i, c in enumerate(nb.cells) if "exercise" in c.metadata.get("tags", [])]
 
 
 @pytest.mark.parametrize("path", PATHS, ids=lambda p: p.stem)
@@ -41,15 +52,57 @@ def test_notebook_is_clean_and_has_the_sections(path):
 
 
 @pytest.mark.parametrize("path", PATHS, ids=lambda p: p.stem)
-def test_notebook_runs(path):
+def test_exercises_have_hidden_answer_checks(path):
+    """2 or 3 exercises; each is unanswered (`...`) as stored, carries a solution, and is
+    followed by a hidden cell that calls check() with its id."""
     nb = nbformat.read(path, as_version=4)
+    ex = _exercises(nb)
+    assert 2 <= len(ex) <= 3, len(ex)
+    for i, cell in ex:
+        meta = cell.metadata["exercise"]
+        assert "= ..." in cell.source and meta["solution"].strip()
+        nxt = nb.cells[i + 1]
+        assert nxt.cell_type == "code" and nxt.metadata["jupyter"]["source_hidden"] is True
+        assert f'check("{meta["id"]}"' in nxt.source
+
+
+@pytest.mark.parametrize("path", PATHS, ids=lambda p: p.stem)
+def test_notebook_runs_and_the_solutions_pass_the_checks(path):
+    nb = nbformat.read(path, as_version=4)
+    ids = []
+    for _, cell in _exercises(nb):
+        cell.source = cell.metadata["exercise"]["solution"]
+        ids.append(cell.metadata["exercise"]["id"])
     client = nbclient.NotebookClient(
         nb, timeout=120, kernel_name="python3", resources={"metadata": {"path": str(NOTEBOOKS)}}
     )
     t0 = time.perf_counter()
     client.execute()
     wall = time.perf_counter() - t0
-    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs
-              if o.output_type == "error"]  # fmt: skip
-    assert not errors
+    outs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]
+    assert not [o for o in outs if o.output_type == "error"]
+    text = "".join(o.get("text", "") for o in outs if o.output_type == "stream")
+    for i in ids:
+        assert f"exercise {i}: correct" in text, i
     assert wall < BUDGET_S, f"{path.name} took {wall:.0f} s"
+    if path.name.startswith("01"):  # the slider cell: a widget with ipywidgets, else a figure
+        cell = next(c for c in nb.cells if "slider" in c.metadata.get("tags", []))
+        kinds = {k for o in cell.outputs for k in o.get("data", {})}
+        if importlib.util.find_spec("ipywidgets") is None:
+            assert "image/png" in kinds and "static figure" in "".join(
+                o.get("text", "") for o in cell.outputs)  # fmt: skip
+        else:
+            assert "application/vnd.jupyter.widget-view+json" in kinds
+
+
+def test_check_helper(capsys):
+    """modes.exercises.check: `...` is 'not attempted' (False), a match within rtol is True,
+    anything else raises."""
+    assert check("x", ..., 1.0) is False
+    assert "not attempted" in capsys.readouterr().out
+    assert check("x", 1.004, 1.0, rtol=0.005) is True
+    assert check("x", [1.0, 2.0], [1.0, 2.0 + 1e-12], rtol=1e-9) is True
+    with pytest.raises(AssertionError, match="not the expected"):
+        check("x", 1.02, 1.0, rtol=0.005)
+    with pytest.raises(AssertionError, match="shape"):
+        check("x", [1.0], [1.0, 2.0])
