@@ -197,7 +197,7 @@ def animate(
         ax.set_xlabel(r"$x/R_0$", fontsize=8)
         ax.set_ylabel(r"$y/R_0$", fontsize=8)
         ax.tick_params(labelsize=7)
-        ax.set_title(tr.label, fontsize=8)
+        ax.set_title(tr.label, fontsize=8, color=f"C{k}")
         lines.append(ln)
         (sp,) = spec_ax.semilogy(tr.m, np.ones(len(tr.m)), "o-" if k == 0 else "s--", ms=2.5,
                                  lw=0.8, color=f"C{k}", label=tr.label)  # fmt: skip
@@ -206,8 +206,8 @@ def animate(
     spec_ax.set_ylabel(r"$|p_m|$", fontsize=8)
     spec_ax.set_ylim(amin / 2, 2 * amax)
     spec_ax.tick_params(labelsize=7)
-    if nt > 1:
-        spec_ax.legend(fontsize=6, loc="upper right")
+    if nt > 1:  # no legend over the points: the colours are those of the shape panels' titles
+        spec_ax.set_title("colours as the shape panels", fontsize=7)
     title = fig.suptitle("", fontsize=9)
     unit = tracks[0].time_unit
 

@@ -67,6 +67,13 @@ def test_side_by_side_with_an_ibcheck_run(tmp_path):
     out = animate([res, tmp_path / "ib.npz"], tmp_path / "both.gif", n_frames=5, dpi=30)
     with PIL.open(out) as im:
         assert im.n_frames == 5
+    (tmp_path / "run").mkdir()
+    res.save(tmp_path / "run" / "result")
+    argv = ["animate", str(tmp_path / "run"), "--with", str(tmp_path / "ib.npz"),
+            "--frames", "4", "--dpi", "30", "--out", str(tmp_path / "cli.gif")]  # fmt: skip
+    assert main(argv) == 0
+    with PIL.open(tmp_path / "cli.gif") as im:
+        assert im.n_frames == 4
 
 
 def test_t_prime_of_the_thesis_reversal_is_one():
