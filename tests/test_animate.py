@@ -99,3 +99,13 @@ def test_arrows_point_out_along_x_for_positive_chi():
             head, tail = np.array(a.xy), np.array(a.xyann)
             assert abs(head[1 - axis]) < 1e-12 and abs(head[axis]) > abs(tail[axis])
     plt.close(fig)
+
+
+def test_mp4_without_ffmpeg_is_a_clear_error(tmp_path):
+    from modes.animate import ffmpeg_available
+
+    if ffmpeg_available():
+        pytest.skip("ffmpeg is on the PATH here")
+    res = _tiny_run(tmp_path)
+    with pytest.raises(ValueError, match="ffmpeg"):
+        animate(res, tmp_path / "m.mp4")
