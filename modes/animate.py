@@ -161,7 +161,7 @@ def animate(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
+    from matplotlib.animation import FFMpegWriter, FuncAnimation
 
     out = Path(out)
     suffix = out.suffix.lower()
@@ -231,12 +231,38 @@ def animate(
         return [*lines, *specs, title, *dyn]
 
     fig.tight_layout(rect=(0, 0, 1, 0.93))
-    anim = FuncAnimation(fig, draw, frames=len(times), blit=False)
-    writer = PillowWriter(fps=fps) if suffix == ".gif" else FFMpegWriter(fps=fps)
     out.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(str(out), writer=writer, dpi=dpi)
+    if suffix == ".mp4":
+        anim = FuncAnimation(fig, draw, frames=len(times), blit=False)
+        anim.save(str(out), writer=FFMpegWriter(fps=fps), dpi=dpi)
+    else:
+        _save_gif_blitted(fig, draw, len(times), out, fps, dpi)
     plt.close(fig)
     return out
+
+
+def _save_gif_blitted(fig, draw, n: int, out: Path, fps: int, dpi: int) -> None:  # noqa: ANN001
+    """A GIF through pillow, drawing the static parts (axes, ticks, labels) once and only the
+    changing artists per frame: a full redraw per frame spends most of its time laying out
+    tick labels."""
+    from PIL import Image
+
+    fig.set_dpi(dpi)
+    artists = draw(0)
+    for a in artists:
+        a.set_visible(False)
+    fig.canvas.draw()
+    background = fig.canvas.copy_from_bbox(fig.bbox)
+    frames = []
+    for f in range(n):
+        fig.canvas.restore_region(background)
+        for a in draw(f):
+            a.set_visible(True)
+            fig.draw_artist(a)
+        rgba = np.asarray(fig.canvas.buffer_rgba())
+        frames.append(Image.fromarray(rgba[..., :3].copy()))
+    frames[0].save(out, save_all=True, append_images=frames[1:], duration=int(1000 / fps),
+                   loop=0)  # fmt: skip
 
 
 def ffmpeg_available() -> bool:
