@@ -96,3 +96,38 @@ def test_write_figures(tmp_path, runs):
     paths = write_figures(runs[1], tmp_path)
     assert [p.name for p in paths] == ["modes.png", "spectrum.png", "tension.png", "shapes.png"]
     assert all(p.stat().st_size > 1000 for p in paths)
+
+
+def test_stability_map_legend_hides_no_point(tmp_path, monkeypatch):
+    """stability_map.png redrawn from the committed JSON (what `benchmarks/stability_map.py
+    --replot` does): no plotted point lies inside a legend's box, and the legend's claim that
+    Euler shares RK2's limit holds in the data (measured limits equal to 1e-12)."""
+    import json
+    from pathlib import Path
+
+    from modes.bench import plot_stability_map
+
+    data = json.loads((Path(__file__).resolve().parents[1] / "benchmarks" / "results"
+                       / "stability_map.json").read_text())  # fmt: skip
+    for key in ("vs_M", "vs_sigma"):
+        for r in data[key]:
+            assert abs(r["euler"] / r["rk2"] - 1) < 1e-12
+    figs = []
+    monkeypatch.setattr(plt, "close", lambda fig=None: figs.append(fig))
+    plot_stability_map(data, str(tmp_path / "s.png"))
+    fig = figs[0]
+    fig.canvas.draw()
+    legends = list(fig.legends) + [ax.get_legend() for ax in fig.axes if ax.get_legend()]
+    assert legends
+    for leg in legends:
+        box = leg.get_window_extent()
+        for ax in fig.axes:
+            for ln in ax.get_lines():
+                xy = ln.get_transform().transform(ln.get_xydata())
+                inside = ((xy[:, 0] > box.x0) & (xy[:, 0] < box.x1) & (xy[:, 1] > box.y0)
+                          & (xy[:, 1] < box.y1))  # fmt: skip
+                assert not inside.any(), ln.get_label()
+    labels = [t.get_text() for leg in legends for t in leg.get_texts()]
+    assert any("euler" in s and "rk2" in s for s in labels)
+    monkeypatch.undo()
+    plt.close(fig)
