@@ -27,6 +27,9 @@ def write_outputs(result: Result, out: str | Path) -> dict:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     summary = summarize(result).to_dict()
+    from modes.diagnostics import summary_warnings  # numbers that mean nothing (t* w/o a dip)
+
+    summary["warnings"] = summary_warnings(result)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     result.to_frame()[["t", "m", "re", "im"]].to_csv(out / "modes.csv", index=False)
     result.series_frame()[["t", "sigma", "chi", "delta"]].to_csv(out / "series.csv", index=False)
@@ -94,6 +97,8 @@ def _run(a: argparse.Namespace) -> int:
     for k in ("t_star", "m_star_at_t_star", "min_sigma", "delta_drift", "wall_time_s"):
         v = summary[k]
         print(f"  {k:18s} {v:.4g}" if isinstance(v, float) else f"  {k:18s} {v}")
+    for w in summary["warnings"]:
+        print(f"warning: {w}")
     print(
         f"wrote {a.out}/: summary.json modes.csv series.csv result.npz/json "
         "modes.png spectrum.png tension.png shapes.png"
@@ -135,8 +140,10 @@ def _bench(a: argparse.Namespace) -> int:
 
 
 def _compare(a: argparse.Namespace) -> int:
-    """Run one scene through modes and ibcheck; figures + summary into --out."""
-    from modes.compare import compare, write_figures
+    """Run one scene through modes and ibcheck; figures + summary into --out. The comparison
+    lives in the layer above both packages (ibcheck/compare.py) and is imported here, inside
+    the command, so that no module of `modes` imports `ibcheck`."""
+    from ibcheck.compare import compare, write_figures
 
     sc = Scene.from_toml(a.scene) if a.scene else default_scene()
     if a.t_end is not None:
@@ -147,6 +154,8 @@ def _compare(a: argparse.Namespace) -> int:
     print(c.summary().to_string(index=False))
     rd = c.relative_difference()
     print("max relative difference per mode:", np.round(rd.max(axis=0), 4))
+    for w in c.warnings():
+        print(f"warning: {w}")
     print(f"wrote {a.out}/compare_*.png summary.csv modes.csv info.json")
     return 0 if c.info["ib_status"] == 0 and c.info["modes_status"] == 0 else 1
 
@@ -164,6 +173,18 @@ def _sweep(a: argparse.Namespace) -> int:
         print(f"  point {row['point']} ({row['key']}): {row['error']}")
     print(f"wrote {a.out}/sweep.csv")
     return 0 if n["failed"] == 0 and n["missing"] == 0 else 1
+
+
+def _animate(a: argparse.Namespace) -> int:
+    """Shape movie of a run (modes/animate.py); --with adds a second run side by side."""
+    from modes.animate import animate, default_movie_path
+
+    out = a.out or default_movie_path(a.run)
+    srcs = [a.run, *([a.other] if a.other else [])]
+    print(f"animating {' vs '.join(map(str, srcs))} ({a.frames} frames)")
+    path = animate(srcs, out, n_frames=a.frames, fps=a.fps, dpi=a.dpi)
+    print(f"wrote {path}")
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -232,6 +253,16 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--out", default="benchmarks/results", help="output folder")
     b.add_argument("--quick", action="store_true", help="fewer levels and paths")
     b.set_defaults(func=_bench)
+    # --- animate (modes/animate.py): self-contained block ---
+    an = sub.add_parser("animate", help="movie of a run: shape, flow axis, |p_m| (GIF/MP4)")
+    an.add_argument("run", help="`modes run` output folder, modes result .npz, or ibcheck .npz")
+    an.add_argument("--with", dest="other", help="a second run shown side by side (e.g. IB)")
+    an.add_argument("--out", help="movie path, .gif or .mp4 (default RUN/movie.mp4 with "
+                    "ffmpeg, else RUN/movie.gif)")  # fmt: skip
+    an.add_argument("--frames", type=int, default=60, help="number of frames")
+    an.add_argument("--fps", type=int, default=12, help="frames per second")
+    an.add_argument("--dpi", type=int, default=80, help="resolution")
+    an.set_defaults(func=_animate)
     t = sub.add_parser("table31", help="print the thesis's Table 3.1 (constraint drift vs dt)")
     t.add_argument("--M", type=int, default=32)
     t.add_argument("--h-factor", type=float, default=1.0,
