@@ -22,7 +22,31 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 from scipy import fft as sfft
+
+from ibcheck.kernel import _interpolate_rows, _spread_rows, _touched_rows
+
+SQRT2 = math.sqrt(2.0)
+
+
+@njit(cache=True)
+def _apply_G_add(
+    gxx: np.ndarray, gxy: np.ndarray, gyy: np.ndarray, fh: np.ndarray, wh: np.ndarray, add: bool
+) -> None:
+    """In place fh <- G fh (+ wh): the products of `PeriodicStokes.apply_G` in one pass."""
+    n, m = gxx.shape
+    for i in range(n):
+        for j in range(m):
+            a = fh[0, i, j]
+            b = fh[1, i, j]
+            x = gxx[i, j] * a + gxy[i, j] * b
+            y = gxy[i, j] * a + gyy[i, j] * b
+            if add:
+                x += wh[0, i, j]
+                y += wh[1, i, j]
+            fh[0, i, j] = x
+            fh[1, i, j] = y
 
 
 class PeriodicStokes:
@@ -53,6 +77,22 @@ class PeriodicStokes:
         self.sxx = (1.0 - KX * KX / k2) * sq
         self.sxy = (-KX * KY / k2) * sq
         self.syy = (1.0 - KY * KY / k2) * sq
+        self.m = self.n // 2 + 1
+        # rank-1 factor of G^{1/2} = t t^T / (sqrt(eta) |k|), t = (-ky, kx) / |k| (P = t t^T in
+        # 2D): tx = t_x / (sqrt(eta) |k|), ty likewise; on the ky = 0 column G^{1/2} =
+        # diag(0, sq), written t = (0, 1) (t's sign flips with kx there, which would break the
+        # Hermitian pairing of the column). docs/performance.md, "IB: thermal velocity".
+        kk = np.sqrt(k2)
+        self._tx = (-KY / kk) * sq
+        self._ty = (KX / kk) * sq
+        self._tx[:, 0] = 0.0
+        self._ty[:, 0] = sq[:, 0]
+        # the self-conjugate kx (0, and n/2 for even n) and the pairs kx <-> n - kx
+        self._kpair = np.arange(1, (self.n - 1) // 2 + 1)
+        self._kconj = self.n - self._kpair
+        self._kself = [0] + ([self.n // 2] if self.n % 2 == 0 else [])
+        # columns ky of the rfft layout that are their own conjugate (0, and n/2 for even n)
+        self._cself = [0] + ([self.n // 2] if self.n % 2 == 0 else [])
 
     def fft(self, f: np.ndarray) -> np.ndarray:
         return sfft.rfft2(f, axes=(-2, -1), workers=self.workers)
@@ -77,3 +117,147 @@ class PeriodicStokes:
     def solve(self, f: np.ndarray) -> np.ndarray:
         """Velocity on the grid for the force density f (2, n, n)."""
         return self.ifft(self.apply_G(self.fft(f)))
+
+    # -----------------------------------------------------------------------------------------
+    # Fused deterministic (+ noise) velocity: J G S F (+ J w), docs/performance.md "IB"
+    # -----------------------------------------------------------------------------------------
+    def velocity(
+        self,
+        X: np.ndarray,
+        Y: np.ndarray,
+        FX: np.ndarray | None,
+        FY: np.ndarray | None,
+        wh: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Node velocities J ifft(G fft(S F) + wh) in one pass (docs/ibcheck.md 1-2).
+
+        Equal to round-off to `interpolate(ifft(apply_G(fft(spread(X, Y, FX, FY))) + wh), X, Y)`
+        (tested to 1e-12 relative). wh: an optional transformed grid velocity (2, n, n//2+1)
+        added to G f_hat before the inverse transform (the thermal velocity of
+        `thermal_increments`); FX = FY = None gives J ifft(wh) alone. Speed: the force is
+        spread onto the x-rows its stencils touch only; the y-transforms run on those rows, the
+        x-transforms on all n//2+1 columns; the symbol product and the noise add are one numba
+        pass; scipy.fft with `self.workers` threads."""
+        n, h = self.n, self.h
+        X = np.ascontiguousarray(X, dtype=float)
+        Y = np.ascontiguousarray(Y, dtype=float)
+        if X.ndim != 1 or Y.shape != X.shape:
+            raise ValueError(f"X, Y must be 1-D of equal length, got {X.shape} and {Y.shape}")
+        if wh is not None and wh.shape != (2, n, self.m):
+            raise ValueError(f"wh must have shape (2, {n}, {self.m}), got {wh.shape}")
+        rows, rowmap = _touched_rows(X, n, h)
+        if FX is None or FY is None:
+            if wh is None:
+                raise ValueError("velocity needs forces FX, FY or a transformed field wh")
+            uh = np.array(wh, dtype=complex)
+        else:
+            FX = np.ascontiguousarray(FX, dtype=float)
+            FY = np.ascontiguousarray(FY, dtype=float)
+            if FX.shape != X.shape or FY.shape != X.shape:
+                raise ValueError(f"FX, FY must have the shape of X {X.shape}")
+            fc = _spread_rows(X, Y, FX, FY, n, h, rowmap, rows.size)
+            ah = sfft.rfft(fc, axis=-1, workers=self.workers)
+            fh = np.zeros((2, n, self.m), dtype=complex)
+            fh[:, rows] = ah
+            uh = sfft.fft(fh, axis=-2, workers=self.workers, overwrite_x=True)
+            if wh is None:
+                _apply_G_add(self.gxx, self.gxy, self.gyy, uh, uh, False)
+            else:
+                _apply_G_add(self.gxx, self.gxy, self.gyy, uh, wh, True)
+        uh = sfft.ifft(uh, axis=-2, workers=self.workers, overwrite_x=True)
+        uc = sfft.irfft(uh[:, rows], n=n, axis=-1, workers=self.workers)
+        return _interpolate_rows(uc, X, Y, n, h, rowmap)
+
+    # -----------------------------------------------------------------------------------------
+    # Noise drawn in Fourier space, docs/performance.md "IB: thermal velocity"
+    # -----------------------------------------------------------------------------------------
+    def _hermitian_column(self, col: np.ndarray) -> None:
+        """In place: a column over kx whose entries have Re, Im ~ N(0, s^2 / 2) becomes the
+        distribution of the 1-D FFT of real white noise: self-conjugate kx real with variance
+        s^2, col[n - kx] = conj(col[kx])."""
+        for k in self._kself:
+            col[..., k] = col[..., k].real * SQRT2
+        col[..., self._kconj] = np.conj(col[..., self._kpair])
+
+    def white_hat(self, rng: np.random.Generator, scale: float = 1.0) -> np.ndarray:
+        """scale * (a draw distributed exactly as rfft2 of real white noise xi (2, n, n),
+        xi i.i.d. N(0, 1)), complex (2, n, n//2+1), without the transform: entries of the
+        columns 0 < ky < n/2 have independent Re, Im ~ N(0, n^2/2); in the columns ky = 0 and
+        ky = n/2 the entry kx is conj of n - kx and the self-conjugate kx = 0, n/2 are real
+        with variance n^2. Uses 2 n (n + 2) normals."""
+        _check_rng(rng)
+        return self._white_from_normals(rng.standard_normal((2, self.n, self.m, 2)), scale)
+
+    def _white_from_normals(self, g: np.ndarray, scale: float) -> np.ndarray:
+        """`white_hat` as a linear map of the standard normals g (2, n, n//2+1, 2)."""
+        z = np.ascontiguousarray(g, dtype=float).view(np.complex128)[..., 0]
+        z *= scale * self.n / SQRT2
+        for c in self._cself:
+            self._hermitian_column(z[:, :, c])
+        return z
+
+    def noise_hat(self, rng: np.random.Generator, scale: float = 1.0) -> np.ndarray:
+        """scale * (a draw distributed exactly as apply_sqrtG(fft(xi)), xi i.i.d. N(0, 1) real
+        (2, n, n)), Hermitian-consistent (irfft2 of it round-trips), complex (2, n, n//2+1).
+
+        In 2D P(k) = t t^T with t = (-ky, kx) / |k|, so G^{1/2} xi_hat = t (t . xi_hat) / (sqrt(eta)
+        |k|) needs one scalar Gaussian per wave vector: n (n + 2) + n normals instead of 2 n^2
+        and no forward FFT. On the ky = n/2 column the real inverse transform keeps only the
+        Hermitian part of apply_sqrtG(xi_hat), i.e. applies diag(sxx, syy) there; the draw
+        reproduces that (two scalar series on that column). docs/performance.md, "IB: thermal
+        velocity"."""
+        _check_rng(rng)
+        g = rng.standard_normal((self.n, self.m, 2))
+        g2 = rng.standard_normal((self.n, 2)) if self.n % 2 == 0 else None
+        return self._noise_from_normals(g, g2, scale)
+
+    def _noise_from_normals(self, g: np.ndarray, g2: np.ndarray | None, scale: float) -> np.ndarray:
+        """`noise_hat` as a linear map of the standard normals g (n, n//2+1, 2) and, for even
+        n, g2 (n, 2) (the second series of the ky = n/2 column)."""
+        n, m = self.n, self.m
+        z = np.ascontiguousarray(g, dtype=float).view(np.complex128)[..., 0]
+        c = scale * n / SQRT2
+        z *= c
+        self._hermitian_column(z[:, 0])
+        out = np.empty((2, n, m), dtype=complex)
+        np.multiply(self._tx, z, out=out[0])
+        np.multiply(self._ty, z, out=out[1])
+        if n % 2 == 0:
+            za = z[:, m - 1]
+            self._hermitian_column(za)
+            zb = np.ascontiguousarray(g2, dtype=float).view(np.complex128)[:, 0] * c
+            self._hermitian_column(zb)
+            out[0, :, m - 1] = self.sxx[:, m - 1] * za
+            out[1, :, m - 1] = self.syy[:, m - 1] * zb
+            k = n // 2  # the corner (n/2, n/2) is its own conjugate: the full symbol applies
+            out[0, k, m - 1] = self.sxx[k, m - 1] * za[k] + self.sxy[k, m - 1] * zb[k]
+            out[1, k, m - 1] = self.sxy[k, m - 1] * za[k] + self.syy[k, m - 1] * zb[k]
+        return out
+
+    def thermal_increments(
+        self, rng: np.random.Generator, kT: float, dt: float
+    ) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """Transformed thermal grid velocities (w1, w2) of one midpoint step, distributed as
+        `ibcheck.solve._Stepper.noise` (docs/ibcheck.md 4): with B1, B2 the white-noise
+        Brownian increments over the two half steps (variance dt/2 per grid point and
+        component) and amp = sqrt(2 kT) / h,
+        w1 = amp G^{1/2} fft(B1) / (dt/2) (first half step),
+        w2 = amp G^{1/2} fft(B1 + B2) / dt (whole step).
+        Drawn as w1 = noise_hat(amp sqrt(2/dt)), w2 = w1 / 2 + noise_hat(amp / sqrt(2 dt)).
+        Returns (None, None) for kT = 0."""
+        if not (math.isfinite(kT) and kT >= 0.0):
+            raise ValueError(f"kT must be finite and >= 0, got {kT}")
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt must be finite and > 0, got {dt}")
+        if kT == 0.0:
+            return None, None
+        amp = math.sqrt(2.0 * kT) / self.h
+        w1 = self.noise_hat(rng, amp * math.sqrt(2.0 / dt))
+        w2 = self.noise_hat(rng, amp / math.sqrt(2.0 * dt))
+        w2 += 0.5 * w1
+        return w1, w2
+
+
+def _check_rng(rng: object) -> None:
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")

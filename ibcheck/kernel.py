@@ -87,3 +87,88 @@ def interpolate(
         UX[k] = sx
         UY[k] = sy
     return UX, UY
+
+
+# ---------------------------------------------------------------------------------------------
+# Row-compact spreading and interpolation for the fused velocity (PeriodicStokes.velocity).
+# Same loops, same weights, same summation order as `spread` / `interpolate` (so the values on
+# the touched grid points are bit-identical), but the grid holds only the x-rows i that some
+# node touches: f_c[c, rowmap[i], j] = f[c, i, j]. Rows no node touches are zero in f (spread)
+# and unused (interpolate), so the FFT along y can skip them (docs/performance.md, IB section).
+# ---------------------------------------------------------------------------------------------
+@njit(cache=True)
+def _touched_rows(X: np.ndarray, n: int, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, rowmap): the sorted x-indices touched by the 4-point stencils of the nodes X, and
+    rowmap[i] = position of row i in `rows` (-1 if untouched)."""
+    mask = np.zeros(n, np.bool_)
+    for k in range(X.shape[0]):
+        i0 = int(math.floor(X[k] / h)) - 1
+        for a in range(4):
+            mask[(i0 + a) % n] = True
+    rowmap = np.full(n, -1, np.int64)
+    cnt = 0
+    for i in range(n):
+        if mask[i]:
+            rowmap[i] = cnt
+            cnt += 1
+    rows = np.empty(cnt, np.int64)
+    for i in range(n):
+        if mask[i]:
+            rows[rowmap[i]] = i
+    return rows, rowmap
+
+
+@njit(cache=True)
+def _spread_rows(
+    X: np.ndarray,
+    Y: np.ndarray,
+    FX: np.ndarray,
+    FY: np.ndarray,
+    n: int,
+    h: float,
+    rowmap: np.ndarray,
+    nr: int,
+) -> np.ndarray:
+    """`spread` onto the touched rows only: f_c (2, nr, n), f_c[:, rowmap[i]] = f[:, i]."""
+    f = np.zeros((2, nr, n))
+    wx = np.empty(4)
+    wy = np.empty(4)
+    inv_h2 = 1.0 / (h * h)
+    for k in range(X.shape[0]):
+        i0 = _weights(X[k] / h, wx)
+        j0 = _weights(Y[k] / h, wy)
+        for a in range(4):
+            i = rowmap[(i0 + a) % n]
+            for b in range(4):
+                j = (j0 + b) % n
+                wgt = wx[a] * wy[b] * inv_h2
+                f[0, i, j] += FX[k] * wgt
+                f[1, i, j] += FY[k] * wgt
+    return f
+
+
+@njit(cache=True)
+def _interpolate_rows(
+    uc: np.ndarray, X: np.ndarray, Y: np.ndarray, n: int, h: float, rowmap: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """`interpolate` from a row-compact grid velocity uc (2, nr, n), uc[:, rowmap[i]] = u[:, i]."""
+    N = X.shape[0]
+    UX = np.zeros(N)
+    UY = np.zeros(N)
+    wx = np.empty(4)
+    wy = np.empty(4)
+    for k in range(N):
+        i0 = _weights(X[k] / h, wx)
+        j0 = _weights(Y[k] / h, wy)
+        sx = 0.0
+        sy = 0.0
+        for a in range(4):
+            i = rowmap[(i0 + a) % n]
+            for b in range(4):
+                j = (j0 + b) % n
+                wgt = wx[a] * wy[b]
+                sx += uc[0, i, j] * wgt
+                sy += uc[1, i, j] * wgt
+        UX[k] = sx
+        UY[k] = sy
+    return UX, UY
