@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from ibcheck.fluid import PeriodicStokes
 from ibcheck.kernel import interpolate, spread
@@ -60,3 +61,150 @@ def test_thermal_velocity_covariance_is_fdt() -> None:
     target = 2 * kT / dt * M
     assert np.allclose(M, M.T, atol=1e-12 * np.abs(M).max())
     assert np.max(np.abs(C - target)) < 0.12 * np.abs(target).max()
+
+
+# ---------------------------------------------------------------------------------------------
+# Fused velocity and the Fourier-space thermal draws (docs/performance.md, IB section)
+# ---------------------------------------------------------------------------------------------
+def _nodes(kind: str, N: int, L: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    if kind == "ring":  # the thesis ellipse (axis ratio 0.8, area pi), centred
+        th = np.linspace(0.0, 2 * math.pi, N, endpoint=False)
+        return 0.5 * L + 1.118 * np.cos(th), 0.5 * L + 0.894 * np.sin(th)
+    if kind == "wrap":  # across the periodic boundary and outside the box
+        return rng.uniform(-1.5 * L, 2.5 * L, N), rng.uniform(-L, 2 * L, N)
+    return rng.uniform(0.0, L, N), rng.uniform(0.0, L, N)
+
+
+@pytest.mark.parametrize("n", [16, 33, 64])
+@pytest.mark.parametrize("kind", ["ring", "wrap", "uniform"])
+def test_fused_velocity_equals_spread_solve_interpolate(n: int, kind: str) -> None:
+    """PeriodicStokes.velocity (row-pruned transforms, numba symbol product) against the
+    composition of the public pieces: max relative difference below 1e-12 (measured 0: the same
+    1-D transforms and sums in the same order)."""
+    rng = np.random.default_rng(n)
+    L, N = 6.0, 3 * n
+    X, Y = _nodes(kind, N, L, rng)
+    FX, FY = rng.standard_normal(N), rng.standard_normal(N)
+    for workers in (1, 2):
+        s = PeriodicStokes(n, L, 1.3, workers=workers)
+        ref = interpolate(s.solve(spread(X, Y, FX, FY, n, s.h)), X, Y, s.h)
+        got = s.velocity(X, Y, FX, FY)
+        scale = max(np.abs(ref[0]).max(), np.abs(ref[1]).max())
+        assert max(np.abs(got[c] - ref[c]).max() for c in (0, 1)) < 1e-12 * scale
+        # with a transformed noise field added before the inverse transform
+        wh = s.fft(rng.standard_normal((2, n, n)))
+        uh = s.apply_G(s.fft(spread(X, Y, FX, FY, n, s.h))) + wh
+        ref = interpolate(s.ifft(uh), X, Y, s.h)
+        got = s.velocity(X, Y, FX, FY, wh)
+        scale = max(np.abs(ref[0]).max(), np.abs(ref[1]).max())
+        assert max(np.abs(got[c] - ref[c]).max() for c in (0, 1)) < 1e-12 * scale
+        # noise alone
+        ref = interpolate(s.ifft(wh), X, Y, s.h)
+        got = s.velocity(X, Y, None, None, wh)
+        assert max(np.abs(got[c] - ref[c]).max() for c in (0, 1)) < 1e-12 * scale
+
+
+def test_fused_velocity_bad_input() -> None:
+    s = PeriodicStokes(16, 4.0)
+    X = np.array([1.0, 2.0])
+    with pytest.raises(ValueError, match="wh"):
+        s.velocity(X, X, X, X, np.zeros((2, 16, 16), complex))
+    with pytest.raises(ValueError, match="FX"):
+        s.velocity(X, X, X[:1], X)
+    with pytest.raises(ValueError, match="forces"):
+        s.velocity(X, X, None, None)
+    with pytest.raises(TypeError, match="rng"):
+        s.noise_hat(np.random.RandomState(0))  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="kT"):
+        s.thermal_increments(np.random.default_rng(0), -1.0, 1e-3)
+    with pytest.raises(ValueError, match="dt"):
+        s.thermal_increments(np.random.default_rng(0), 1.0, 0.0)
+    assert s.thermal_increments(np.random.default_rng(0), 0.0, 1e-3) == (None, None)
+
+
+def _today_map(s: PeriodicStokes) -> np.ndarray:
+    """The linear map xi -> irfft2(apply_sqrtG(rfft2(xi))) of today's construction, column by
+    column from unit vectors (its covariance is A A^T)."""
+    n = s.n
+    D = 2 * n * n
+    A = np.empty((D, D))
+    for i in range(D):
+        e = np.zeros(D)
+        e[i] = 1.0
+        A[:, i] = s.ifft(s.apply_sqrtG(s.fft(e.reshape(2, n, n)))).ravel()
+    return A
+
+
+@pytest.mark.parametrize("n", [6, 7, 8])
+def test_noise_hat_covariance_is_exactly_todays(n: int) -> None:
+    """The draw is a linear map B of standard normals; B B^T equals today's A A^T to round-off
+    (1e-12 of the largest entry), including the Nyquist lines and odd n."""
+    s = PeriodicStokes(n, 2.0, 1.3)
+    A = _today_map(s)
+    m = s.m
+    n1 = 2 * n * m
+    nz = n1 + (2 * n if n % 2 == 0 else 0)
+    B = np.empty((2 * n * n, nz))
+    for i in range(nz):
+        z = np.zeros(nz)
+        z[i] = 1.0
+        g2 = z[n1:].reshape(n, 2) if n % 2 == 0 else None
+        B[:, i] = s.ifft(s._noise_from_normals(z[:n1].reshape(n, m, 2), g2, 1.0)).ravel()
+    C = A @ A.T
+    assert np.max(np.abs(B @ B.T - C)) < 1e-12 * np.abs(C).max()
+    # and the white draw: irfft2 of it is i.i.d. N(0, 1) exactly (covariance identity)
+    W = np.empty((2 * n * n, 4 * n * m))
+    for i in range(4 * n * m):
+        z = np.zeros(4 * n * m)
+        z[i] = 1.0
+        W[:, i] = s.ifft(s._white_from_normals(z.reshape(2, n, m, 2), 1.0)).ravel()
+    assert np.max(np.abs(W @ W.T - np.eye(2 * n * n))) < 1e-12
+
+
+def _max_zscore(samples: np.ndarray, C: np.ndarray) -> float:
+    """Whitened comparison of a zero-mean sample (S, D) with the covariance C: on the range of
+    C (eigenpairs lam > 1e-10 max lam), Z = samples Q / sqrt(lam) must have covariance I, each
+    entry of Z^T Z / S within its sampling std sqrt((1 + delta_ij) / S); returns the largest
+    |entry - delta| / std. The sample's part in the null space of C must vanish (asserted)."""
+    S = samples.shape[0]
+    lam, Q = np.linalg.eigh(C)
+    pos = lam > 1e-10 * lam.max()
+    null = samples @ Q[:, ~pos]
+    assert np.max(np.abs(null), initial=0.0) < 1e-8 * math.sqrt(lam.max())
+    Z = samples @ Q[:, pos] / np.sqrt(lam[pos])
+    E = Z.T @ Z / S
+    sd = np.sqrt((1.0 + np.eye(E.shape[0])) / S)
+    return float(np.max(np.abs(E - np.eye(E.shape[0])) / sd))
+
+
+@pytest.mark.parametrize("n", [8, 9])
+def test_noise_hat_sampled_covariance_matches_todays(n: int) -> None:
+    """Public draws: the sampled covariance of irfft2(noise_hat(rng, scale)) / scale against the
+    exact covariance of today's construction (A A^T from unit vectors), whitened on its range
+    (`_max_zscore`). S = 10000 samples; every entry within 5.5 sampling stds (~2600 entries at
+    n = 8: false-alarm probability ~1e-4; measured max 3.6-4.4 at S = 20000). A draw that used
+    the rank-1 factor also on the ky = n/2 column, or dropped the Hermitian pairing of the ky = 0
+    column, gives z >= 50 (checked by hand)."""
+    s = PeriodicStokes(n, 3.0, 0.7)
+    A = _today_map(s)
+    rng = np.random.default_rng(11)
+    S, scale = 10000, 2.5
+    U = np.array([s.ifft(s.noise_hat(rng, scale)).ravel() / scale for _ in range(S)])
+    assert _max_zscore(U, A @ A.T) < 5.5
+    Wd = np.array([s.ifft(s.white_hat(rng, scale)).ravel() / scale for _ in range(S)])
+    assert _max_zscore(Wd, np.eye(2 * n * n)) < 5.5
+
+
+@pytest.mark.parametrize("n", [8, 9, 32])
+def test_fourier_draws_are_hermitian_consistent(n: int) -> None:
+    """irfft2 then rfft2 returns the draw (it is the transform of a real field): no part is lost
+    to the real inverse transform's projection on the ky = 0 and ky = n/2 columns."""
+    s = PeriodicStokes(n, 3.0)
+    rng = np.random.default_rng(3)
+    for draw in (
+        s.noise_hat(rng, 1.7),
+        s.white_hat(rng, 0.3),
+        *s.thermal_increments(rng, 0.2, 1e-2),
+    ):
+        back = s.fft(s.ifft(draw))
+        assert np.max(np.abs(back - draw)) < 1e-12 * np.abs(draw).max()

@@ -64,3 +64,29 @@ def test_interpolation_of_linear_field_is_exact() -> None:
     X, Y = np.array([1.01, 2.3, 1.77]), np.array([1.5, 2.05, 2.9])
     UX, _ = interpolate(u, X, Y, h)
     assert np.allclose(UX, 0.3 + 0.7 * X - 0.2 * Y, atol=1e-13)
+
+
+def test_row_compact_spread_and_interpolate_equal_the_full_grid() -> None:
+    """The private row-compact kernels of the fused velocity (PeriodicStokes.velocity): the
+    touched rows are exactly the nonzero rows of `spread` (brute force over the stencils), the
+    compact grid holds those rows bit for bit, and interpolation from it equals `interpolate`."""
+    from ibcheck.kernel import _interpolate_rows, _spread_rows, _touched_rows
+
+    rng = np.random.default_rng(4)
+    n, L, N = 40, 5.0, 60
+    h = L / n
+    X, Y = rng.uniform(-3, 8, N), rng.uniform(-3, 8, N)
+    FX, FY = rng.standard_normal(N), rng.standard_normal(N)
+    rows, rowmap = _touched_rows(X, n, h)
+    brute = sorted({(int(np.floor(x / h)) - 1 + a) % n for x in X for a in range(4)})
+    assert rows.tolist() == brute
+    assert np.all(rowmap[rows] == np.arange(rows.size))
+    assert np.all(rowmap[np.setdiff1d(np.arange(n), rows)] == -1)
+    f = spread(X, Y, FX, FY, n, h)
+    fc = _spread_rows(X, Y, FX, FY, n, h, rowmap, rows.size)
+    assert np.array_equal(fc, f[:, rows])
+    assert not np.any(f[:, np.setdiff1d(np.arange(n), rows)])
+    u = rng.standard_normal((2, n, n))
+    ref = interpolate(u, X, Y, h)
+    got = _interpolate_rows(np.ascontiguousarray(u[:, rows]), X, Y, n, h, rowmap)
+    assert np.array_equal(got[0], ref[0]) and np.array_equal(got[1], ref[1])

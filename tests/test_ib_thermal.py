@@ -74,3 +74,41 @@ def test_equipartition_m3_to_8() -> None:
     ratio = P / (th / ((m * m - 1) * (m * m - 1.5 + sbar)))
     assert np.all(np.abs(ratio[1:7] - 1) < 0.10), ratio
     assert math.isfinite(s)
+
+
+def test_fourier_thermal_increments_fdt() -> None:
+    """PeriodicStokes.thermal_increments (drawn in Fourier space) interpolated at 3 nodes by
+    PeriodicStokes.velocity (noise only): the midpoint rule's first-half velocity
+    U1 = J w1 (increment B1 over dt/2) and whole-step U2 = J w2 (B1 + B2 over dt) must have the
+    joint covariance (2 kT / dt) [[2 M, M], [M, M]] (docs/ibcheck.md 4: Cov U2 = (2 kT / dt) M,
+    U1 twice the variance, Cov(U1, U2) = Cov(U2)), M = J G S from deterministic unit-force
+    solves (spread / solve / interpolate). S = 4000 samples: relative std of a variance
+    estimate sqrt(2 / 4000) = 2.2 %; tolerance 12 % of the largest entry of each block."""
+    from ibcheck.fluid import PeriodicStokes
+    from ibcheck.kernel import interpolate, spread
+
+    n, L, kT, dt = 32, 4.0, 0.3, 1e-3
+    s = PeriodicStokes(n, L)
+    X = np.array([2.0, 2.13, 2.6])
+    Y = np.array([2.0, 2.05, 1.7])
+    M = np.zeros((6, 6))
+    for j in range(6):
+        F = np.zeros(6)
+        F[j] = 1.0
+        ux, uy = interpolate(s.solve(spread(X, Y, F[:3], F[3:], n, s.h)), X, Y, s.h)
+        M[:, j] = np.r_[ux, uy]
+    rng = np.random.default_rng(8)
+    S = 4000
+    U = np.empty((S, 12))
+    for k in range(S):
+        w1, w2 = s.thermal_increments(rng, kT, dt)
+        U[k, :6] = np.r_[s.velocity(X, Y, None, None, w1)]
+        U[k, 6:] = np.r_[s.velocity(X, Y, None, None, w2)]
+    C = U.T @ U / S
+    c = 2 * kT / dt
+    for blk, target in (
+        ((slice(0, 6), slice(0, 6)), 2 * c * M),
+        ((slice(0, 6), slice(6, 12)), c * M),
+        ((slice(6, 12), slice(6, 12)), c * M),
+    ):
+        assert np.max(np.abs(C[blk] - target)) < 0.12 * np.abs(target).max(), blk
