@@ -1,11 +1,19 @@
-"""Per-step cost of ibcheck against the cost of the step's own FFTs (docs/ibcheck.md, "Speed").
+"""Per-step cost of ibcheck against the cost of the step's own FFTs (docs/ibcheck.md, "Speed")
+and against the yardstick of one numpy.fft.fft2 + ifft2 pair of a complex n x n array
+(docs/performance.md, "IB step").
 
-A deterministic midpoint step does 2 forward rfft2 (force, 2 components) and 2 inverse
-irfft2; a stochastic step adds 2 forward rfft2 of the noise. Each case: a 0.0-flow relaxing
-ellipse, timing many steps after a warm-up, and timing the same FFT calls alone in the same
-process. Writes benchmarks/results/ib_bench.json.
+"rows": today's `_Stepper.step`. A deterministic midpoint step does 2 forward rfft2 (force, 2
+components) and 2 inverse irfft2; a stochastic step adds 2 forward rfft2 of the noise. Each
+case: a 0.0-flow relaxing ellipse, timing many steps after a warm-up, and timing the same FFT
+calls alone and the yardstick in the same process.
+"primitives": `ibcheck.bench.primitive_costs` at n = 128, 256, 512 (N = 2 n, the thesis
+ellipse at box 6) with scipy.fft on 1 and 2 workers: per-piece median ratios to the yardstick
+timed around each piece, the fused `PeriodicStokes.velocity` and `thermal_increments`
+against today's pieces, step estimates 2 (forces + velocity) [+ increments] and the step
+assembled from the new pieces; "two_worker_speedup": 1-worker over 2-worker time, same run.
+Writes benchmarks/results/ib_bench.json.
 
-Command: python benchmarks/ib_bench.py
+Command: python benchmarks/ib_bench.py  (about 3 minutes on 2 shared cores)
 """
 
 from __future__ import annotations
@@ -18,12 +26,15 @@ from pathlib import Path
 
 import numpy as np
 
+from ibcheck.bench import primitive_costs
 from ibcheck.kernel import interpolate, spread
 from ibcheck.membrane import membrane_forces
 from ibcheck.solve import IBSettings, _Stepper, initial_nodes
+from modes.bench import machine_info
 from modes.scene import Ellipse, ModelParams, Scene
 
 OUT = Path(__file__).parent / "results"
+LOAD0 = os.getloadavg()
 
 
 def best_of(fn, reps: int, rounds: int = 5) -> float:  # noqa: ANN001
@@ -58,6 +69,8 @@ def case(n: int, N: int, noise: bool) -> dict:
     t_interp = best_of(lambda: interpolate(u, X, Y, s.h), reps)
     t_G = best_of(lambda: st.fluid.apply_G(fh), reps)
     t_rng = best_of(lambda: rng.standard_normal((2, 2, n, n)), reps) if noise else 0.0
+    c = rng.standard_normal((n, n)) + 1j * rng.standard_normal((n, n))
+    yard = best_of(lambda: np.fft.ifft2(np.fft.fft2(c)), reps)
     ffts = fft + ifft
     return {
         "n": n,
@@ -71,6 +84,8 @@ def case(n: int, N: int, noise: bool) -> dict:
         "interp_s": t_interp,
         "symbol_multiply_s": t_G,
         "rng_normals_s": t_rng,
+        "yardstick_s": yard,
+        "ratio_step_to_yardstick": step / yard,
     }
 
 
@@ -80,15 +95,35 @@ def main() -> None:
         for n, N in ((128, 256), (256, 256), (256, 1024), (512, 256)):
             rows.append(case(n, N, noise))
             print(json.dumps(rows[-1]), flush=True)
+    prims = []
+    for n in (128, 256, 512):
+        for workers in (1, 2):
+            prims.append(primitive_costs(n, 2 * n, workers))
+            p = prims[-1]
+            print(n, workers, json.dumps(p["step_estimate_pairs"]), p["step_estimate_pairs_cpu"],
+                  {k: round(p["pairs"][k], 3) for k in ("velocity_new", "noise_new",
+                   "step_new_deterministic", "step_new_stochastic")}, flush=True)  # fmt: skip
+    speedup = {}
+    for n in (128, 256, 512):
+        one, two = (next(p for p in prims if p["n"] == n and p["workers"] == w) for w in (1, 2))
+        speedup[str(n)] = {
+            k: one["best_s"][k] / two["best_s"][k]
+            for k in ("rfft2_2c", "irfft2_2c", "velocity_old", "velocity_new")
+        }
     meta = {
         "machine": platform.platform(),
         "processor": platform.processor(),
         "cpus": os.cpu_count(),
         "python": platform.python_version(),
         "numpy": np.__version__,
-        "note": "2 shared cores; best of 5 rounds; scipy.fft workers=1",
+        "note": "2 shared cores; best of 5 rounds; scipy.fft workers=1 (rows); primitives: "
+        "median over 9 rounds of the ratio to the yardstick timed just before and after",
+        "load_average_start": LOAD0,
+        "load_average_end": os.getloadavg(),
+        **{f"info_{k}": v for k, v in machine_info().items()},
     }
-    (OUT / "ib_bench.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
+    out = {"meta": meta, "rows": rows, "primitives": prims, "two_worker_speedup": speedup}
+    (OUT / "ib_bench.json").write_text(json.dumps(out, indent=1))
 
 
 if __name__ == "__main__":

@@ -348,3 +348,153 @@ def autogrid_check(cases: tuple[tuple[int, float], ...] = ((3, 0.02), (2, 0.05))
                         "cpu_s": cpu, "wall_s": wall, "steps": r.info["steps_done"]}  # fmt: skip
         out.append(row)
     return out
+
+
+# --------------------------------------------------------------------------------------------
+# per-primitive costs of a step against the FFT yardstick (docs/performance.md, IB section)
+# --------------------------------------------------------------------------------------------
+def _paired_ratios(
+    fns: dict[str, Callable[[], Any]], yard: Callable[[], Any], reps: int, rounds: int
+) -> dict[str, dict[str, float]]:
+    """Each fn timed against the yardstick in the same moment: per round and fn, `reps` calls
+    of the yardstick, of fn, and of the yardstick again; the ratio is fn's time over the mean
+    of the two yardstick blocks, on the wall clock ("wall") and on this thread's CPU clock
+    ("cpu", `time.thread_time`, which preemption by other jobs does not inflate; it misses the
+    work of extra FFT worker threads, so it is meaningful for workers = 1 only). Returns the
+    median ratios over rounds ("wall", "cpu") and the best wall seconds per call ("best_s",
+    with the yardstick under key "yardstick")."""
+
+    def block(fn: Callable[[], Any]) -> tuple[float, float]:
+        t0, c0 = time.perf_counter(), time.thread_time()
+        for _ in range(reps):
+            fn()
+        return (time.perf_counter() - t0) / reps, (time.thread_time() - c0) / reps
+
+    yard()
+    for fn in fns.values():  # warm-up (numba compilation, FFT plans)
+        fn()
+    wall: dict[str, list[float]] = {k: [] for k in fns}
+    cpu: dict[str, list[float]] = {k: [] for k in fns}
+    best = dict.fromkeys(["yardstick", *fns], math.inf)
+    for _ in range(rounds):
+        for key, fn in fns.items():
+            y0 = block(yard)
+            t = block(fn)
+            y1 = block(yard)
+            wall[key].append(t[0] / (0.5 * (y0[0] + y1[0])))
+            cpu[key].append(t[1] / max(0.5 * (y0[1] + y1[1]), 1e-12))
+            best[key] = min(best[key], t[0])
+            best["yardstick"] = min(best["yardstick"], y0[0], y1[0])
+    return {
+        "wall": {k: float(np.median(v)) for k, v in wall.items()},
+        "cpu": {k: float(np.median(v)) for k, v in cpu.items()},
+        "best_s": best,
+    }
+
+
+def primitive_costs(
+    n: int,
+    N: int,
+    workers: int = 1,
+    box: float = 6.0,
+    axis_ratio: float = 0.8,
+    theta: float = 0.01,
+    dt: float = 1e-6,
+    rounds: int = 9,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """Seconds per call of the pieces of an IB midpoint step on the thesis ellipse (axis ratio
+    0.8, box 6, k_spring 1e5), against the yardstick: one numpy.fft.fft2 + ifft2 pair of a
+    complex n x n array, timed around each piece in the same process (`_paired_ratios`;
+    "pairs" / "pairs_cpu" are median ratios over rounds on the wall / thread-CPU clock,
+    "best_s" best wall seconds per call).
+
+    Old pieces (today's _Stepper.velocity / noise): spread, rfft2 (2 components), apply_G,
+    irfft2, interpolate, their composition `velocity_old`, and `noise_old` (4 n^2 normals, 2
+    rfft2, 2 apply_sqrtG: _Stepper.noise with K = 1). New: `velocity_new` =
+    PeriodicStokes.velocity (+ wh: `velocity_new_noise`), `noise_new` =
+    PeriodicStokes.thermal_increments. Step estimates in yardstick pairs: deterministic
+    2 (forces + velocity), stochastic 2 (forces + velocity with noise) + increments; and
+    measured, `step_new_*`: the midpoint step of `_Stepper.step` (no flow) assembled from them."""
+    from ibcheck.fluid import PeriodicStokes
+    from ibcheck.kernel import interpolate, spread
+    from ibcheck.membrane import membrane_forces
+    from ibcheck.solve import initial_nodes
+
+    sc = Scene(shape=Ellipse(axis_ratio=axis_ratio), M=8)
+    X, Y = initial_nodes(sc, N, box)
+    ds = float(np.mean(np.hypot(np.roll(X, -1) - X, np.roll(Y, -1) - Y)))
+    k_s = 1e5
+    fl = PeriodicStokes(n, box, 1.0, workers=workers)
+    h = fl.h
+    rng = np.random.default_rng(seed)
+    FX, FY = membrane_forces(X, Y, ds, k_s, 1.0, True)
+    c = rng.standard_normal((n, n)) + 1j * rng.standard_normal((n, n))
+    f = spread(X, Y, FX, FY, n, h)
+    fh = fl.fft(f)
+    u = fl.ifft(fl.apply_G(fh))
+    amp = math.sqrt(2.0 * theta) / h
+    w1, _ = fl.thermal_increments(rng, theta, dt)
+
+    def velocity_old() -> Any:
+        return interpolate(fl.ifft(fl.apply_G(fl.fft(spread(X, Y, FX, FY, n, h)))), X, Y, h)
+
+    def noise_old() -> Any:
+        xi = rng.standard_normal((2, 2, n, n))
+        sc_ = math.sqrt(0.5 * dt)
+        b1, b2 = fl.fft(xi[0] * sc_), fl.fft(xi[1] * sc_)
+        return fl.apply_sqrtG(b1) * (amp / (0.5 * dt)), fl.apply_sqrtG(b1 + b2) * (amp / dt)
+
+    def step_new(noise: bool) -> Any:
+        # the midpoint step of _Stepper.step (no applied flow) on the new primitives
+        w1, w2 = fl.thermal_increments(rng, theta, dt) if noise else (None, None)
+        U1 = fl.velocity(X, Y, *membrane_forces(X, Y, ds, k_s, 1.0, True), w1)
+        Xm, Ym = X + 0.5 * dt * U1[0], Y + 0.5 * dt * U1[1]
+        U2 = fl.velocity(Xm, Ym, *membrane_forces(Xm, Ym, ds, k_s, 1.0, True), w2)
+        return X + dt * U2[0], Y + dt * U2[1]
+
+    yard = lambda: np.fft.ifft2(np.fft.fft2(c))  # noqa: E731
+    fns: dict[str, Callable[[], Any]] = {
+        "forces": lambda: membrane_forces(X, Y, ds, k_s, 1.0, True),
+        "spread": lambda: spread(X, Y, FX, FY, n, h),
+        "rfft2_2c": lambda: fl.fft(f),
+        "apply_G": lambda: fl.apply_G(fh),
+        "irfft2_2c": lambda: fl.ifft(fh),
+        "interpolate": lambda: interpolate(u, X, Y, h),
+        "velocity_old": velocity_old,
+        "velocity_new": lambda: fl.velocity(X, Y, FX, FY),
+        "velocity_new_noise": lambda: fl.velocity(X, Y, FX, FY, w1),
+        "noise_old": noise_old,
+        "noise_new": lambda: fl.thermal_increments(rng, theta, dt),
+        "normals_n2": lambda: rng.standard_normal(n * n),
+        "step_new_deterministic": lambda: step_new(False),
+        "step_new_stochastic": lambda: step_new(True),
+    }
+    reps = max(2, int(2e5 / n**2))
+    r = _paired_ratios(fns, yard, reps, rounds)
+
+    def estimates(p: dict[str, float]) -> dict[str, float]:
+        det_old = 2.0 * (p["forces"] + p["velocity_old"])
+        return {
+            "deterministic_new": 2.0 * (p["forces"] + p["velocity_new"]),
+            "stochastic_new": 2.0 * (p["forces"] + p["velocity_new_noise"]) + p["noise_new"],
+            "deterministic_old_pieces": det_old,
+            "stochastic_old_pieces": det_old + p["noise_old"],  # (without the uh += wh adds)
+        }
+
+    rows_touched = np.unique((np.floor(X / h).astype(int)[:, None] - 1 + np.arange(4)) % n).size
+    return {
+        "n": n,
+        "N": N,
+        "box": box,
+        "workers": workers,
+        "rows_touched_fraction": int(rows_touched) / n,
+        "yardstick_s": r["best_s"]["yardstick"],
+        "best_s": r["best_s"],
+        "pairs": r["wall"],
+        "pairs_cpu": r["cpu"],
+        "step_estimate_pairs": estimates(r["wall"]),
+        "step_estimate_pairs_cpu": estimates(r["cpu"]),
+        "reps": reps,
+        "rounds": rounds,
+    }

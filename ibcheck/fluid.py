@@ -49,6 +49,31 @@ def _apply_G_add(
             fh[1, i, j] = y
 
 
+@njit(cache=True)
+def _rank1_fill(
+    tx: np.ndarray,
+    ty: np.ndarray,
+    z1: np.ndarray,
+    z2: np.ndarray,
+    c1: float,
+    c2: float,
+    out1: np.ndarray,
+    out2: np.ndarray,
+    two: bool,
+) -> None:
+    """out1 = c1 (tx, ty) z1 and, if two, out2 = c2 (tx, ty) (z1 + z2), in one pass."""
+    n, m = tx.shape
+    for i in range(n):
+        for j in range(m):
+            a = z1[i, j]
+            out1[0, i, j] = (c1 * tx[i, j]) * a
+            out1[1, i, j] = (c1 * ty[i, j]) * a
+            if two:
+                b = a + z2[i, j]
+                out2[0, i, j] = (c2 * tx[i, j]) * b
+                out2[1, i, j] = (c2 * ty[i, j]) * b
+
+
 class PeriodicStokes:
     """FFT Stokes solver on an n x n periodic grid of side L (viscosity eta).
 
@@ -213,26 +238,43 @@ class PeriodicStokes:
 
     def _noise_from_normals(self, g: np.ndarray, g2: np.ndarray | None, scale: float) -> np.ndarray:
         """`noise_hat` as a linear map of the standard normals g (n, n//2+1, 2) and, for even
-        n, g2 (n, 2) (the second series of the ky = n/2 column)."""
-        n, m = self.n, self.m
-        z = np.ascontiguousarray(g, dtype=float).view(np.complex128)[..., 0]
-        c = scale * n / SQRT2
-        z *= c
-        self._hermitian_column(z[:, 0])
-        out = np.empty((2, n, m), dtype=complex)
-        np.multiply(self._tx, z, out=out[0])
-        np.multiply(self._ty, z, out=out[1])
-        if n % 2 == 0:
-            za = z[:, m - 1]
-            self._hermitian_column(za)
-            zb = np.ascontiguousarray(g2, dtype=float).view(np.complex128)[:, 0] * c
-            self._hermitian_column(zb)
-            out[0, :, m - 1] = self.sxx[:, m - 1] * za
-            out[1, :, m - 1] = self.syy[:, m - 1] * zb
-            k = n // 2  # the corner (n/2, n/2) is its own conjugate: the full symbol applies
-            out[0, k, m - 1] = self.sxx[k, m - 1] * za[k] + self.sxy[k, m - 1] * zb[k]
-            out[1, k, m - 1] = self.sxy[k, m - 1] * za[k] + self.syy[k, m - 1] * zb[k]
+        n, g2 (n, 2) (the second series of the ky = n/2 column). g, g2 are overwritten."""
+        z, zb = self._unit_series(g, g2)
+        out = np.empty((2, self.n, self.m), dtype=complex)
+        c = scale * self.n / SQRT2
+        _rank1_fill(self._tx, self._ty, z, z, c, 0.0, out, out, False)
+        self._nyquist_column(out, z, zb, c)
         return out
+
+    def _unit_series(
+        self, g: np.ndarray, g2: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """Complex views z of g (n, m, 2) and zb of g2 (n, 2) with Re, Im ~ N(0, 1), made the
+        distribution of rfft2 of white noise of variance 2 / n^2 per point on the columns ky = 0
+        and n/2 (Hermitian in kx, self-conjugate entries real with variance 2), in place."""
+        z = np.ascontiguousarray(g, dtype=float).view(np.complex128)[..., 0]
+        self._hermitian_column(z[:, 0])
+        zb = None
+        if self.n % 2 == 0:
+            self._hermitian_column(z[:, self.m - 1])
+            zb = np.ascontiguousarray(g2, dtype=float).view(np.complex128)[:, 0]
+            self._hermitian_column(zb)
+        return z, zb
+
+    def _nyquist_column(
+        self, out: np.ndarray, za: np.ndarray, zb: np.ndarray | None, c: float
+    ) -> None:
+        """The ky = n/2 column (even n): diag(sxx, syy) c (za, zb), the full symbol at the
+        self-conjugate corner kx = n/2 (the Hermitian part of apply_sqrtG there)."""
+        if zb is None:
+            return
+        n, m = self.n, self.m
+        za = za[:, m - 1] if za.ndim == 2 else za
+        out[0, :, m - 1] = (c * self.sxx[:, m - 1]) * za
+        out[1, :, m - 1] = (c * self.syy[:, m - 1]) * zb
+        k = n // 2
+        out[0, k, m - 1] = c * (self.sxx[k, m - 1] * za[k] + self.sxy[k, m - 1] * zb[k])
+        out[1, k, m - 1] = c * (self.sxy[k, m - 1] * za[k] + self.syy[k, m - 1] * zb[k])
 
     def thermal_increments(
         self, rng: np.random.Generator, kT: float, dt: float
@@ -243,18 +285,32 @@ class PeriodicStokes:
         component) and amp = sqrt(2 kT) / h,
         w1 = amp G^{1/2} fft(B1) / (dt/2) (first half step),
         w2 = amp G^{1/2} fft(B1 + B2) / dt (whole step).
-        Drawn as w1 = noise_hat(amp sqrt(2/dt)), w2 = w1 / 2 + noise_hat(amp / sqrt(2 dt)).
-        Returns (None, None) for kT = 0."""
+        Drawn as w1 = a T z1, w2 = (a / 2) T (z1 + z2) with T the map of `noise_hat`, z1, z2
+        independent unit series (2 (n (n + 2) + n) normals) and a = amp sqrt(2 / dt), in one
+        numba pass. Returns (None, None) for kT = 0."""
         if not (math.isfinite(kT) and kT >= 0.0):
             raise ValueError(f"kT must be finite and >= 0, got {kT}")
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt must be finite and > 0, got {dt}")
         if kT == 0.0:
             return None, None
+        _check_rng(rng)
+        n, m = self.n, self.m
+        even = n % 2 == 0
+        g1 = rng.standard_normal((n, m, 2))
+        g1b = rng.standard_normal((n, 2)) if even else None
+        g2 = rng.standard_normal((n, m, 2))
+        g2b = rng.standard_normal((n, 2)) if even else None
+        z1, z1b = self._unit_series(g1, g1b)
+        z2, z2b = self._unit_series(g2, g2b)
         amp = math.sqrt(2.0 * kT) / self.h
-        w1 = self.noise_hat(rng, amp * math.sqrt(2.0 / dt))
-        w2 = self.noise_hat(rng, amp / math.sqrt(2.0 * dt))
-        w2 += 0.5 * w1
+        c1 = amp * math.sqrt(2.0 / dt) * n / SQRT2
+        w1 = np.empty((2, n, m), dtype=complex)
+        w2 = np.empty((2, n, m), dtype=complex)
+        _rank1_fill(self._tx, self._ty, z1, z2, c1, 0.5 * c1, w1, w2, True)
+        if even:
+            self._nyquist_column(w1, z1, z1b, c1)
+            self._nyquist_column(w2, z1[:, m - 1] + z2[:, m - 1], z1b + z2b, 0.5 * c1)
         return w1, w2
 
 
