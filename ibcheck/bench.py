@@ -351,7 +351,7 @@ def autogrid_check(cases: tuple[tuple[int, float], ...] = ((3, 0.02), (2, 0.05))
 
 
 # --------------------------------------------------------------------------------------------
-# per-primitive costs of a step against the FFT yardstick (docs/performance.md, IB section)
+# per-primitive costs of a step against the FFT yardstick (docs/performance.md 7)
 # --------------------------------------------------------------------------------------------
 def _paired_ratios(
     fns: dict[str, Callable[[], Any]], yard: Callable[[], Any], reps: int, rounds: int
@@ -413,8 +413,9 @@ def primitive_costs(
     irfft2, interpolate, their composition `velocity_old`, and `noise_old` (4 n^2 normals, 2
     rfft2, 2 apply_sqrtG: _Stepper.noise with K = 1). New: `velocity_new` =
     PeriodicStokes.velocity (+ wh: `velocity_new_noise`), `noise_new` =
-    PeriodicStokes.thermal_increments. Step estimates in yardstick pairs: deterministic
-    2 (forces + velocity), stochastic 2 (forces + velocity with noise) + increments; and
+    PeriodicStokes.thermal_increments (`noise_new_out`: into kept buffers, out=). Step
+    estimates in yardstick pairs: deterministic
+    2 (forces + velocity), stochastic 2 (forces + velocity with noise) + increments (out=); and
     measured, `step_new_*`: the midpoint step of `_Stepper.step` (no flow) assembled from them."""
     from ibcheck.fluid import PeriodicStokes
     from ibcheck.kernel import interpolate, spread
@@ -435,6 +436,7 @@ def primitive_costs(
     u = fl.ifft(fl.apply_G(fh))
     amp = math.sqrt(2.0 * theta) / h
     w1, _ = fl.thermal_increments(rng, theta, dt)
+    wbuf = (np.empty_like(w1), np.empty_like(w1))
 
     def velocity_old() -> Any:
         return interpolate(fl.ifft(fl.apply_G(fl.fft(spread(X, Y, FX, FY, n, h)))), X, Y, h)
@@ -447,7 +449,7 @@ def primitive_costs(
 
     def step_new(noise: bool) -> Any:
         # the midpoint step of _Stepper.step (no applied flow) on the new primitives
-        w1, w2 = fl.thermal_increments(rng, theta, dt) if noise else (None, None)
+        w1, w2 = fl.thermal_increments(rng, theta, dt, out=wbuf) if noise else (None, None)
         U1 = fl.velocity(X, Y, *membrane_forces(X, Y, ds, k_s, 1.0, True), w1)
         Xm, Ym = X + 0.5 * dt * U1[0], Y + 0.5 * dt * U1[1]
         U2 = fl.velocity(Xm, Ym, *membrane_forces(Xm, Ym, ds, k_s, 1.0, True), w2)
@@ -466,6 +468,7 @@ def primitive_costs(
         "velocity_new_noise": lambda: fl.velocity(X, Y, FX, FY, w1),
         "noise_old": noise_old,
         "noise_new": lambda: fl.thermal_increments(rng, theta, dt),
+        "noise_new_out": lambda: fl.thermal_increments(rng, theta, dt, out=wbuf),
         "normals_n2": lambda: rng.standard_normal(n * n),
         "step_new_deterministic": lambda: step_new(False),
         "step_new_stochastic": lambda: step_new(True),
@@ -477,7 +480,7 @@ def primitive_costs(
         det_old = 2.0 * (p["forces"] + p["velocity_old"])
         return {
             "deterministic_new": 2.0 * (p["forces"] + p["velocity_new"]),
-            "stochastic_new": 2.0 * (p["forces"] + p["velocity_new_noise"]) + p["noise_new"],
+            "stochastic_new": 2.0 * (p["forces"] + p["velocity_new_noise"]) + p["noise_new_out"],
             "deterministic_old_pieces": det_old,
             "stochastic_old_pieces": det_old + p["noise_old"],  # (without the uh += wh adds)
         }

@@ -15,6 +15,14 @@ so u_th = sqrt(2 kT / (h^2 dt)) G^{1/2} xi, xi i.i.d. N(0, 1) per grid point and
 This is the same field as the Stokes solve of sqrt(2 kT eta / (h^2 dt)) div W for a white
 (non-symmetric) stress W (thesis eq. 2.12-2.14 with kT_2D = kT), and is what
 Atzberger-Kramer-Peskin 2007 / Delong et al. 2014 prescribe in the overdamped limit.
+
+Fast paths (docs/performance.md 7): `PeriodicStokes.velocity` fuses spread -> rfft2 -> G (+ a
+transformed noise field) -> irfft2 -> interpolate, transforming along y only the x-rows the
+nodes touch (equal to the unfused composition to round-off; measured bit-identical).
+`noise_hat` / `thermal_increments` draw G^{1/2} xi_hat directly in Fourier space with the
+distribution of rfft2 of white noise (Hermitian pairs on the ky = 0 and n/2 columns, real
+self-conjugate entries) and the 2D rank-1 form of P: one scalar Gaussian per wave vector, no
+forward FFT (docs/performance.md 7.2 derives it).
 """
 
 from __future__ import annotations
@@ -106,7 +114,7 @@ class PeriodicStokes:
         # rank-1 factor of G^{1/2} = t t^T / (sqrt(eta) |k|), t = (-ky, kx) / |k| (P = t t^T in
         # 2D): tx = t_x / (sqrt(eta) |k|), ty likewise; on the ky = 0 column G^{1/2} =
         # diag(0, sq), written t = (0, 1) (t's sign flips with kx there, which would break the
-        # Hermitian pairing of the column). docs/performance.md, "IB: thermal velocity".
+        # Hermitian pairing of the column). docs/performance.md 7.2.
         kk = np.sqrt(k2)
         self._tx = (-KY / kk) * sq
         self._ty = (KX / kk) * sq
@@ -144,7 +152,7 @@ class PeriodicStokes:
         return self.ifft(self.apply_G(self.fft(f)))
 
     # -----------------------------------------------------------------------------------------
-    # Fused deterministic (+ noise) velocity: J G S F (+ J w), docs/performance.md "IB"
+    # Fused deterministic (+ noise) velocity: J G S F (+ J w), docs/performance.md 7.1
     # -----------------------------------------------------------------------------------------
     def velocity(
         self,
@@ -194,7 +202,7 @@ class PeriodicStokes:
         return _interpolate_rows(uc, X, Y, n, h, rowmap)
 
     # -----------------------------------------------------------------------------------------
-    # Noise drawn in Fourier space, docs/performance.md "IB: thermal velocity"
+    # Noise drawn in Fourier space, docs/performance.md 7.2
     # -----------------------------------------------------------------------------------------
     def _hermitian_column(self, col: np.ndarray) -> None:
         """In place: a column over kx whose entries have Re, Im ~ N(0, s^2 / 2) becomes the
@@ -229,8 +237,8 @@ class PeriodicStokes:
         |k|) needs one scalar Gaussian per wave vector: n (n + 2) + n normals instead of 2 n^2
         and no forward FFT. On the ky = n/2 column the real inverse transform keeps only the
         Hermitian part of apply_sqrtG(xi_hat), i.e. applies diag(sxx, syy) there; the draw
-        reproduces that (two scalar series on that column). docs/performance.md, "IB: thermal
-        velocity"."""
+        reproduces that (two scalar series on that column). docs/performance.md
+        7.2."""
         _check_rng(rng)
         g = rng.standard_normal((self.n, self.m, 2))
         g2 = rng.standard_normal((self.n, 2)) if self.n % 2 == 0 else None
@@ -277,7 +285,11 @@ class PeriodicStokes:
         out[1, k, m - 1] = c * (self.sxy[k, m - 1] * za[k] + self.syy[k, m - 1] * zb[k])
 
     def thermal_increments(
-        self, rng: np.random.Generator, kT: float, dt: float
+        self,
+        rng: np.random.Generator,
+        kT: float,
+        dt: float,
+        out: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> tuple[np.ndarray | None, np.ndarray | None]:
         """Transformed thermal grid velocities (w1, w2) of one midpoint step, distributed as
         `ibcheck.solve._Stepper.noise` (docs/ibcheck.md 4): with B1, B2 the white-noise
@@ -287,7 +299,10 @@ class PeriodicStokes:
         w2 = amp G^{1/2} fft(B1 + B2) / dt (whole step).
         Drawn as w1 = a T z1, w2 = (a / 2) T (z1 + z2) with T the map of `noise_hat`, z1, z2
         independent unit series (2 (n (n + 2) + n) normals) and a = amp sqrt(2 / dt), in one
-        numba pass. Returns (None, None) for kT = 0."""
+        numba pass. Returns (None, None) for kT = 0. out: two complex C-contiguous arrays
+        (2, n, n//2+1) to fill and return instead of new ones (a caller that keeps them across
+        steps saves the page faults of fresh 2 x 16 n (n//2+1)-byte arrays, ~30 % of the call at
+        n = 256, docs/performance.md 7.3)."""
         if not (math.isfinite(kT) and kT >= 0.0):
             raise ValueError(f"kT must be finite and >= 0, got {kT}")
         if not (math.isfinite(dt) and dt > 0.0):
@@ -305,8 +320,23 @@ class PeriodicStokes:
         z2, z2b = self._unit_series(g2, g2b)
         amp = math.sqrt(2.0 * kT) / self.h
         c1 = amp * math.sqrt(2.0 / dt) * n / SQRT2
-        w1 = np.empty((2, n, m), dtype=complex)
-        w2 = np.empty((2, n, m), dtype=complex)
+        if out is None:
+            w1 = np.empty((2, n, m), dtype=complex)
+            w2 = np.empty((2, n, m), dtype=complex)
+        else:
+            w1, w2 = out
+            for w in (w1, w2):
+                if (
+                    not isinstance(w, np.ndarray)
+                    or w.shape != (2, n, m)
+                    or w.dtype != np.complex128
+                    or not w.flags.c_contiguous
+                ):
+                    raise ValueError(
+                        f"out must be two C-contiguous complex128 arrays of shape (2, {n}, {m})"
+                    )
+            if np.shares_memory(w1, w2):
+                raise ValueError("out: the two arrays must not overlap")
         _rank1_fill(self._tx, self._ty, z1, z2, c1, 0.5 * c1, w1, w2, True)
         if even:
             self._nyquist_column(w1, z1, z1b, c1)

@@ -64,7 +64,7 @@ def test_thermal_velocity_covariance_is_fdt() -> None:
 
 
 # ---------------------------------------------------------------------------------------------
-# Fused velocity and the Fourier-space thermal draws (docs/performance.md, IB section)
+# Fused velocity and the Fourier-space thermal draws (docs/performance.md 7)
 # ---------------------------------------------------------------------------------------------
 def _nodes(kind: str, N: int, L: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     if kind == "ring":  # the thesis ellipse (axis ratio 0.8, area pi), centred
@@ -120,6 +120,20 @@ def test_fused_velocity_bad_input() -> None:
     with pytest.raises(ValueError, match="dt"):
         s.thermal_increments(np.random.default_rng(0), 1.0, 0.0)
     assert s.thermal_increments(np.random.default_rng(0), 0.0, 1e-3) == (None, None)
+    buf = np.empty((2, 16, 9), complex)
+    with pytest.raises(ValueError, match="out"):
+        s.thermal_increments(np.random.default_rng(0), 1.0, 1e-3, out=(buf, buf))
+    with pytest.raises(ValueError, match="out"):
+        s.thermal_increments(np.random.default_rng(0), 1.0, 1e-3, out=(buf, buf[:, :8]))
+
+
+def test_thermal_increments_out_buffers_give_the_same_draw() -> None:
+    s = PeriodicStokes(12, 3.0)
+    a = s.thermal_increments(np.random.default_rng(2), 0.4, 1e-3)
+    out = (np.full((2, 12, 7), np.nan, complex), np.full((2, 12, 7), np.nan, complex))
+    b = s.thermal_increments(np.random.default_rng(2), 0.4, 1e-3, out=out)
+    assert b[0] is out[0] and b[1] is out[1]
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
 
 
 def _today_map(s: PeriodicStokes) -> np.ndarray:
