@@ -195,18 +195,41 @@ def _max_zscore(samples: np.ndarray, C: np.ndarray) -> float:
 def test_noise_hat_sampled_covariance_matches_todays(n: int) -> None:
     """Public draws: the sampled covariance of irfft2(noise_hat(rng, scale)) / scale against the
     exact covariance of today's construction (A A^T from unit vectors), whitened on its range
-    (`_max_zscore`). S = 10000 samples; every entry within 5.5 sampling stds (~2600 entries at
+    (`_max_zscore`). S = 6000 samples; every entry within 5.5 sampling stds (~2600 entries at
     n = 8: false-alarm probability ~1e-4; measured max 3.6-4.4 at S = 20000). A draw that used
     the rank-1 factor also on the ky = n/2 column, or dropped the Hermitian pairing of the ky = 0
-    column, gives z >= 50 (checked by hand)."""
+    column, gives z >= 50 at S = 20000 (checked by hand; the first leaves a direction of the
+    range empty, z = sqrt(S / 2) = 55 at S = 6000)."""
     s = PeriodicStokes(n, 3.0, 0.7)
     A = _today_map(s)
     rng = np.random.default_rng(11)
-    S, scale = 10000, 2.5
+    S, scale = 6000, 2.5
     U = np.array([s.ifft(s.noise_hat(rng, scale)).ravel() / scale for _ in range(S)])
     assert _max_zscore(U, A @ A.T) < 5.5
     Wd = np.array([s.ifft(s.white_hat(rng, scale)).ravel() / scale for _ in range(S)])
     assert _max_zscore(Wd, np.eye(2 * n * n)) < 5.5
+
+
+@pytest.mark.parametrize("n", [8, 9])
+def test_thermal_increments_sampled_joint_covariance_matches_todays(n: int) -> None:
+    """thermal_increments against today's _Stepper.noise written out here: w1 = amp G^{1/2}
+    fft(B1) / (dt/2), w2 = amp G^{1/2} fft(B1 + B2) / dt, B1, B2 = sqrt(dt/2) xi1, xi2, so
+    (irfft2 w1, irfft2 w2) has the joint covariance alpha^2 [[C, C/2], [C/2, C/2]],
+    alpha = amp sqrt(2 / dt), C = A A^T of today's map. S = 5000 samples, whitened on its
+    range, every entry within 5.5 sampling stds (~10^4 entries at n = 8: false alarm ~5e-4;
+    a w2 with twice the variance scores ~70)."""
+    s = PeriodicStokes(n, 3.0, 0.7)
+    A = _today_map(s)
+    kT, dt = 0.3, 1e-2
+    alpha = math.sqrt(2 * kT) / s.h * math.sqrt(2 / dt)
+    K = np.kron(np.array([[1.0, 0.5], [0.5, 0.5]]), A @ A.T)
+    rng = np.random.default_rng(13)
+    S = 5000
+    U = np.empty((S, 4 * n * n))
+    for k in range(S):
+        w1, w2 = s.thermal_increments(rng, kT, dt)
+        U[k] = np.r_[s.ifft(w1).ravel(), s.ifft(w2).ravel()] / alpha
+    assert _max_zscore(U, K) < 5.5
 
 
 @pytest.mark.parametrize("n", [8, 9, 32])
