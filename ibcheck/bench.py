@@ -351,7 +351,7 @@ def autogrid_check(cases: tuple[tuple[int, float], ...] = ((3, 0.02), (2, 0.05))
 
 
 # --------------------------------------------------------------------------------------------
-# per-primitive costs of a step against the FFT yardstick (docs/performance.md 7)
+# per-primitive costs of a step against the FFT yardstick (docs/performance.md IB)
 # --------------------------------------------------------------------------------------------
 def _paired_ratios(
     fns: dict[str, Callable[[], Any]], yard: Callable[[], Any], reps: int, rounds: int

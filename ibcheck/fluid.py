@@ -16,13 +16,13 @@ This is the same field as the Stokes solve of sqrt(2 kT eta / (h^2 dt)) div W fo
 (non-symmetric) stress W (thesis eq. 2.12-2.14 with kT_2D = kT), and is what
 Atzberger-Kramer-Peskin 2007 / Delong et al. 2014 prescribe in the overdamped limit.
 
-Fast paths (docs/performance.md 7): `PeriodicStokes.velocity` fuses spread -> rfft2 -> G (+ a
+Fast paths (docs/performance.md IB): `PeriodicStokes.velocity` fuses spread -> rfft2 -> G (+ a
 transformed noise field) -> irfft2 -> interpolate, transforming along y only the x-rows the
-nodes touch (equal to the unfused composition to round-off; measured bit-identical).
+nodes touch (equal to the unfused composition to round-off; bit for bit at even n, measured).
 `noise_hat` / `thermal_increments` draw G^{1/2} xi_hat directly in Fourier space with the
 distribution of rfft2 of white noise (Hermitian pairs on the ky = 0 and n/2 columns, real
 self-conjugate entries) and the 2D rank-1 form of P: one scalar Gaussian per wave vector, no
-forward FFT (docs/performance.md 7.2 derives it).
+forward FFT (docs/performance.md IB 2 derives it).
 """
 
 from __future__ import annotations
@@ -164,7 +164,7 @@ class PeriodicStokes:
         # rank-1 factor of G^{1/2} = t t^T / (sqrt(eta) |k|), t = (-ky, kx) / |k| (P = t t^T in
         # 2D): tx = t_x / (sqrt(eta) |k|), ty likewise; on the ky = 0 column G^{1/2} =
         # diag(0, sq), written t = (0, 1) (t's sign flips with kx there, which would break the
-        # Hermitian pairing of the column). docs/performance.md 7.2.
+        # Hermitian pairing of the column). docs/performance.md IB 2.
         kk = np.sqrt(k2)
         self._tx = (-KY / kk) * sq
         self._ty = (KX / kk) * sq
@@ -198,7 +198,7 @@ class PeriodicStokes:
         return self.ifft(self.apply_G(self.fft(f)))
 
     # -----------------------------------------------------------------------------------------
-    # Fused deterministic (+ noise) velocity: J G S F (+ J w), docs/performance.md 7.1
+    # Fused deterministic (+ noise) velocity: J G S F (+ J w), docs/performance.md IB 1
     # -----------------------------------------------------------------------------------------
     def velocity(
         self,
@@ -248,7 +248,7 @@ class PeriodicStokes:
         return _interpolate_rows(uc, X, Y, n, h, rowmap)
 
     # -----------------------------------------------------------------------------------------
-    # Noise drawn in Fourier space, docs/performance.md 7.2
+    # Noise drawn in Fourier space, docs/performance.md IB 2
     # -----------------------------------------------------------------------------------------
     def _hermitian_column(self, col: np.ndarray) -> None:
         """In place: a column over kx whose entries have Re, Im ~ N(0, s^2 / 2) becomes the
@@ -285,8 +285,7 @@ class PeriodicStokes:
         |k|) needs one scalar Gaussian per wave vector: n (n + 2) + n normals instead of 2 n^2
         and no forward FFT. On the ky = n/2 column the real inverse transform keeps only the
         Hermitian part of apply_sqrtG(xi_hat), i.e. applies diag(sxx, syy) there; the draw
-        reproduces that (two scalar series on that column). docs/performance.md
-        7.2."""
+        reproduces that (two scalar series on that column). docs/performance.md IB 2."""
         _check_rng(rng)
         g = rng.standard_normal((self.n, self.m, 2))
         g2 = rng.standard_normal((self.n, 2)) if self.n % 2 == 0 else None
@@ -352,7 +351,7 @@ class PeriodicStokes:
         here and without the intermediate arrays). Returns (None, None) for kT = 0.
         out: two complex C-contiguous arrays (2, n, n//2+1) to fill and return instead of new
         ones (a caller that keeps them across steps saves the page faults of fresh arrays, ~30 %
-        of the call at n = 256, docs/performance.md 7.3)."""
+        of the call at n = 256, docs/performance.md IB 3)."""
         if not (math.isfinite(kT) and kT >= 0.0):
             raise ValueError(f"kT must be finite and >= 0, got {kT}")
         if not (math.isfinite(dt) and dt > 0.0):

@@ -94,7 +94,7 @@ def interpolate(
 # Same loops, same weights, same summation order as `spread` / `interpolate` (so the values on
 # the touched grid points are bit-identical), but the grid holds only the x-rows i that some
 # node touches: f_c[c, rowmap[i], j] = f[c, i, j]. Rows no node touches are zero in f (spread)
-# and unused (interpolate), so the FFT along y can skip them (docs/performance.md 7.1).
+# and unused (interpolate), so the FFT along y can skip them (docs/performance.md IB 1).
 # ---------------------------------------------------------------------------------------------
 @njit(cache=True)
 def _touched_rows(X: np.ndarray, n: int, h: float) -> tuple[np.ndarray, np.ndarray]:

@@ -64,7 +64,7 @@ def test_thermal_velocity_covariance_is_fdt() -> None:
 
 
 # ---------------------------------------------------------------------------------------------
-# Fused velocity and the Fourier-space thermal draws (docs/performance.md 7)
+# Fused velocity and the Fourier-space thermal draws (docs/performance.md IB)
 # ---------------------------------------------------------------------------------------------
 def _nodes(kind: str, N: int, L: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     if kind == "ring":  # the thesis ellipse (axis ratio 0.8, area pi), centred
@@ -79,8 +79,8 @@ def _nodes(kind: str, N: int, L: float, rng: np.random.Generator) -> tuple[np.nd
 @pytest.mark.parametrize("kind", ["ring", "wrap", "uniform"])
 def test_fused_velocity_equals_spread_solve_interpolate(n: int, kind: str) -> None:
     """PeriodicStokes.velocity (row-pruned transforms, numba symbol product) against the
-    composition of the public pieces: max relative difference below 1e-12 (measured 0: the same
-    1-D transforms and sums in the same order)."""
+    composition of the public pieces: max relative difference below 1e-12 (measured: equal bit
+    for bit at even n = 16, 64, 256; 2e-16 absolute at odd n = 33)."""
     rng = np.random.default_rng(n)
     L, N = 6.0, 3 * n
     X, Y = _nodes(kind, N, L, rng)
