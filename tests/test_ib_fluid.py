@@ -245,3 +245,19 @@ def test_fourier_draws_are_hermitian_consistent(n: int) -> None:
     ):
         back = s.fft(s.ifft(draw))
         assert np.max(np.abs(back - draw)) < 1e-12 * np.abs(draw).max()
+
+
+def test_thermal_increments_state_round_trip() -> None:
+    """The numba pass draws from the caller's Generator (its bit generator state advances): a
+    Generator restored from `bit_generator.state` after a draw reproduces the next draw bit for
+    bit (what checkpoint / resume relies on, docs/ibcheck.md 7), and successive draws differ."""
+    s = PeriodicStokes(16, 2.0)
+    rng = np.random.default_rng(21)
+    first = s.thermal_increments(rng, 0.5, 1e-3)
+    state = rng.bit_generator.state
+    a = s.thermal_increments(rng, 0.5, 1e-3)
+    rng2 = np.random.default_rng()
+    rng2.bit_generator.state = state
+    b = s.thermal_increments(rng2, 0.5, 1e-3)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+    assert not np.allclose(first[0], a[0])
