@@ -416,7 +416,8 @@ def primitive_costs(
     PeriodicStokes.thermal_increments (`noise_new_out`: into kept buffers, out=). Step
     estimates in yardstick pairs: deterministic
     2 (forces + velocity), stochastic 2 (forces + velocity with noise) + increments (out=); and
-    measured, `step_new_*`: the midpoint step of `_Stepper.step` (no flow) assembled from them."""
+    measured, `step_new_*`: the midpoint step of `_Stepper.step` (no flow) assembled from them,
+    also over its own transforms (`velocity_new_ffts_only`, twice)."""
     from ibcheck.fluid import PeriodicStokes
     from ibcheck.kernel import interpolate, spread
     from ibcheck.membrane import membrane_forces
@@ -455,6 +456,21 @@ def primitive_costs(
         U2 = fl.velocity(Xm, Ym, *membrane_forces(Xm, Ym, ds, k_s, 1.0, True), w2)
         return X + dt * U2[0], Y + dt * U2[1]
 
+    from scipy import fft as sfft
+
+    from ibcheck.kernel import _spread_rows, _touched_rows
+
+    rows, rowmap = _touched_rows(X, n, h)
+    fc = _spread_rows(X, Y, FX, FY, n, h, rowmap, rows.size)
+
+    def velocity_ffts() -> Any:
+        # the transforms of one `PeriodicStokes.velocity` call alone (its own FFTs)
+        fh_ = np.zeros((2, n, fl.m), dtype=complex)
+        fh_[:, rows] = sfft.rfft(fc, axis=-1, workers=workers)
+        uh = sfft.fft(fh_, axis=-2, workers=workers, overwrite_x=True)
+        uh = sfft.ifft(uh, axis=-2, workers=workers, overwrite_x=True)
+        return sfft.irfft(uh[:, rows], n=n, axis=-1, workers=workers)
+
     yard = lambda: np.fft.ifft2(np.fft.fft2(c))  # noqa: E731
     fns: dict[str, Callable[[], Any]] = {
         "forces": lambda: membrane_forces(X, Y, ds, k_s, 1.0, True),
@@ -466,6 +482,7 @@ def primitive_costs(
         "velocity_old": velocity_old,
         "velocity_new": lambda: fl.velocity(X, Y, FX, FY),
         "velocity_new_noise": lambda: fl.velocity(X, Y, FX, FY, w1),
+        "velocity_new_ffts_only": velocity_ffts,
         "noise_old": noise_old,
         "noise_new": lambda: fl.thermal_increments(rng, theta, dt),
         "noise_new_out": lambda: fl.thermal_increments(rng, theta, dt, out=wbuf),
@@ -498,6 +515,14 @@ def primitive_costs(
         "pairs_cpu": r["cpu"],
         "step_estimate_pairs": estimates(r["wall"]),
         "step_estimate_pairs_cpu": estimates(r["cpu"]),
+        # the new step over its own transforms (2 velocity calls' FFTs), as today's "rows"
+        "ratio_step_to_own_ffts": {
+            clock: {
+                kind: r[clock][f"step_new_{kind}"] / (2.0 * r[clock]["velocity_new_ffts_only"])
+                for kind in ("deterministic", "stochastic")
+            }
+            for clock in ("wall", "cpu")
+        },
         "reps": reps,
         "rounds": rounds,
     }
