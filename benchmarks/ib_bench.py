@@ -1,6 +1,6 @@
 """Per-step cost of ibcheck against the cost of the step's own FFTs (docs/ibcheck.md, "Speed")
 and against the yardstick of one numpy.fft.fft2 + ifft2 pair of a complex n x n array
-(docs/performance.md 7).
+(docs/performance.md, "IB step").
 
 "rows": today's `_Stepper.step`. A deterministic midpoint step does 2 forward rfft2 (force, 2
 components) and 2 inverse irfft2; a stochastic step adds 2 forward rfft2 of the noise. Each
