@@ -27,7 +27,9 @@ from typing import Any
 import numpy as np
 
 from ibcheck import extract
+from ibcheck import images as ib_images
 from ibcheck.fluid import PeriodicStokes
+from ibcheck.images import IMAGE_MODES
 from ibcheck.kernel import interpolate, spread
 from ibcheck.membrane import edge_lengths, membrane_forces
 from ibcheck.result import (
@@ -61,6 +63,9 @@ class IBSettings:
     checkpoint_every / checkpoint_path: periodic checkpoints (Ctrl-C also writes one);
     max_step_move: a step moving a node by more than this many h is called unstable;
     fft_workers: threads for scipy.fft.
+    images: "periodic" (the FFT solver's periodic array of vesicles, as before), "corrected"
+    (the image field removed by ibcheck.images.correction, docs/ibcheck.md 10) or "free" (the
+    Hockney free-space solve of ibcheck.images.FreeSpaceStokes, ~4x the FFT cost, a reference).
     """
 
     n: int = 64
@@ -81,6 +86,7 @@ class IBSettings:
     checkpoint_path: str | None = None
     max_step_move: float = 0.5
     fft_workers: int = 1
+    images: str = "periodic"
 
     def __post_init__(self) -> None:
         for name in ("box", "dt_safety", "pretension", "max_step_move"):
@@ -103,6 +109,8 @@ class IBSettings:
             raise ValueError(f"dt_safety must be in (0, 1], got {self.dt_safety}")
         if self.M is not None and (int(self.M) != self.M or self.M < 2):
             raise ValueError(f"M must be an integer >= 2, got {self.M!r}")
+        if self.images not in IMAGE_MODES:
+            raise ValueError(f"images must be one of {IMAGE_MODES}, got {self.images!r}")
         if self.checkpoint_every < 0:
             raise ValueError(f"checkpoint_every must be >= 0, got {self.checkpoint_every}")
 
@@ -190,6 +198,12 @@ def validate(scene: Scene, settings: IBSettings) -> None:
             f"scene.params.lam = {scene.params.lam}: the single-viscosity FFT Stokes solver "
             "needs viscosity ratio lambda = 1"
         )
+    if settings.images != "periodic" and scene.noise:
+        raise ValueError(
+            f"images = {settings.images!r} is deterministic only: the thermal velocity keeps the "
+            "periodic mobility, so the fluctuation-dissipation balance would break; use "
+            "images='periodic' with noise"
+        )
     h = settings.h
     if h > 0.25:
         raise ValueError(
@@ -209,6 +223,11 @@ class _Stepper:
         self.kT = scene.params.theta if scene.noise else 0.0
         self.centre = 0.5 * s.box
         self.K = s.noise_substeps
+        # --- images hook (docs/ibcheck.md 10): "corrected" adds images.correction of the spread
+        # nodal forces after interpolation; "free" replaces the periodic solve by Hockney's.
+        self.images = s.images
+        self.img = ib_images.image_setup(s.box, ETA) if s.images == "corrected" else None
+        self.free = ib_images.FreeSpaceStokes(s.n, s.box, ETA) if s.images == "free" else None
 
     def forces(self, X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return membrane_forces(X, Y, self.dL, self.k_s, KAPPA, True)
@@ -219,10 +238,17 @@ class _Stepper:
 
     def velocity(self, X, Y, chi, wh):  # noqa: ANN001, ANN201
         FX, FY = self.forces(X, Y)
-        uh = self.fluid.apply_G(self.fluid.fft(spread(X, Y, FX, FY, self.n, self.h)))
-        if wh is not None:
-            uh += wh
-        UX, UY = interpolate(self.fluid.ifft(uh), X, Y, self.h)
+        f = spread(X, Y, FX, FY, self.n, self.h)
+        if self.free is not None:  # images hook: free-space reference solve (no noise)
+            UX, UY = interpolate(self.free.solve(f), X, Y, self.h)
+        else:
+            uh = self.fluid.apply_G(self.fluid.fft(f))
+            if wh is not None:
+                uh += wh
+            UX, UY = interpolate(self.fluid.ifft(uh), X, Y, self.h)
+        if self.img is not None:  # images hook: remove the periodic images of F (no noise)
+            CX, CY = ib_images.correction(X, Y, FX, FY, self.img)
+            UX, UY = UX + CX, UY + CY
         if chi != 0.0:
             # applied flow, docs/model.md "Applied flow": gamma_dot = chi (1 + lam) / sqrt(2 pi)
             g = chi * (1.0 + self.lam) / SQRT2PI

@@ -1,0 +1,249 @@
+"""Periodic-image correction of the FFT Stokes solver (docs/ibcheck.md 10).
+
+The periodic solver (ibcheck/fluid.py) gives node velocities U = sum_k G_per(X - X_k) F_k
+(regularized by the kernel). In free space the same forces give sum_k G_free(X - X_k) F_k. The
+difference H = G_per - G_free is the field of the periodic images (plus the k = 0 background
+that the FFT solver removes); it is smooth within a distance L of the origin, so
+
+    U_free(X_i) = U_per(X_i) - sum_k H(X_i - X_k) F_k,
+
+and with H replaced by its Taylor polynomial about 0 (even degrees 2..P; odd degrees vanish
+because H is even, degree 0 multiplies the zero net force) the sum is a polynomial in X_i whose
+coefficients are force moments sum_k F_k (X_k - c)^gamma: O(N P^2) per call.
+
+* `image_setup(box, eta, degree)` -> `ImageSetup`: once per run. The Taylor coefficients of H
+  in the unit box come from the lattice sum in Fourier space minus the free-space integral
+  (docs/ibcheck.md 10.2): d^alpha H_ij(0) = sum'_k (ik)^alpha P_ij(k) g(k) / (eta k^2) -
+  int (ik)^alpha P_ij(k) g(k) / (eta k^2) d^2k / (2 pi)^2 with a Gaussian g(k) = exp(-s^2 k^2/4)
+  and k = 0 excluded exactly as in the FFT solver, Richardson-extrapolated in s^2. They scale
+  as L^-|alpha| with the box side L.
+* `correction(X, Y, FX, FY, setup)` -> (UX, UY): -sum_k H_P(X_i - X_k) F_k at the nodes.
+* `FreeSpaceStokes`: the free-space reference (docs/ibcheck.md 10.3), Hockney-Eastwood: the
+  force density zero-padded to a 2n x 2n grid and convolved with the free-space grid Green's
+  function of the same spectral symbol, obtained from periodic boxes K L and 2 K L by
+  Richardson extrapolation in (1/K)^2 (the image field of a box K L is H_1(x / (K L))).
+  About 4x the cost of the periodic solve.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from numba import njit
+from scipy import fft as sfft
+
+IMAGE_MODES = ("periodic", "corrected", "free")
+
+
+def _monomials(degree: int) -> list[tuple[int, int]]:
+    """All (a, b) with a + b <= degree, ordered by total degree."""
+    return [(a, p - a) for p in range(degree + 1) for a in range(p, -1, -1)]
+
+
+def _lattice_derivatives(degree: int, s: float, nmax: int) -> dict[tuple[int, int], np.ndarray]:
+    """d_x^a d_y^b (H * g_s)_ij(0) in the unit box (eta = 1) for a + b even in [2, degree],
+    as 2 x 2 arrays: Fourier lattice sum (k = 2 pi n, n != 0) minus the free-space integral,
+    both with the Gaussian g_s(k) = exp(-s^2 k^2 / 4) (docs/ibcheck.md 10.2)."""
+    n = np.arange(-nmax, nmax + 1, dtype=float)
+    KX, KY = np.meshgrid(2 * math.pi * n, 2 * math.pi * n, indexing="ij")
+    k2 = KX**2 + KY**2
+    k2[nmax, nmax] = 1.0
+    gk = np.exp(-0.25 * s * s * k2) / k2
+    gk[nmax, nmax] = 0.0  # the FFT solver's k = 0 exclusion
+    P = [[1.0 - KX * KX / k2, -KX * KY / k2], [-KX * KY / k2, 1.0 - KY * KY / k2]]
+    th = 2 * math.pi * np.arange(256) / 256
+    cx, cy = np.cos(th), np.sin(th)
+    Pa = [[1.0 - cx * cx, -cx * cy], [-cx * cy, 1.0 - cy * cy]]
+    out = {}
+    for a, b in _monomials(degree):
+        p = a + b
+        if p < 2 or p % 2:
+            continue
+        sign = (-1.0) ** (p // 2)  # (i k)^alpha for |alpha| even
+        mono = KX**a * KY**b * gk
+        # radial int_0^inf k^(p-1) exp(-s^2 k^2/4) dk = 2^(p-1) Gamma(p/2) / s^p
+        rad = 2.0 ** (p - 1) * math.gamma(p / 2) / s**p / (4 * math.pi**2)
+        ang = cx**a * cy**b
+        d = np.empty((2, 2))
+        for i in range(2):
+            for j in range(2):
+                lattice = float(np.sum(mono * P[i][j]))
+                integral = rad * float(np.mean(ang * Pa[i][j])) * 2 * math.pi
+                d[i, j] = sign * (lattice - integral)
+        out[(a, b)] = d
+    return out
+
+
+@lru_cache(maxsize=8)
+def unit_taylor_coefficients(degree: int = 8) -> dict[tuple[int, int], np.ndarray]:
+    """Taylor coefficients c_ab = d_x^a d_y^b H(0) / (a! b!) (2 x 2 arrays) of the image field
+    H = G_per - G_free of the unit periodic box, eta = 1, a + b even in [2, degree]
+    (docs/ibcheck.md 10.2). For a box of side L and viscosity eta divide by eta L^(a+b).
+    Gaussian widths s = 1/24 and 1/(24 sqrt 2), Richardson in s^2 (the Gaussian smooths H by
+    exp(s^2 lap / 4), so the s-dependence is s^2 d^alpha lap H / 4 + O(s^4))."""
+    if int(degree) != degree or degree not in (2, 4, 6, 8):
+        # degree 10 loses digits to the cancellation of sum and integral (~ s^-10)
+        raise ValueError(f"degree must be 2, 4, 6 or 8, got {degree!r}")
+    s1 = 1.0 / 24.0
+    d1 = _lattice_derivatives(degree, s1, 160)
+    d2 = _lattice_derivatives(degree, s1 / math.sqrt(2.0), 224)
+    return {
+        ab: (2.0 * d2[ab] - d1[ab]) / (math.factorial(ab[0]) * math.factorial(ab[1])) for ab in d1
+    }
+
+
+@dataclass(frozen=True)
+class ImageSetup:
+    """Once-per-run data of the image correction (docs/ibcheck.md 10): box side L, viscosity,
+    Taylor degree, monomial exponents (ea, eb) and the linear map W from the force moments
+    sum_k F_jk ((X_k - c)/L)^gamma to the velocity polynomial coefficients (factor -1/eta
+    included)."""
+
+    box: float
+    eta: float
+    degree: int
+    ea: np.ndarray
+    eb: np.ndarray
+    W: np.ndarray
+
+
+def image_setup(box: float, eta: float = 1.0, degree: int = 8) -> ImageSetup:
+    """Build the ImageSetup for a periodic box of side `box` (in R0) and viscosity `eta`.
+    degree: highest (even) Taylor degree of the image field kept (2: the stresslet's uniform
+    image strain; 4, 6, 8 the next orders, docs/ibcheck.md 10.1; default 8: within 1 % of the
+    free-space reference at box 4, 0.1 % at box 6)."""
+    box, eta = float(box), float(eta)
+    if not (math.isfinite(box) and box > 0):
+        raise ValueError(f"box must be finite and > 0, got {box!r}")
+    if not (math.isfinite(eta) and eta > 0):
+        raise ValueError(f"eta must be finite and > 0, got {eta!r}")
+    c = unit_taylor_coefficients(degree)
+    mons = _monomials(degree)
+    index = {m: q for q, m in enumerate(mons)}
+    nm = len(mons)
+    W = np.zeros((2 * nm, 2 * nm))
+    # sum_k H(x - y_k) F_k with H(z) = sum_alpha c_alpha z^alpha and
+    # (x - y)^alpha = sum_{beta + gamma = alpha} binom(alpha, beta) x^beta (-y)^gamma
+    for alpha, ca in c.items():
+        for bx in range(alpha[0] + 1):
+            for by in range(alpha[1] + 1):
+                beta, gamma = (bx, by), (alpha[0] - bx, alpha[1] - by)
+                w = math.comb(alpha[0], bx) * math.comb(alpha[1], by) * (-1.0) ** sum(gamma)
+                for i in range(2):
+                    for j in range(2):
+                        W[i * nm + index[beta], j * nm + index[gamma]] -= w * ca[i, j] / eta
+    ea = np.array([m[0] for m in mons], dtype=np.int64)
+    eb = np.array([m[1] for m in mons], dtype=np.int64)
+    return ImageSetup(box=box, eta=eta, degree=int(degree), ea=ea, eb=eb, W=W)
+
+
+@njit(cache=True)
+def _correction_kernel(xs, ys, FX, FY, W, ea, eb, P):  # noqa: ANN001, ANN202
+    N = xs.shape[0]
+    nm = ea.shape[0]
+    mom = np.zeros(2 * nm)
+    px = np.empty(P + 1)
+    py = np.empty(P + 1)
+    for k in range(N):
+        px[0] = 1.0
+        py[0] = 1.0
+        for p in range(1, P + 1):
+            px[p] = px[p - 1] * xs[k]
+            py[p] = py[p - 1] * ys[k]
+        for q in range(nm):
+            v = px[ea[q]] * py[eb[q]]
+            mom[q] += v * FX[k]
+            mom[nm + q] += v * FY[k]
+    B = np.zeros(2 * nm)
+    for r in range(2 * nm):
+        acc = 0.0
+        for q in range(2 * nm):
+            acc += W[r, q] * mom[q]
+        B[r] = acc
+    UX = np.empty(N)
+    UY = np.empty(N)
+    for k in range(N):
+        px[0] = 1.0
+        py[0] = 1.0
+        for p in range(1, P + 1):
+            px[p] = px[p - 1] * xs[k]
+            py[p] = py[p - 1] * ys[k]
+        ux = 0.0
+        uy = 0.0
+        for q in range(nm):
+            v = px[ea[q]] * py[eb[q]]
+            ux += B[q] * v
+            uy += B[nm + q] * v
+        UX[k] = ux
+        UY[k] = uy
+    return UX, UY
+
+
+def correction(
+    X: np.ndarray, Y: np.ndarray, FX: np.ndarray, FY: np.ndarray, setup: ImageSetup
+) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity to add at the nodes (X, Y) to turn the periodic-box velocity of the nodal forces
+    (FX, FY) into the free-space one: -sum_k H_P(X_i - X_k) F_k, H_P the Taylor polynomial of
+    the image field (docs/ibcheck.md 10.1). Pure function; O(N) moments and evaluation about
+    the node mean. F are the nodal forces that were spread (force, not density)."""
+    X = np.asarray(X, dtype=float)
+    Y = np.asarray(Y, dtype=float)
+    L = setup.box
+    cx, cy = float(np.mean(X)), float(np.mean(Y))
+    xs, ys = (X - cx) / L, (Y - cy) / L
+    return _correction_kernel(
+        xs, ys, np.asarray(FX, float), np.asarray(FY, float), setup.W, setup.ea, setup.eb,
+        setup.degree,
+    )  # fmt: skip
+
+
+class FreeSpaceStokes:
+    """Free-space Stokes solve on the n x n grid of side L by zero padding to 2n x 2n
+    (Hockney-Eastwood; docs/ibcheck.md 10.3). The grid Green's function is the free-space
+    limit of the periodic solver's spectral one, (4 g_{2K} - g_K) / 3 with g_K the periodic
+    response in a box K L at the same h (its image part is O((x / K L)^2) at leading order, so
+    the extrapolation leaves O((x / K L)^4); an additive constant is irrelevant because the
+    spread force sums to zero). The force must sit inside the n x n window (no wrap)."""
+
+    def __init__(self, n: int, L: float, eta: float = 1.0, K: int = 4, workers: int = 1) -> None:
+        if int(K) != K or K < 2:
+            raise ValueError(f"K must be an integer >= 2, got {K!r}")
+        self.n, self.L, self.eta, self.workers = int(n), float(L), float(eta), int(workers)
+        self.h = self.L / self.n
+        gK = self._periodic_green(int(K))
+        g2K = self._periodic_green(2 * int(K))
+        g = (4.0 * g2K - gK) / 3.0
+        m = 2 * self.n
+        self.ghat = sfft.rfft2(g, axes=(-2, -1), workers=self.workers) * self.h**2
+        self.m = m
+
+    def _periodic_green(self, K: int) -> np.ndarray:
+        """Velocity (xx, xy, yy) at lags -n..n-1 (stored mod 2n) of a unit point force in the
+        periodic box K L (same h), from the spectral symbol P / (eta k^2), k = 0 dropped."""
+        M = K * self.n
+        kx = 2 * math.pi * np.fft.fftfreq(M, d=self.h)
+        ky = 2 * math.pi * np.fft.rfftfreq(M, d=self.h)
+        KX, KY = np.meshgrid(kx, ky, indexing="ij")
+        k2 = KX**2 + KY**2
+        k2[0, 0] = 1.0
+        inv = 1.0 / (self.eta * k2)
+        inv[0, 0] = 0.0
+        sym = np.stack([(1 - KX * KX / k2) * inv, -KX * KY / k2 * inv, (1 - KY * KY / k2) * inv])
+        g = sfft.irfft2(sym, s=(M, M), axes=(-2, -1), workers=self.workers) / self.h**2
+        n = self.n
+        lags = np.r_[0:n, M - n : M]  # lags 0..n-1 and -n..-1, i.e. stored mod 2n
+        return g[:, lags][:, :, lags]
+
+    def solve(self, f: np.ndarray) -> np.ndarray:
+        """Free-space velocity on the n x n grid for the force density f (2, n, n)."""
+        n, m = self.n, self.m
+        fp = np.zeros((2, m, m))
+        fp[:, :n, :n] = f
+        fh = sfft.rfft2(fp, axes=(-2, -1), workers=self.workers)
+        gx, gxy, gy = self.ghat
+        uh = np.stack([gx * fh[0] + gxy * fh[1], gxy * fh[0] + gy * fh[1]])
+        u = sfft.irfft2(uh, s=(m, m), axes=(-2, -1), workers=self.workers)
+        return u[:, :n, :n]
