@@ -11,13 +11,18 @@ free-space solve, the reference):
     (quadratic fit over t <= 0.004) against chi / |p_2| (docs/model.md 4), as
     benchmarks/ib_flow.py; and the same at Delta = 0.005 (the linear theory's own
     finite-amplitude error is ~|p_2|^2 and shrinks there).
-Also the predicted image error of (i) from the lattice coefficients (docs/ibcheck.md 10.2):
--3 pi (A + B + C) (R/L)^2 aligned and -3 pi (A + B) (R/L)^2 at 45 deg.
+Also the predicted image errors from the degree-2 lattice coefficients (docs/ibcheck.md 10.2):
+-3 pi (A + B + C) (R/L)^2 aligned and -3 pi (A + B) (R/L)^2 at 45 deg for (i), and
++pi (A + B + C) (R/L)^2 for the turning (ii).
 Writes benchmarks/results/ib_images.json (and ib_images.png).
 
 Command: python benchmarks/ib_images.py            (~15 min on the shared 2-core machine)
          python benchmarks/ib_images.py --no-free  (without the free-space reference runs)
          python benchmarks/ib_images.py --boxes 6 --append   (redo some boxes, keep the rest)
+         python benchmarks/ib_images.py --timing   (cost of the correction and of the free-space
+                                                    solve; results/ib_images_timing.json)
+         python benchmarks/ib_images.py --accuracy (correction against the free-space solve,
+                                                    one evaluation; ib_images_accuracy.json)
 """
 
 from __future__ import annotations
@@ -88,7 +93,8 @@ def turn(n: int, N: int, box: float, images: str, delta: float) -> dict:
 def lattice_prediction(box: float) -> dict:
     """Image error of the m = 2 relaxation from the degree-2 lattice coefficients
     (docs/ibcheck.md 10.2): T_ijab = d_a d_b H_ij(0) = A d_ij d_ab + B (d_ia d_jb + d_ib d_ja)
-    + C d_ijab; aligned -3 pi (A + B + C) / box^2, 45 deg -3 pi (A + B) / box^2."""
+    + C d_ijab; aligned -3 pi (A + B + C) / box^2, 45 deg -3 pi (A + B) / box^2; the 45-degree
+    turning (the image strain of the flow's tension stresslet) +pi (A + B + C) / box^2."""
     c = unit_taylor_coefficients(2)
     A = 2 * c[(0, 2)][0, 0]  # T_xxyy = d_y d_y H_xx
     B = c[(1, 1)][0, 1]  # T_xyxy = d_x d_y H_xy
@@ -99,6 +105,7 @@ def lattice_prediction(box: float) -> dict:
         "C": C,
         "aligned": -3 * math.pi * (A + B + C) / box**2,
         "diag45": -3 * math.pi * (A + B) / box**2,
+        "turn_45": math.pi * (A + B + C) / box**2,
     }
 
 
@@ -109,7 +116,15 @@ def main() -> None:
     ap.add_argument(
         "--append", action="store_true", help="keep the rows of other (box, images) in the file"
     )
+    ap.add_argument("--timing", action="store_true", help="only the cost measurements")
+    ap.add_argument("--accuracy", action="store_true", help="only the velocity comparison")
     args = ap.parse_args()
+    if args.timing:
+        timing()
+        return
+    if args.accuracy:
+        accuracy()
+        return
     rows = []
     old = []
     if args.append and (OUT / "ib_images.json").exists():
@@ -135,6 +150,112 @@ def main() -> None:
             ]
             _write(sorted(keep + rows, key=lambda r: (r["box"], r["images"])))
     _plot(json.loads((OUT / "ib_images.json").read_text())["rows"])
+
+
+def _best(fn, reps: int) -> float:  # noqa: ANN001
+    fn()
+    best = math.inf
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _timing_row(n: int) -> dict:
+    from ibcheck import images
+    from ibcheck.fluid import PeriodicStokes
+    from ibcheck.kernel import interpolate, spread
+    from ibcheck.membrane import membrane_forces
+
+    box, N = 6.0, 256
+    h = box / n
+    th = 2 * np.pi * np.arange(N) / N
+    r = 1 + 0.05 * np.cos(2 * th)
+    X, Y = box / 2 + r * np.cos(th), box / 2 + r * np.sin(th)
+    FX, FY = membrane_forces(X, Y, 0.99 * 2 * np.pi / N, 100.0, 1.0, True)
+    f = spread(X, Y, FX, FY, n, h)
+    per = PeriodicStokes(n, box)
+    t0 = time.perf_counter()
+    setup = images.image_setup(box)
+    t_setup = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    free = images.FreeSpaceStokes(n, box)
+    t_free_setup = time.perf_counter() - t0
+    z = np.random.default_rng(0).standard_normal((n, n)) + 0j
+    row = {
+        "n": n,
+        "N": N,
+        "fft_pair_s": _best(lambda: np.fft.ifft2(np.fft.fft2(z)), 20),
+        "periodic_solve_s": _best(lambda: per.solve(f), 20),
+        "free_solve_s": _best(lambda: free.solve(f), 10),
+        "correction_s": _best(lambda: images.correction(X, Y, FX, FY, setup), 200),
+        "spread_interp_s": _best(lambda: interpolate(spread(X, Y, FX, FY, n, h), X, Y, h), 50),
+        "image_setup_s": t_setup,
+        "free_setup_s": t_free_setup,
+    }
+    row["correction_over_fft_pair"] = row["correction_s"] / row["fft_pair_s"]
+    row["free_over_periodic_solve"] = row["free_solve_s"] / row["periodic_solve_s"]
+    return row
+
+
+def timing() -> None:
+    """Cost of images.correction, of the periodic and the free-space solve, and of one
+    numpy.fft.fft2 + ifft2 pair of a complex n x n array (the yardstick of issue 9), at
+    box 6 with n = 128, 192, 256 and N = 256 (best of repeats, same process). image_setup_s
+    of the first row includes the lattice sums (cached afterwards)."""
+    out = []
+    for n in (128, 192, 256):
+        out.append(_timing_row(n))
+        print(json.dumps(out[-1]), flush=True)
+    meta = {
+        "command": "python benchmarks/ib_images.py --timing",
+        "machine": f"{platform.system()} {platform.machine()}, 2 shared cores (loaded)",
+    }
+    (OUT / "ib_images_timing.json").write_text(json.dumps({"meta": meta, "rows": out}, indent=1))
+
+
+def accuracy() -> None:
+    """One velocity evaluation on a lumpy vesicle (modes 2, 3, 4 of 0.1, 0.05, 0.03; spring +
+    bending forces): the correction of degree 2, 4, 6, 8 against u_free - u_per, with u_free
+    from FreeSpaceStokes (K = 4) and, as a check of that reference, K = 8. Boxes 4, 6, 8,
+    h = R/16, N = 128."""
+    from ibcheck import images
+    from ibcheck.fluid import PeriodicStokes
+    from ibcheck.kernel import interpolate, spread
+    from ibcheck.membrane import membrane_forces
+
+    out = []
+    for box in (4.0, 6.0, 8.0):
+        n, N = int(16 * box), 128
+        h = box / n
+        th = 2 * np.pi * np.arange(N) / N
+        r = 1 + 0.1 * np.cos(2 * th) + 0.05 * np.sin(3 * th + 0.3) + 0.03 * np.cos(4 * th)
+        X, Y = box / 2 + r * np.cos(th) + 0.013, box / 2 + r * np.sin(th) - 0.021
+        dL = 0.99 * float(np.mean(np.hypot(np.diff(X), np.diff(Y))))
+        FX, FY = membrane_forces(X, Y, dL, 50.0, 1.0, True)
+        f = spread(X, Y, FX, FY, n, h)
+        up = np.concatenate(interpolate(PeriodicStokes(n, box).solve(f), X, Y, h))
+        uf = {
+            K: np.concatenate(interpolate(images.FreeSpaceStokes(n, box, K=K).solve(f), X, Y, h))
+            for K in (4, 8)
+        }
+        img = uf[4] - up
+        row = {
+            "box": box,
+            "n": n,
+            "N": N,
+            "max_u_periodic": float(np.abs(up).max()),
+            "max_image_velocity": float(np.abs(img).max()),
+            "reference_K4_vs_K8": float(np.abs(uf[4] - uf[8]).max() / np.abs(img).max()),
+        }
+        for deg in (2, 4, 6, 8):
+            c = np.concatenate(images.correction(X, Y, FX, FY, images.image_setup(box, degree=deg)))
+            row[f"rel_err_degree{deg}"] = float(np.abs(c - img).max() / np.abs(img).max())
+        out.append(row)
+        print(json.dumps(row), flush=True)
+    meta = {"command": "python benchmarks/ib_images.py --accuracy"}
+    (OUT / "ib_images_accuracy.json").write_text(json.dumps({"meta": meta, "rows": out}, indent=1))
 
 
 def _write(rows: list[dict]) -> None:
@@ -165,6 +286,7 @@ def _plot(rows: list[dict]) -> None:
     xs = np.linspace(0, 1 / 16, 20)
     pred = lattice_prediction(1.0)
     ax[0].plot(xs, 100 * pred["aligned"] * xs, "k:", label="lattice theory")
+    ax[1].plot(xs, 100 * pred["turn_45"] * xs, "k:", label="lattice theory")
     ax[0].set_title("m = 2 relaxation rate error")
     ax[1].set_title("45-deg turning rate error (Delta = 0.005)")
     for a in ax:
