@@ -19,6 +19,7 @@ Writes benchmarks/results/ib_images.json (and ib_images.png).
 Command: python benchmarks/ib_images.py            (~15 min on the shared 2-core machine)
          python benchmarks/ib_images.py --no-free  (without the free-space reference runs)
          python benchmarks/ib_images.py --boxes 6 --append   (redo some boxes, keep the rest)
+         python benchmarks/ib_images.py --images corrected --append   (redo one mode)
          python benchmarks/ib_images.py --timing   (cost of the correction and of the free-space
                                                     solve; results/ib_images_timing.json)
          python benchmarks/ib_images.py --accuracy (correction against the free-space solve,
@@ -116,6 +117,7 @@ def main() -> None:
     ap.add_argument(
         "--append", action="store_true", help="keep the rows of other (box, images) in the file"
     )
+    ap.add_argument("--images", nargs="+", default=None, help="only these images modes")
     ap.add_argument("--timing", action="store_true", help="only the cost measurements")
     ap.add_argument("--accuracy", action="store_true", help="only the velocity comparison")
     args = ap.parse_args()
@@ -134,6 +136,8 @@ def main() -> None:
         modes = ["periodic", "corrected"]
         if box == 6.0 and not args.no_free:
             modes.append("free")
+        if args.images:
+            modes = [m for m in modes if m in args.images]
         for images in modes:
             row = {"box": box, "n": n, "N": N, "h": box / n, "images": images}
             row["relax_aligned"] = relax(n, N, box, images, 1.0)

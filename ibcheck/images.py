@@ -141,9 +141,18 @@ def image_setup(box: float, eta: float = 1.0, degree: int = 8) -> ImageSetup:
 
 
 @njit(cache=True)
-def _correction_kernel(xs, ys, FX, FY, W, ea, eb, P):  # noqa: ANN001, ANN202
-    N = xs.shape[0]
+def _correction_kernel(X, Y, FX, FY, L, W, ea, eb, P):  # noqa: ANN001, ANN202
+    N = X.shape[0]
     nm = ea.shape[0]
+    cx = 0.0
+    cy = 0.0
+    for k in range(N):
+        cx += X[k]
+        cy += Y[k]
+    cx /= N
+    cy /= N
+    xs = (X - cx) / L
+    ys = (Y - cy) / L
     mom = np.zeros(2 * nm)
     px = np.empty(P + 1)
     py = np.empty(P + 1)
@@ -189,15 +198,8 @@ def correction(
     (FX, FY) into the free-space one: -sum_k H_P(X_i - X_k) F_k, H_P the Taylor polynomial of
     the image field (docs/ibcheck.md 10.1). Pure function; O(N) moments and evaluation about
     the node mean. F are the nodal forces that were spread (force, not density)."""
-    X = np.asarray(X, dtype=float)
-    Y = np.asarray(Y, dtype=float)
-    L = setup.box
-    cx, cy = float(np.mean(X)), float(np.mean(Y))
-    xs, ys = (X - cx) / L, (Y - cy) / L
-    return _correction_kernel(
-        xs, ys, np.asarray(FX, float), np.asarray(FY, float), setup.W, setup.ea, setup.eb,
-        setup.degree,
-    )  # fmt: skip
+    a = [np.ascontiguousarray(v, dtype=np.float64) for v in (X, Y, FX, FY)]
+    return _correction_kernel(*a, setup.box, setup.W, setup.ea, setup.eb, setup.degree)
 
 
 class FreeSpaceStokes:
