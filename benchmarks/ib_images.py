@@ -183,6 +183,7 @@ def _timing_row(n: int) -> dict:
     t0 = time.perf_counter()
     setup = images.image_setup(box)
     t_setup = time.perf_counter() - t0
+    setup2, setup4 = images.image_setup(box, degree=2), images.image_setup(box, degree=4)
     t0 = time.perf_counter()
     free = images.FreeSpaceStokes(n, box)
     t_free_setup = time.perf_counter() - t0
@@ -194,6 +195,8 @@ def _timing_row(n: int) -> dict:
         "periodic_solve_s": _best(lambda: per.solve(f), 20),
         "free_solve_s": _best(lambda: free.solve(f), 10),
         "correction_s": _best(lambda: images.correction(X, Y, FX, FY, setup), 200),
+        "correction_degree2_s": _best(lambda: images.correction(X, Y, FX, FY, setup2), 200),
+        "correction_degree4_s": _best(lambda: images.correction(X, Y, FX, FY, setup4), 200),
         "spread_interp_s": _best(lambda: interpolate(spread(X, Y, FX, FY, n, h), X, Y, h), 50),
         "image_setup_s": t_setup,
         "free_setup_s": t_free_setup,
