@@ -593,6 +593,7 @@ def _load_checkpoint(path: str, scene: Scene, s: IBSettings) -> dict[str, Any]:
         X, Y = z["X_now"].copy(), z["Y_now"].copy()
     mine = {k: v for k, v in asdict(s).items() if k not in ("checkpoint_path", "checkpoint_every")}
     theirs = {k: v for k, v in meta["settings"].items() if k in mine}
+    theirs.setdefault("images", "periodic")  # images hook: checkpoints written before it
     if mine != theirs:
         diff = sorted(k for k in mine if mine[k] != theirs.get(k))
         raise ValueError(f"resume_from: checkpoint settings differ in {diff}")
