@@ -22,6 +22,7 @@ import math
 import numpy as np
 
 from ibcheck.fluid import PeriodicStokes
+from ibcheck.images import FreeSpaceStokes, correction, image_setup
 from ibcheck.kernel import interpolate, spread
 from ibcheck.membrane import edge_lengths, membrane_forces
 from ibcheck.permeation import (
@@ -53,6 +54,7 @@ class Dynamics:
         fft_workers: int = 1,
         permeation: str = "normal",
         fluid: bool = True,
+        images: str = "periodic",
     ) -> None:
         self.n, self.L = int(n), float(box)
         self.h = self.L / self.n
@@ -66,6 +68,11 @@ class Dynamics:
         self.law = scene.osmosis
         self.full = permeation == "full"
         self.with_fluid = bool(fluid)
+        # periodic images (docs/ibcheck.md 10): "corrected" adds images.correction of the
+        # spread nodal forces after interpolation; "free" replaces the periodic solve
+        self.images = images
+        self.img = image_setup(self.L, ETA) if images == "corrected" else None
+        self.free = FreeSpaceStokes(self.n, self.L, ETA) if images == "free" else None
 
     # ---- forces and the fluid ---------------------------------------------------------------
     def forces(self, X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -75,19 +82,23 @@ class Dynamics:
     def mobility(
         self, X: np.ndarray, Y: np.ndarray, FX: np.ndarray, FY: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """J G S F: node velocities of nodal forces F (thesis eq. 2.19-2.20)."""
-        u = self.fluid.solve(spread(X, Y, FX, FY, self.n, self.h))
-        return interpolate(u, X, Y, self.h)
+        """J G S F: node velocities of nodal forces F (thesis eq. 2.19-2.20), periodic."""
+        return self.fluid.velocity(X, Y, FX, FY)
 
     def velocity(
         self, X: np.ndarray, Y: np.ndarray, chi: float, wh: np.ndarray | None
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Fluid velocity J G (S F + wh) of the membrane force plus the applied flow."""
+        """Fluid velocity J (G S F + wh) of the membrane force plus the applied flow (one fused
+        pass, ibcheck/fluid.py PeriodicStokes.velocity), with the image correction if set."""
         FX, FY = self.forces(X, Y)
-        uh = self.fluid.apply_G(self.fluid.fft(spread(X, Y, FX, FY, self.n, self.h)))
-        if wh is not None:
-            uh += wh
-        UX, UY = interpolate(self.fluid.ifft(uh), X, Y, self.h)
+        if self.free is not None:  # free-space reference solve (deterministic only)
+            f = spread(X, Y, FX, FY, self.n, self.h)
+            UX, UY = interpolate(self.free.solve(f), X, Y, self.h)
+        else:
+            UX, UY = self.fluid.velocity(X, Y, FX, FY, wh)
+        if self.img is not None:  # remove the periodic images of F (deterministic only)
+            CX, CY = correction(X, Y, FX, FY, self.img)
+            UX, UY = UX + CX, UY + CY
         if chi != 0.0:
             # applied flow, docs/model.md "Applied flow": gamma_dot = chi (1 + lam) / sqrt(2 pi)
             g = chi * (1.0 + self.lam) / SQRT2PI
@@ -138,6 +149,16 @@ class Dynamics:
         w1 = self.fluid.apply_sqrtG(b1) * (amp / (0.5 * dt))
         w2 = self.fluid.apply_sqrtG(b1 + b2) * (amp / dt)
         return w1, w2
+
+    def whole_step_noise(self, rng: np.random.Generator, dt: float) -> np.ndarray | None:
+        """Transformed thermal grid velocity of one whole-step Brownian increment B (variance
+        dt per grid point and component), w = sqrt(2 kT) G^{1/2} B / (h dt), drawn directly as
+        Fourier coefficients (PeriodicStokes.noise_hat: same distribution as the grid draw of
+        `grid_noise`'s w2, half the normals, no forward FFT; docs/performance.md IB 2). None
+        without noise or without the fluid."""
+        if self.kT <= 0.0 or not self.with_fluid:
+            return None
+        return self.fluid.noise_hat(rng, math.sqrt(2.0 * self.kT) / (self.h * math.sqrt(dt)))
 
     def perm_increments(
         self, rng: np.random.Generator, dt: float, N: int

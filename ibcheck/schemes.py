@@ -153,7 +153,7 @@ class ROS2:
 
     def step(self, X, Y, t, dt, chi_fn, rng):  # noqa: ANN001, ANN201
         dyn = self.dyn
-        _, w = dyn.grid_noise(rng, dt)
+        w = dyn.whole_step_noise(rng, dt)
         z1, z2 = dyn.perm_increments(rng, dt, X.size)
         z = None if z1 is None else z1 + z2
         cuts = [t]

@@ -15,6 +15,7 @@ import numpy as np
 
 from ibcheck import extract
 from ibcheck.dynamics import Dynamics
+from ibcheck.images import IMAGE_MODES
 from ibcheck.membrane import edge_lengths
 from ibcheck.permeation import check_permeation, osmotic_tension_scale
 from ibcheck.schemes import SCHEMES
@@ -43,7 +44,11 @@ class IBSettings:
     "ros2", semi-implicit); scheme_options: keyword options of that scheme;
     time_tol: bound on the local time-step error estimate per step (R0) of a deterministic
     run (None: 1e-4 R0; docs/ibcheck.md 3b); a run that exceeds it ends with status 4;
-    interrupt_path: where Ctrl-C writes its checkpoint when checkpoint_path is None.
+    interrupt_path: where Ctrl-C writes its checkpoint when checkpoint_path is None;
+    images: "periodic" (the FFT solver's periodic array of vesicles), "corrected" (the image
+    field removed by ibcheck.images.correction, docs/ibcheck.md 10) or "free" (the Hockney
+    free-space solve of ibcheck.images.FreeSpaceStokes, ~4-14x the FFT cost, a reference);
+    deterministic runs only.
     """
 
     n: int = 64
@@ -69,6 +74,7 @@ class IBSettings:
     scheme_options: dict[str, Any] | None = None
     time_tol: float | None = None
     interrupt_path: str | None = None
+    images: str = "periodic"
 
     def __post_init__(self) -> None:
         for name in ("box", "dt_safety", "pretension", "max_step_move", "stretch_guard"):
@@ -95,6 +101,8 @@ class IBSettings:
             raise ValueError(f"checkpoint_every must be >= 0, got {self.checkpoint_every}")
         if self.stretch_guard <= 1:
             raise ValueError(f"stretch_guard must be > 1 (x stretch_tol), got {self.stretch_guard}")
+        if self.images not in IMAGE_MODES:
+            raise ValueError(f"images must be one of {IMAGE_MODES}, got {self.images!r}")
         if self.scheme not in SCHEMES:
             raise ValueError(f"scheme must be one of {sorted(SCHEMES)}, got {self.scheme!r}")
         if self.scheme_options is not None and not isinstance(self.scheme_options, dict):
@@ -184,6 +192,12 @@ def validate(scene: Scene, settings: IBSettings) -> None:
             f"scene.params.lam = {scene.params.lam}: the single-viscosity FFT Stokes solver "
             "needs viscosity ratio lambda = 1"
         )
+    if settings.images != "periodic" and scene.noise:
+        raise ValueError(
+            f"images = {settings.images!r} is deterministic only: the thermal velocity keeps the "
+            "periodic mobility, so the fluctuation-dissipation balance would break; use "
+            "images='periodic' with noise"
+        )
     h = settings.h
     if h > 0.25:
         raise ValueError(
@@ -211,5 +225,7 @@ def make_dynamics(
             scene, replace(s, tension_scale=tscale + extra), float(ds.mean()), p2_0
         )
     dL = float(ds.mean()) - s.pretension / k_s
-    dyn = Dynamics(scene, s.n, s.box, dL, k_s, s.noise_substeps, s.fft_workers, permeation, fluid)
+    dyn = Dynamics(
+        scene, s.n, s.box, dL, k_s, s.noise_substeps, s.fft_workers, permeation, fluid, s.images
+    )
     return dyn, X, Y, (k_s, tol, tscale), delta0
