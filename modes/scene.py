@@ -10,8 +10,11 @@ dt, what to save) are arguments of `modes.simulate` and of `ibcheck.simulate`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import numbers
 from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -28,9 +31,52 @@ from modes.flows import (  # noqa: F401  (re-exported: scenes are built from the
     _check_finite,
     _check_positive,
 )
-from modes.osmosis import OsmoticLaw, law_from_dict
+from modes.osmosis import LAWS, OsmoticLaw
 
 K_BOLTZMANN = 1.380649e-23  # J/K
+
+
+def _check_real(name: str, value: Any) -> float:
+    """A real number (int or float, not bool, not a string): TypeError naming `name` otherwise."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a number, got {type(value).__name__} {value!r}")
+    return float(value)
+
+
+def _is_integer(value: Any) -> bool:
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool | np.bool_)
+
+
+def _check_bool(name: str, value: Any) -> bool:
+    if not isinstance(value, bool | np.bool_):
+        raise TypeError(f"{name} must be true or false (a boolean), got {value!r}")
+    return bool(value)
+
+
+def _build(cls: type, d: dict[str, Any], where: str) -> Any:
+    """cls(**d) for a table of a scene file: unknown keys are refused with the list of valid
+    ones and values are checked against the field's annotation (float, int, bool, str,
+    optional), so that a typo or `noise = "false"` fails with one line naming the key."""
+    fields_ = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    unknown = sorted(set(d) - set(fields_))
+    if unknown:
+        raise ValueError(f"unknown key(s) {unknown} in {where}; valid keys: {sorted(fields_)}")
+    for k, v in d.items():
+        ann = str(fields_[k].type).replace(" ", "")
+        opt = ann.endswith("|None")
+        base = ann.removesuffix("|None")
+        key = f"{where}.{k}"
+        if v is None and opt:
+            continue
+        if base == "float":
+            _check_real(key, v)
+        elif base == "int" and not _is_integer(v):
+            raise TypeError(f"{key} must be an integer, got {v!r}")
+        elif base == "bool":
+            _check_bool(key, v)
+        elif base == "str" and not isinstance(v, str):
+            raise TypeError(f"{key} must be a string, got {v!r}")
+    return cls(**d)
 
 
 # --------------------------------------------------------------------------------------------
@@ -66,6 +112,8 @@ class ModelParams:
     mobility: str = "exact"
 
     def __post_init__(self) -> None:
+        for name in ("lam", "theta", "psi") + (("tension",) if self.tension is not None else ()):
+            _check_real(name, getattr(self, name))
         if _check_finite("lam", self.lam) < 0.0:
             raise ValueError(f"lam (viscosity ratio) must be >= 0, got {self.lam!r}")
         if _check_finite("theta", self.theta) < 0.0:
@@ -96,6 +144,8 @@ class SIParameters:
     L_d: float = 4e-4
 
     def __post_init__(self) -> None:
+        for name in ("kappa", "eta_out", "radius", "temperature", "L_d", "strain_rate"):
+            _check_real(f"si.{name}", getattr(self, name))
         for name in ("kappa", "eta_out", "radius", "temperature", "L_d"):
             _check_positive(name, getattr(self, name))
         _check_finite("strain_rate", self.strain_rate)
@@ -172,15 +222,24 @@ class SIParameters:
 # --------------------------------------------------------------------------------------------
 # Initial shapes
 # --------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class InitialShape:
-    """Base of the initial shapes. `seed_amplitude` adds, to every mode m = 2..M, a complex
-    number of that modulus and a random phase drawn from `seed_rng` (the default 0 adds
+    """Base of the initial shapes. Its fields are keyword-only, so that a shape's physical
+    argument comes first: `Ellipse(0.8)` is the 0.8 ellipse, `ExcessInP2(0.06)` holds
+    Delta = 0.06 (tests/test_bad_inputs.py). `seed_amplitude` adds, to every mode m = 2..M, a
+    complex number of that modulus and a random phase drawn from `seed_rng` (the default 0 adds
     nothing: a deterministic run then only grows modes the shape already has -- for an ellipse
     the even ones). The total is then rescaled to keep the shape's excess length."""
 
     seed_amplitude: float = 0.0
     seed_rng: int = 0
+
+    def __post_init__(self) -> None:
+        a = _check_real("seed_amplitude", self.seed_amplitude)
+        if not math.isfinite(a) or a < 0:
+            raise ValueError(f"seed_amplitude must be a finite number >= 0, got {a!r}")
+        if not _is_integer(self.seed_rng):
+            raise TypeError(f"seed_rng must be an integer, got {self.seed_rng!r}")
 
     def base_modes(self, M: int, params: ModelParams, rng: np.random.Generator) -> np.ndarray:
         raise NotImplementedError
@@ -214,7 +273,10 @@ class Ellipse(InitialShape):
     angle: float = 0.0  # orientation of the major axis, radians from x
 
     def __post_init__(self) -> None:
-        r = _check_finite("axis_ratio", self.axis_ratio)
+        super().__post_init__()
+        _check_real("angle", self.angle)
+        _check_finite("angle", self.angle)
+        r = _check_finite("axis_ratio", _check_real("axis_ratio", self.axis_ratio))
         if not 0.0 < r <= 1.0:
             raise ValueError(f"axis_ratio must be in (0, 1], got {r}")
 
@@ -232,7 +294,9 @@ class ExcessInP2(InitialShape):
     angle: float = 0.0
 
     def __post_init__(self) -> None:
-        _check_positive("delta (excess length)", self.delta)
+        super().__post_init__()
+        _check_positive("delta (excess length)", _check_real("delta", self.delta))
+        _check_finite("angle", _check_real("angle", self.angle))
 
     def base_modes(self, M: int, params: ModelParams, rng: np.random.Generator) -> np.ndarray:
         p = np.zeros(M - 1, dtype=np.complex128)
@@ -249,7 +313,8 @@ class Equilibrium(InitialShape):
     delta: float = 0.0587
 
     def __post_init__(self) -> None:
-        _check_positive("delta (excess length)", self.delta)
+        super().__post_init__()
+        _check_positive("delta (excess length)", _check_real("delta", self.delta))
 
     def base_modes(self, M: int, params: ModelParams, rng: np.random.Generator) -> np.ndarray:
         from modes import noise
@@ -267,6 +332,7 @@ class FromArray(InitialShape):
     values: tuple[complex, ...] = field(default_factory=tuple)
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         arr = np.asarray(self.values, dtype=np.complex128)
         if arr.ndim != 1 or arr.size < 2:
             raise ValueError("values must be a 1D sequence of p_m for m = 2..M (M >= 3)")
@@ -310,10 +376,22 @@ class Scene:
     osmosis: OsmoticLaw | None = None  # Pi(t) law of a permeable scene (modes/osmosis.py)
 
     def __post_init__(self) -> None:
-        if int(self.M) != self.M or self.M < 3:
+        if not isinstance(self.params, ModelParams):
+            raise TypeError(f"params must be a modes.ModelParams, got {self.params!r}")
+        if not isinstance(self.shape, InitialShape):
+            raise TypeError(f"shape must be a modes initial shape (Ellipse, ...), got "
+                            f"{self.shape!r}")  # fmt: skip
+        if not isinstance(self.flow, FlowProtocol):
+            raise TypeError(f"flow must be a modes flow protocol (Steady, ...), got {self.flow!r}")
+        if not _is_integer(self.M) and not (isinstance(self.M, float) and self.M.is_integer()):
+            raise TypeError(f"M (number of modes) must be an integer >= 3, got {self.M!r}")
+        if self.M < 3:
             raise ValueError(f"M (number of modes) must be an integer >= 3, got {self.M!r}")
         object.__setattr__(self, "M", int(self.M))
-        _check_positive("t_end", self.t_end)
+        _check_positive("t_end", _check_real("t_end", self.t_end))
+        _check_bool("noise", self.noise)
+        if not isinstance(self.name, str):
+            raise TypeError(f"name must be a string, got {self.name!r}")
         if self.noise and self.params.theta <= 0:
             raise ValueError("noise=True needs params.theta > 0")
         if self.osmosis is not None and not isinstance(self.osmosis, OsmoticLaw):
@@ -359,8 +437,21 @@ class Scene:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Scene:
+        """From the dict of a scene file (the format of `to_dict`). Every table is checked
+        before anything is built: unknown keys are refused with the valid ones listed, and
+        values must have the field's type (a number, a boolean, ...)."""
+        if not isinstance(d, dict):
+            raise TypeError(f"a scene must be a table (dict), got {type(d).__name__}")
         d = dict(d)
-        params = ModelParams(**d.pop("params", {}))
+        known = {"name", "M", "t_end", "noise", "params", "shape", "flow", "osmosis"}
+        unknown = set(d) - known
+        if unknown:
+            raise ValueError(f"unknown scene keys {sorted(unknown)}; known: {sorted(known)}")
+        tables = {}
+        for key in ("params", "shape", "flow", "osmosis"):
+            if key in d and not isinstance(d[key], dict):
+                raise TypeError(f"[{key}] must be a table, got {d[key]!r}")
+        params = _build(ModelParams, dict(d.pop("params", {})), "[params]")
         shape_d = dict(d.pop("shape", {"kind": "ellipse"}))
         kind = shape_d.pop("kind", "ellipse")
         if kind not in SHAPES:
@@ -368,41 +459,75 @@ class Scene:
         if kind == "array" and isinstance(shape_d.get("values"), dict):
             v = shape_d["values"]
             shape_d["values"] = tuple(np.asarray(v["re"]) + 1j * np.asarray(v["im"]))
-        shape = SHAPES[kind](**shape_d)
+        tables["shape"] = _build(SHAPES[kind], shape_d, f"[shape] (kind {kind!r})")
         flow_d = dict(d.pop("flow", {"kind": "steady"}))
         fkind = flow_d.pop("kind", "steady")
         if fkind not in FLOWS:
             raise ValueError(f"unknown flow kind {fkind!r}; choose from {sorted(FLOWS)}")
-        flow = FLOWS[fkind](**flow_d)
-        osm = d.pop("osmosis", None)
-        osmosis = law_from_dict(osm) if osm is not None else None
-        known = {"name", "M", "t_end", "noise"}
-        unknown = set(d) - known
-        if unknown:
-            raise ValueError(f"unknown scene keys {sorted(unknown)}; known: {sorted(known)}")
-        return cls(params=params, shape=shape, flow=flow, osmosis=osmosis, **d)
+        tables["flow"] = _build(FLOWS[fkind], flow_d, f"[flow] (kind {fkind!r})")
+        osmosis = None
+        if "osmosis" in d:
+            osm_d = dict(d.pop("osmosis"))
+            okind = osm_d.pop("kind", "exponential")
+            if okind not in LAWS:
+                raise ValueError(f"unknown osmosis kind {okind!r}; choose from {sorted(LAWS)}")
+            osmosis = _build(LAWS[okind], osm_d, f"[osmosis] (kind {okind!r})")
+        return cls(params=params, osmosis=osmosis, **tables, **d)
 
     @classmethod
     def from_toml(cls, path: str) -> Scene:
-        import tomllib
+        """Read a scene file (TOML; the scene at the top level or under [scene]; SI input
+        under [si], see `resolve_si`). A missing file, a directory or bad TOML is a
+        ValueError naming the path."""
 
-        with open(path, "rb") as fh:
-            d = tomllib.load(fh)
+        d = read_toml(path, "scene file")
         d = d.get("scene", d)
-        if "si" in d:  # dimensional input as printed in the thesis
-            si = SIParameters(**d.pop("si"))
-            params = dict(d.get("params", {}))
-            params.setdefault("lam", si.lam)
-            params.setdefault("theta", si.theta)
-            d["params"] = params
-            flow = dict(d.get("flow", {"kind": "steady"}))
-            flow.setdefault("chi", si.chi)
-            if "t0_seconds" in flow:
-                flow["t0"] = si.nondim_time(flow.pop("t0_seconds"))
-            d["flow"] = flow
-            if "t_end_seconds" in d:
-                d["t_end"] = si.nondim_time(d.pop("t_end_seconds"))
-        return cls.from_dict(d)
+        return cls.from_dict(resolve_si(dict(d)))
+
+
+def read_toml(path: str | Path, what: str = "file") -> dict[str, Any]:
+    """Parse a TOML file; ValueError with one line for a missing file, a directory, an
+    unreadable file or invalid TOML (the CLIs print it and exit with status 2)."""
+    import tomllib
+
+    p = Path(path)
+    if not p.exists():
+        raise ValueError(f"{what} {str(path)!r} does not exist")
+    if p.is_dir():
+        raise ValueError(f"{what} {str(path)!r} is a directory, not a TOML file")
+    try:
+        with open(p, "rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as e:
+        raise ValueError(f"{what} {str(path)!r} is not valid TOML: {e}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise ValueError(f"{what} {str(path)!r} cannot be read: {e}") from None
+
+
+def resolve_si(d: dict[str, Any]) -> dict[str, Any]:
+    """Replace the [si] table of a scene dict (dimensional input as printed in the thesis) by
+    model units (docs/model.md 1): lam, theta into [params] and chi into [flow] unless given
+    there; flow.t0_seconds -> flow.t0 and t_end_seconds -> t_end via tau. The one conversion
+    used by `Scene.from_toml` and by sweeps (modes.sweep). Returns a new dict."""
+    if "si" not in d:
+        return d
+    d = dict(d)
+    si_d = d.pop("si")
+    if not isinstance(si_d, dict):
+        raise TypeError(f"[si] must be a table, got {si_d!r}")
+    si = _build(SIParameters, dict(si_d), "[si]")
+    params = dict(d.get("params", {}))
+    params.setdefault("lam", si.lam)
+    params.setdefault("theta", si.theta)
+    d["params"] = params
+    flow = dict(d.get("flow", {"kind": "steady"}))
+    flow.setdefault("chi", si.chi)
+    if "t0_seconds" in flow:
+        flow["t0"] = float(si.nondim_time(_check_real("flow.t0_seconds", flow.pop("t0_seconds"))))
+    d["flow"] = flow
+    if "t_end_seconds" in d:
+        d["t_end"] = float(si.nondim_time(_check_real("t_end_seconds", d.pop("t_end_seconds"))))
+    return d
 
 
 def _kind_of(obj: object, table: dict[str, type]) -> str:

@@ -28,6 +28,7 @@ import hashlib
 import itertools
 import json
 import math
+import os
 import time
 import traceback
 from collections.abc import Iterator, Mapping
@@ -126,6 +127,8 @@ class SweepSpec:
     def from_dict(cls, d: Mapping[str, Any]) -> SweepSpec:
         """From the parsed SWEEP.toml: the base scene at the top level (or under [scene]),
         [run] numerical defaults and [sweep] (axes, mode, seeds)."""
+        from modes.scene import resolve_si
+
         d = copy.deepcopy(dict(d))
         sweep = d.pop("sweep", None)
         if not isinstance(sweep, dict) or not sweep:
@@ -137,7 +140,7 @@ class SweepSpec:
             base = d
         elif d:
             raise ValueError(f"keys {sorted(d)} next to [scene]; put the scene in one place")
-        base = _resolve_si(dict(base))
+        base = resolve_si(dict(base))  # the one [si] conversion, modes.scene
         mode = sweep.pop("mode", "grid")
         seeds = sweep.pop("seeds", None)
         if _is_int(seeds):
@@ -151,10 +154,9 @@ class SweepSpec:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> SweepSpec:
-        import tomllib
+        from modes.scene import read_toml
 
-        with open(path, "rb") as fh:
-            return cls.from_dict(tomllib.load(fh))
+        return cls.from_dict(read_toml(path, "sweep file"))
 
     # ---- points -------------------------------------------------------------------------
     def points(self) -> list[Point]:
@@ -284,7 +286,8 @@ def _pool(points: list[Point], keep: bool, workers: int) -> Iterator[tuple[Point
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_exit_with_parent,
+                             initargs=(os.getpid(),)) as ex:  # fmt: skip
         futs = {ex.submit(_run_point, p, keep): p for p in points}
         try:
             for f in as_completed(futs):
@@ -298,6 +301,22 @@ def _pool(points: list[Point], keep: bool, workers: int) -> Iterator[tuple[Point
         finally:
             for f in futs:
                 f.cancel()
+
+
+def _exit_with_parent(parent_pid: int, poll_s: float = 0.5) -> None:
+    """Pool-worker initializer: a daemon thread ends the worker as soon as the process that
+    started the sweep is gone (killed, even by SIGKILL), so no worker outlives its parent by
+    more than `poll_s` seconds (tests/test_interrupts.py::test_sweep_workers_exit_with_parent).
+    The multiprocessing resource tracker then exits too, its last writer gone."""
+    import threading
+
+    def watch() -> None:
+        while True:
+            if os.getppid() != parent_pid:
+                os._exit(1)
+            time.sleep(poll_s)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
 def _dask(
@@ -603,27 +622,6 @@ def _check_paths(base: dict[str, Any], paths: dict[str, str], axes: dict[str, li
             if rest not in known:
                 raise ValueError(f"sweep key {col!r}: {head} kind {kind!r} has no parameter "
                                  f"{rest!r} (it has {sorted(known)})")  # fmt: skip
-
-
-def _resolve_si(d: dict[str, Any]) -> dict[str, Any]:
-    """SI input under [si], as modes.Scene.from_toml reads it (docs/model.md 1)."""
-    if "si" not in d:
-        return d
-    from modes.scene import SIParameters
-
-    si = SIParameters(**d.pop("si"))
-    params = dict(d.get("params", {}))
-    params.setdefault("lam", si.lam)
-    params.setdefault("theta", si.theta)
-    d["params"] = params
-    flow = dict(d.get("flow", {"kind": "steady"}))
-    flow.setdefault("chi", si.chi)
-    if "t0_seconds" in flow:
-        flow["t0"] = float(si.nondim_time(flow.pop("t0_seconds")))
-    d["flow"] = flow
-    if "t_end_seconds" in d:
-        d["t_end"] = float(si.nondim_time(d.pop("t_end_seconds")))
-    return d
 
 
 def _is_int(x: Any) -> bool:
