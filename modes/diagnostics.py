@@ -70,11 +70,17 @@ def tension_peak_periods(
 
 @dataclass(frozen=True)
 class Summary:
-    """Scalar diagnostics of one run (what `modes demo` writes to summary.json)."""
+    """Scalar diagnostics of one run (what `modes demo` writes to summary.json).
+
+    theta: the effective temperature of the run (params.theta with noise on, 0 without);
+    theta_scene: the scene's params.theta. delta_drift: relative drift of the conserved
+    length (Result.delta_drift), drift_tol: the tolerance it was judged against (None: not
+    checked, e.g. at fixed tension)."""
 
     chi: float
     lam: float
     theta: float
+    theta_scene: float
     noise: bool
     M: int
     method: str
@@ -88,6 +94,7 @@ class Summary:
     t_min_sigma: float
     delta0: float
     delta_drift: float
+    drift_tol: float | None
     wall_time_s: float | None
 
     def to_dict(self) -> dict:
@@ -110,7 +117,8 @@ def summarize(result, floor: float = 1e-5) -> Summary:  # noqa: ANN001  (modes.R
     return Summary(
         chi=float(sc.flow.chi),
         lam=sc.params.lam,
-        theta=sc.params.theta,
+        theta=float(sc.params.theta) if sc.noise else 0.0,
+        theta_scene=float(sc.params.theta),
         noise=sc.noise,
         M=sc.M,
         method=result.method,
@@ -124,5 +132,6 @@ def summarize(result, floor: float = 1e-5) -> Summary:  # noqa: ANN001  (modes.R
         t_min_sigma=float(result.t[j]),
         delta0=float(result.delta[0]),
         delta_drift=result.delta_drift,
+        drift_tol=getattr(result, "drift_tol", None),
         wall_time_s=result.info.get("wall_time_s"),
     )

@@ -5,7 +5,10 @@ Save/load without pickle: one .npz of arrays and one .json of metadata (the scen
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,8 +31,12 @@ class Result:
     applied, averaged over the steps since the previous save (with noise this includes the
     noisy part; its mean is the effective tension). chi: forcing at t. delta: quadratic excess
     length sum (m^2 - 1)|p_m|^2. reversal_times: when the flow changed sign.
-    status: 0 success, 1 numerical blow-up detected (arrays stop at the last good save),
-    2 solver failure. message says which, with the predicted stable step for explicit schemes.
+    status: 0 success (finished, and the conserved length within drift_tol), 1 numerical
+    blow-up detected (arrays stop at the last good save), 2 solver failure, 3 finished but the
+    length drifted by more than drift_tol (message: the drift and a step predicted to meet it),
+    4 interrupted by Ctrl-C (arrays stop at the last save before it). message says which, with
+    the predicted stable step for explicit schemes. drift_tol: the tolerance the run was
+    judged against (None: not checked; see modes.simulate).
     R, area, Pi: permeable runs only (None otherwise; docs/permeable.md): R / R0, area / R0^2
     (= pi (R/R0)^2) and the osmotic pressure in kappa / R0^3 at t; then t is in tau0 and delta
     is Delta(t) = L / R(t) - 2 pi.
@@ -54,6 +61,7 @@ class Result:
     R: np.ndarray | None = None
     area: np.ndarray | None = None
     Pi: np.ndarray | None = None
+    drift_tol: float | None = None
 
     @property
     def success(self) -> bool:
@@ -85,13 +93,35 @@ class Result:
             }
         )
 
+    @property
+    def theta_effective(self) -> float:
+        """The temperature the run sampled: params.theta with noise on, 0 without."""
+        return float(self.scene.params.theta) if self.scene.noise else 0.0
+
+    def chi_at_saved(self) -> np.ndarray:
+        """chi at each saved time itself (the right limit: the value in force from t on). The
+        array `chi` holds the value applied over the step that ended at t (the left limit);
+        they differ only at a save that falls on a reversal. From the flow protocol, the
+        threshold protocol's sign from the recorded reversal times (docs/model.md 8)."""
+        from modes.flows import Custom, ThresholdReversal
+
+        flow = self.scene.flow
+        if isinstance(flow, ThresholdReversal):
+            n_rev = np.searchsorted(np.sort(self.reversal_times), self.t, side="right")
+            return np.where(n_rev % 2 == 0, flow.chi, -flow.chi).astype(float)
+        if isinstance(flow, Custom) and self.info.get("flow_note"):
+            return self.chi.copy()  # a loaded custom flow is not restorable
+        return np.array([flow.chi_at(float(t)) for t in self.t])
+
     def series_frame(self) -> pd.DataFrame:
-        """One row per saved time: t, sigma, sigma_avg, chi, Delta."""
+        """One row per saved time: t, sigma, sigma_avg, chi (the value at t, `chi_at_saved`),
+        chi_step (the value applied over the step that ended at t, the array `chi`), Delta."""
         cols = {
             "t": self.t,
             "sigma": self.sigma,
             "sigma_avg": self.sigma_avg,
-            "chi": self.chi,
+            "chi": self.chi_at_saved(),
+            "chi_step": self.chi,
             "delta": self.delta,
         }
         cols.update({k: getattr(self, k) for k in _OPTIONAL if getattr(self, k) is not None})
@@ -106,6 +136,7 @@ class Result:
             "dt": self.dt,
             "save_every": self.save_every,
             "seed": self.seed,
+            "drift_tol": self.drift_tol,
             "info": _jsonable(self.info),
             "scene": self.scene.to_dict(),
         }
@@ -116,8 +147,9 @@ class Result:
         base = path.with_suffix("") if path.suffix in (".npz", ".json") else path
         arrays = {k: getattr(self, k) for k in _ARRAYS}
         arrays.update({k: getattr(self, k) for k in _OPTIONAL if getattr(self, k) is not None})
-        np.savez(base.with_suffix(".npz"), **arrays)
-        base.with_suffix(".json").write_text(json.dumps(self.metadata(), indent=2))
+        with atomic_path(base.with_suffix(".npz")) as tmp, open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+        write_text_atomic(base.with_suffix(".json"), json.dumps(self.metadata(), indent=2))
         return base.with_suffix(".npz")
 
     @classmethod
@@ -142,6 +174,7 @@ class Result:
             save_every=meta["save_every"],
             seed=meta["seed"],
             info=meta["info"],
+            drift_tol=meta.get("drift_tol"),
         )
 
 
@@ -185,6 +218,26 @@ class Ensemble:
             f.insert(0, "realization", i)
             frames.append(f)
         return pd.concat(frames, ignore_index=True)
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """Yield a temporary name next to `path`; when the block ends without error, rename it to
+    `path` (os.replace, atomic on one file system), else remove it. A reader never sees a
+    half-written file, and an interrupted write leaves the previous file in place."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_text_atomic(path: str | Path, text: str) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
 
 
 def _jsonable(x: Any) -> Any:

@@ -7,9 +7,14 @@ modes/_kernels.py. The scipy (BDF/Radau) and sdeint peers run the same equations
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import signal
+import threading
 import time
 import warnings
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -24,6 +29,18 @@ from modes.scene import Scene
 
 _SCIPY = {"bdf": "BDF", "radau": "Radau"}
 _CHUNK_VALUES = 1 << 21  # complex values per chunk of noise (32 MiB of normals)
+
+#: Result.status codes (modes.result.Result)
+STATUS_OK, STATUS_BLOWUP, STATUS_SOLVER, STATUS_DRIFT, STATUS_INTERRUPTED = 0, 1, 2, 3, 4
+#: default tolerance on the relative drift of the conserved length (Result.delta_drift)
+DRIFT_TOL = 0.01
+#: default bound on the memory a run may allocate for its saved arrays (bytes)
+MAX_MEMORY = 4 * 2**30
+#: a run whose flow reverses more often than this is refused (the list of reversal times)
+MAX_REVERSALS = 10**6
+#: an initial Delta below this is a circle up to round-off (no excess length to conserve)
+MIN_DELTA = 1e-12
+_CHECKPOINT_FORMAT = "vesicle-modes checkpoint v1"
 
 
 # --------------------------------------------------------------------------------------------
@@ -45,8 +62,17 @@ def stable_dt(scene: Scene, method: str, sigma: float) -> float:
 
 def suggest_dt(scene: Scene, method: str) -> float:
     """A default step: half the predicted explicit limit at the largest tension the scene is
-    expected to reach (the initial one, or the steady tension |chi| sets on the initial |p_2|);
-    for exponential schemes 1e-3 tau or 1/200 of the run, whichever is smaller."""
+    expected to reach (the initial one, or the steady tension |chi| sets on the initial |p_2|).
+
+    Exponential schemes (etd2, expou) are stable for any step but accurate only while the step
+    resolves the fastest rate that the tension feeds back on: they integrate the linear part
+    exactly with the tension frozen over the step, and the error of that freezing in mode m
+    grows with (A_m sigma + Gamma_m) dt. Their default is the accuracy criterion
+    dt * max_m |A_m sigma_hi + Gamma_m| = 1 (docs/numerics.md), the same rate bound as the
+    explicit schemes' stability. Measured on ExcessInP2(0.0587, seed_amplitude=0.06), steady
+    chi = 5, M = 32, t_end = 2: etd2 drifts by 43 % at the former default dt = 1e-3, by 0.11 %
+    at this one (3.7e-5; tests/test_drift.py::test_default_etd2_meets_drift_tolerance).
+    At most t_end / 10 in every case (at least ten steps)."""
     s = get_scheme(method)
     p0 = scene.initial_modes()
     chi0 = abs(scene.flow.chi)
@@ -55,8 +81,85 @@ def suggest_dt(scene: Scene, method: str) -> float:
     if s.stability is not None:
         dt = 0.5 * stable_dt(scene, method, sig_hi)
     else:
-        dt = min(1e-3, scene.t_end / 200)
+        dt = 1.0 / max(max_rate(scene, sig_hi), 1e-300)
     return min(dt, scene.t_end / 10)
+
+
+def default_project(scene: Scene, method: str) -> bool:
+    """Whether `simulate` projects onto the length constraint when project=None: yes for the
+    stochastic kernel schemes em and heun on an impermeable scene with the length constraint
+    (their noise drifts Delta off at O(dt) per unit time: without it heun at dt = 2e-4, M = 24,
+    Theta = 1e-3 triples Delta by t = 20); expou always projects; deterministic schemes keep
+    Delta to their order of accuracy and are not projected."""
+    s = get_scheme(method)
+    return bool(
+        scene.noise and s.kind == "stochastic" and s.code is not None
+        and scene.params.tension is None and not scene.permeable
+    )  # fmt: skip
+
+
+def estimate_resources(
+    scene: Scene, method: str, dt: float | None = None, save_every: int = 1
+) -> dict[str, Any]:
+    """What a run will allocate and write, before it runs: the number of steps and of saved
+    states, the bytes of the saved arrays (complex p plus five real series per save), the size
+    of the CSV files `modes run` writes (about 60 bytes per (t, m) row) and the number of
+    flow reversals the protocol lists. dt None: `suggest_dt`."""
+    s = get_scheme(method)
+    if dt is None:
+        dt = scene.t_end / 1000 if s.code is None and s.kind == "deterministic" else (
+            suggest_dt(scene, method))  # fmt: skip
+    n_steps = max(1, int(round(scene.t_end / dt)))
+    n_save = n_steps // save_every + 2
+    nm = scene.M - 1
+    per_save = nm * 16 + 6 * 8
+    n_rev = 0
+    period = getattr(scene.flow, "period", None)
+    if period is not None and getattr(scene.flow, "waveform", "") == "square":
+        n_rev = int(min(2 * scene.t_end / period, 1e18))
+    return {
+        "dt": float(dt),
+        "n_steps": n_steps,
+        "n_save": n_save,
+        "array_bytes": float(n_save) * per_save + 2.0 * nm * 8 * 6,
+        "csv_bytes": float(n_save) * nm * 60 + float(n_save) * 80,
+        "n_reversals": n_rev,
+    }
+
+
+def check_resources(
+    scene: Scene,
+    method: str,
+    dt: float | None,
+    save_every: int,
+    max_memory: float = MAX_MEMORY,
+    max_output: float | None = None,
+) -> dict[str, Any]:
+    """Refuse, before anything is allocated, a run whose saved arrays would exceed max_memory
+    bytes (or whose CSV output would exceed max_output bytes, when given), or whose flow lists
+    more than MAX_REVERSALS reversal times. ValueError with the numbers and what to change."""
+    est = estimate_resources(scene, method, dt, save_every)
+    gib = 2.0**30
+    if est["array_bytes"] > max_memory:
+        raise ValueError(
+            f"the run would store {est['n_save']:.3g} states of M - 1 = {scene.M - 1} modes "
+            f"({est['n_steps']:.3g} steps of dt = {est['dt']:.3g}, save_every = {save_every}): "
+            f"{est['array_bytes'] / gib:.3g} GiB > the limit max_memory = "
+            f"{max_memory / gib:.3g} GiB; raise save_every or dt, lower M, or raise max_memory"
+        )
+    if max_output is not None and est["csv_bytes"] > max_output:
+        raise ValueError(
+            f"the run would write about {est['csv_bytes'] / gib:.3g} GiB of CSV "
+            f"({est['n_save']:.3g} saves x {scene.M - 1} modes) > the limit max_output = "
+            f"{max_output / gib:.3g} GiB; raise save_every or dt, or raise the limit"
+        )
+    if est["n_reversals"] > MAX_REVERSALS:
+        raise ValueError(
+            f"the flow would reverse {est['n_reversals']:.3g} times in t_end = {scene.t_end:.4g} "
+            f"(period {scene.flow.period:.3g}; at most {MAX_REVERSALS:.0e}): the period is "
+            "far below any resolvable time; raise period or shorten t_end"
+        )
+    return est
 
 
 def _initial_tension(scene: Scene, p0: np.ndarray) -> float:
@@ -82,12 +185,46 @@ def _validate(scene: Scene, scheme: Scheme, dt: float | None, save_every: int) -
             "use one of em, heun, expou, sdeint_ito, sdeint_strat"
         )
     p0 = scene.initial_modes()
-    if scene.params.tension is None and excess_length(p0) <= 0:
+    d0 = float(excess_length(p0))
+    if scene.params.tension is None and not d0 > MIN_DELTA:
         raise ValueError(
-            "Delta (excess length) of the initial shape must be > 0: the length constraint "
-            "sets the tension only for a non-circular vesicle"
+            f"Delta (excess length) of the initial shape must be > {MIN_DELTA:g}, got {d0:.3g}: "
+            "a circle (axis_ratio = 1) has no excess length, and the length constraint sets "
+            "the tension only for a non-circular vesicle"
         )
     return p0
+
+
+def _check_args(
+    scene: Scene,
+    method: Any,
+    dt: Any,
+    save_every: Any,
+    drift_tol: Any,
+    max_memory: Any,
+    checkpoint_every: Any,
+) -> Scheme:
+    """Type and range checks of simulate's arguments (before any work)."""
+    if not isinstance(scene, Scene):
+        raise TypeError(f"scene must be a modes.Scene, got {type(scene).__name__}")
+    if not isinstance(method, str):
+        raise TypeError(f"method must be a string (one of the schemes), got {method!r}")
+    scheme = get_scheme(method)
+    for name, v in (("dt", dt), ("drift_tol", drift_tol), ("max_memory", max_memory)):
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int | float | np.floating
+                                                                   | np.integer)):  # fmt: skip
+            raise TypeError(f"{name} must be a number, got {v!r}")
+    if dt is not None and (not math.isfinite(dt) or dt <= 0):
+        raise ValueError(f"dt must be a finite number > 0, got {dt!r}")
+    if isinstance(save_every, bool) or int(save_every) != save_every or save_every < 1:
+        raise ValueError(f"save_every must be an integer >= 1, got {save_every!r}")
+    if drift_tol is not None and not drift_tol > 0:
+        raise ValueError(f"drift_tol must be > 0 (or inf to accept any drift), got {drift_tol!r}")
+    if not max_memory > 0:
+        raise ValueError(f"max_memory must be > 0 bytes, got {max_memory!r}")
+    if int(checkpoint_every) != checkpoint_every or checkpoint_every < 0:
+        raise ValueError(f"checkpoint_every must be an integer >= 0, got {checkpoint_every!r}")
+    return scheme
 
 
 # --------------------------------------------------------------------------------------------
@@ -100,12 +237,17 @@ def simulate(
     *,
     save_every: int = 1,
     seed: int | np.random.SeedSequence | None = None,
-    project: bool = False,
+    project: bool | None = None,
     xi: np.ndarray | None = None,
     rtol: float = 1e-8,
     atol: float = 1e-12,
     progress: bool | None = None,
     blowup: float = 4.0,
+    drift_tol: float | None = DRIFT_TOL,
+    max_memory: float = MAX_MEMORY,
+    checkpoint: str | Path | None = None,
+    checkpoint_every: int = 0,
+    resume_from: str | Path | None = None,
 ) -> Result:
     """Integrate `scene` with `method` (see modes.integrators.SCHEMES).
 
@@ -113,16 +255,141 @@ def simulate(
     step actually used, t_end / n_steps, is stored in the result (a reversal time t0 on the
     grid is then exact). save_every: keep every k-th step (and the last). seed: int or
     SeedSequence for the noise. project: restore the length constraint after each step by a
-    tension impulse (docs/model.md 7; expou always does). xi: optional standard normals of shape
-    (n_steps, M - 1, 2) to use instead of drawing (the same Brownian path across schemes or
-    step sizes). rtol/atol: for the scipy methods. blowup: a constrained run whose Delta
-    exceeds blowup * Delta0 is stopped as numerically unstable.
+    tension impulse (docs/model.md 7; expou always does); None (default): `default_project`,
+    on for em/heun with noise, off otherwise (project=False keeps the unprojected scheme).
+    xi: optional standard normals of shape (n_steps, M - 1, 2) to use instead of drawing (the
+    same Brownian path across schemes or step sizes). rtol/atol: for the scipy methods.
+    blowup: a constrained run whose Delta exceeds blowup * Delta0 is stopped as numerically
+    unstable.
+
+    drift_tol: tolerance on the relative drift of the conserved length, Result.delta_drift
+    (default 1 %; None or inf: not checked). A run that exceeds it has status 3 and a message
+    naming the drift and a step predicted to meet it. Runs at fixed tension conserve no length
+    and are not checked. max_memory: bytes the saved arrays may take; a larger run is refused
+    before it starts (`check_resources`).
+    checkpoint / checkpoint_every: write the state to the .npz file `checkpoint` every
+    checkpoint_every steps (rounded up to the kernel's chunks) and on Ctrl-C; resume_from: a
+    checkpoint of the same scene and settings, continued bit-identically (kernel schemes only).
+    Ctrl-C stops the run at the end of the current chunk with status 4 ("interrupted") and the
+    states saved so far (a second Ctrl-C aborts at once).
     """
-    if scene.permeable:  # psi > 0: shrinking R(t) (modes/permeable.py, docs/permeable.md)
+    scheme = _check_args(scene, method, dt, save_every, drift_tol, max_memory, checkpoint_every)
+    if project is None:
+        project = default_project(scene, method)
+    if (checkpoint is not None or resume_from is not None) and scheme.code is None:
+        raise ValueError(f"checkpoint/resume_from: method {method!r} runs in Python (no "
+                         "checkpoints); use a kernel scheme")  # fmt: skip
+    if scene.permeable:
+        if project:
+            raise ValueError("project=True: permeable scenes have no projection "
+                             "(docs/permeable.md); use project=False")  # fmt: skip
+        if checkpoint is not None or resume_from is not None:
+            raise ValueError("checkpoint/resume_from: not supported for permeable scenes")
+        check_resources(scene, method, dt, save_every, max_memory)
         from modes.permeable import simulate_permeable
 
-        return simulate_permeable(scene, method, dt, save_every=save_every, seed=seed, xi=xi,
-                                  progress=progress, blowup=blowup)  # fmt: skip
+        with _Interrupt():  # Ctrl-C: run_chunks stops between chunks with status 4
+            res = simulate_permeable(scene, method, dt, save_every=save_every, seed=seed, xi=xi,
+                                     progress=progress, blowup=blowup)  # fmt: skip
+    else:
+        _validate(scene, scheme, dt, save_every)
+        check_resources(scene, method, dt, save_every, max_memory)
+        res = _simulate(scene, method, dt, save_every=save_every, seed=seed, project=project,
+                        xi=xi, rtol=rtol, atol=atol, progress=progress, blowup=blowup,
+                        checkpoint=checkpoint, checkpoint_every=checkpoint_every,
+                        resume_from=resume_from)  # fmt: skip
+    return _judge(res, scheme, drift_tol, rtol)
+
+
+def _judge(res: Result, scheme: Scheme, drift_tol: float | None, rtol: float) -> Result:
+    """Status from the stated tolerance: a finished run whose conserved length drifted by more
+    than drift_tol gets status 3 and a message naming the drift and a step predicted to meet
+    the tolerance, from drift ~ dt (first order: conservative for higher-order schemes, and
+    what etd2 shows before its asymptotic range: 0.43 -> 0.0206 -> 0.0093 at dt = 1e-3, 3e-4,
+    1e-4 on the scene of `suggest_dt`);
+    an interrupted run gets its message. The drift and the tolerance go into the result."""
+    import dataclasses
+
+    info = dict(res.info)
+    tol = None if drift_tol is None or not math.isfinite(drift_tol) else float(drift_tol)
+    checked = res.scene.params.tension is None and res.t.size > 1
+    drift = res.delta_drift if checked else None
+    info.update(drift_tol=tol, drift_checked=bool(checked and tol is not None))
+    status, message = res.status, res.message
+    if status == STATUS_INTERRUPTED:
+        message = (f"interrupted (Ctrl-C) at t = {float(res.t[-1]):.6g} of "
+                   f"{res.scene.t_end:.6g}; the states saved up to then are kept")  # fmt: skip
+    elif status == STATUS_OK and checked and tol is not None and not drift <= tol:
+        if scheme.code is None and scheme.kind == "deterministic":
+            fix = f"a tighter rtol (<= {rtol * tol / max(drift, 1e-300) / 2:.3g})"
+        else:
+            dt_ok = float(res.dt) * 0.8 * tol / drift
+            info["dt_to_meet_drift_tol"] = dt_ok
+            fix = f"dt <= {dt_ok:.3g} (predicted from drift ~ dt)"
+            if res.scene.noise and scheme.name in ("em", "heun") and not info.get("project"):
+                fix += ", or project=True"
+        status = STATUS_DRIFT
+        message = (
+            f"constraint drift: Delta drifted by {100 * drift:.3g} % over the run "
+            f"(tolerance {100 * tol:.3g} %, dt = {res.dt:.4g}); use {fix}"
+        )
+    return dataclasses.replace(res, status=int(status), message=message, info=info,
+                               drift_tol=tol)  # fmt: skip
+
+
+class _Interrupt:
+    """Ctrl-C (SIGINT) as a request: the handler only sets `requested`, and the chunk loop
+    (`run_chunks`) stops at the end of the current chunk, so the state and the saved arrays are
+    consistent. A second Ctrl-C raises KeyboardInterrupt at once. Only in the main thread
+    (signals cannot be handled elsewhere); nested uses share the outermost handler."""
+
+    active: _Interrupt | None = None
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._old: Any = None
+        self._installed = False
+
+    def __enter__(self) -> _Interrupt:
+        if _Interrupt.active is not None:
+            return _Interrupt.active
+        if threading.current_thread() is threading.main_thread():
+            self._old = signal.getsignal(signal.SIGINT)
+            signal.signal(signal.SIGINT, self._handler)
+            self._installed = True
+            _Interrupt.active = self
+        return self
+
+    def _handler(self, signum: int, frame: Any) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def __exit__(self, *exc: Any) -> None:
+        if self._installed:
+            signal.signal(signal.SIGINT, self._old)
+            _Interrupt.active = None
+            self._installed = False
+
+
+def _simulate(
+    scene: Scene,
+    method: str,
+    dt: float | None,
+    *,
+    save_every: int,
+    seed: int | np.random.SeedSequence | None,
+    project: bool,
+    xi: np.ndarray | None,
+    rtol: float,
+    atol: float,
+    progress: bool | None,
+    blowup: float,
+    checkpoint: str | Path | None = None,
+    checkpoint_every: int = 0,
+    resume_from: str | Path | None = None,
+) -> Result:
+    """The impermeable run behind `simulate` (arguments checked there)."""
     scheme = get_scheme(method)
     p0 = _validate(scene, scheme, dt, save_every)
     if scheme.code is None and scheme.kind == "deterministic":
@@ -178,10 +445,30 @@ def simulate(
         )  # fmt: skip
 
     p = p0.copy()
-    status, isave, nrev, wall = run_chunks(
-        chunk_fn, n_steps, nm, has_noise, xi, rng, flow, scheme, dt_used, progress,
-        f"{scene.name} [{method}]",
-    )  # fmt: skip
+    start = (0, 1, 0)
+    settings = {"method": method, "dt": dt_used, "n_steps": n_steps, "save_every": int(save_every),
+                "project": bool(project), "blowup": float(blowup), "noise": has_noise,
+                "xi_given": xi is not None, "scene": scene.to_dict()}  # fmt: skip
+    saves = {"p": save_p, "t": save_t, "sigma": save_sigma, "sigma_avg": save_savg,
+             "chi": save_chi, "delta": save_delta}  # fmt: skip
+    if resume_from is not None:
+        start = _read_checkpoint(resume_from, settings, p, st, rev, saves, rng)
+    on_chunk = None
+    if checkpoint is not None:
+        last = [start[0]]
+
+        def on_chunk(n_done: int, isave_: int, nrev_: int, final: bool = False) -> None:
+            if final or (checkpoint_every and n_done - last[0] >= checkpoint_every):
+                _write_checkpoint(checkpoint, settings, n_done, isave_, nrev_, p, st, rev,
+                                  saves, rng)  # fmt: skip
+                last[0] = n_done
+
+    done: dict[str, int] = {}
+    with _Interrupt():
+        status, isave, nrev, wall = run_chunks(
+            chunk_fn, n_steps, nm, has_noise, xi, rng, flow, scheme, dt_used, progress,
+            f"{scene.name} [{method}]", start=start, on_chunk=on_chunk, done=done,
+        )  # fmt: skip
 
     info: dict[str, Any] = {
         "n_steps": n_steps,
@@ -189,9 +476,16 @@ def simulate(
         "wall_time_s": wall,
         "project": bool(project),
         "delta0": delta0,
+        "steps_done": done.get("n_done", n_steps),
     }
+    if resume_from is not None:
+        info["resumed_from"] = str(resume_from)
+    if checkpoint is not None:
+        info["checkpoint"] = str(checkpoint)
     if status == 0:
         message = "success"
+    elif status == STATUS_INTERRUPTED:
+        message = "interrupted"
     else:
         t_fail = float(st[4])
         sig = float(K._tension_state(p, flow.chi_at(t_fail), coef.A, coef.Gamma, coef.w,
@@ -278,17 +572,28 @@ def run_chunks(
     dt: float,
     progress: bool | None,
     desc: str,
+    start: tuple[int, int, int] = (0, 1, 0),
+    on_chunk: Any = None,
+    done: dict[str, int] | None = None,
 ) -> tuple[int, int, int, float]:
     """Drive a numba kernel chunk by chunk (shared by the impermeable and permeable solvers):
     draw each chunk's normals in step order (so the stream does not depend on the chunk size),
     tabulate a custom flow, advance the progress bar, stop at the first failure.
     chunk_fn(n0, ns, xi_chunk, table, isave, nrev) -> (status, isave, nrev).
+    start: (first step, isave, nrev) of a resumed run. on_chunk(n_done, isave, nrev[, final])
+    after each good chunk (checkpoints; final=True on an interrupt). A Ctrl-C requested through
+    `_Interrupt` stops after the current chunk with status STATUS_INTERRUPTED. done, if given,
+    receives n_done, the steps completed.
     Returns (status, isave, nrev, wall time of the kernels)."""
     chunk = max(1, min(n_steps, _CHUNK_VALUES // nm))
     empty_xi = np.zeros((0, nm, 2))
     show = progress if progress is not None else n_steps * nm > 3e7
     bar = _progress(n_steps, show, desc)
-    isave, nrev, n0, status = 1, 0, 0, 0
+    n0, isave, nrev = start
+    status = 0
+    stop = _Interrupt.active
+    if bar is not None and n0:
+        bar.update(n0)
     t_wall = time.perf_counter()
     while n0 < n_steps:
         ns = min(chunk, n_steps - n0)
@@ -302,9 +607,99 @@ def run_chunks(
             bar.update(ns)
         if status != 0:
             break
+        if stop is not None and stop.requested and n0 < n_steps:
+            status = STATUS_INTERRUPTED
+            if on_chunk is not None:
+                on_chunk(n0, isave, nrev, True)
+            break
+        if on_chunk is not None:
+            on_chunk(n0, isave, nrev)
     if bar is not None:
         bar.close()
+    if done is not None:
+        done["n_done"] = n0
     return status, isave, nrev, time.perf_counter() - t_wall
+
+
+def _write_checkpoint(
+    path: str | Path,
+    settings: dict[str, Any],
+    n_done: int,
+    isave: int,
+    nrev: int,
+    p: np.ndarray,
+    st: np.ndarray,
+    rev: np.ndarray,
+    saves: dict[str, np.ndarray],
+    rng: np.random.Generator | None,
+) -> None:
+    """The whole state of a kernel run after n_done steps, as one .npz without pickles,
+    written to a temporary file and renamed (a kill never leaves a half-written checkpoint)."""
+    meta = {"format": _CHECKPOINT_FORMAT, "settings": settings, "n_done": n_done,
+            "isave": isave, "nrev": nrev,
+            "rng_state": rng.bit_generator.state if rng is not None else None}  # fmt: skip
+    arrays = {f"save_{k}": v[:isave] for k, v in saves.items()}
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        np.savez(fh, p=p, st=st, rev=rev[: min(nrev, rev.shape[0])],
+                 meta_json=np.array(json.dumps(meta, default=_json_num)), **arrays)  # fmt: skip
+    os.replace(tmp, path)
+
+
+def _json_num(x: Any) -> Any:
+    if isinstance(x, np.generic):
+        return x.item()
+    raise TypeError(f"cannot store {type(x).__name__} in a checkpoint")
+
+
+def read_checkpoint_meta(path: str | Path) -> dict[str, Any]:
+    """The metadata of a modes checkpoint; ValueError (one line) if `path` is not one."""
+    import zipfile
+
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"resume_from: {str(path)!r} does not exist or is not a file")
+    if not zipfile.is_zipfile(p):
+        raise ValueError(f"resume_from: {str(path)!r} is not a modes checkpoint (.npz)")
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta_json"]))
+    except (KeyError, ValueError, OSError) as e:
+        raise ValueError(f"resume_from: {str(path)!r} is not a modes checkpoint ({e})") from None
+    if not isinstance(meta, dict) or meta.get("format") != _CHECKPOINT_FORMAT:
+        raise ValueError(f"resume_from: {str(path)!r} is not a modes checkpoint")
+    return meta
+
+
+def _read_checkpoint(
+    path: str | Path,
+    settings: dict[str, Any],
+    p: np.ndarray,
+    st: np.ndarray,
+    rev: np.ndarray,
+    saves: dict[str, np.ndarray],
+    rng: np.random.Generator | None,
+) -> tuple[int, int, int]:
+    """Fill the run's state from checkpoint `path` (refused unless it was written by a run of
+    the same scene and settings). Returns (first step, isave, nrev)."""
+    meta = read_checkpoint_meta(path)
+    mine = json.loads(json.dumps(settings, default=_json_num))
+    theirs = meta["settings"]
+    diff = sorted(k for k in set(mine) | set(theirs) if mine.get(k) != theirs.get(k))
+    if diff:
+        raise ValueError(f"resume_from: the checkpoint was written with different {diff}")
+    with np.load(path, allow_pickle=False) as z:
+        p[:] = z["p"]
+        st[:] = z["st"]
+        r = z["rev"]
+        rev[: r.shape[0]] = r
+        for k, v in saves.items():
+            a = z[f"save_{k}"]
+            v[: a.shape[0]] = a
+    if rng is not None:
+        rng.bit_generator.state = meta["rng_state"]
+    return int(meta["n_done"]), int(meta["isave"]), int(meta["nrev"])
 
 
 def _progress(total: int, show: bool, desc: str) -> Any:
