@@ -1,17 +1,35 @@
-"""Command line: `ibcheck run SCENE.toml [options]` (docs/ibcheck.md 7)."""
+"""Command line: `ibcheck run SCENE.toml [options]` (docs/ibcheck.md 7).
+
+Bad input (a scene or setting the solver refuses, a missing file, an --out that cannot be
+written, a --resume file that is not a checkpoint) is one line on stderr and exit status 2,
+before any step is taken (tests/test_bad_inputs.py)."""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import re
 import sys
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import NoReturn
 
+from ibcheck.result import STATUS_INTERRUPTED
 from ibcheck.solve import IBSettings, simulate
 from modes.scene import Scene
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its usage errors as one line and exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} -h)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="ibcheck", description="Immersed-boundary vesicle solver")
+    p = _Parser(prog="ibcheck", description="Immersed-boundary vesicle solver")
     sub = p.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="run a scene (modes.scene.Scene.from_toml format)")
     r.add_argument("scene", help="scene TOML file")
@@ -32,10 +50,78 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of the `ibcheck` console script; returns the run status (0 = ok)."""
-    args = _parser().parse_args(argv)
+_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|nan)$", re.IGNORECASE)
+
+
+def _join_negative_values(argv: list[str]) -> list[str]:
+    """`--dt -1e-5` -> `--dt=-1e-5`, so that the value check is what the user sees."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        if (argv[i].startswith("--") and "=" not in argv[i] and i + 1 < len(argv)
+                and _NUMBER.match(argv[i + 1])):  # fmt: skip
+            out.append(f"{argv[i]}={argv[i + 1]}")
+            i += 2
+        else:
+            out.append(argv[i])
+            i += 1
+    return out
+
+
+def _check_writable_file(path: str, what: str) -> Path:
+    """The file `path` can be created (its folder exists or can be made, and is writable) and
+    is not a directory: ValueError naming it otherwise."""
+    p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"{what} {path!r} is a directory; give a file name (.npz)")
+    for parent in p.parents:
+        if parent.exists() and not parent.is_dir():
+            raise ValueError(f"{what} {path!r} lies under {str(parent)!r}, which is a file")
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=p.parent, prefix=".write-test-"):
+            pass
+    except OSError as e:
+        raise ValueError(f"{what} {path!r} is not writable: {e.strerror or e}") from None
+    return p
+
+
+def _check_checkpoint(path: str) -> None:
+    """Refuse, in one line, a --resume file that is not an ibcheck checkpoint (a TOML file, a
+    result without the stepping state, a missing file)."""
+    import numpy as np
+
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"--checkpoint {path!r} does not exist (nothing to resume)")
+    if not zipfile.is_zipfile(p):
+        raise ValueError(f"--checkpoint {path!r} is not an ibcheck checkpoint (.npz)")
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            names = set(z.files)
+    except (ValueError, OSError) as e:
+        raise ValueError(f"--checkpoint {path!r} cannot be read as a checkpoint: {e}") from None
+    missing = {"state_json", "X_now", "Y_now", "meta_json"} - names
+    if missing:
+        raise ValueError(
+            f"--checkpoint {path!r} is not an ibcheck checkpoint (no {sorted(missing)}); it is "
+            "a result file or another .npz"
+        )
+
+
+def _interrupt_path(out: str) -> str:
+    """Where Ctrl-C writes its checkpoint without --checkpoint: beside --out, never in the
+    working directory: OUT_STEM_interrupted.npz."""
+    p = Path(out)
+    return str(p.with_name(p.stem + "_interrupted.npz"))
+
+
+def _run(args: argparse.Namespace) -> int:
     scene = Scene.from_toml(args.scene)
+    if args.dt is not None and not (args.dt == args.dt and abs(args.dt) != float("inf")):
+        raise ValueError(f"--dt must be a finite number > 0, got {args.dt!r}")
+    if args.resume and not args.checkpoint:
+        raise ValueError("--resume needs --checkpoint PATH")
     settings = IBSettings(
         n=args.n,
         N=args.N,
@@ -48,20 +134,43 @@ def main(argv: list[str] | None = None) -> int:
         checkpoint_every=args.checkpoint_every,
         checkpoint_path=args.checkpoint,
     )
-    if args.resume and not args.checkpoint:
-        print("ibcheck: --resume needs --checkpoint PATH", file=sys.stderr)
-        return 2
+    _check_writable_file(args.out, "--out")
+    if args.checkpoint:
+        _check_writable_file(args.checkpoint, "--checkpoint")
+    if args.resume:
+        _check_checkpoint(args.checkpoint)
+    overrides = {}
+    if "interrupt_path" in {f.name for f in dataclasses.fields(IBSettings)}:
+        overrides["interrupt_path"] = args.checkpoint or _interrupt_path(args.out)
     res = simulate(
         scene,
         settings,
         resume_from=args.checkpoint if args.resume else None,
         progress=not args.quiet,
+        **overrides,
     )
     res.save(args.out)
     summary = {k: res.info[k] for k in ("dt", "dt_stable", "k_spring", "steps_done", "wall_time")}
     summary.update(status=res.status, message=res.message, out=args.out)
     print(json.dumps(summary, indent=1))
+    if res.status == STATUS_INTERRUPTED:
+        return 130  # not 2, which means bad input
     return res.status
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `ibcheck` console script; returns the run status (0 = ok), 2 for bad
+    input (one line on stderr, no traceback)."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = _parser().parse_args(_join_negative_values(argv))
+    try:
+        return _run(args)
+    except (ValueError, TypeError, OSError) as e:
+        msg = str(e) or type(e).__name__
+        if isinstance(e, OSError) and e.filename is not None:
+            msg = f"{e.strerror or msg}: {e.filename!r}"
+        print(f"ibcheck: error: {' '.join(msg.split())}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

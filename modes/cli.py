@@ -7,8 +7,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -19,20 +21,58 @@ from modes.result import Result
 from modes.scene import Ellipse, ExcessInP2, ModelParams, Scene, default_scene
 from modes.solve import simulate, suggest_dt
 
+STATUS_NAMES = {0: "success", 1: "unstable", 2: "solver failure", 3: "drift above tolerance",
+                4: "interrupted"}  # fmt: skip
+
 
 def write_outputs(result: Result, out: str | Path) -> dict:
-    """summary.json, modes.csv (t, m, re, im), series.csv (t, sigma, chi, Delta), figures."""
+    """summary.json, modes.csv (t, m, re, im), series.csv (t, sigma, chi at t, chi_step the
+    value over the step ending at t, Delta), figures. Each file is written to a temporary name
+    and renamed; summary.json, which states the status, is removed first and written last, and
+    Ctrl-C is held until the files are complete, so a summary never sits beside a truncated
+    file."""
     from modes.plotting import write_figures
+    from modes.result import atomic_path, write_text_atomic
+    from modes.solve import _Interrupt
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    summary = summarize(result).to_dict()
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    result.to_frame()[["t", "m", "re", "im"]].to_csv(out / "modes.csv", index=False)
-    result.series_frame()[["t", "sigma", "chi", "delta"]].to_csv(out / "series.csv", index=False)
-    result.save(out / "result")
-    write_figures(result, out)
+    with _Interrupt() as intr:  # a Ctrl-C during the writing is acted on after it
+        (out / "summary.json").unlink(missing_ok=True)
+        summary = summarize(result).to_dict()
+        summary["status_name"] = STATUS_NAMES.get(result.status, str(result.status))
+        with atomic_path(out / "modes.csv") as tmp:
+            result.to_frame()[["t", "m", "re", "im"]].to_csv(tmp, index=False)
+        with atomic_path(out / "series.csv") as tmp:
+            cols = ["t", "sigma", "chi", "chi_step", "delta"]
+            result.series_frame()[cols].to_csv(tmp, index=False)
+        result.save(out / "result")
+        if result.t.size > 1:
+            write_figures(result, out)
+        write_text_atomic(out / "summary.json", json.dumps(summary, indent=2))
+    if intr.requested:
+        raise KeyboardInterrupt  # the files are complete; now stop
     return summary
+
+
+def check_out_dir(out: str | Path, what: str = "--out") -> Path:
+    """Create the output folder now and prove it writable, before any simulation: an existing
+    file, a path under a file or a read-only place is a ValueError naming it."""
+    import tempfile
+
+    p = Path(out)
+    if p.exists() and not p.is_dir():
+        raise ValueError(f"{what} {str(out)!r} exists and is not a directory")
+    for parent in p.parents:
+        if parent.exists() and not parent.is_dir():
+            raise ValueError(f"{what} {str(out)!r} lies under {str(parent)!r}, which is a file")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=p, prefix=".write-test-"):
+            pass
+    except OSError as e:
+        raise ValueError(f"{what} {str(out)!r} is not writable: {e.strerror or e}") from None
+    return p
 
 
 def _scene_from_flags(a: argparse.Namespace) -> Scene:
@@ -78,17 +118,46 @@ def _scene_from_flags(a: argparse.Namespace) -> Scene:
 
 
 def _run(a: argparse.Namespace) -> int:
+    from modes.integrators import get_scheme
+    from modes.solve import _validate, check_resources, read_checkpoint_meta
+
     sc = _scene_from_flags(a)
     method = a.method or ("heun" if sc.noise else "rk2")
+    scheme = get_scheme(method)
+    if a.dt is not None and not (np.isfinite(a.dt) and a.dt > 0):
+        raise ValueError(f"--dt must be a finite number > 0, got {a.dt!r}")
+    for name in ("save_every", "checkpoint_every"):
+        v = getattr(a, name)
+        if v is not None and v < (1 if name == "save_every" else 0):
+            raise ValueError(f"--{name.replace('_', '-')} must be >= "
+                             f"{1 if name == 'save_every' else 0}, got {v}")  # fmt: skip
+    for name in ("drift_tol", "max_memory", "max_output"):
+        v = getattr(a, name)
+        if v is not None and not v > 0:
+            raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {v!r}")
+    if not sc.permeable:
+        _validate(sc, scheme, a.dt, a.save_every)
     dt = a.dt if a.dt is not None else suggest_dt(sc, method)
     if a.cmd == "demo" and a.dt is None and sc.noise and method == "heun":
-        dt = 1e-6  # the demo's step: Heun's drift off Delta is 0.5 % here (docs/stochastic.md)
+        dt = 1e-6  # the demo's step (docs/stochastic.md)
+    gib = 2.0**30
+    check_resources(sc, method, dt, a.save_every, a.max_memory * gib, a.max_output * gib)
+    out = check_out_dir(a.out)
+    ck = None
+    if scheme.code is not None and not sc.permeable:
+        ck = out / "checkpoint.npz"  # written every --checkpoint-every steps and on Ctrl-C
+    if a.resume is not None:
+        read_checkpoint_meta(a.resume)  # refuses a file that is not a modes checkpoint
+        if ck is None:
+            raise ValueError(f"--resume: method {method!r} / this scene has no checkpoints")
     print(f"scene: {sc.name}")
     print(f"  M = {sc.M}, t_end = {sc.t_end:.4g} tau, noise = {sc.noise}, chi = {sc.flow.chi:.4g}")
     print(f"  lambda = {sc.params.lam}, Theta = {sc.params.theta:.3g}")
     print(f"  method = {method}, dt = {dt:.3g} tau")
     res = simulate(sc, method, dt, save_every=a.save_every, seed=a.seed, project=a.project,
-                   progress=True)  # fmt: skip
+                   progress=True, drift_tol=a.drift_tol, max_memory=a.max_memory * gib,
+                   checkpoint=ck, checkpoint_every=a.checkpoint_every,
+                   resume_from=a.resume)  # fmt: skip
     summary = write_outputs(res, a.out)
     print(f"status {res.status}: {res.message}")
     for k in ("t_star", "m_star_at_t_star", "min_sigma", "delta_drift", "wall_time_s"):
@@ -98,7 +167,9 @@ def _run(a: argparse.Namespace) -> int:
         f"wrote {a.out}/: summary.json modes.csv series.csv result.npz/json "
         "modes.png spectrum.png tension.png shapes.png"
     )
-    return 0 if res.status == 0 else 1
+    if res.status == 4 and ck is not None:
+        print(f"checkpoint {ck}: continue with the same command plus --resume {ck}")
+    return 0 if res.status == 0 else (130 if res.status == 4 else 1)
 
 
 def _table31(a: argparse.Namespace) -> int:
@@ -154,6 +225,11 @@ def _compare(a: argparse.Namespace) -> int:
 def _sweep(a: argparse.Namespace) -> int:
     from modes.sweep import run_sweep
 
+    if a.workers < 1:
+        raise ValueError(f"--workers must be an integer >= 1, got {a.workers}")
+    if a.max_points is not None and a.max_points < 0:
+        raise ValueError(f"--max-points must be >= 0, got {a.max_points}")
+    check_out_dir(a.out)
     df = run_sweep(a.spec, out=a.out, workers=a.workers, scheduler=a.scheduler,
                    progress=not a.no_progress, max_points=a.max_points,
                    retry_failed=a.retry_failed, save_results=a.save_results)  # fmt: skip
@@ -166,8 +242,35 @@ def _sweep(a: argparse.Namespace) -> int:
     return 0 if n["failed"] == 0 and n["missing"] == 0 else 1
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its usage errors as one line (`modes: error: ...`) and exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} -h)\n")
+
+
+_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|nan)$", re.IGNORECASE)
+
+
+def join_negative_values(argv: list[str]) -> list[str]:
+    """`--dt -1e-5` -> `--dt=-1e-5`: argparse takes a negative number in exponent form for an
+    option, so the value check (dt must be > 0) is what the user sees."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        arg = argv[i]
+        if (arg.startswith("--") and "=" not in arg and i + 1 < len(argv)
+                and _NUMBER.match(argv[i + 1])):  # fmt: skip
+            out.append(f"{arg}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(arg)
+        i += 1
+    return out
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="modes", description=__doc__)
+    ap = _Parser(prog="modes", description=__doc__)
     sub = ap.add_subparsers(dest="cmd")
     for name in ("run", "demo"):
         r = sub.add_parser(name, help="run a scene (demo: the embedded default scene)")
@@ -198,8 +301,38 @@ def build_parser() -> argparse.ArgumentParser:
         n.add_argument("--dt", type=float, help="step in tau (default: modes.suggest_dt)")
         n.add_argument("--save-every", type=int, default=4, help="save every k steps")
         n.add_argument("--seed", type=int, default=2019, help="noise seed")
-        n.add_argument("--project", action="store_true",
-                       help="project back onto the length constraint after each step")  # fmt: skip
+        n.add_argument("--project", action=argparse.BooleanOptionalAction, default=None,
+                       help="project back onto the length constraint after each step "
+                            "(default: on for em/heun with noise)")  # fmt: skip
+        n.add_argument(
+            "--drift-tol",
+            type=float,
+            default=0.01,
+            help="tolerance on the relative drift of Delta (default 0.01)",
+        )
+        n.add_argument(
+            "--max-memory",
+            type=float,
+            default=4.0,
+            help="refuse runs whose saved arrays exceed this many GiB (default 4)",
+        )
+        n.add_argument(
+            "--max-output",
+            type=float,
+            default=4.0,
+            help="refuse runs whose CSV output exceeds this many GiB (default 4)",
+        )
+        n.add_argument(
+            "--checkpoint-every",
+            type=int,
+            default=0,
+            help="write OUT/checkpoint.npz every N steps (Ctrl-C always does)",
+        )
+        n.add_argument(
+            "--resume",
+            metavar="CHECKPOINT",
+            help="continue the run stored in CHECKPOINT (same scene and flags)",
+        )
         r.add_argument("--out", default="modes-out", help="output folder")
         r.set_defaults(func=_run, scene=None) if name == "demo" else r.set_defaults(func=_run)
     s = sub.add_parser("sweep", help="run a parameter sweep (docs/sweeps.md)")
@@ -245,16 +378,26 @@ def main(argv: list[str] | None = None) -> int:
     ap = build_parser()
     if not argv:
         argv = ["demo"]
-    a = ap.parse_args(argv)
+    a = ap.parse_args(join_negative_values(list(argv)))
     if not getattr(a, "func", None):
         ap.print_help()
         return 2
     np.set_printoptions(precision=4)
     try:
         return a.func(a)
-    except ValueError as e:
-        print(f"modes: error: {e}", file=sys.stderr)
+    except (ValueError, TypeError, OSError) as e:  # bad input: one line, no traceback
+        print(f"modes: error: {_one_line(e)}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("modes: interrupted", file=sys.stderr)
+        return 130
+
+
+def _one_line(e: BaseException) -> str:
+    msg = str(e) or type(e).__name__
+    if isinstance(e, OSError) and e.filename is not None:
+        msg = f"{e.strerror or msg}: {e.filename!r}"
+    return " ".join(msg.split())
 
 
 if __name__ == "__main__":
