@@ -316,9 +316,24 @@ def _judge(res: Result, scheme: Scheme, drift_tol: float | None, rtol: float) ->
     drift = res.delta_drift if checked else None
     info.update(drift_tol=tol, drift_checked=bool(checked and tol is not None))
     status, message = res.status, res.message
+    sig_seen = info.get("sigma_max_seen")
     if status == STATUS_INTERRUPTED:
         message = (f"interrupted (Ctrl-C) at t = {float(res.t[-1]):.6g} of "
                    f"{res.scene.t_end:.6g}; the states saved up to then are kept")  # fmt: skip
+    elif (status == STATUS_OK and scheme.explicit and info.get("project") and sig_seen is not None
+          and res.dt > stable_dt(res.scene, scheme.name, sig_seen)):  # fmt: skip
+        # the projection holds Delta, so an unstable explicit step does not blow up: it is
+        # detected from the step and the largest tension of the run (docs/model.md 7)
+        pred = stable_dt(res.scene, scheme.name, sig_seen)
+        info.update(sigma_max=sig_seen, predicted_stable_dt=pred)
+        status = STATUS_BLOWUP
+        message = (
+            f"numerical instability: explicit {scheme.name} with projection ran at dt = "
+            f"{res.dt:.4g} above its stable step; at the largest tension of the run (sigma = "
+            f"{sig_seen:.4g}) the largest linear rate is {max_rate(res.scene, sig_seen):.4g}, "
+            f"so the predicted stable step is dt < {scheme.stability:.4g}/rate = {pred:.4g} "
+            "(the projection held Delta, the modes are not resolved)"
+        )
     elif status == STATUS_OK and checked and tol is not None and not drift <= tol:
         if scheme.code is None and scheme.kind == "deterministic":
             fix = f"a tighter rtol (<= {rtol * tol / max(drift, 1e-300) / 2:.3g})"
@@ -477,6 +492,7 @@ def _simulate(
         "project": bool(project),
         "delta0": delta0,
         "steps_done": done.get("n_done", n_steps),
+        "sigma_max_seen": float(st[6]),
     }
     if resume_from is not None:
         info["resumed_from"] = str(resume_from)

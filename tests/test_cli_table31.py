@@ -23,7 +23,8 @@ def test_demo_writes_outputs(tmp_path):
     assert s["min_sigma"] < -1000  # the reversal wrinkles: strongly negative tension
     df = pd.read_csv(out / "modes.csv")
     assert list(df.columns) == ["t", "m", "re", "im"]
-    assert list(pd.read_csv(out / "series.csv").columns) == ["t", "sigma", "chi", "delta"]
+    cols = ["t", "sigma", "chi", "chi_step", "delta"]  # chi at t, chi over the step ending at t
+    assert list(pd.read_csv(out / "series.csv").columns) == cols
 
 
 def test_run_toml_and_flags(tmp_path):

@@ -40,8 +40,9 @@ def test_kernel_matches_sdeint_on_same_increments(
     scene = _scene(fixed, chi)
     dt = scene.t_end / N_STEPS
     xi = np.random.default_rng(11).standard_normal((N_STEPS, M - 1, 2))
-    a = modes.simulate(scene, ours, dt, xi=xi)
-    b = modes.simulate(scene, peer, dt, xi=xi)
+    # the peers have no projection: compare the unprojected schemes, drift not judged
+    a = modes.simulate(scene, ours, dt, xi=xi, project=False, drift_tol=None)
+    b = modes.simulate(scene, peer, dt, xi=xi, drift_tol=None)
     assert a.status == 0 and b.status == 0
     assert a.p.shape == b.p.shape == (N_STEPS + 1, M - 1)
     np.testing.assert_allclose(a.t, b.t, rtol=0, atol=1e-14)

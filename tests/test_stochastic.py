@@ -17,7 +17,6 @@ import numpy as np
 import pytest
 
 import modes
-from modes import noise
 
 LAM = 1.0
 
@@ -51,6 +50,40 @@ def noise_var_real(M: int, theta: float) -> np.ndarray:
     """Variance per unit time of each real component of b_m dW_m: b^2 / 2 = beta_m Theta."""
     m = m_of(M)
     return m / (2 * (1 + LAM) * (m * m - 1)) * theta
+
+
+def mean_field_tension(M: int, delta: float, theta: float) -> float:
+    """sigma_bar with sum_m w_m Theta / E_m(sigma_bar) = Delta (docs/model.md 5), by bisection
+    on this file's E_m: the left side falls from +inf at sigma -> -5/2 to 0."""
+
+    def f(s: float) -> float:
+        return float(np.sum(w_m(M) * theta / E_m(M, s))) - delta
+
+    lo, hi = -2.5 + 1e-12, 1.0
+    while f(hi) > 0:
+        hi *= 4.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if f(mid) > 0 else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def sample_constrained_boltzmann(
+    M: int, delta: float, theta: float, n: int, rng: np.random.Generator, rel_width: float = 0.01
+) -> np.ndarray:
+    """|p_m|^2 of n exact draws (up to the 1 % shell) of the constrained Boltzmann law
+    P(p) ~ exp(-sum E_m(0) |p_m|^2 / Theta) delta(Delta(p) - delta) (docs/model.md 5),
+    written here: independent complex Gaussians at the mean-field tension (a factor
+    exp(-sigma_bar Delta / Theta), constant on the constraint, so the conditional law is
+    unchanged), kept when Delta is within rel_width of delta."""
+    var = theta / E_m(M, mean_field_tension(M, delta, theta))
+    out, got = [], 0
+    while got < n:
+        a2 = rng.exponential(var, size=(200_000, M - 1))
+        keep = a2[np.abs(a2 @ w_m(M) - delta) <= rel_width * delta]
+        out.append(keep)
+        got += keep.shape[0]
+    return np.concatenate(out)[:n]
 
 
 def iat(x: np.ndarray) -> float:
@@ -172,7 +205,7 @@ def test_constrained_instability_message() -> None:
     largest tension the run reached (info['sigma_max']), recomputed here."""
     M = 16
     theta, delta = 0.02, 0.05
-    sbar = noise.mean_field_tension(M, delta, theta)
+    sbar = mean_field_tension(M, delta, theta)
     dt = 3 * _explicit_limit(M, max(sbar, 0.0))
     scene = modes.Scene(
         params=modes.ModelParams(lam=LAM, theta=theta),
@@ -235,7 +268,17 @@ def _ito_runs(method: str, dt: float) -> tuple[np.ndarray, np.ndarray]:
         t_end=ITO_T,
         noise=True,
     )
-    ens = modes.simulate_ensemble(scene, ITO_R, method, dt, seed=77, save_every=5, progress=False)
+    ens = modes.simulate_ensemble(
+        scene,
+        ITO_R,
+        method,
+        dt,
+        seed=77,
+        save_every=5,
+        progress=False,
+        project=False,
+        drift_tol=None,
+    )  # the unprojected schemes' drift
     meas, pred = [], []
     for r in ens.results:
         assert r.status == 0, r.message
@@ -280,7 +323,7 @@ EQ_N_CB = 40_000
 def _mf_tension_of(delta: np.ndarray) -> np.ndarray:
     """sigma_bar(Delta) of the saved states by interpolation on a 40-point grid."""
     grid = np.linspace(float(delta.min()), float(delta.max()), 40)
-    sg = [noise.mean_field_tension(EQ_M, float(g), EQ_THETA) for g in grid]
+    sg = [mean_field_tension(EQ_M, float(g), EQ_THETA) for g in grid]
     return np.interp(delta, grid, sg)
 
 
@@ -288,8 +331,8 @@ def equipartition_numbers(dt: float = EQ_DT, t_end: float = EQ_T) -> dict[str, A
     """The measurement of test_equipartition_stochastic_heun (its docstring says what)."""
     M, theta, delta = EQ_M, EQ_THETA, EQ_DELTA
     rng = np.random.default_rng(2024)
-    a2 = noise.sample_constrained_boltzmann(M, delta, theta, EQ_N_CB, rng)
-    sbar = noise.mean_field_tension(M, delta, theta)
+    a2 = sample_constrained_boltzmann(M, delta, theta, EQ_N_CB, rng)
+    sbar = mean_field_tension(M, delta, theta)
     cb = a2 * E_m(M, sbar) / theta
     wgt = np.sqrt(a2 @ (w_m(M) * A_m(M)))
     wn = wgt / wgt.mean()
@@ -312,7 +355,9 @@ def equipartition_numbers(dt: float = EQ_DT, t_end: float = EQ_T) -> dict[str, A
         )
         seed = np.random.SeedSequence([99, i])
         save = max(1, int(round(EQ_SAVE * EQ_DT / dt)))
-        r = modes.simulate(scene, "heun", dt, save_every=save, seed=seed)
+        # the unprojected scheme, as documented (its Delta drift is divided out below)
+        r = modes.simulate(scene, "heun", dt, save_every=save, seed=seed, project=False,
+                           drift_tol=0.05)  # fmt: skip
         assert r.status == 0, r.message
         keep = r.t > EQ_BURN
         e = E_m(M, _mf_tension_of(r.delta[keep]))
@@ -343,8 +388,8 @@ def test_equipartition_stochastic_heun() -> None:
     at sigma_bar: Heun's Delta grows by |k1 - k2|_w^2 / 4 >= 0 per step, 3 % over a run here),
     160 independent realizations of T = 0.15 tau (m = 2 relaxes at rate 15.5 / tau), each
     started from an exact draw of the constrained Boltzmann law (40 000 draws from
-    noise.sample_constrained_boltzmann, uniform phases), the first 0.03 tau discarded, every
-    100th step kept. Each saved |p_m|^2 is normalised by E_m(sigma_bar(Delta(t))) / Theta at
+    sample_constrained_boltzmann, written in this file from docs/model.md 5 and not imported,
+    uniform phases), the first 0.03 tau discarded, every 100th step kept. Each saved |p_m|^2 is normalised by E_m(sigma_bar(Delta(t))) / Theta at
     its own Delta(t), which removes the slow Delta drift to first order.
 
     The continuous Stratonovich dynamics with the mu-orthogonal tension projection sample the
@@ -401,7 +446,9 @@ def test_heun_constraint_drift_order_thesis_scene() -> None:
     xi = np.random.default_rng(1).standard_normal((8 * n0, scene.M - 1, 2))
     errs = []
     for k, x in zip((1, 2, 4, 8), refine_path(xi, 3), strict=True):
-        r = modes.simulate(scene, "heun", scene.t_end / (n0 * k), xi=x, progress=False)
+        r = modes.simulate(
+            scene, "heun", scene.t_end / (n0 * k), xi=x, progress=False, project=False
+        )  # the unprojected scheme's drift
         assert r.status == 0
         d = r.delta
         errs.append(float((d.max() - d.min()) / d.max()))
