@@ -389,8 +389,9 @@ def test_equipartition_stochastic_heun() -> None:
     160 independent realizations of T = 0.15 tau (m = 2 relaxes at rate 15.5 / tau), each
     started from an exact draw of the constrained Boltzmann law (40 000 draws from
     sample_constrained_boltzmann, written in this file from docs/model.md 5 and not imported,
-    uniform phases), the first 0.03 tau discarded, every 100th step kept. Each saved |p_m|^2 is normalised by E_m(sigma_bar(Delta(t))) / Theta at
-    its own Delta(t), which removes the slow Delta drift to first order.
+    uniform phases), the first 0.03 tau discarded, every 100th step kept. Each saved |p_m|^2
+    is normalised by E_m(sigma_bar(Delta(t))) / Theta at its own Delta(t), which removes the
+    slow Delta drift to first order.
 
     The continuous Stratonovich dynamics with the mu-orthogonal tension projection sample the
     constrained law *with the metric factor* |grad Delta|_mu ~ sqrt(sum w A |p|^2)
