@@ -1,7 +1,8 @@
 """ibcheck.autogrid: the coarsest grid for a tolerance (docs/speed_accuracy.md 5).
 
 Expected rates come from the linear mode model (docs/model.md 3, lambda = 1:
-|m| (m^2 - 3/2 + s0) / 4), the table values from docs/ibcheck.md 6, never from autogrid.
+|m| (m^2 - 3/2 + s0) / 4); the error model is tested against IB runs made in the test, never
+against the table it embeds.
 """
 
 import math
@@ -43,18 +44,33 @@ def fitted_rate(sc: Scene, m: int, n: int, N: int, box: float, s0: float = 2.0) 
     return -np.polyfit(r.t[sel], np.log(np.abs(r.modes[sel, m - 2])), 1)[0]
 
 
-def test_error_model_reproduces_the_docs_table() -> None:
-    # docs/ibcheck.md 6, box 8: m = 3 at h = R/8, R/16, R/32 and m = 8 at R/32
-    for m, h, err in ((3, 0.125, 0.124), (3, 0.0625, 0.040), (3, 0.03125, 0.0096),
-                      (8, 0.03125, 0.063), (5, 0.0625, 0.093)):  # fmt: skip
-        assert predicted_rate_error(m, h, 8.0) == pytest.approx(err, rel=0.05)
-    # m = 2 at h = R/16: -11.4 % at box 8, -4.1 % at box 16 (kernel + images)
-    assert predicted_rate_error(2, 0.0625, 8.0) == pytest.approx(0.114, rel=0.15)
-    assert predicted_rate_error(2, 0.0625, 16.0) == pytest.approx(0.041, rel=0.15)
+def test_error_model_against_fresh_ib_runs() -> None:
+    """The error model against IB runs made here (not the table it embeds): the pre-tensioned
+    circle (s0 = 2, one mode of amplitude 1e-3, box 8, N = n nodes), relaxation rate fitted from
+    log|p_m| and compared with the linear rate |m| (m^2 - 3/2 + s0) / 4. Five small grids
+    (n = 64, 128; 8 s in all): m = 2, 3, 4 at h = R/8 and m = 3, 6 at h = R/16.
+    (a) measured / predicted error within 20 % (the model is the collapsed docs table, an
+    envelope that keeps the larger of two errors at one m h; measured during development:
+    0.142/0.159, 0.122/0.126, 0.204/0.203, 0.035/0.040, 0.129/0.126);
+    (b) the collapse the model rests on: m = 3 at h = R/8 and m = 6 at h = R/16 (same m h)
+    have errors within 15 % of each other; (c) refining h from R/8 to R/16 at m = 3 lowers
+    the error by more than 3x (order > 1.6) and the model predicts a drop of the same size
+    to 25 %."""
+    meas = {}
+    for m, n in ((2, 64), (3, 64), (4, 64), (3, 128), (6, 128)):
+        sc = pretensioned(m)
+        k = fitted_rate(sc, m, n, n, 8.0)
+        meas[m, n] = abs(k / linear_rate(m, 2.0) - 1)
+        pred = predicted_rate_error(m, 8.0 / n, 8.0)
+        assert abs(meas[m, n] / pred - 1) < 0.2, (m, n, meas[m, n], pred)
+    assert abs(meas[3, 64] / meas[6, 128] - 1) < 0.15, meas
+    drop = meas[3, 64] / meas[3, 128]
+    assert drop > 2**1.6, meas
+    pdrop = predicted_rate_error(3, 0.125, 8.0) / predicted_rate_error(3, 0.0625, 8.0)
+    assert abs(pdrop / drop - 1) < 0.25, (pdrop, drop)
+    # the model's shape: increasing in m h, order 2 below the table
     x = np.geomspace(0.01, 2.0, 200)
-    e = kernel_rate_error(x)
-    assert np.all(np.diff(e) > 0)
-    # order 2 below the table
+    assert np.all(np.diff(kernel_rate_error(x)) > 0)
     assert kernel_rate_error(0.02) / kernel_rate_error(0.04) == pytest.approx(0.25, rel=1e-9)
 
 
