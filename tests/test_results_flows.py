@@ -18,13 +18,24 @@ def _small(noise=False, **kw):
 
 
 def test_save_load_identical(tmp_path):
+    """The .npz loads with allow_pickle=False (no object arrays), each stored array equals the
+    result's bit for bit (int64 patterns, so NaN or -0.0 would count), and Result.load gives
+    the same arrays, scene and settings back."""
     r = modes.simulate(_small(noise=True), "heun", 2e-5, save_every=10, seed=3)
     r.save(tmp_path / "run")
+    keys = ("t", "m", "p", "sigma", "sigma_avg", "chi", "delta", "reversal_times")
+    with np.load(tmp_path / "run.npz", allow_pickle=False) as z:
+        assert sorted(z.files) == sorted(keys)
+        for k in keys:
+            a, b = np.asarray(getattr(r, k)), z[k]
+            assert a.dtype == b.dtype and a.shape == b.shape, k
+            assert b.dtype != object, k
+            assert a.tobytes() == b.tobytes(), k
     q = Result.load(tmp_path / "run.npz")
-    for k in ("t", "m", "p", "sigma", "sigma_avg", "chi", "delta", "reversal_times"):
-        assert np.array_equal(getattr(r, k), getattr(q, k)), k
+    for k in keys:
+        assert getattr(r, k).tobytes() == getattr(q, k).tobytes(), k
     assert q.scene == r.scene and q.method == r.method and q.seed == 3
-    assert not (tmp_path / "run.npz").read_bytes().startswith(b"\x80")  # npz, not a pickle
+    assert q.status == r.status and q.dt == r.dt and q.drift_tol == r.drift_tol
 
 
 def test_to_frame_tidy():
