@@ -172,7 +172,8 @@ class SweepSpec:
             for seed in seeds:
                 values = dict(zip(cols, combo, strict=True))
                 scene = copy.deepcopy(self.base)
-                run = {"method": None, "dt": None, "seed": 0, "save_every": 1, "project": False}
+                # project None: modes.simulate's default (on for em/heun with noise)
+                run = {"method": None, "dt": None, "seed": 0, "save_every": 1, "project": None}
                 run.update(self.run)
                 for col, v in values.items():
                     path = canonical_path(col)
