@@ -188,7 +188,7 @@ def test_cli_ctrl_c_writes_interrupted_outputs_and_resumes(tmp_path: Path) -> No
     run with the arrays of an uninterrupted run, bit for bit."""
     args = ["run", "--M", "8", "--axis-ratio", "0.8", "--flow", "steady", "--chi", "1",
             "--noise", "--theta", "1e-3", "--method", "heun", "--dt", "2e-4",
-            "--t-end", "2000", "--save-every", "20000", "--seed", "5"]  # fmt: skip
+            "--t-end", "600", "--save-every", "20000", "--seed", "5"]  # fmt: skip
     out = tmp_path / "int"
     cmd = [sys.executable, "-m", "modes.cli", *args, "--checkpoint-every", "1", "--out"]
     proc = subprocess.Popen([*cmd, str(out)], env=_env(), stdout=subprocess.PIPE,
@@ -212,7 +212,7 @@ def test_cli_ctrl_c_writes_interrupted_outputs_and_resumes(tmp_path: Path) -> No
     part = modes.Result.load(out / "result")
     rows = pd.read_csv(out / "modes.csv")
     assert len(rows) == part.t.size * 7  # the CSV is complete for what was computed
-    assert part.t[-1] < 2000.0
+    assert part.t[-1] < 600.0
     ck = tmp_path / "ck.npz"
     ck.write_bytes((out / "checkpoint.npz").read_bytes())
     env = _env()

@@ -47,7 +47,8 @@ def test_psi_zero_reproduces_impermeable_kernel(method, noise):
     """The permeable kernel at psi = 0 (with an osmotic law present, which then has no effect)
     against modes.simulate's kernel, same scene, method, dt and Brownian increments."""
     sc = modes.thesis_scene(noise=noise, M=32).replace(osmosis=ExponentialDecay(Pi0=50.0))
-    a = modes.simulate(sc, method, 4e-6, seed=7, save_every=40)
+    # the permeable kernel has no projection: compare with the unprojected impermeable one
+    a = modes.simulate(sc, method, 4e-6, seed=7, save_every=40, project=False, drift_tol=None)
     b = simulate_permeable(sc, method, 4e-6, seed=7, save_every=40)
     assert a.status == b.status == 0
     assert a.p.shape == b.p.shape
