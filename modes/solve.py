@@ -557,17 +557,21 @@ def simulate_ensemble(
     **kw: Any,
 ) -> Ensemble:
     """`n_realizations` runs of `scene`, realization i on stream SeedSequence(seed).spawn(n)[i]
-    (so realization i is the same whatever n is)."""
+    (so realization i is the same whatever n is). Ctrl-C stops the realization in progress
+    (status 4) and returns the realizations run so far."""
     if int(n_realizations) != n_realizations or n_realizations < 1:
         raise ValueError(f"n_realizations must be an integer >= 1, got {n_realizations!r}")
     children = np.random.SeedSequence(seed).spawn(int(n_realizations))
     bar = _progress(len(children), progress if progress is not None else len(children) > 20,
                     "realizations")  # fmt: skip
     out = []
-    for c in children:
-        out.append(simulate(scene, method, dt, seed=c, progress=False, **kw))
-        if bar is not None:
-            bar.update(1)
+    with _Interrupt() as intr:  # Ctrl-C ends the realization in progress and the ensemble
+        for c in children:
+            out.append(simulate(scene, method, dt, seed=c, progress=False, **kw))
+            if bar is not None:
+                bar.update(1)
+            if intr.requested:
+                break
     if bar is not None:
         bar.close()
     return Ensemble(tuple(out))
