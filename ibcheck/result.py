@@ -72,6 +72,38 @@ class IBResult:
     def m(self) -> np.ndarray:
         return np.arange(2, self.modes.shape[1] + 2)
 
+    # ---- the shared vocabulary of modes.Result and IBResult (additive aliases) --------------
+    # p, sigma, wall_time_s, n_steps are the names both results answer to; the fields modes and
+    # tension and info["wall_time"] / info["nsteps"] are this class's older names, kept.
+    @property
+    def p(self) -> np.ndarray:
+        """The complex modes p_m, m = 2..M (n_save, M - 1): the same array as `modes`."""
+        return self.modes
+
+    @property
+    def sigma(self) -> np.ndarray:
+        """The mean membrane tension (kappa / R0^2): the same array as `tension`."""
+        return self.tension
+
+    @property
+    def wall_time_s(self) -> float | None:
+        """Wall time of the stepping loop in seconds (info["wall_time"])."""
+        v = self.info.get("wall_time_s", self.info.get("wall_time"))
+        return None if v is None else float(v)
+
+    @property
+    def n_steps(self) -> int | None:
+        """Number of time steps of the run (info["nsteps"])."""
+        v = self.info.get("n_steps", self.info.get("nsteps"))
+        return None if v is None else int(v)
+
+    def __repr__(self) -> str:
+        name = "no scene" if self.scene is None else repr(self.scene.name)
+        n = len(self.t)
+        span = f"t = {self.t[0]:.4g}..{self.t[-1]:.4g}" if n else "no saves"
+        return (f"<ibcheck.IBResult {name}: status {self.status} ({self.message}), {n} saves, "
+                f"{span}, N = {self.X.shape[-1] if self.X.ndim == 2 else '?'} nodes>")  # fmt: skip
+
     def to_frame(self, kind: str = "scalars") -> pd.DataFrame:
         """Tidy tables: kind='scalars' (one row per saved time) or 'modes' (one row per time
         and mode m, with re, im, abs, arg of p_m)."""

@@ -1,41 +1,156 @@
-"""Command line: `modes demo`, `modes run [SCENE.toml] [flags]`, `modes table31`.
+"""Command line: `modes demo`, `modes run [SCENE.toml] [flags]`, `modes sweep`, `modes compare`,
+`modes bench`, `modes table31`. `modes` with no arguments prints this help.
 
-`modes` with no arguments (or `python -m modes`) runs the demo scene.
+Environment: MODES_T_END_FACTOR=f (0 < f <= 1) shortens the run length t_end of every scene that
+`modes demo`, `run`, `compare` and `sweep` run by the factor f, and says so; the README test
+(tests/test_readme.py) uses it to run the README's commands as written, fast.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import sys
+import time
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
+if TYPE_CHECKING:  # the heavy modules are imported by the commands that need them
+    from modes.result import Result
+    from modes.scene import Scene
 
-from modes import flows
-from modes.diagnostics import summarize
-from modes.integrators import SCHEMES
-from modes.result import Result
-from modes.scene import Ellipse, ExcessInP2, ModelParams, Scene, default_scene
-from modes.solve import simulate, suggest_dt
+#: modes.integrators.SCHEMES and modes.flows.FLOWS, spelled out so that building the parser
+#: imports neither numba nor numpy (tests/test_cli_fast.py checks they match the registries)
+SCHEME_NAMES = ("bdf", "em", "etd2", "euler", "expou", "heun", "radau", "rk2", "rk4",
+                "sdeint_ito", "sdeint_strat")  # fmt: skip
+FLOW_KINDS = ("periodic", "reversal", "steady", "threshold")
+T_END_ENV = "MODES_T_END_FACTOR"
+CSV_TIMES = 200  # modes.csv keeps about this many saved times unless --full
 
 
-def write_outputs(result: Result, out: str | Path) -> dict:
-    """summary.json, modes.csv (t, m, re, im), series.csv (t, sigma, chi, Delta), figures."""
+def t_end_factor() -> float:
+    """The factor of MODES_T_END_FACTOR (1 when unset); ValueError outside (0, 1]."""
+    raw = os.environ.get(T_END_ENV, "").strip()
+    if not raw:
+        return 1.0
+    try:
+        f = float(raw)
+    except ValueError:
+        raise ValueError(f"{T_END_ENV} must be a number in (0, 1], got {raw!r}") from None
+    if not (math.isfinite(f) and 0.0 < f <= 1.0):
+        raise ValueError(f"{T_END_ENV} must be a number in (0, 1], got {raw!r}")
+    return f
+
+
+def _shorten(sc: Scene) -> Scene:
+    f = t_end_factor()
+    if f == 1.0:
+        return sc
+    print(f"{T_END_ENV}={f:g}: t_end shortened from {sc.t_end:.4g} to {sc.t_end * f:.4g} tau")
+    return sc.replace(t_end=sc.t_end * f, name=f"{sc.name} (t_end x {f:g})")
+
+
+def parse_value(text: str) -> Any:
+    """A --set / --vary value as a TOML value (300, 1e-3, true, "x"); a bare word is a
+    string (--set flow.kind=steady)."""
+    import tomllib
+
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def parse_set(items: list[str] | None) -> dict[str, Any]:
+    """--set KEY=VALUE pairs -> {"flow.chi": 300.0, ...} (keys as in Scene.replace)."""
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, eq, value = item.partition("=")
+        if not eq or not key.strip():
+            raise ValueError(f"--set takes KEY=VALUE (e.g. flow.chi=300), got {item!r}")
+        out[key.strip()] = parse_value(value.strip())
+    return out
+
+
+def describe(sc: Scene) -> str:
+    """A name for a scene built from command-line overrides: what is actually run."""
+    f = sc.flow
+    kind = type(f).__name__
+    flow = {
+        "Steady": f"steady chi = {f.chi:.4g}",
+        "Reversal": f"chi = {f.chi:.4g} reversed at t = {getattr(f, 't0', 0):.4g}",
+        "ThresholdReversal": (f"chi = {f.chi:.4g} reversed at C_h = "
+                              f"{getattr(f, 'threshold', 0):g}"
+                              + (" sqrt(Delta/3)" if getattr(f, "relative", False) else "")),
+        "Periodic": (f"{getattr(f, 'waveform', '')} chi = {f.chi:.4g}, period "
+                     f"{getattr(f, 'period', 0):.4g}"),
+    }.get(kind, f"{kind} flow")  # fmt: skip
+    shp = sc.shape
+    shape = {
+        "Ellipse": f"ellipse b/a = {getattr(shp, 'axis_ratio', 0):g}",
+        "ExcessInP2": f"Delta = {getattr(shp, 'delta', 0):g} in p_2",
+        "Equilibrium": f"thermal sample, Delta = {getattr(shp, 'delta', 0):g}",
+    }.get(type(shp).__name__, type(shp).__name__)
+    if shp.seed_amplitude > 0:
+        shape += f" + seed {shp.seed_amplitude:g}"
+    noise = f", noise Theta = {sc.params.theta:.3g}" if sc.noise else ""
+    return f"{flow}; {shape}; lambda = {sc.params.lam:g}, M = {sc.M}{noise}"
+
+
+def csv_indices(n: int, every: int | None, keep: list[int] = ()) -> Any:
+    """Saved-time rows that modes.csv keeps: every `every`-th (default: enough for about
+    CSV_TIMES rows), the last, and the rows in `keep` (t*, reversals)."""
+    import numpy as np
+
+    step = every if every is not None else max(1, math.ceil(n / CSV_TIMES))
+    idx = set(range(0, n, step)) | {n - 1} | {i for i in keep if 0 <= i < n}
+    return np.array(sorted(idx), dtype=int)
+
+
+def write_outputs(
+    result: Result, out: str | Path, *, csv_every: int | None = None, full: bool = False
+) -> dict:
+    """summary.json, modes.csv (t, m, re, im), series.csv (t, sigma, chi, Delta), result.npz/
+    json (every saved step) and the figures. modes.csv keeps about CSV_TIMES saved times (every
+    k-th, plus the last, t* and the reversals) unless `full`; `csv_every` sets k."""
+    import numpy as np
+    import pandas as pd
+
+    from modes.diagnostics import t_star
     from modes.plotting import write_figures
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    summary = summarize(result).to_dict()
+    summary = result.summary().to_dict()
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    result.to_frame()[["t", "m", "re", "im"]].to_csv(out / "modes.csv", index=False)
+    nt = len(result.t)
+    keep = [int(np.searchsorted(result.t, tr)) for tr in result.reversal_times]
+    if len(result.reversal_times) and result.t[-1] >= result.reversal_times[0]:
+        keep.append(t_star(result.t, result.p, float(result.reversal_times[0]))[1])
+    rows = np.arange(nt) if full else csv_indices(nt, csv_every, keep)
+    nm = result.p.shape[1]
+    p = result.p[rows]
+    pd.DataFrame(
+        {
+            "t": np.repeat(result.t[rows], nm),
+            "m": np.tile(result.m, len(rows)),
+            "re": p.real.ravel(),
+            "im": p.imag.ravel(),
+        }
+    ).to_csv(out / "modes.csv", index=False)
     result.series_frame()[["t", "sigma", "chi", "delta"]].to_csv(out / "series.csv", index=False)
     result.save(out / "result")
     write_figures(result, out)
+    summary["_csv_rows"] = (len(rows), nt)
     return summary
 
 
 def _scene_from_flags(a: argparse.Namespace) -> Scene:
+    from modes import flows
+    from modes.scene import Ellipse, ExcessInP2, ModelParams, Scene, default_scene
+
     if a.scene:
         sc = Scene.from_toml(a.scene)
     else:
@@ -47,6 +162,8 @@ def _scene_from_flags(a: argparse.Namespace) -> Scene:
             lam=a.lam if a.lam is not None else params.lam,
             theta=a.theta if a.theta is not None else params.theta,
             tension=params.tension,
+            psi=params.psi,
+            mobility=params.mobility,
         )
         changes["params"] = params
     if a.M is not None:
@@ -56,28 +173,37 @@ def _scene_from_flags(a: argparse.Namespace) -> Scene:
     if a.noise is not None:
         changes["noise"] = a.noise
     if a.axis_ratio is not None:
-        changes["shape"] = Ellipse(axis_ratio=a.axis_ratio, seed_amplitude=a.seed_amplitude)
+        changes["shape"] = Ellipse(axis_ratio=a.axis_ratio, seed_amplitude=a.seed_amplitude or 0.0)
     elif a.delta is not None:
-        changes["shape"] = ExcessInP2(delta=a.delta, seed_amplitude=a.seed_amplitude)
+        changes["shape"] = ExcessInP2(delta=a.delta, seed_amplitude=a.seed_amplitude or 0.0)
+    elif a.seed_amplitude is not None:  # on the scene's own shape
+        changes["shape.seed_amplitude"] = a.seed_amplitude
     if a.flow is not None or a.chi is not None:
         chi = a.chi if a.chi is not None else sc.flow.chi
         kind = a.flow or {v: k for k, v in flows.FLOWS.items()}.get(type(sc.flow), "steady")
         if kind == "steady":
             changes["flow"] = flows.Steady(chi=chi)
         elif kind == "reversal":
-            changes["flow"] = flows.Reversal(chi=chi, t0=a.t0 if a.t0 is not None else 0.0)
+            t0 = a.t0 if a.t0 is not None else getattr(sc.flow, "t0", 0.0)
+            changes["flow"] = flows.Reversal(chi=chi, t0=t0)
         elif kind == "threshold":
             changes["flow"] = flows.ThresholdReversal(
                 chi=chi, threshold=a.threshold, relative=not a.absolute,
                 t_first=a.t0 if a.t0 is not None else 0.0)  # fmt: skip
         elif kind == "periodic":
             changes["flow"] = flows.Periodic(chi=chi, period=a.period, waveform=a.waveform)
+    changes.update(parse_set(a.set))
     if changes:
         sc = sc.replace(**changes)
-    return sc
+        if "name" not in changes:  # say what is actually run, not the base scene's name
+            sc = sc.replace(name=describe(sc))
+    return _shorten(sc)
 
 
 def _run(a: argparse.Namespace) -> int:
+    from modes.solve import simulate, suggest_dt
+    from modes.warmup import warm_up
+
     sc = _scene_from_flags(a)
     method = a.method or ("heun" if sc.noise else "rk2")
     dt = a.dt if a.dt is not None else suggest_dt(sc, method)
@@ -86,17 +212,23 @@ def _run(a: argparse.Namespace) -> int:
     print(f"scene: {sc.name}")
     print(f"  M = {sc.M}, t_end = {sc.t_end:.4g} tau, noise = {sc.noise}, chi = {sc.flow.chi:.4g}")
     print(f"  lambda = {sc.params.lam}, Theta = {sc.params.theta:.3g}")
-    print(f"  method = {method}, dt = {dt:.3g} tau")
+    print(f"  method = {method}, dt = {dt:.3g} tau ({max(1, round(sc.t_end / dt))} steps)")
+    warm_up(sc, method, dt)
     res = simulate(sc, method, dt, save_every=a.save_every, seed=a.seed, project=a.project,
                    progress=True)  # fmt: skip
-    summary = write_outputs(res, a.out)
+    print("writing outputs and figures ...", flush=True)
+    t_out = time.perf_counter()
+    summary = write_outputs(res, a.out, csv_every=a.csv_every, full=a.full)
+    print(f"  written in {time.perf_counter() - t_out:.1f} s")
+    kept, nt = summary.pop("_csv_rows")
     print(f"status {res.status}: {res.message}")
     for k in ("t_star", "m_star_at_t_star", "min_sigma", "delta_drift", "wall_time_s"):
         v = summary[k]
         print(f"  {k:18s} {v:.4g}" if isinstance(v, float) else f"  {k:18s} {v}")
     print(
-        f"wrote {a.out}/: summary.json modes.csv series.csv result.npz/json "
-        "modes.png spectrum.png tension.png shapes.png"
+        f"wrote {a.out}/: summary.json modes.csv ({kept} of {nt} saved times; --full for all) "
+        "series.csv result.npz/json (all saved times) modes.png spectrum.png tension.png "
+        "shapes.png"
     )
     return 0 if res.status == 0 else 1
 
@@ -118,15 +250,22 @@ def _bench(a: argparse.Namespace) -> int:
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     if a.what == "work-precision":
-        det = bench.work_precision_deterministic(n_levels=4 if a.quick else 6,
-                                                 repeat=1 if a.quick else 3)  # fmt: skip
-        sto = bench.work_precision_stochastic(n_levels=3 if a.quick else 5,
-                                              n_paths=2 if a.quick else 8,
-                                              repeat=1 if a.quick else 3)  # fmt: skip
+        nd, ns, npath, rep = (4, 3, 2, 1) if a.quick else (6, 5, 8, 3)
+        print(f"work-precision 1/2, deterministic: euler, rk2, rk4, etd2 at {nd} step sizes "
+              f"and bdf, radau at {nd} tolerances (best of {rep} timings) on the M = 48 "
+              "reversal scene, error against an RK4 reference ...", flush=True)  # fmt: skip
+        det = bench.work_precision_deterministic(n_levels=nd, repeat=rep)
+        print(f"work-precision 2/2, stochastic: em, heun, expou, sdeint_ito, sdeint_strat at "
+              f"{ns} step sizes on {npath} Brownian paths (strong error against fine-step Heun "
+              "on the same path) and the weak error of the stationary variance ...",
+              flush=True)  # fmt: skip
+        sto = bench.work_precision_stochastic(n_levels=ns, n_paths=npath, repeat=rep)
         data = {"deterministic": det, "stochastic": sto}
         (out / "work_precision.json").write_text(json.dumps(data, indent=1))
         bench.plot_work_precision(det, sto, str(out / "work_precision.png"))
     else:
+        print("stability map: largest stable dt of the explicit schemes (bisection) against the "
+              "predicted limit, for M = 8..256 and tension 0..1e4 ...", flush=True)  # fmt: skip
         data = bench.stability_map()
         (out / "stability_map.json").write_text(json.dumps(data, indent=1))
         bench.plot_stability_map(data, str(out / "stability_map.png"))
@@ -136,11 +275,20 @@ def _bench(a: argparse.Namespace) -> int:
 
 def _compare(a: argparse.Namespace) -> int:
     """Run one scene through modes and ibcheck; figures + summary into --out."""
+    import numpy as np
+
     from modes.compare import compare, write_figures
+    from modes.scene import Scene, default_scene
+    from modes.warmup import warm_up
 
     sc = Scene.from_toml(a.scene) if a.scene else default_scene()
     if a.t_end is not None:
         sc = sc.replace(t_end=a.t_end)
+    sc = _shorten(sc)
+    print(f"scene: {sc.name}")
+    print(f"  1. modes (Fourier modes 2..{sc.M}); 2. ibcheck immersed boundary: {a.n} x {a.n} "
+          f"grid, {a.N} membrane nodes, box {a.box:g} R (progress bar: IB steps)")  # fmt: skip
+    warm_up(sc, "heun" if sc.noise else "rk2", min(1e-6, sc.t_end / 4))
     c = compare(sc, n=a.n, N=a.N, box=a.box, save_every=a.save_every, seed=a.seed,
                 progress=True)  # fmt: skip
     write_figures(c, a.out)
@@ -151,10 +299,80 @@ def _compare(a: argparse.Namespace) -> int:
     return 0 if c.info["ib_status"] == 0 and c.info["modes_status"] == 0 else 1
 
 
-def _sweep(a: argparse.Namespace) -> int:
-    from modes.sweep import run_sweep
+def parse_vary(item: str) -> tuple[str, Any]:
+    """--vary KEY=START:STOP:N (N values, evenly spaced, both ends included), KEY=START:STOP:N:log
+    (geometric), KEY=V1,V2,... or KEY=V -> (key, a [sweep] value: a list or {linspace = ...})."""
+    key, eq, spec = item.partition("=")
+    key, spec = key.strip(), spec.strip()
+    if not eq or not key or not spec:
+        raise ValueError(f"--vary takes KEY=START:STOP:N or KEY=V1,V2,..., got {item!r}")
+    if ":" in spec:
+        parts = spec.split(":")
+        log = len(parts) == 4 and parts[3] == "log"
+        if len(parts) not in (3, 4) or (len(parts) == 4 and not log):
+            raise ValueError(f"--vary {key}: use START:STOP:N or START:STOP:N:log, got {spec!r}")
+        try:
+            start, stop, n = float(parts[0]), float(parts[1]), int(parts[2])
+        except ValueError:
+            raise ValueError(
+                f"--vary {key}: START, STOP numbers, N an integer, got {spec!r}"
+            ) from None
+        if n < 1:
+            raise ValueError(f"--vary {key}: N must be >= 1, got {n}")
+        return key, {"geomspace" if log else "linspace": [start, stop, n]}
+    return key, [parse_value(v.strip()) for v in spec.split(",")]
 
-    df = run_sweep(a.spec, out=a.out, workers=a.workers, scheduler=a.scheduler,
+
+def _sweep_spec(a: argparse.Namespace) -> Any:
+    """The SweepSpec of `modes sweep`: a SWEEP.toml, or SCENE.toml (or the demo) + --vary."""
+    import dataclasses
+    import tomllib
+
+    from modes.scene import default_scene
+    from modes.sweep import SweepSpec
+
+    if not a.vary:
+        if a.spec is None:
+            raise ValueError("modes sweep needs SWEEP.toml, or SCENE.toml with --vary KEY=...")
+        if a.seeds is not None or a.method or a.dt is not None:
+            raise ValueError("--seeds, --method and --dt go with --vary; a SWEEP.toml sets "
+                             "them in [sweep] and [run]")  # fmt: skip
+        spec = SweepSpec.from_toml(a.spec)
+    else:
+        if a.spec is None:
+            base = default_scene().to_dict()
+        else:
+            with open(a.spec, "rb") as fh:
+                base = tomllib.load(fh)
+            if "sweep" in base:
+                raise ValueError(f"{a.spec} has a [sweep] table: run it without --vary, or "
+                                 "give a scene file")  # fmt: skip
+        run = dict(base.pop("run", {}))
+        for k in ("method", "dt", "save_every"):
+            if getattr(a, k) is not None:
+                run[k] = getattr(a, k)
+        table: dict[str, Any] = dict(parse_vary(v) for v in a.vary)
+        if a.seeds is not None:
+            table["seeds"] = a.seeds
+        spec = SweepSpec.from_dict({**base, "run": run, "sweep": table})
+    f = t_end_factor()
+    if f != 1.0:
+        t_end = float(spec.base.get("t_end", 1.0))
+        print(f"{T_END_ENV}={f:g}: t_end shortened from {t_end:.4g} to {t_end * f:.4g} tau")
+        spec = dataclasses.replace(spec, base={**spec.base, "t_end": t_end * f})
+    return spec
+
+
+def _sweep(a: argparse.Namespace) -> int:
+    from modes.sweep import plot_sweep, run_sweep
+
+    spec = _sweep_spec(a)
+    pts = spec.points()
+    axes = ", ".join(f"{k} ({len(v)} values)" for k, v in spec.axes.items())
+    seeds = f" x {len(spec.seeds)} seeds" if spec.seeds else ""
+    print(f"sweep {spec.name!r}: {axes}{seeds} = {len(pts)} runs of modes.simulate "
+          f"({pts[0].run['method']}), diagnostics per run into {a.out}/")  # fmt: skip
+    df = run_sweep(spec, out=a.out, workers=a.workers, scheduler=a.scheduler,
                    progress=not a.no_progress, max_points=a.max_points,
                    retry_failed=a.retry_failed, save_results=a.save_results)  # fmt: skip
     n = df.attrs
@@ -163,47 +381,90 @@ def _sweep(a: argparse.Namespace) -> int:
     for _, row in df[df["error"].notna()].iterrows():
         print(f"  point {row['point']} ({row['key']}): {row['error']}")
     print(f"wrote {a.out}/sweep.csv")
+    if a.plot != "none":
+        x = next((c for c in spec.axes if c != "seed"), None)
+        if x is not None and len(df):
+            png = plot_sweep(df, x, a.plot, Path(a.out) / f"sweep_{a.plot}.png")
+            print(f"wrote {png} and {png.with_suffix('.csv')} ({a.plot} against {x}, "
+                  "mean and standard error over seeds)")  # fmt: skip
     return 0 if n["failed"] == 0 and n["missing"] == 0 else 1
 
 
+def _add_run_options(r: argparse.ArgumentParser, name: str) -> None:
+    if name == "run":
+        r.add_argument("scene", nargs="?", help="scene TOML file (default: the demo scene)")
+    g = r.add_argument_group("scene overrides (nondimensional; keys: docs/scene_file.md)")
+    g.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="set any scene key by its dotted path, e.g. --set flow.chi=300 --set "
+                        "shape.seed_amplitude=1e-6 (repeatable; as Scene.replace)")  # fmt: skip
+    g.add_argument("--chi", type=float, help="flow strength chi")
+    g.add_argument("--lam", type=float, help="viscosity ratio lambda")
+    g.add_argument("--theta", type=float, help="thermal energy Theta = kT R / kappa")
+    g.add_argument("--M", type=int, help="highest mode kept (>= 3)")
+    g.add_argument("--t-end", dest="t_end", type=float, help="run length in tau")
+    g.add_argument("--noise", action=argparse.BooleanOptionalAction, default=None,
+                   help="thermal noise on/off")  # fmt: skip
+    g.add_argument("--axis-ratio", type=float, help="initial ellipse axis ratio b/a")
+    g.add_argument("--delta", type=float, help="initial excess length, all in p_2")
+    g.add_argument("--seed-amplitude", type=float, default=None,
+                   help="random-phase seed added to every mode of the initial shape (default: "
+                        "the scene's, 0 for the demo)")  # fmt: skip
+    g.add_argument("--flow", choices=FLOW_KINDS, help="flow protocol")
+    g.add_argument("--t0", type=float, help="reversal time (reversal, threshold)")
+    g.add_argument("--threshold", type=float, default=0.5,
+                   help="C_h, as a fraction of sqrt(Delta/3) unless --absolute")  # fmt: skip
+    g.add_argument("--absolute", action="store_true", help="threshold given as |p_2|")
+    g.add_argument("--period", type=float, default=0.01, help="period (periodic flow)")
+    g.add_argument("--waveform", choices=["square", "sine"], default="square")
+    n = r.add_argument_group("numerics")
+    n.add_argument("--method", choices=SCHEME_NAMES,
+                   help="time stepper (default rk2, or heun with noise)")  # fmt: skip
+    n.add_argument("--dt", type=float, help="step in tau (default: modes.suggest_dt)")
+    n.add_argument("--save-every", type=int, default=4,
+                   help="keep every k-th step in result.npz (default 4)")  # fmt: skip
+    n.add_argument("--seed", type=int, default=2019, help="noise seed")
+    n.add_argument("--project", action="store_true",
+                   help="project back onto the length constraint after each step")  # fmt: skip
+    o = r.add_argument_group("output")
+    o.add_argument("--out", default="modes-out", help="output folder")
+    o.add_argument("--csv-every", type=int, default=None, metavar="K",
+                   help=f"modes.csv keeps every K-th saved time (default: about {CSV_TIMES} "
+                        "times, plus t* and the reversals; result.npz keeps all)")  # fmt: skip
+    o.add_argument(
+        "--full",
+        action="store_true",
+        help="modes.csv with every saved time (the demo's is then 14 MB)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="modes", description=__doc__)
+    from modes import __version__
+
+    ap = argparse.ArgumentParser(prog="modes", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    ap.add_argument("--version", action="version", version=f"modes (vesicle-modes) {__version__}")
     sub = ap.add_subparsers(dest="cmd")
     for name in ("run", "demo"):
         r = sub.add_parser(name, help="run a scene (demo: the embedded default scene)")
-        if name == "run":
-            r.add_argument("scene", nargs="?", help="scene TOML file (default: the demo scene)")
-        g = r.add_argument_group("scene overrides (nondimensional, docs/model.md 1)")
-        g.add_argument("--chi", type=float, help="flow strength chi")
-        g.add_argument("--lam", type=float, help="viscosity ratio lambda")
-        g.add_argument("--theta", type=float, help="thermal energy Theta = kT R / kappa")
-        g.add_argument("--M", type=int, help="highest mode kept (>= 3)")
-        g.add_argument("--t-end", dest="t_end", type=float, help="run length in tau")
-        g.add_argument("--noise", action=argparse.BooleanOptionalAction, default=None,
-                       help="thermal noise on/off")  # fmt: skip
-        g.add_argument("--axis-ratio", type=float, help="initial ellipse axis ratio b/a")
-        g.add_argument("--delta", type=float, help="initial excess length, all in p_2")
-        g.add_argument("--seed-amplitude", type=float, default=0.0,
-                       help="random-phase seed added to every mode (default 0)")  # fmt: skip
-        g.add_argument("--flow", choices=sorted(flows.FLOWS), help="flow protocol")
-        g.add_argument("--t0", type=float, help="reversal time (reversal, threshold)")
-        g.add_argument("--threshold", type=float, default=0.5,
-                       help="C_h, as a fraction of sqrt(Delta/3) unless --absolute")  # fmt: skip
-        g.add_argument("--absolute", action="store_true", help="threshold given as |p_2|")
-        g.add_argument("--period", type=float, default=0.01, help="period (periodic flow)")
-        g.add_argument("--waveform", choices=["square", "sine"], default="square")
-        n = r.add_argument_group("numerics")
-        n.add_argument("--method", choices=sorted(SCHEMES),
-                       help="time stepper (default rk2, or heun with noise)")  # fmt: skip
-        n.add_argument("--dt", type=float, help="step in tau (default: modes.suggest_dt)")
-        n.add_argument("--save-every", type=int, default=4, help="save every k steps")
-        n.add_argument("--seed", type=int, default=2019, help="noise seed")
-        n.add_argument("--project", action="store_true",
-                       help="project back onto the length constraint after each step")  # fmt: skip
-        r.add_argument("--out", default="modes-out", help="output folder")
+        _add_run_options(r, name)
         r.set_defaults(func=_run, scene=None) if name == "demo" else r.set_defaults(func=_run)
     s = sub.add_parser("sweep", help="run a parameter sweep (docs/sweeps.md)")
-    s.add_argument("spec", help="SWEEP.toml: a base scene plus a [sweep] table")
+    s.add_argument("spec", nargs="?",
+                   help="SWEEP.toml (a base scene plus a [sweep] table), or with --vary a "
+                        "SCENE.toml (default with --vary: the demo scene)")  # fmt: skip
+    s.add_argument("--vary", action="append", metavar="KEY=START:STOP:N",
+                   help="sweep a scene key (dotted path as in --set, or an alias such as chi): "
+                        "START:STOP:N (N values, ends included), START:STOP:N:log, or "
+                        "V1,V2,...; repeat for a grid")  # fmt: skip
+    s.add_argument("--seeds", type=int, help="with --vary: replicate every point with seeds "
+                   "0..N-1")  # fmt: skip
+    s.add_argument("--method", choices=SCHEME_NAMES, help="with --vary: time stepper")
+    s.add_argument("--dt", type=float, help="with --vary: step in tau")
+    s.add_argument("--save-every", type=int, help="with --vary: keep every k-th step")
+    s.add_argument("--plot", default="m_star_at_t_star",
+                   help="diagnostic (a sweep.csv column: m_star_at_t_star, t_star, min_sigma, "
+                        "sigma_period, ...) plotted against the first swept key, error bars "
+                        "over seeds, into OUT/sweep_DIAG.png; 'none': no figure")  # fmt: skip
     s.add_argument("--out", default="sweep-out", help="output folder (points.jsonl, sweep.csv)")
     s.add_argument("--workers", type=int, default=1, help="local worker processes")
     s.add_argument("--scheduler", help="dask.distributed scheduler address (extra [dask])")
@@ -243,13 +504,13 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     ap = build_parser()
-    if not argv:
-        argv = ["demo"]
+    if not argv:  # no command: the help, not a 17 MB demo in the current folder
+        ap.print_help()
+        return 0
     a = ap.parse_args(argv)
     if not getattr(a, "func", None):
         ap.print_help()
         return 2
-    np.set_printoptions(precision=4)
     try:
         return a.func(a)
     except ValueError as e:

@@ -67,6 +67,38 @@ class Result:
         q = self.delta if self.R is None else self.R * (2 * np.pi + self.delta)
         return float((q.max() - q.min()) / q.max())
 
+    # ---- the shared vocabulary of modes.Result and ibcheck.IBResult ------------------------
+    # p (complex modes), sigma (tension), t, m, chi, status, message, wall_time_s, n_steps:
+    # the same names on both results (ibcheck's older modes / tension / info["wall_time"] /
+    # info["nsteps"] stay as deprecated aliases there).
+    @property
+    def wall_time_s(self) -> float | None:
+        """Wall time of the integration in seconds (kernels only: compilation excluded when
+        the kernels were warmed up, as the command line does, modes/warmup.py)."""
+        v = self.info.get("wall_time_s")
+        return None if v is None else float(v)
+
+    @property
+    def n_steps(self) -> int | None:
+        """Number of time steps of the run (None for the adaptive scipy methods)."""
+        v = self.info.get("n_steps")
+        return None if v is None else int(v)
+
+    def summary(self) -> Any:
+        """The scalar diagnostics that `modes run` writes to summary.json
+        (modes.diagnostics.Summary: t*, m* at t*, min sigma, Delta drift, ...;
+        `.to_dict()` is the JSON)."""
+        from modes.diagnostics import summarize
+
+        return summarize(self)
+
+    def __repr__(self) -> str:
+        n = len(self.t)
+        span = f"t = {self.t[0]:.4g}..{self.t[-1]:.4g}" if n else "no saves"
+        dt = "adaptive" if self.dt is None else f"{self.dt:.3g}"
+        return (f"<modes.Result {self.scene.name!r}: status {self.status} ({self.message}), "
+                f"{self.method} dt = {dt}, {n} saves, {span}, M = {int(self.m[-1])}>")  # fmt: skip
+
     def mode(self, m: int) -> np.ndarray:
         if not 2 <= m <= int(self.m[-1]):
             raise ValueError(f"m must be in 2..{int(self.m[-1])}, got {m}")
@@ -153,6 +185,14 @@ class Ensemble:
 
     def __len__(self) -> int:
         return len(self.results)
+
+    def __repr__(self) -> str:
+        if not self.results:
+            return "<modes.Ensemble: empty>"
+        r0 = self.results[0]
+        ok = int(np.sum(self.status == 0))
+        return (f"<modes.Ensemble {r0.scene.name!r}: {len(self)} realizations ({ok} status 0), "
+                f"{r0.method}, {len(r0.t)} saves each>")  # fmt: skip
 
     def __getitem__(self, i: int) -> Result:
         return self.results[i]

@@ -332,7 +332,23 @@ class Scene:
         return self.shape.modes(self.M, self.params)
 
     def replace(self, **changes: Any) -> Scene:
-        return replace(self, **changes)
+        """A copy of the scene with some keys changed (the scene is frozen).
+
+        Keys are the keys of a scene file (docs/scene_file.md): a top-level field by name
+        (``M=64``, ``t_end=0.01``, ``noise=False``, ``name=...``, or a whole object
+        ``flow=Steady(chi=50)``), and a field of a table by its dotted path, passed with
+        ``**``::
+
+            scene.replace(**{"flow.chi": 300, "params.lam": 2.0, "shape.seed_amplitude": 1e-6})
+
+        The dotted paths are the ones of ``modes run --set flow.chi=300`` and of the axes of
+        ``modes sweep`` (docs/sweeps.md), so all three give the same scene. ``"flow.kind"`` /
+        ``"shape.kind"`` switch the protocol or shape (``"flow.kind": "steady"``); the fields
+        the new kind shares with the old one (chi, seed_amplitude, ...) are kept. Changes are
+        validated as at construction: an unknown key or field raises ValueError naming the
+        admissible ones.
+        """
+        return _replace_dotted(self, changes)
 
     # ---- serialization (TOML in, JSON out; no pickle) --------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -410,6 +426,88 @@ def _kind_of(obj: object, table: dict[str, type]) -> str:
         if type(obj) is v:
             return k
     return type(obj).__name__
+
+
+#: short names people try for a dotted key; `Scene.replace` names the dotted key in its error
+#: (modes.sweep accepts these as sweep-axis aliases)
+PATH_ALIASES = {
+    "chi": "flow.chi",
+    "lambda": "params.lam",
+    "lam": "params.lam",
+    "Theta": "params.theta",
+    "theta": "params.theta",
+    "Delta": "shape.delta",
+    "delta": "shape.delta",
+    "C_h": "flow.threshold",
+    "threshold": "flow.threshold",
+    "psi": "params.psi",
+    "Pi0": "osmosis.Pi0",
+}
+
+
+def _init_names(obj_or_cls: Any) -> list[str]:
+    import dataclasses
+
+    return [f.name for f in dataclasses.fields(obj_or_cls) if f.init]
+
+
+def _replace_dotted(scene: Scene, changes: dict[str, Any]) -> Scene:
+    """Scene.replace: top-level fields and dotted "table.field" keys (docs/scene_file.md)."""
+    from modes.osmosis import LAWS
+
+    kinds: dict[str, dict[str, type]] = {"shape": SHAPES, "flow": FLOWS, "osmosis": LAWS}
+    top_fields = _init_names(Scene)
+    top: dict[str, Any] = {}
+    nested: dict[str, dict[str, Any]] = {}
+    for key, value in changes.items():
+        head, dot, rest = key.partition(".")
+        if not dot:
+            if key not in top_fields:
+                hint = PATH_ALIASES.get(key)
+                raise ValueError(
+                    f"Scene has no key {key!r}"
+                    + (f"; did you mean {hint!r} (scene.replace(**{{{hint!r}: ...}}))?" if hint
+                       else f"; top-level keys: {top_fields}, or a dotted 'table.field'")
+                )  # fmt: skip
+            top[key] = value
+            continue
+        if head not in ("params", "shape", "flow", "osmosis") or not rest or "." in rest:
+            raise ValueError(
+                f"unknown scene key {key!r}: dotted keys are params.X, shape.X, flow.X or "
+                "osmosis.X (docs/scene_file.md)"
+            )
+        if head in top:
+            raise ValueError(f"give {head!r} either whole or as dotted keys, not both")
+        nested.setdefault(head, {})[rest] = value
+    for head, sub in nested.items():
+        old = getattr(scene, head)
+        if head == "params":
+            known = _init_names(ModelParams)
+            bad = sorted(set(sub) - set(known))
+            if bad:
+                raise ValueError(f"params has no field {bad[0]!r}; fields: {known}")
+            top[head] = replace(old, **sub)
+            continue
+        table = kinds[head]
+        if "kind" in sub:
+            kind = sub.pop("kind")
+            if kind not in table:
+                raise ValueError(f"unknown {head}.kind {kind!r}; choose from {sorted(table)}")
+            cls = table[kind]
+        elif old is None:
+            raise ValueError(f"the scene has no {head}; set {head}.kind first")
+        else:
+            cls = type(old)
+        if head == "flow" and cls is Custom:
+            raise ValueError("a Custom flow takes a callable: pass flow=Custom(func) whole")
+        known = _init_names(cls)
+        bad = sorted(set(sub) - set(known))
+        if bad:
+            kname = next((k for k, v in table.items() if v is cls), cls.__name__)
+            raise ValueError(f"{head} kind {kname!r} has no field {bad[0]!r}; fields: {known}")
+        kept = {} if old is None else {k: getattr(old, k) for k in _init_names(old) if k in known}
+        top[head] = cls(**{**kept, **sub})
+    return replace(scene, **top)
 
 
 def thesis_scene(noise: bool = True, M: int = 96) -> Scene:

@@ -63,6 +63,10 @@ ALIASES = {
 }
 _RESERVED = ("mode", "seeds")
 _SUMMARY_FIELDS = [f.name for f in dataclasses.fields(Summary)]
+#: diagnostics a sweep records beside modes.diagnostics.Summary: sigma_period, the median
+#: interval between peaks of the tension sigma(t) (modes.diagnostics.tension_peak_periods; NaN
+#: with fewer than two peaks)
+EXTRA_FIELDS = ("sigma_period",)
 _WALL_COLUMNS = ("wall_time_s", "point_wall_s")
 
 
@@ -225,7 +229,7 @@ def point_key(scene: Mapping[str, Any], run: Mapping[str, Any]) -> str:
 def _run_point(point: Point, keep_result: bool = False) -> tuple[dict[str, Any], Any]:
     """Run one point; never raises for the point's own errors (they go in the record).
     Returns (record, Result or None)."""
-    from modes.diagnostics import summarize
+    from modes.diagnostics import summarize, tension_peak_periods
     from modes.scene import Scene
     from modes.solve import simulate
 
@@ -247,6 +251,8 @@ def _run_point(point: Point, keep_result: bool = False) -> tuple[dict[str, Any],
         res = simulate(scene, r["method"], r["dt"], save_every=r["save_every"], seed=r["seed"],
                        project=r["project"], progress=False)  # fmt: skip
         rec["summary"] = summarize(res).to_dict()
+        periods = tension_peak_periods(res.t, res.sigma)
+        rec["summary"]["sigma_period"] = float(np.median(periods)) if len(periods) else None
         rec["status"] = int(res.status)
     except Exception as e:  # a failing point is a recorded result of the sweep
         rec["error"] = f"{type(e).__name__}: {e}"
@@ -464,6 +470,71 @@ def numeric_columns(df: pd.DataFrame) -> list[str]:
     ]
 
 
+def aggregate(df: pd.DataFrame, x: str, y: str) -> pd.DataFrame:
+    """Statistics over seeds of diagnostic `y` at each value of the swept `x` (and of the other
+    swept columns, if any): mean, std (ddof = 1), n (runs with status 0 and a finite y), sem =
+    std / sqrt(n), and n_dropped (runs at that point without a usable y: failed, blown up, or
+    the diagnostic undefined, e.g. no reversal)."""
+    if x not in df.columns or y not in df.columns:
+        raise ValueError(f"sweep frame has no column {x if x not in df.columns else y!r}; "
+                         f"columns: {list(df.columns)}")  # fmt: skip
+    fixed = {"point", "key", "seed", "status", "error", "result_file", "point_wall_s", x, y}
+    others = [c for c in df.columns[: list(df.columns).index("status")] if c not in fixed]
+    keys = [*others, x]
+    vals = pd.to_numeric(df[y], errors="coerce")
+    good = (df["status"] == 0) & np.isfinite(vals)
+    d = df.assign(_y=vals.where(good))
+    g = d.groupby(keys, sort=True)["_y"]
+    out = pd.DataFrame({"mean": g.mean(), "std": g.std(ddof=1), "n": g.count()})
+    out["sem"] = out["std"] / np.sqrt(out["n"])
+    out["n_dropped"] = g.size() - out["n"]
+    return out.reset_index()
+
+
+_LABELS = {
+    "m_star_at_t_star": "m* at t* (dominant mode)",
+    "t_star": r"t* [$\tau$]",
+    "min_sigma": r"min $\sigma$ [$\kappa/R^2$]",
+    "sigma_period": r"tension period [$\tau$]",
+    "delta_drift": r"$\Delta$ drift",
+}
+
+
+def plot_sweep(df: pd.DataFrame, x: str, y: str, path: str | Path) -> Path:
+    """Figure of diagnostic `y` against the swept `x`: mean over seeds with error bars of one
+    standard error of the mean (one line per combination of the other swept columns). Writes
+    `path` (PNG) and the plotted statistics (`aggregate`) beside it as a .csv."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    stats = aggregate(df, x, y)
+    stats.to_csv(path.with_suffix(".csv"), index=False)
+    others = [c for c in stats.columns[: list(stats.columns).index(x)]]
+    fig, ax = plt.subplots(figsize=(6, 4))
+    groups = stats.groupby(others, sort=True) if others else [((), stats)]
+    for gkey, g in groups:
+        gkey = gkey if isinstance(gkey, tuple) else (gkey,)
+        lab = ", ".join(f"{c} = {v}" for c, v in zip(others, gkey, strict=True))
+        nmax = int(g["n"].max()) if len(g) else 0
+        lab = (lab + "; " if lab else "") + f"mean $\\pm$ s.e.m. over {nmax} seeds"
+        ax.errorbar(g[x], g["mean"], yerr=g["sem"].fillna(0.0), marker="o", ms=4, capsize=3,
+                    label=lab)  # fmt: skip
+    dropped = int(stats["n_dropped"].sum())
+    if dropped:
+        ax.text(0.01, 0.01, f"{dropped} runs without a value (failed or undefined) left out",
+                transform=ax.transAxes, fontsize=8, va="bottom")  # fmt: skip
+    ax.set_xlabel(x)
+    ax.set_ylabel(_LABELS.get(y, y))
+    ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 # --------------------------------------------------------------------------------------------
 # internals
 # --------------------------------------------------------------------------------------------
@@ -471,7 +542,8 @@ def _frame(
     points: list[Point], records: dict[str, dict[str, Any]], spec: SweepSpec
 ) -> pd.DataFrame:
     value_cols = list(spec.axes) + ([] if "seed" in spec.axes else ["seed"])
-    summary_cols = [c for c in _SUMMARY_FIELDS if c not in value_cols and c != "status"]
+    summary_cols = [c for c in [*_SUMMARY_FIELDS, *EXTRA_FIELDS]
+                    if c not in value_cols and c != "status"]  # fmt: skip
     rows = []
     for p in points:
         rec = records.get(p.key)
@@ -500,6 +572,7 @@ def _frame(
         "t_min_sigma",
         "delta0",
         "delta_drift",
+        "sigma_period",
         "dt_used",
         "wall_time_s",
         "point_wall_s",
@@ -644,8 +717,10 @@ __all__ = [
     "ALIASES",
     "Point",
     "SweepSpec",
+    "aggregate",
     "canonical_path",
     "numeric_columns",
+    "plot_sweep",
     "point_key",
     "read_points",
     "run_sweep",
