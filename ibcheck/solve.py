@@ -484,7 +484,7 @@ def run_loop(
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=nsteps, initial=step0, unit="step")
+        bar = tqdm(total=nsteps, initial=step0, unit="step", desc="ibcheck IB steps")
     try:
         while step < nsteps:
             t = step * dt
