@@ -206,14 +206,14 @@ def _run(a: argparse.Namespace) -> int:
 
     sc = _scene_from_flags(a)
     method = a.method or ("heun" if sc.noise else "rk2")
+    print(f"scene: {sc.name}")
+    print(f"  M = {sc.M}, t_end = {sc.t_end:.4g} tau, noise = {sc.noise}, chi = {sc.flow.chi:.4g}")
+    print(f"  lambda = {sc.params.lam}, Theta = {sc.params.theta:.3g}", flush=True)
+    warm_up(sc, method, a.dt if a.dt is not None else sc.t_end / 1000)  # before any kernel call
     dt = a.dt if a.dt is not None else suggest_dt(sc, method)
     if a.cmd == "demo" and a.dt is None and sc.noise and method == "heun":
         dt = 1e-6  # the demo's step: Heun's drift off Delta is 0.5 % here (docs/stochastic.md)
-    print(f"scene: {sc.name}")
-    print(f"  M = {sc.M}, t_end = {sc.t_end:.4g} tau, noise = {sc.noise}, chi = {sc.flow.chi:.4g}")
-    print(f"  lambda = {sc.params.lam}, Theta = {sc.params.theta:.3g}")
     print(f"  method = {method}, dt = {dt:.3g} tau ({max(1, round(sc.t_end / dt))} steps)")
-    warm_up(sc, method, dt)
     res = simulate(sc, method, dt, save_every=a.save_every, seed=a.seed, project=a.project,
                    progress=True)  # fmt: skip
     print("writing outputs and figures ...", flush=True)
@@ -289,6 +289,13 @@ def _compare(a: argparse.Namespace) -> int:
     print(f"  1. modes (Fourier modes 2..{sc.M}); 2. ibcheck immersed boundary: {a.n} x {a.n} "
           f"grid, {a.N} membrane nodes, box {a.box:g} R (progress bar: IB steps)")  # fmt: skip
     warm_up(sc, "heun" if sc.noise else "rk2", min(1e-6, sc.t_end / 4))
+    import ibcheck
+
+    print("preparing the IB solver (numba compiles its kernels on the first run only) ...",
+          flush=True)  # fmt: skip
+    t_ib = time.perf_counter()
+    ibcheck.simulate(sc, None, n=a.n, N=a.N, box=a.box, t_end=min(1e-7, sc.t_end / 100))
+    print(f"  ready in {time.perf_counter() - t_ib:.1f} s")
     c = compare(sc, n=a.n, N=a.N, box=a.box, save_every=a.save_every, seed=a.seed,
                 progress=True)  # fmt: skip
     write_figures(c, a.out)
