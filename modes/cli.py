@@ -192,11 +192,13 @@ def _scene_from_flags(a: argparse.Namespace) -> Scene:
                 t_first=a.t0 if a.t0 is not None else 0.0)  # fmt: skip
         elif kind == "periodic":
             changes["flow"] = flows.Periodic(chi=chi, period=a.period, waveform=a.waveform)
-    changes.update(parse_set(a.set))
+    sets = parse_set(a.set)
     if changes:
         sc = sc.replace(**changes)
-        if "name" not in changes:  # say what is actually run, not the base scene's name
-            sc = sc.replace(name=describe(sc))
+    if sets:  # after the named flags, so --set can refine what they built
+        sc = sc.replace(**sets)
+    if (changes or sets) and "name" not in sets:  # say what is run, not the base scene's name
+        sc = sc.replace(name=describe(sc))
     return _shorten(sc)
 
 

@@ -178,3 +178,11 @@ def test_warm_run_does_not_claim_to_compile(tmp_path, capsys, monkeypatch):
     assert cli.main(argv) == 0
     out = capsys.readouterr().out
     assert "compiling kernels" not in out and "loaded from numba's cache" in out
+
+
+def test_set_refines_what_named_flags_built(monkeypatch):
+    monkeypatch.delenv(cli.T_END_ENV, raising=False)
+    sc = _scene(["run", "--lam", "2", "--set", "params.theta=0.002", "--axis-ratio", "0.7",
+                 "--set", "shape.angle=0.3"])  # fmt: skip
+    assert (sc.params.lam, sc.params.theta) == (2.0, 0.002)
+    assert (sc.shape.axis_ratio, sc.shape.angle) == (0.7, 0.3)
