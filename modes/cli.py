@@ -99,10 +99,13 @@ def describe(sc: Scene) -> str:
     return f"{flow}; {shape}; lambda = {sc.params.lam:g}, M = {sc.M}{noise}"
 
 
-def csv_indices(n: int, every: int | None, keep: list[int] = ()) -> Any:
+def csv_indices(n: int, every: int | None, keep: tuple[int, ...] | list[int] = ()) -> Any:
     """Saved-time rows that modes.csv keeps: every `every`-th (default: enough for about
     CSV_TIMES rows), the last, and the rows in `keep` (t*, reversals)."""
     import numpy as np
+
+    if every is not None and (int(every) != every or every < 1):
+        raise ValueError(f"--csv-every must be an integer >= 1, got {every!r}")
 
     step = every if every is not None else max(1, math.ceil(n / CSV_TIMES))
     idx = set(range(0, n, step)) | {n - 1} | {i for i in keep if 0 <= i < n}
@@ -118,18 +121,13 @@ def write_outputs(
     import numpy as np
     import pandas as pd
 
-    from modes.diagnostics import t_star
     from modes.plotting import write_figures
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     summary = result.summary().to_dict()
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    nt = len(result.t)
-    keep = [int(np.searchsorted(result.t, tr)) for tr in result.reversal_times]
-    if len(result.reversal_times) and result.t[-1] >= result.reversal_times[0]:
-        keep.append(t_star(result.t, result.p, float(result.reversal_times[0]))[1])
-    rows = np.arange(nt) if full else csv_indices(nt, csv_every, keep)
+    rows = csv_rows(result, csv_every, full)
     nm = result.p.shape[1]
     p = result.p[rows]
     pd.DataFrame(
@@ -143,8 +141,22 @@ def write_outputs(
     result.series_frame()[["t", "sigma", "chi", "delta"]].to_csv(out / "series.csv", index=False)
     result.save(out / "result")
     write_figures(result, out)
-    summary["_csv_rows"] = (len(rows), nt)
     return summary
+
+
+def csv_rows(result: Result, csv_every: int | None = None, full: bool = False) -> Any:
+    """The saved-time rows written to modes.csv (csv_indices with t* and the reversals)."""
+    import numpy as np
+
+    from modes.diagnostics import t_star
+
+    nt = len(result.t)
+    if full:
+        return np.arange(nt)
+    keep = [int(np.searchsorted(result.t, tr)) for tr in result.reversal_times]
+    if len(result.reversal_times) and result.t[-1] >= result.reversal_times[0]:
+        keep.append(t_star(result.t, result.p, float(result.reversal_times[0]))[1])
+    return csv_indices(nt, csv_every, keep)
 
 
 def _scene_from_flags(a: argparse.Namespace) -> Scene:
@@ -206,6 +218,7 @@ def _run(a: argparse.Namespace) -> int:
     from modes.solve import simulate, suggest_dt
     from modes.warmup import warm_up
 
+    csv_indices(1, a.csv_every)  # a bad --csv-every fails before the run, not after
     sc = _scene_from_flags(a)
     method = a.method or ("heun" if sc.noise else "rk2")
     print(f"scene: {sc.name}")
@@ -222,7 +235,7 @@ def _run(a: argparse.Namespace) -> int:
     t_out = time.perf_counter()
     summary = write_outputs(res, a.out, csv_every=a.csv_every, full=a.full)
     print(f"  written in {time.perf_counter() - t_out:.1f} s")
-    kept, nt = summary.pop("_csv_rows")
+    kept, nt = len(csv_rows(res, a.csv_every, a.full)), len(res.t)
     print(f"status {res.status}: {res.message}")
     for k in ("t_star", "m_star_at_t_star", "min_sigma", "delta_drift", "wall_time_s"):
         v = summary[k]

@@ -186,3 +186,8 @@ def test_set_refines_what_named_flags_built(monkeypatch):
                  "--set", "shape.angle=0.3"])  # fmt: skip
     assert (sc.params.lam, sc.params.theta) == (2.0, 0.002)
     assert (sc.shape.axis_ratio, sc.shape.angle) == (0.7, 0.3)
+
+
+def test_bad_csv_every_fails_before_the_run(capsys):
+    assert cli.main(["run", "--csv-every", "0", "--out", "nowhere"]) == 2
+    assert "--csv-every must be an integer >= 1" in capsys.readouterr().err
