@@ -389,6 +389,12 @@ def _sweep(a: argparse.Namespace) -> int:
     from modes.sweep import plot_sweep, run_sweep
 
     spec = _sweep_spec(a)
+    if a.plot != "none":  # a typo fails before the sweep runs, not after
+        from modes.sweep import plottable_columns
+
+        if a.plot not in plottable_columns(spec):
+            raise ValueError(f"--plot {a.plot!r} is not a sweep.csv diagnostic; choose from "
+                             f"{plottable_columns(spec)} or 'none'")  # fmt: skip
     pts = spec.points()
     axes = ", ".join(f"{k} ({len(v)} values)" for k, v in spec.axes.items())
     seeds = f" x {len(spec.seeds)} seeds" if spec.seeds else ""

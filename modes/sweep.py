@@ -470,6 +470,13 @@ def numeric_columns(df: pd.DataFrame) -> list[str]:
     ]
 
 
+def plottable_columns(spec: SweepSpec) -> list[str]:
+    """The numeric diagnostics of a sweep's table that `plot_sweep` can draw."""
+    skip = {"chi", "lam", "theta", "noise", "M", "method", "message", "status", "dt"}
+    cols = [c for c in [*_SUMMARY_FIELDS, *EXTRA_FIELDS] if c not in skip]
+    return [*cols, "dt_used", "point_wall_s"]
+
+
 def aggregate(df: pd.DataFrame, x: str, y: str) -> pd.DataFrame:
     """Statistics over seeds of diagnostic `y` at each value of the swept `x` (and of the other
     swept columns, if any): mean, std (ddof = 1), n (runs with status 0 and a finite y), sem =
@@ -721,6 +728,7 @@ __all__ = [
     "canonical_path",
     "numeric_columns",
     "plot_sweep",
+    "plottable_columns",
     "point_key",
     "read_points",
     "run_sweep",

@@ -132,3 +132,13 @@ def test_plot_sweep_writes_png_and_csv(tmp_path):
     png = plot_sweep(df, "x", "t_star", tmp_path / "f.png")
     assert png.exists() and png.with_suffix(".csv").exists()
     assert pd.read_csv(png.with_suffix(".csv"))["mean"].tolist() == [2.0, 2.0]
+
+
+def test_unknown_plot_column_fails_before_running(tmp_path, capsys):
+    scene = tmp_path / "scene.toml"
+    scene.write_text(SCENE)
+    out = tmp_path / "out"
+    assert cli.main(["sweep", str(scene), "--vary", "flow.chi=150,200", "--plot", "m_str",
+                     "--out", str(out), "--no-progress"]) == 2  # fmt: skip
+    assert "--plot 'm_str' is not a sweep.csv diagnostic" in capsys.readouterr().err
+    assert not (out / "points.jsonl").exists()
