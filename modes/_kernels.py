@@ -17,6 +17,8 @@ import math
 import numpy as np
 from numba import njit
 
+from modes._threshold import decide as _th_decide
+
 # flow codes (modes/flows.py)
 STEADY, REVERSAL, THRESHOLD, SQUARE, SINE, TABLE = 0, 1, 2, 3, 4, 5
 # scheme codes (modes/integrators)
@@ -396,8 +398,7 @@ def integrate_chunk(
         if code == THRESHOLD and st[2] == 0.0 and t >= fp[1] - 1e-9 * dt:
             st[0] = -st[0]
             st[2] = 1.0
-            if nrev < rev.shape[0]:
-                rev[nrev] = t
+            rev[min(nrev, rev.shape[0] - 1)] = t  # the last slot always holds the latest
             nrev += 1
         sign = st[0]
         dnow = -1.0
@@ -417,31 +418,38 @@ def integrate_chunk(
                             fixed, sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2)  # fmt: skip
             _flush_tiny(p)
         tn = (gstep + 1) * dt
-        # ---- threshold protocol: reverse when |p_2| rises through the threshold
+        # ---- threshold protocol: reverse by the rule fp[3] (modes/_threshold.py; rearm,
+        # rising or level, dwell fp[4]); st[1] = armed, rev[last slot] = last reversal time
         if code == THRESHOLD and st[2] == 1.0:
             a_old = math.sqrt(prev[0].real * prev[0].real + prev[0].imag * prev[0].imag)
             a_new = math.sqrt(p[0].real * p[0].real + p[0].imag * p[0].imag)
-            if st[1] == 0.0 and a_new < fp[2]:
-                st[1] = 1.0
-            elif st[1] == 1.0 and a_new >= fp[2]:
+            theta = -1.0
+            t_c = tn
+            if not has_noise and a_new > a_old and a_old < fp[2] and a_new >= fp[2]:
+                theta = (fp[2] - a_old) / (a_new - a_old)
+                if theta > 1e-12 and theta < 1.0 - 1e-12:
+                    t_c = t + theta * dt
+                else:
+                    theta = -1.0
+            nr = min(nrev, rev.shape[0])
+            t_last = rev[nr - 1] if nr > 0 else -1e300
+            do_rev, st[1] = _th_decide(int(fp[3]), fp[2], fp[4], st[1], t_last, t_c, a_new,
+                                       a_old)  # fmt: skip
+            if do_rev:
                 t_rev = tn
-                if not has_noise and a_new > a_old and a_old < fp[2]:
-                    theta = (fp[2] - a_old) / (a_new - a_old)
-                    if theta > 1e-12 and theta < 1.0 - 1e-12:
-                        for k in range(n):
-                            p[k] = prev[k]
-                        sdt = _one_step(scheme, p, t, theta * dt, j, sign, code, fp, tab, A,
-                                        G, w, bdw, has_noise, fixed, sigma_fixed, k1, k2, k3,
-                                        k4, q, ex, ph1, ph2)  # fmt: skip
-                        sdt += _one_step(scheme, p, t + theta * dt, (1.0 - theta) * dt, j,
-                                         -sign, code, fp, tab, A, G, w, bdw, has_noise, fixed,
-                                         sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2)  # fmt: skip
-                        t_rev = t + theta * dt
-                        dnow = -1.0
+                if theta > 0.0:
+                    for k in range(n):
+                        p[k] = prev[k]
+                    sdt = _one_step(scheme, p, t, theta * dt, j, sign, code, fp, tab, A,
+                                    G, w, bdw, has_noise, fixed, sigma_fixed, k1, k2, k3,
+                                    k4, q, ex, ph1, ph2)  # fmt: skip
+                    sdt += _one_step(scheme, p, t + theta * dt, (1.0 - theta) * dt, j,
+                                     -sign, code, fp, tab, A, G, w, bdw, has_noise, fixed,
+                                     sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2)  # fmt: skip
+                    t_rev = t_c
+                    dnow = -1.0
                 st[0] = -st[0]
-                st[1] = 0.0
-                if nrev < rev.shape[0]:
-                    rev[nrev] = t_rev
+                rev[min(nrev, rev.shape[0] - 1)] = t_rev
                 nrev += 1
         # optional projection back onto the constraint (always for expou; docs/model.md 7)
         if (project or scheme == EXPOU) and not fixed:
