@@ -356,9 +356,14 @@ def _simulate_scipy(
     atol: float,
 ) -> Result:
     """Reference solution by scipy.integrate.solve_ivp (BDF or Radau), split at the known
-    reversal times; threshold reversals by terminal events (rising |p_2| - C_h, armed after
-    the falling crossing). Saved on the grid k * save_every * dt (dt default t_end / 1000)."""
+    reversal times; threshold reversals by terminal events located on the rule's amplitude
+    (modes.flows.ThresholdRule, the same decisions as the kernel, in continuous time: "rising"
+    is |p_2| >= C and d|p_2|/dt >= 0, armed where d|p_2|/dt turns negative). A rule that
+    reverses more than 50 times within 1e-9 t_end (chattering: the flow reverses at every
+    instant) stops with status 2. Saved on the grid k * save_every * dt (default t_end/1000)."""
     from scipy.integrate import solve_ivp
+
+    from modes.flows import RuleState
 
     nm = scene.M - 1
     fixed = scene.params.tension is not None
@@ -368,12 +373,11 @@ def _simulate_scipy(
     flow = scene.flow
     thr = isinstance(flow, ThresholdReversal)
     delta0 = float(excess_length(p0))
-    C = flow.absolute_threshold(delta0) if thr else 0.0
+    rule = flow.reference_rule(delta0) if thr else None
     step = (dt if dt is not None else scene.t_end / 1000) * save_every
     n_out = max(1, int(round(scene.t_end / step)))
     t_eval = np.linspace(0.0, scene.t_end, n_out + 1)
     sign = [1.0]
-    armed = [False]
 
     def chi_of(t: float) -> float:
         if thr:
@@ -393,6 +397,42 @@ def _simulate_scipy(
             J[:, i] = (rhs(t, yy) - f0) / eps
         return J
 
+    def amp(yy: np.ndarray) -> float:  # the rule's amplitude (|p_2| or |Re p_2|)
+        return rule.amplitude(complex(yy[0], yy[nm]))  # type: ignore[union-attr]
+
+    def rate(t: float, yy: np.ndarray) -> float:  # d|p_2|^2/dt under the current flow
+        d = rhs(t, yy)
+        return 2.0 * (yy[0] * d[0] + yy[nm] * d[nm])
+
+    def event(g: Any, direction: float, kind: str) -> Any:
+        g.terminal = True
+        g.direction = direction
+        g.kind = kind
+        return g
+
+    def rule_events(state: RuleState, in_dwell: bool) -> list:
+        C = rule.threshold  # type: ignore[union-attr]
+        if not state.armed:
+            if rule.rule == "rising":  # type: ignore[union-attr]
+                return [event(lambda t, yy: rate(t, yy), -1.0, "arm")]
+            return [event(lambda t, yy: amp(yy) - C, -1.0, "arm")]
+        if in_dwell:
+            return []
+        if rule.rule == "rising":  # type: ignore[union-attr]
+            return [event(lambda t, yy: min(amp(yy) - C, rate(t, yy)), 1.0, "rev")]
+        return [event(lambda t, yy: amp(yy) - C, 1.0, "rev")]
+
+    def reverse_now(state: RuleState, t: float, yy: np.ndarray) -> bool:
+        if not state.armed or t < state.t_last + rule.dwell:  # type: ignore[union-attr]
+            return False
+        up = rule.rule != "rising" or rate(t, yy) > 0  # type: ignore[union-attr]
+        return amp(yy) > rule.threshold * (1 + 1e-12) and up  # type: ignore[union-attr]
+
+    def arm_now(t: float, yy: np.ndarray) -> bool:
+        if rule.rule == "rising":  # type: ignore[union-attr]
+            return rate(t, yy) < 0
+        return amp(yy) < rule.threshold  # type: ignore[union-attr]
+
     breaks = [0.0] + _breaks(scene) + [scene.t_end]
     if thr:
         breaks = [0.0] + ([flow.t_first] if 0 < flow.t_first < scene.t_end else []) + [scene.t_end]
@@ -400,28 +440,42 @@ def _simulate_scipy(
     ts, ys, rev = [], [], []
     nfev = 0
     status, message = 0, "success"
+    state = RuleState()
     t_wall = time.perf_counter()
     for a, b in zip(breaks[:-1], breaks[1:], strict=True):
         if thr and a > 0 and a == flow.t_first:
             sign[0] = -sign[0]
             rev.append(a)
+            state = rule.start(a)  # type: ignore[union-attr]
         t0 = a
         while t0 < b - 1e-14 * scene.t_end:
             events = None
+            t_stop = b
             if thr and (t0 >= flow.t_first or flow.t_first <= 0):
                 if flow.t_first <= 0 and not rev:
                     sign[0] = -1.0
                     rev.append(0.0)
-
-                def ev(t: float, yy: np.ndarray) -> float:
-                    return math.hypot(yy[0], yy[nm]) - C
-
-                ev.terminal = True  # type: ignore[attr-defined]
-                ev.direction = 1.0 if armed[0] else -1.0  # type: ignore[attr-defined]
-                events = [ev]
-            te = t_eval[(t_eval >= t0) & (t_eval <= b)]
-            sol = solve_ivp(rhs, (t0, b), y, method=_SCIPY[scheme.name], t_eval=te,
-                            rtol=rtol, atol=atol, jac=jac, events=events)  # fmt: skip
+                    state = rule.start(0.0)  # type: ignore[union-attr]
+                if reverse_now(state, t0, y):
+                    sign[0] = -sign[0]
+                    rev.append(t0)
+                    state = RuleState(False, t0)
+                    if len(rev) > 50 and rev[-1] - rev[-51] < 1e-9 * scene.t_end:
+                        status = 2
+                        message = (
+                            f"threshold rule {rule.rule!r} chatters at t = {t0:.6g} (50 "  # type: ignore[union-attr]
+                            "reversals within 1e-9 t_end); use dwell > 0"
+                        )
+                        break
+                if not state.armed and arm_now(t0, y):
+                    state = RuleState(True, state.t_last)
+                in_dwell = t0 < state.t_last + rule.dwell  # type: ignore[union-attr]
+                if in_dwell and state.armed:
+                    t_stop = min(b, state.t_last + rule.dwell)  # type: ignore[union-attr]
+                events = rule_events(state, in_dwell)
+            te = t_eval[(t_eval >= t0) & (t_eval <= t_stop)]
+            sol = solve_ivp(rhs, (t0, t_stop), y, method=_SCIPY[scheme.name], t_eval=te,
+                            rtol=rtol, atol=atol, jac=jac, events=events or None)  # fmt: skip
             nfev += sol.nfev
             if sol.status < 0:
                 status, message = 2, f"scipy {scheme.name}: {sol.message}"
@@ -429,18 +483,20 @@ def _simulate_scipy(
             if len(sol.t):
                 ts.append(sol.t)
                 ys.append(np.asarray(sol.y).reshape(y.size, -1).T)
-            if sol.status == 1:  # event
-                te_ = float(sol.t_events[0][0])
-                y = sol.y_events[0][0].copy()
-                if armed[0]:
+            if sol.status == 1:  # a terminal event
+                k = next(i for i, te_ in enumerate(sol.t_events) if len(te_))
+                te_ = float(sol.t_events[k][0])
+                y = sol.y_events[k][0].copy()
+                if events[k].kind == "rev":  # type: ignore[index]
                     sign[0] = -sign[0]
                     rev.append(te_)
-                armed[0] = not armed[0]
-                # step slightly past the event so it is not found again at once
+                    state = RuleState(False, te_)
+                else:
+                    state = RuleState(True, state.t_last)
                 t0 = te_
                 continue
             y = sol.y[:, -1].copy()
-            t0 = b
+            t0 = t_stop
         if status:
             break
     t = np.concatenate(ts)

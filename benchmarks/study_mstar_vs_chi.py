@@ -1,0 +1,98 @@
+"""Study 3: m* against flow strength (thesis Fig 4.5; docs/studies.md 3)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from _studies_common import (
+    SIZES,
+    STRAINS,
+    Case,
+    Series,
+    _plt,
+    ch_fraction,
+    elong,
+    threshold_runs,
+)
+
+from modes import diagnostics as D
+
+
+# --------------------------------------------------------------------------------------------
+# study 3: m* against flow strength (Fig 4.5)
+# --------------------------------------------------------------------------------------------
+def mstar_last_period(case: Case, s: Series) -> dict[str, float]:
+    """m* at the smallest |p_2| within the last complete interval between two reversals that
+    holds at least 3 saved states (thesis section 4.1: "when p_2 reaches its minimum during the
+    last period")."""
+    rev = s.reversals
+    idx = np.nonzero(s.t >= (rev[-1] if rev.size else 0.0))[0]
+    for k in range(rev.size - 2, -1, -1):  # the last complete interval holding >= 3 states
+        cand = np.nonzero((s.t >= rev[k]) & (s.t <= rev[k + 1]))[0]
+        if cand.size >= 3:
+            idx = cand
+            break
+    i = int(idx[np.argmin(np.abs(s.p[idx, 0]))])
+    return {
+        "t_prime": float(case.tprime(s.t[i])),
+        "m_star": float(D.dominant_mode(s.p[i])),
+        "n_reversals": int(rev.size),
+    }
+
+
+def study_mstar(out: Path, size: str) -> dict[str, Any]:
+    frac = ch_fraction(100)
+    z = SIZES["mstar-vs-chi"][size]
+    M, tp_end, n_sto = z["M"], z["tp_end"], z["n_sto"]
+    rows, timing = [], {}
+    for S in STRAINS:
+        case = elong(S)
+        t1 = time.perf_counter()
+        det, sto = threshold_runs(case, frac, M, tp_end, n_sto, 8000, 3000 + int(S))
+        timing[f"S={S:g}_s"] = time.perf_counter() - t1
+        for kind, k, s in [("det", 0, det)] + [("sto", k, s) for k, s in enumerate(sto)]:
+            rows.append(
+                {
+                    "S": S,
+                    "chi": case.si.chi,
+                    "kind": kind,
+                    "realization": k,
+                    "M": M,
+                    **mstar_last_period(case, s),
+                    "wall_s": s.wall,
+                }
+            )
+    df = pd.DataFrame(rows)
+    df.to_csv(out / "mstar_vs_chi.csv", index=False)
+    agg = df.groupby(["S", "kind"]).m_star.agg(["mean", "std", "min", "max"]).reset_index()
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4.2))
+    d = agg[agg.kind == "det"]
+    ax.plot(d.S, d["mean"], "o-.", label="deterministic (seeded)")
+    s_ = agg[agg.kind == "sto"]
+    ax.errorbar(
+        s_.S,
+        s_["mean"],
+        yerr=[s_["mean"] - s_["min"], s_["max"] - s_["mean"]],
+        fmt="s",
+        color="C3",
+        capsize=3,
+        label=f"stochastic, mean and range of {n_sto}",
+    )
+    ax.set_xscale("log", base=2)
+    ax.set_xlabel("strain rate S (1/s)")
+    ax.set_ylabel("m* at min |p2| of the last period")
+    ax.set_title(f"elongated, C_h = 100 (f = {frac}), linear model")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "mstar_vs_chi.png", dpi=110)
+    plt.close(fig)
+    return {
+        "sizes": {"M": M, "t_prime_end": tp_end, "n_stochastic": n_sto, "threshold_fraction": frac},
+        "timing_s": timing,
+        "table": agg.to_dict(orient="records"),
+    }

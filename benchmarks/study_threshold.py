@@ -1,0 +1,237 @@
+"""Study 2: periodic |p_2|-threshold reversals (thesis Figs 3.6-3.25; docs/studies.md 2)."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from _studies_common import (
+    SEED,
+    SIZES,
+    THESIS_MSTAR_TP,
+    _plt,
+    _thin,
+    axial,
+    ch_fraction,
+    elong,
+    inclination_deg,
+    quasi,
+    reversing_mean,
+    stages,
+    threshold_runs,
+    window_mean,
+)
+
+from modes import diagnostics as D
+from modes.geometry import excess_length
+
+
+# --------------------------------------------------------------------------------------------
+# study 2: periodic threshold reversals (Figs 3.6-3.25)
+# --------------------------------------------------------------------------------------------
+def study_threshold(out: Path, size: str) -> dict[str, Any]:
+    frac = ch_fraction(100)
+    z = SIZES["threshold"][size]
+    M, tp_end, n_sto, n_frames = z["M"], z["tp_end"], z["n_sto"], z["n_frames"]
+    rows, incl_rows, series, timing = [], [], [], {}
+    for case in (quasi(), elong()):
+        t1 = time.perf_counter()
+        det, sto = threshold_runs(case, frac, M, tp_end, n_sto, n_frames, 2000)
+        runs = [("det", 0, det)]
+        if case.name in z["asym"]:  # deterministic, asymmetric seed (odd modes, Im p_2)
+            runs.append(
+                (
+                    "det_asym",
+                    0,
+                    threshold_runs(case, frac, M, tp_end, 0, n_frames, 0, symmetric=False)[0],
+                )
+            )
+        timing[f"{case.name}_s"] = time.perf_counter() - t1
+        for kind, k, s in runs + [("sto", k, s) for k, s in enumerate(sto)]:
+            tp = np.asarray(case.tprime(s.t))
+            stg = stages(case, s, window_prime=2.0)
+            last = tp >= 0.9 * tp_end
+            idx_last = np.nonzero(last)[0][:: max(1, last.sum() // 400)]
+            ang = inclination_deg(s.p[idx_last])
+            ms = D.dominant_mode(s.p)
+            # the angle over the 5 t' before the last reversal: the p_2-dominated reversing
+            # stage, before |p_2| locks above C_h and the flow stops reversing
+            t_last = float(case.tprime(s.reversals[-1])) if s.reversals.size else tp[-1]
+            w = np.nonzero((tp > t_last - 5.0) & (tp <= t_last))[0]
+            ang_rev = inclination_deg(s.p[w[:: max(1, w.size // 200)]])
+            drift = excess_length(s.p)
+            row = {
+                "case": case.name,
+                "kind": kind,
+                "realization": k,
+                "C_h_thesis": 100,
+                "threshold_fraction": frac,
+                "M": M,
+                **{q: v for q, v in stg.items() if q != "dominant"},
+                "n_reversals": int(s.reversals.size),
+                "t_prime_last_reversal": float(case.tprime(s.reversals[-1]))
+                if s.reversals.size
+                else float("nan"),
+                "final_p2_over_max": float(abs(s.p[-1, 0]) / math.sqrt(excess_length(s.p[0]) / 3)),
+                "m_star_t1_5": float(ms[np.searchsorted(tp, 1.5)]),
+                **{f"m_star_tp{x:g}": window_mean(tp, ms, x) for x in THESIS_MSTAR_TP},
+                **{
+                    f"mean_abs_p{m}_reversing": reversing_mean(tp, s.p[:, m - 2], t_last)
+                    for m in (2, 3, 4)
+                },
+                "m_star_final": float(ms[-1]),
+                "incl_final_deg": float(ang[-1]),
+                "incl_last10pct_mean_deg": float(np.mean(ang)),
+                "incl_last10pct_min_deg": float(np.min(ang)),
+                "incl_last10pct_max_deg": float(np.max(ang)),
+                "incl_before_last_rev_mean_deg": float(np.mean(ang_rev)),
+                "incl_before_last_rev_axial_deg": axial(ang_rev)[0],
+                "incl_before_last_rev_axial_R": axial(ang_rev)[1],
+                "incl_before_last_rev_min_deg": float(np.min(ang_rev)),
+                "incl_before_last_rev_max_deg": float(np.max(ang_rev)),
+                "locked": bool(t_last < 0.95 * tp_end),
+                "delta_drift": float((drift.max() - drift.min()) / drift.max()),
+                "wall_s": s.wall,
+            }
+            rows.append(row)
+            incl_rows.append(
+                {
+                    "case": case.name,
+                    "kind": kind,
+                    "realization": k,
+                    "incl_final_deg": row["incl_final_deg"],
+                    "abs_incl_final_deg": abs(row["incl_final_deg"]),
+                    "incl_before_last_rev_deg": row["incl_before_last_rev_axial_deg"],
+                    "incl_before_last_rev_R": row["incl_before_last_rev_axial_R"],
+                    "locked": row["locked"],
+                }
+            )
+            if k == 0:
+                idx = _thin(s.t.size, 3000)
+                series.append(
+                    pd.DataFrame(
+                        {
+                            "case": case.name,
+                            "kind": kind,
+                            "t_prime": tp[idx],
+                            "p2": np.abs(s.p[idx, 0]),
+                            "p3": np.abs(s.p[idx, 1]),
+                            "p4": np.abs(s.p[idx, 2]),
+                            "sigma": s.sigma[idx],
+                            "chi": s.chi[idx],
+                            "m_star": ms[idx],
+                            "incl_deg": inclination_deg(s.p[idx]),
+                            "dominant_low_mode": stg["dominant"][idx],
+                        }
+                    )
+                )
+    df = pd.DataFrame(rows)
+    df.to_csv(out / "threshold.csv", index=False)
+    inc = pd.DataFrame(incl_rows)
+    inc.to_csv(out / "threshold_inclination.csv", index=False)
+    ser = pd.concat(series, ignore_index=True)
+    ser.to_csv(out / "threshold_series.csv", index=False)
+    _plot_threshold(out / "threshold.png", ser, inc)
+    agg = {}
+    for (c, k), g in inc.groupby(["case", "kind"]):
+        b = g.incl_before_last_rev_deg
+        agg[f"{c}/{k}"] = {
+            "n": len(g),
+            "n_locked": int(g.locked.sum()),
+            "final_mean_deg": g.incl_final_deg.mean(),
+            "final_std_deg": g.incl_final_deg.std(),
+            "final_mean_abs_deg": g.abs_incl_final_deg.mean(),
+            "before_last_rev_axial_mean_abs_deg": b.abs().mean(),
+            "before_last_rev_axial_std_abs_deg": b.abs().std(),
+            "before_last_rev_R_mean": g.incl_before_last_rev_R.mean(),
+        }
+    return {
+        "sizes": {
+            "M": M,
+            "t_prime_end": tp_end,
+            "n_stochastic": n_sto,
+            "C_h_thesis": 100,
+            "threshold_fraction": frac,
+            "seed": SEED,
+        },
+        "timing_s": timing,
+        "final_inclination": agg,
+    }
+
+
+def _wrap(deg: pd.Series | np.ndarray) -> np.ndarray:
+    """Angles of an axis (period 180 deg) shown in [-45, 135): +-90 are the same axis."""
+    return (np.asarray(deg) + 45.0) % 180.0 - 45.0
+
+
+def _plot_threshold(path: Path, ser: pd.DataFrame, inc: pd.DataFrame) -> None:
+    plt = _plt()
+    panels = [
+        ("quasi", "det"),
+        ("quasi", "det_asym"),
+        ("quasi", "sto"),
+        ("elong", "det"),
+        ("elong", "det_asym"),
+    ]
+    panels = [(c, k) for c, k in panels if ((ser.case == c) & (ser.kind == k)).any()]
+    fig, ax = plt.subplots(4, len(panels), figsize=(5.6 * len(panels), 13), squeeze=False)
+    for col, (case, kind) in enumerate(panels):
+        g = ser[(ser.case == case) & (ser.kind == kind)]
+        for m, c in ((2, "C0"), (3, "C1"), (4, "C2")):
+            ax[0, col].semilogy(g.t_prime, g[f"p{m}"], color=c, lw=0.6, label=f"|p{m}|")
+        ax[0, col].set_ylim(1e-12, 2)
+        ax[0, col].set_title(f"{case} {kind}: low modes (C_h = 100 -> f = {ch_fraction(100)})")
+        ax[1, col].plot(g.t_prime, g.sigma, lw=0.4)
+        ax[1, col].set_yscale("symlog", linthresh=10)
+        ax[1, col].set_title("tension sigma")
+        ax[2, col].plot(g.t_prime, g.m_star, lw=0.6)
+        ax[2, col].set_title("m*(t')")
+        ax[3, col].plot(g.t_prime, _wrap(g.incl_deg), lw=0.6)
+        ax[3, col].axhline(45, color="k", lw=0.5, ls="--")
+        ax[3, col].axhline(-45, color="k", lw=0.5, ls="--")
+        ax[3, col].set_title("inclination angle (deg, axis: shown in [-45, 135))")
+        ax[0, col].legend(fontsize=7)
+        for a in ax[:, col]:
+            a.set_xlabel("t' = S t")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    fig, ax = plt.subplots(2, 3, figsize=(15, 7))
+    g = ser[(ser.case == "elong") & (ser.kind == "sto")]
+    for m, c in ((2, "C0"), (3, "C1"), (4, "C2")):
+        ax[0, 0].semilogy(g.t_prime, g[f"p{m}"], color=c, lw=0.6, label=f"|p{m}|")
+    ax[0, 0].legend(fontsize=7)
+    ax[0, 0].set_title("elong sto: low modes")
+    ax[0, 1].plot(g.t_prime, g.sigma, lw=0.4)
+    ax[0, 1].set_yscale("symlog", linthresh=10)
+    ax[0, 1].set_title("elong sto: tension")
+    ax[0, 2].plot(g.t_prime, g.m_star, lw=0.6)
+    ax[0, 2].set_title("elong sto: m*(t') (thesis Fig 3.24)")
+    ax[1, 0].plot(g.t_prime, _wrap(g.incl_deg), lw=0.6)
+    ax[1, 0].axhline(45, color="k", lw=0.5, ls="--")
+    ax[1, 0].axhline(-45, color="k", lw=0.5, ls="--")
+    ax[1, 0].set_title("elong sto: inclination (deg) (thesis Fig 3.25a)")
+    for j, case in enumerate(("quasi", "elong")):
+        g = inc[(inc.case == case) & (inc.kind == "sto")]
+        v = _wrap(g.incl_final_deg)
+        bins = np.arange(-45, 136, 7.5)
+        ax[1, 1 + j].hist(v, bins=bins, color="C3", alpha=0.6, label="at the end of the run")
+        ax[1, 1 + j].hist(
+            _wrap(g.incl_before_last_rev_deg),
+            bins=bins,
+            color="C0",
+            alpha=0.6,
+            label="mean over 5 t' before the last reversal",
+        )
+        ax[1, 1 + j].legend(fontsize=7)
+        ax[1, 1 + j].axvline(45, color="k", ls="--", lw=0.7)
+        ax[1, 1 + j].axvline(-45, color="k", ls="--", lw=0.7)
+        ax[1, 1 + j].set_title(f"{case}: final inclination over {len(v)} realizations")
+        ax[1, 1 + j].set_xlabel("deg")
+    fig.tight_layout()
+    fig.savefig(path.with_name("threshold_inclination.png"), dpi=100)
+    plt.close(fig)
