@@ -25,7 +25,6 @@ from modes.result import Result
 HERE = Path(__file__).resolve().parent  # benchmarks/
 OUT = HERE / "results" / "studies"
 SEED = 1e-6  # deterministic seed amplitude at the first reversal (even modes, real)
-F_MAX = 0.9  # C_h = 200 <-> |p_2| = 0.9 sqrt(Delta / 3)
 CH_THESIS = (20, 50, 100, 200)
 STRAINS = (4.0, 8.0, 16.0, 32.0)
 DT_FRACTION = 0.1  # dt = this times the explicit limit at the steady tension of the scene
@@ -55,8 +54,19 @@ SIZES: dict[str, dict[str, dict[str, Any]]] = {
     },
     "period-vs-ch": {
         "toy": {"M": 32, "tp_end": 6.0, "n_sto": 1},
-        "default": {"M": 48, "tp_end": 30.0, "n_sto": 5},
+        "default": {"M": 48, "tp_end": 30.0, "n_sto": 8},
         "full": {"M": 64, "tp_end": 100.0, "n_sto": 16},
+    },
+    "rule-unit": {
+        "toy": {
+            "M": 24,
+            "tp_period": 6.0,
+            "tp_final": 12.0,
+            "n_sto": 1,
+            "units": ("ch-fraction", "ch-sq-2pi"),
+        },  # fmt: skip
+        "default": {"M": 32, "tp_period": 20.0, "tp_final": 150.0, "n_sto": 8},
+        "full": {"M": 48, "tp_period": 40.0, "tp_final": 300.0, "n_sto": 16},
     },
 }
 
@@ -142,10 +152,6 @@ def quasi(S: float = 4.0) -> Case:
 
 def elong(S: float = 4.0) -> Case:
     return Case("elong", 0.4, modes.SIParameters(radius=math.sqrt(2e-5 * 0.8e-5), strain_rate=S))
-
-
-def ch_fraction(ch: float) -> float:
-    return F_MAX * ch / 200.0
 
 
 # --------------------------------------------------------------------------------------------
@@ -415,13 +421,60 @@ def _thin(n: int, k: int) -> np.ndarray:
 # --------------------------------------------------------------------------------------------
 # threshold runs (shared by threshold, mstar-vs-chi, period-vs-ch)
 # --------------------------------------------------------------------------------------------
-def _thr(frac: float) -> Callable[[float], modes.flows.FlowProtocol]:
-    return lambda chi: modes.ThresholdReversal(chi=chi, threshold=frac, relative=True, t_first=0.0)
+# the threshold rule and the unit of the thesis's C_h (modes.flows RULES and THRESHOLD_UNITS;
+# docs/studies.md section 5 compares every pair with the thesis's chapter-4 table)
+DEFAULT_RULE = "re"
+DEFAULT_UNIT = "ch-sq-2pi"
+
+
+@dataclass(frozen=True)
+class ThresholdChoice:
+    """Which reading of the thesis's threshold a study uses: the rule, the unit of C_h and a
+    dwell (refractory time between reversals) in t' = S t."""
+
+    rule: str = DEFAULT_RULE
+    unit: str = DEFAULT_UNIT
+    dwell_prime: float = 0.0
+
+    def __post_init__(self) -> None:
+        modes.flows.check_rule(self.rule)
+        modes.flows.check_unit(self.unit)
+        if not (math.isfinite(self.dwell_prime) and self.dwell_prime >= 0):
+            raise ValueError(f"dwell must be >= 0 in t' = S t (admissible [0, inf)), got "
+                             f"{self.dwell_prime!r}")  # fmt: skip
+
+    def flow(self, case: Case, ch: float, t_first: float) -> modes.ThresholdReversal:
+        return modes.ThresholdReversal(
+            chi=case.si.chi,
+            threshold=ch,
+            unit=self.unit,
+            rule=self.rule,
+            dwell=case.that(self.dwell_prime),
+            t_first=t_first,
+        )
+
+    def delta(self, case: Case, M: int) -> float:
+        sc = case.scene(modes.Steady(chi=case.si.chi), M, 1.0, False)
+        return float(excess_length(sc.initial_modes()))
+
+    def p2(self, case: Case, ch: float, M: int) -> float:
+        """The |p_2| threshold of C_h = ch (ValueError if out of reach)."""
+        return self.flow(case, ch, 0.0).absolute_threshold(self.delta(case, M))
+
+    def fraction(self, case: Case, ch: float, M: int) -> float:
+        """The threshold as a fraction of sqrt(Delta/3)."""
+        return self.p2(case, ch, M) / math.sqrt(self.delta(case, M) / 3.0)
+
+    def describe(self) -> dict[str, Any]:
+        u = modes.flows.THRESHOLD_UNITS[self.unit]
+        return {"rule": self.rule, "unit": self.unit, "unit_meaning": u.label,
+                "dwell_prime": self.dwell_prime}  # fmt: skip
 
 
 def threshold_runs(
     case: Case,
-    frac: float,
+    ch: float,
+    choice: ThresholdChoice,
     M: int,
     tp_end: float,
     n_sto: int,
@@ -429,11 +482,15 @@ def threshold_runs(
     seed0: int,
     symmetric: bool = True,
 ) -> tuple[Series, list[Series]]:
+    """One seeded deterministic run (steady flow to t' = 1, seed, then the threshold protocol)
+    and n_sto stochastic runs, with the thesis's C_h = ch read by `choice`."""
     t_end = case.that(tp_end)
     se = _save_every(case, M, "rk2", t_end, n_frames)
-    pre, post, t0 = run_deterministic(case, _thr(frac), M, t_end, se, symmetric=symmetric)
+    pre, post, t0 = run_deterministic(
+        case, lambda chi: choice.flow(case, ch, 0.0), M, t_end, se, symmetric=symmetric
+    )
     det = stitch(pre, post, t0)
-    flow = modes.ThresholdReversal(chi=case.si.chi, threshold=frac, relative=True, t_first=t0)
+    flow = choice.flow(case, ch, t0)
     se = _save_every(case, M, "heun", t_end, n_frames)
     sto = [run_stochastic(case, flow, M, t_end, se, seed0 + k) for k in range(n_sto)]
     return det, sto

@@ -13,8 +13,8 @@ from _studies_common import (
     STRAINS,
     Case,
     Series,
+    ThresholdChoice,
     _plt,
-    ch_fraction,
     elong,
     threshold_runs,
 )
@@ -44,15 +44,15 @@ def mstar_last_period(case: Case, s: Series) -> dict[str, float]:
     }
 
 
-def study_mstar(out: Path, size: str) -> dict[str, Any]:
-    frac = ch_fraction(100)
+def study_mstar(out: Path, size: str, choice: ThresholdChoice) -> dict[str, Any]:
     z = SIZES["mstar-vs-chi"][size]
     M, tp_end, n_sto = z["M"], z["tp_end"], z["n_sto"]
+    frac = choice.fraction(elong(4.0), 100, M)
     rows, timing = [], {}
     for S in STRAINS:
         case = elong(S)
         t1 = time.perf_counter()
-        det, sto = threshold_runs(case, frac, M, tp_end, n_sto, 8000, 3000 + int(S))
+        det, sto = threshold_runs(case, 100, choice, M, tp_end, n_sto, 8000, 3000 + int(S))
         timing[f"S={S:g}_s"] = time.perf_counter() - t1
         for kind, k, s in [("det", 0, det)] + [("sto", k, s) for k, s in enumerate(sto)]:
             rows.append(
@@ -86,13 +86,21 @@ def study_mstar(out: Path, size: str) -> dict[str, Any]:
     ax.set_xscale("log", base=2)
     ax.set_xlabel("strain rate S (1/s)")
     ax.set_ylabel("m* at min |p2| of the last period")
-    ax.set_title(f"elongated, C_h = 100 (f = {frac}), linear model")
+    ax.set_title(
+        f"elongated, C_h = 100 (f = {frac:.3g}; {choice.rule}, {choice.unit}), linear model"
+    )
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "mstar_vs_chi.png", dpi=110)
     plt.close(fig)
     return {
-        "sizes": {"M": M, "t_prime_end": tp_end, "n_stochastic": n_sto, "threshold_fraction": frac},
+        "sizes": {
+            "M": M,
+            "t_prime_end": tp_end,
+            "n_stochastic": n_sto,
+            "threshold_fraction": frac,
+            **choice.describe(),
+        },
         "timing_s": timing,
         "table": agg.to_dict(orient="records"),
     }

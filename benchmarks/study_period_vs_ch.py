@@ -12,27 +12,29 @@ from _studies_common import (
     CH_THESIS,
     SIZES,
     THESIS,
+    ThresholdChoice,
     _plt,
-    ch_fraction,
     elong,
     peak_times,
     periods,
     threshold_runs,
 )
 
+import modes
+
 
 # --------------------------------------------------------------------------------------------
 # study 4: period between tension peaks against C_h (Fig 4.10)
 # --------------------------------------------------------------------------------------------
-def study_period(out: Path, size: str) -> dict[str, Any]:
+def study_period(out: Path, size: str, choice: ThresholdChoice) -> dict[str, Any]:
     z = SIZES["period-vs-ch"][size]
     M, tp_end, n_sto = z["M"], z["tp_end"], z["n_sto"]
     case = elong(4.0)
     rows, trace, timing = [], [], {}
     for ch in CH_THESIS:
-        frac = ch_fraction(ch)
+        frac = choice.fraction(case, ch, M)
         t1 = time.perf_counter()
-        det, sto = threshold_runs(case, frac, M, tp_end, n_sto, 20_000, 4000 + ch)
+        det, sto = threshold_runs(case, ch, choice, M, tp_end, n_sto, 20_000, 4000 + ch)
         timing[f"C_h={ch}_s"] = time.perf_counter() - t1
         for kind, k, s in [("det", 0, det)] + [("sto", k, s) for k, s in enumerate(sto)]:
             pr = periods(case, s, skip_prime=tp_end / 3)
@@ -40,6 +42,9 @@ def study_period(out: Path, size: str) -> dict[str, Any]:
                 {
                     "C_h_thesis": ch,
                     "threshold_fraction": frac,
+                    "p2_threshold": choice.p2(case, ch, M),
+                    "rule": choice.rule,
+                    "unit": choice.unit,
                     "kind": kind,
                     "realization": k,
                     "M": M,
@@ -78,7 +83,7 @@ def study_period(out: Path, size: str) -> dict[str, Any]:
                 color="C0" if kind == "det" else "C3",
                 alpha=1 if kind == "det" else 0.4,
             )
-        ax[j].set_title(f"C_h = {ch} (f = {ch_fraction(ch):.3g}): period vs t'")
+        ax[j].set_title(f"C_h = {ch} (f = {choice.fraction(case, ch, M):.3g}): period vs t'")
         ax[j].set_xlabel("t'")
     th = THESIS["period_vs_ch"]
     d = agg[agg.kind == "det"]
@@ -97,7 +102,9 @@ def study_period(out: Path, size: str) -> dict[str, Any]:
     ax[4].plot(s_.C_h_thesis, s_["rev_mean"], "x:", color="C3", ms=8, label="linear sto, reversals")
     ax[4].plot(th["C_h"], th["det"], "o--", color="C0", mfc="none", label="thesis det (IB)")
     ax[4].plot(th["C_h"], th["sto"], "s--", color="C3", mfc="none", label="thesis sto (IB)")
-    ax[4].set_xlabel("C_h (thesis unit; here f = 0.9 C_h / 200 of sqrt(Delta/3))")
+    ax[4].set_xlabel(
+        f"C_h (rule {choice.rule}; unit {modes.flows.THRESHOLD_UNITS[choice.unit].label})"
+    )
     ax[4].set_ylabel("period between tension peaks, t'")
     ax[4].legend(fontsize=7)
     fig.tight_layout()
@@ -108,7 +115,8 @@ def study_period(out: Path, size: str) -> dict[str, Any]:
             "M": M,
             "t_prime_end": tp_end,
             "n_stochastic": n_sto,
-            "fractions": [ch_fraction(c) for c in CH_THESIS],
+            "fractions": [choice.fraction(case, c, M) for c in CH_THESIS],
+            **choice.describe(),
         },
         "timing_s": timing,
         "table": agg.to_dict(orient="records"),

@@ -13,10 +13,10 @@ from _studies_common import (
     SEED,
     SIZES,
     THESIS_MSTAR_TP,
+    ThresholdChoice,
     _plt,
     _thin,
     axial,
-    ch_fraction,
     elong,
     inclination_deg,
     quasi,
@@ -33,21 +33,25 @@ from modes.geometry import excess_length
 # --------------------------------------------------------------------------------------------
 # study 2: periodic threshold reversals (Figs 3.6-3.25)
 # --------------------------------------------------------------------------------------------
-def study_threshold(out: Path, size: str) -> dict[str, Any]:
-    frac = ch_fraction(100)
+def study_threshold(out: Path, size: str, choice: ThresholdChoice) -> dict[str, Any]:
     z = SIZES["threshold"][size]
     M, tp_end, n_sto, n_frames = z["M"], z["tp_end"], z["n_sto"], z["n_frames"]
     rows, incl_rows, series, timing = [], [], [], {}
+    fracs: dict[str, float] = {}
     for case in (quasi(), elong()):
         t1 = time.perf_counter()
-        det, sto = threshold_runs(case, frac, M, tp_end, n_sto, n_frames, 2000)
+        frac = choice.fraction(case, 100, M)
+        fracs[case.name] = frac
+        det, sto = threshold_runs(case, 100, choice, M, tp_end, n_sto, n_frames, 2000)
         runs = [("det", 0, det)]
         if case.name in z["asym"]:  # deterministic, asymmetric seed (odd modes, Im p_2)
             runs.append(
                 (
                     "det_asym",
                     0,
-                    threshold_runs(case, frac, M, tp_end, 0, n_frames, 0, symmetric=False)[0],
+                    threshold_runs(case, 100, choice, M, tp_end, 0, n_frames, 0, symmetric=False)[
+                        0
+                    ],
                 )
             )
         timing[f"{case.name}_s"] = time.perf_counter() - t1
@@ -70,6 +74,8 @@ def study_threshold(out: Path, size: str) -> dict[str, Any]:
                 "realization": k,
                 "C_h_thesis": 100,
                 "threshold_fraction": frac,
+                "rule": choice.rule,
+                "unit": choice.unit,
                 "M": M,
                 **{q: v for q, v in stg.items() if q != "dominant"},
                 "n_reversals": int(s.reversals.size),
@@ -135,7 +141,7 @@ def study_threshold(out: Path, size: str) -> dict[str, Any]:
     inc.to_csv(out / "threshold_inclination.csv", index=False)
     ser = pd.concat(series, ignore_index=True)
     ser.to_csv(out / "threshold_series.csv", index=False)
-    _plot_threshold(out / "threshold.png", ser, inc)
+    _plot_threshold(out / "threshold.png", ser, inc, fracs)
     agg = {}
     for (c, k), g in inc.groupby(["case", "kind"]):
         b = g.incl_before_last_rev_deg
@@ -155,8 +161,9 @@ def study_threshold(out: Path, size: str) -> dict[str, Any]:
             "t_prime_end": tp_end,
             "n_stochastic": n_sto,
             "C_h_thesis": 100,
-            "threshold_fraction": frac,
+            "threshold_fraction": fracs,
             "seed": SEED,
+            **choice.describe(),
         },
         "timing_s": timing,
         "final_inclination": agg,
@@ -168,7 +175,9 @@ def _wrap(deg: pd.Series | np.ndarray) -> np.ndarray:
     return (np.asarray(deg) + 45.0) % 180.0 - 45.0
 
 
-def _plot_threshold(path: Path, ser: pd.DataFrame, inc: pd.DataFrame) -> None:
+def _plot_threshold(
+    path: Path, ser: pd.DataFrame, inc: pd.DataFrame, fracs: dict[str, float]
+) -> None:
     plt = _plt()
     panels = [
         ("quasi", "det"),
@@ -184,7 +193,7 @@ def _plot_threshold(path: Path, ser: pd.DataFrame, inc: pd.DataFrame) -> None:
         for m, c in ((2, "C0"), (3, "C1"), (4, "C2")):
             ax[0, col].semilogy(g.t_prime, g[f"p{m}"], color=c, lw=0.6, label=f"|p{m}|")
         ax[0, col].set_ylim(1e-12, 2)
-        ax[0, col].set_title(f"{case} {kind}: low modes (C_h = 100 -> f = {ch_fraction(100)})")
+        ax[0, col].set_title(f"{case} {kind}: low modes (C_h = 100 -> f = {fracs[case]:.3g})")
         ax[1, col].plot(g.t_prime, g.sigma, lw=0.4)
         ax[1, col].set_yscale("symlog", linthresh=10)
         ax[1, col].set_title("tension sigma")

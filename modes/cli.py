@@ -69,7 +69,8 @@ def _scene_from_flags(a: argparse.Namespace) -> Scene:
         elif kind == "threshold":
             changes["flow"] = flows.ThresholdReversal(
                 chi=chi, threshold=a.threshold, relative=not a.absolute,
-                t_first=a.t0 if a.t0 is not None else 0.0)  # fmt: skip
+                t_first=a.t0 if a.t0 is not None else 0.0, rule=a.rule,
+                unit=a.ch_unit or ("p2" if a.absolute else "fraction"), dwell=a.dwell)  # fmt: skip
         elif kind == "periodic":
             changes["flow"] = flows.Periodic(chi=chi, period=a.period, waveform=a.waveform)
     if changes:
@@ -190,6 +191,13 @@ def build_parser() -> argparse.ArgumentParser:
         g.add_argument("--threshold", type=float, default=0.5,
                        help="C_h, as a fraction of sqrt(Delta/3) unless --absolute")  # fmt: skip
         g.add_argument("--absolute", action="store_true", help="threshold given as |p_2|")
+        g.add_argument("--rule", default="rearm",
+                       help=f"threshold rule: {', '.join(flows.RULES)}")  # fmt: skip
+        g.add_argument("--ch-unit", default=None,
+                       help=f"unit of --threshold: {', '.join(flows.THRESHOLD_UNITS)} "
+                       "(default fraction, or p2 with --absolute)")  # fmt: skip
+        g.add_argument("--dwell", type=float, default=0.0,
+                       help="least time between threshold reversals, tau")  # fmt: skip
         g.add_argument("--period", type=float, default=0.01, help="period (periodic flow)")
         g.add_argument("--waveform", choices=["square", "sine"], default="square")
         n = r.add_argument_group("numerics")

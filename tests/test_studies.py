@@ -90,3 +90,29 @@ def test_period_vs_ch(studies, tmp_path: Path) -> None:  # noqa: ANN001
     _finite(df[df.kind == "det"], ["period_peaks_mean", "reversal_interval_mean"])
     assert (df[df.kind == "det"].period_peaks_mean > 0).all()
     assert (tmp_path / "period_vs_ch.png").stat().st_size > 0
+
+
+def test_rule_unit(studies, tmp_path: Path) -> None:  # noqa: ANN001
+    js = _run(studies, "rule-unit", tmp_path)
+    tab = pd.read_csv(tmp_path / "rule_unit.csv")
+    assert set(tab.rule) == {"rearm", "rising", "re"} and len(tab) == 6
+    _finite(tab, ["det_20", "det_200", "max_rel_err", "final_abs_angle_mean_deg"])
+    assert (tab.det_200 > tab.det_20).all()  # a higher threshold takes longer to reach
+    per = pd.read_csv(tmp_path / "rule_unit_periods.csv")
+    assert (per.threshold_fraction <= 1).all()
+    assert js["threshold_reading"]["rule"] == studies.DEFAULT_RULE
+
+
+@pytest.mark.parametrize(
+    "args,word",
+    [
+        (["period-vs-ch", "--rule", "bogus"], "--rule: rule must be one of"),
+        (["threshold", "--ch-unit", "zz"], "--ch-unit: unit must be one of"),
+        (["period-vs-ch", "--ch-unit", "p2"], "admissible threshold range"),
+        (["threshold", "--dwell", "-1"], "--dwell: dwell must be >= 0"),
+    ],
+)
+def test_bad_threshold_options(studies, tmp_path, capsys, args, word) -> None:  # noqa: ANN001
+    assert studies.main([*args, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and word in err[0]

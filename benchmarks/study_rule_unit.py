@@ -1,0 +1,204 @@
+"""Study 5: which reading of the thesis's threshold rule and of the unit of C_h reproduces its
+chapter-4 period table and its 45-degree final state (docs/studies.md 5).
+
+For every rule (modes.flows.RULES) and every reading of C_h (the "ch-*" units of
+modes.flows.THRESHOLD_UNITS), on the elongated vesicle at S = 4 with the linear model:
+- periods: C_h = 20, 50, 100, 200, one seeded deterministic run and n_sto stochastic runs each,
+  t' = 0..tp_period, the period between tension peaks over t' > tp_period / 3 (as
+  period-vs-ch), against the thesis's table; the low mode m = 3..6 with the largest mean |p_m|
+  over the same window (the thesis: 4th mode det, 5th/4th sto);
+- final state: C_h = 100, n_sto stochastic runs to t' = tp_final: whether the flow still
+  reverses in the last 5 % of the run, the inclination angle over the last 10 % (axial mean of
+  each realization, and its 5-95 % range), the stage-2 mode (modes.diagnostics-based `stages`),
+  against the thesis's 44.99 deg mean and 38-51 deg oscillation (section 3.3.3, Fig 3.25).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from _studies_common import (
+    CH_THESIS,
+    THESIS,
+    ThresholdChoice,
+    _plt,
+    axial,
+    elong,
+    inclination_deg,
+    periods,
+    run_stochastic,
+    stages,
+    threshold_runs,
+)
+
+import modes
+
+UNITS = tuple(u for u in modes.flows.THRESHOLD_UNITS if u.startswith("ch-"))
+THESIS_ANGLE = THESIS["threshold"]
+
+
+def _low_mode(case: Any, s: Any, skip_prime: float) -> int:
+    """The mode m = 3..6 with the largest mean |p_m| over t' > skip_prime."""
+    tp = np.asarray(case.tprime(s.t))
+    w = tp > skip_prime
+    return int(np.argmax(np.mean(np.abs(s.p[w, 1:5]), axis=0)) + 3)
+
+
+def _periods(choice: ThresholdChoice, z: dict[str, Any]) -> list[dict[str, Any]]:
+    case, M, tp_end, n_sto = elong(4.0), z["M"], z["tp_period"], z["n_sto"]
+    rows = []
+    for ch in CH_THESIS:
+        det, sto = threshold_runs(case, ch, choice, M, tp_end, n_sto, 6000, 4000 + ch)
+        for kind, k, s in [("det", 0, det)] + [("sto", k, s) for k, s in enumerate(sto)]:
+            pr = periods(case, s, skip_prime=tp_end / 3)
+            rows.append({"rule": choice.rule, "unit": choice.unit, "C_h": ch, "kind": kind,
+                         "realization": k, "p2_threshold": choice.p2(case, ch, M),
+                         "threshold_fraction": choice.fraction(case, ch, M),
+                         "low_mode": _low_mode(case, s, tp_end / 3), **pr})  # fmt: skip
+    return rows
+
+
+def _final(choice: ThresholdChoice, z: dict[str, Any]) -> list[dict[str, Any]]:
+    case, M, tp_end, n_sto = elong(4.0), z["M"], z["tp_final"], z["n_sto"]
+    t_end = case.that(tp_end)
+    flow = choice.flow(case, 100, case.t0)
+    rows = []
+    for k in range(n_sto):
+        s = run_stochastic(case, flow, M, t_end, max(1, int(t_end / case.dt(M, "heun") / 6000)),
+                           seed=5000 + k)  # fmt: skip
+        tp = np.asarray(case.tprime(s.t))
+        rev = np.asarray(case.tprime(s.reversals))
+        last = np.nonzero(tp >= 0.9 * tp_end)[0]
+        ang = inclination_deg(s.p[last[:: max(1, last.size // 300)]])
+        mean_ax, R = axial(ang)
+        lo, hi = np.percentile(np.abs(ang), [5, 95])
+        rows.append({
+            "rule": choice.rule, "unit": choice.unit, "realization": k,
+            "n_reversals": int(rev.size),
+            "t_prime_last_reversal": float(rev[-1]) if rev.size else float("nan"),
+            "reversing_at_end": bool(rev.size and rev[-1] >= 0.95 * tp_end),
+            "final_axial_mean_deg": mean_ax, "final_abs_axial_mean_deg": abs(mean_ax),
+            "final_R": R, "final_abs_p5_deg": float(lo), "final_abs_p95_deg": float(hi),
+            "stage2_mode": stages(case, s, window_prime=2.0)["stage2_mode"],
+            "wall_s": s.wall,
+        })  # fmt: skip
+    return rows
+
+
+def _summary(per: pd.DataFrame, fin: pd.DataFrame) -> list[dict[str, Any]]:
+    th = THESIS["period_vs_ch"]
+    out = []
+    for (rule, unit), g in per.groupby(["rule", "unit"], sort=False):
+        row: dict[str, Any] = {"rule": rule, "unit": unit,
+                               "unit_meaning": modes.flows.THRESHOLD_UNITS[unit].label}  # fmt: skip
+        errs = []
+        for kind in ("det", "sto"):
+            vals = []
+            for j, ch in enumerate(CH_THESIS):
+                h = g[(g.C_h == ch) & (g.kind == kind)].period_peaks_mean
+                m = float(h.mean())
+                row[f"{kind}_{ch}"] = m
+                if kind == "sto":
+                    row[f"sto_{ch}_std"] = float(h.std())
+                    row[f"sto_{ch}_n"] = int(h.notna().sum())
+                errs.append(abs(m / th[kind][j] - 1) if math.isfinite(m) else math.inf)
+                vals.append(m)
+                lm = g[(g.C_h == ch) & (g.kind == kind)].low_mode
+                row[f"{kind}_{ch}_low_mode"] = int(lm.mode().iloc[0]) if lm.size else -1
+            v = np.array(vals)
+            ok = np.isfinite(v) & (v > 0)
+            row[f"{kind}_slope"] = (
+                float(np.polyfit(np.log(np.array(CH_THESIS)[ok]), np.log(v[ok]), 1)[0])
+                if ok.sum() >= 2
+                else float("nan")
+            )
+        row["max_rel_err"] = float(max(errs))
+        row["mean_rel_err"] = float(np.mean(errs))
+        f = fin[(fin.rule == rule) & (fin.unit == unit)]
+        row["final_n"] = len(f)
+        row["final_reversing"] = int(f.reversing_at_end.sum())
+        row["final_abs_angle_mean_deg"] = float(f.final_abs_axial_mean_deg.mean())
+        row["final_abs_angle_std_deg"] = float(f.final_abs_axial_mean_deg.std())
+        row["final_abs_p5_deg"] = float(f.final_abs_p5_deg.mean())
+        row["final_abs_p95_deg"] = float(f.final_abs_p95_deg.mean())
+        row["stage2_mode_sto"] = int(f.stage2_mode.mode().iloc[0]) if len(f) else -1
+        out.append(row)
+    return out
+
+
+def study_rule_unit(out: Path, size: str, choice: ThresholdChoice) -> dict[str, Any]:
+    """All (rule, unit) pairs; `choice` only supplies the dwell (its rule and unit are the
+    defaults the summary names)."""
+    from _studies_common import SIZES
+
+    z = SIZES["rule-unit"][size]
+    per_rows, fin_rows, timing = [], [], {}
+    for rule in modes.flows.RULES:
+        for unit in z.get("units", UNITS):
+            c = ThresholdChoice(rule=rule, unit=unit, dwell_prime=choice.dwell_prime)
+            t1 = time.perf_counter()
+            per_rows += _periods(c, z)
+            fin_rows += _final(c, z)
+            timing[f"{rule}/{unit}_s"] = time.perf_counter() - t1
+    per = pd.DataFrame(per_rows)
+    per.to_csv(out / "rule_unit_periods.csv", index=False)
+    fin = pd.DataFrame(fin_rows)
+    fin.to_csv(out / "rule_unit_final.csv", index=False)
+    table = _summary(per, fin)
+    pd.DataFrame(table).to_csv(out / "rule_unit.csv", index=False)
+    _plot(out / "rule_unit.png", per, fin, z["n_sto"])
+    best = min(table, key=lambda r: r["max_rel_err"])
+    return {
+        "sizes": {**z, "vesicle": "elong", "S": 4.0, "dwell_prime": choice.dwell_prime},
+        "timing_s": timing,
+        "default": {"rule": choice.rule, "unit": choice.unit},
+        "best_period_fit": {
+            "rule": best["rule"],
+            "unit": best["unit"],
+            "max_rel_err": best["max_rel_err"],
+        },  # fmt: skip
+        "table": table,
+    }
+
+
+def _plot(path: Path, per: pd.DataFrame, fin: pd.DataFrame, n_sto: int) -> None:
+    plt = _plt()
+    th = THESIS["period_vs_ch"]
+    rules = list(modes.flows.RULES)
+    fig, ax = plt.subplots(1, len(rules) + 1, figsize=(5.2 * (len(rules) + 1), 4.4))
+    for j, rule in enumerate(rules):
+        g = per[per.rule == rule]
+        for i, unit in enumerate(dict.fromkeys(g.unit)):
+            h = g[g.unit == unit]
+            d = h[h.kind == "det"].groupby("C_h").period_peaks_mean.mean()
+            s = h[h.kind == "sto"].groupby("C_h").period_peaks_mean.agg(["mean", "min", "max"])
+            ax[j].plot(d.index, d.values, "o-", color=f"C{i}", ms=3, label=f"{unit} det")
+            ax[j].errorbar(s.index * 1.04, s["mean"], yerr=[s["mean"] - s["min"],
+                           s["max"] - s["mean"]], fmt="s:", color=f"C{i}", ms=3,
+                           capsize=2)  # fmt: skip
+        ax[j].plot(th["C_h"], th["det"], "k*-", ms=10, label="thesis det")
+        ax[j].plot(th["C_h"], th["sto"], "kx--", ms=8, label="thesis sto")
+        ax[j].set_xscale("log")
+        ax[j].set_yscale("log")
+        ax[j].set_xlabel("C_h")
+        ax[j].set_title(f"rule {rule}: period (t'); sto: mean, min-max of {n_sto}")
+        ax[j].legend(fontsize=6)
+    a = ax[-1]
+    for j, rule in enumerate(rules):
+        f = fin[fin.rule == rule]
+        a.plot(np.full(len(f), j) + np.linspace(-0.3, 0.3, len(f)), f.final_abs_axial_mean_deg,
+               ".", color=f"C{j}", label=rule)  # fmt: skip
+    a.axhline(THESIS_ANGLE["inclination_mean_deg"], color="k", ls="--", lw=0.7)
+    for v in THESIS_ANGLE["inclination_oscillation_deg"]:
+        a.axhline(v, color="k", ls=":", lw=0.7)
+    a.set_xticks(range(len(rules)), rules)
+    a.set_ylabel("final |inclination| (axial mean over the last 10 %), deg")
+    a.set_title("C_h = 100, all units; thesis 44.99 (38-51)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
