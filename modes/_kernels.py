@@ -17,6 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
+from modes._threshold import amplitude as _th_amplitude
 from modes._threshold import decide as _th_decide
 
 # flow codes (modes/flows.py)
@@ -418,11 +419,11 @@ def integrate_chunk(
                             fixed, sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2)  # fmt: skip
             _flush_tiny(p)
         tn = (gstep + 1) * dt
-        # ---- threshold protocol: reverse by the rule fp[3] (modes/_threshold.py; rearm,
-        # rising or level, dwell fp[4]); st[1] = armed, rev[last slot] = last reversal time
+        # ---- threshold protocol: reverse by the rule fp[3] (modes/_threshold.py: rearm,
+        # rising or re; dwell fp[4]); st[1] = armed, rev[last slot] = last reversal time
         if code == THRESHOLD and st[2] == 1.0:
-            a_old = math.sqrt(prev[0].real * prev[0].real + prev[0].imag * prev[0].imag)
-            a_new = math.sqrt(p[0].real * p[0].real + p[0].imag * p[0].imag)
+            a_old = _th_amplitude(int(fp[3]), prev[0].real, prev[0].imag)
+            a_new = _th_amplitude(int(fp[3]), p[0].real, p[0].imag)
             theta = -1.0
             t_c = tn
             if not has_noise and a_new > a_old and a_old < fp[2] and a_new >= fp[2]:

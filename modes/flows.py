@@ -33,14 +33,19 @@ def _check_positive(name: str, value: float) -> float:
 # --------------------------------------------------------------------------------------------
 # Three readings of "when |p_2| is greater than some constant C_h, the direction of the flow is
 # reversed" / "reverse the direction of the flow as |p_2| reaches the threshold C_h". Each is
-# evaluated once per time step on |p_2| before and after the step (a_prev, a):
-#   "rearm"  (a) reverse when an armed |p_2| is >= C_h; armed again only once |p_2| < C_h.
-#   "rising" (b) reverse when an armed |p_2| is >= C_h and rose in the step (a > a_prev); armed
-#                again once |p_2| has fallen in a step (a < a_prev): at most once per rise.
-#   "level"  (c) the literal reading: reverse whenever |p_2| >= C_h (no arming).
+# evaluated once per time step on the measured amplitude x before and after the step
+# (x_prev, x):
+#   "rearm"  (a) x = |p_2|: reverse when armed and x >= C; armed again only once x < C.
+#   "rising" (b) x = |p_2|: reverse when armed, x >= C and x rose in the step (x > x_prev);
+#                armed again once x has fallen in a step (x < x_prev): at most once per rise.
+#   "re"     (c) x = |Re p_2|, the deformation along the flow's axes (the only part of p_2 the
+#                flow forces, docs/model.md 4; equal to |p_2| in the thesis's mirror-symmetric
+#                deterministic runs, where Im p_2 = 0): as "rearm", on x.
 # `dwell` (>= 0, model time tau) is a refractory time for all three: no reversal within dwell
-# of the previous one. On a step that arms the rule ("rearm", "rising") it does not reverse.
-RULES: tuple[str, ...] = ("rearm", "rising", "level")
+# of the previous one. A step that arms the rule does not reverse. (The literal "reverse
+# whenever |p_2| > C_h" is not offered: |p_2| is above every C_h right after the first
+# reversal, so it would undo that reversal at the next step.)
+RULES: tuple[str, ...] = ("rearm", "rising", "re")
 RULE_CODES: dict[str, int] = {name: k for k, name in enumerate(RULES)}
 
 
@@ -57,13 +62,14 @@ class ThresholdRule:
     """Pure-Python reference of the threshold decision (the numba kernel's twin is
     modes._threshold.decide; tests/test_threshold_rule.py checks that they agree).
 
-    Use: ``state = rule.start(t_first)`` at the first reversal, then after every step
-    ``reverse, state = rule.update(state, t, abs_p2, abs_p2_prev)`` with |p_2| at the end and at
-    the start of the step and t the time of the reversal if there is one (the end of the step,
-    or the located crossing); flip the flow's sign when ``reverse`` is True."""
+    Use: ``state = rule.start(t_first)`` at the first (timed) reversal, then after every step
+    ``reverse, state = rule.update(state, t, p2, p2_prev)`` with the complex p_2 (docs/model.md
+    2 normalization; Re p_2 > 0: long axis along the flow's stretching axis x) at the end and at
+    the start of the step, and t the time the reversal would have (the end of the step, or a
+    located crossing); flip the flow's sign when ``reverse`` is True."""
 
     rule: str = "rearm"
-    threshold: float = 0.1  # the |p_2| value C (absolute)
+    threshold: float = 0.1  # C, on the rule's amplitude (|p_2|, or |Re p_2| for "re")
     dwell: float = 0.0
 
     def __post_init__(self) -> None:
@@ -75,18 +81,19 @@ class ThresholdRule:
         """State right after the first (timed) reversal at t_first: not armed."""
         return RuleState(armed=False, t_last=float(t_first))
 
+    def amplitude(self, p2: complex) -> float:
+        """The amplitude the rule compares with C: |Re p_2| for "re", |p_2| otherwise."""
+        return abs(complex(p2).real) if self.rule == "re" else abs(complex(p2))
+
     def update(
-        self, state: RuleState, t: float, abs_p2: float, abs_p2_prev: float
+        self, state: RuleState, t: float, p2: complex, p2_prev: complex
     ) -> tuple[bool, RuleState]:
         C = self.threshold
-        if self.rule == "level":
-            rev = abs_p2 >= C
-        elif not state.armed:
-            arm = abs_p2 < C if self.rule == "rearm" else abs_p2 < abs_p2_prev
+        x, x_prev = self.amplitude(p2), self.amplitude(p2_prev)
+        if not state.armed:
+            arm = x < x_prev if self.rule == "rising" else x < C
             return False, RuleState(armed=bool(arm), t_last=state.t_last)
-        else:
-            rev = abs_p2 >= C and (self.rule == "rearm" or abs_p2 > abs_p2_prev)
-        if rev and t - state.t_last >= self.dwell:
+        if x >= C and (self.rule != "rising" or x > x_prev) and t - state.t_last >= self.dwell:
             return True, RuleState(armed=False, t_last=float(t))
         return False, state
 
