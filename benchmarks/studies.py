@@ -35,6 +35,7 @@ Stochastic runs start from the exact ellipse at t = 0 with thermal noise on.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -49,6 +50,7 @@ from _studies_common import (  # noqa: E402
     DEFAULT_UNIT,
     OUT,
     SIZES,
+    STRAINS,
     ThresholdChoice,
     elong,
     quasi,
@@ -72,6 +74,7 @@ STUDIES: dict[str, Callable[..., dict[str, Any]]] = {
     "period-vs-ch": study_period,
     "rule-unit": study_rule_unit,
 }
+__all__ = ["CH_THESIS", "DEFAULT_RULE", "DEFAULT_UNIT", "SIZES", "STRAINS", "STUDIES", "main"]
 THRESHOLD_STUDIES = ("threshold", "mstar-vs-chi", "period-vs-ch", "rule-unit")
 
 
@@ -137,6 +140,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
     a.out.mkdir(parents=True, exist_ok=True)
     t = time.perf_counter()
+    cpu = time.process_time()
     fn = STUDIES[a.study]
     size = a.size or ("full" if a.full else "default")
     kw: dict[str, Any] = {"out": a.out, "size": size}
@@ -148,13 +152,16 @@ def main(argv: list[str] | None = None) -> int:
         kw["choice"] = choice
     payload = fn(**kw)
     payload["wall_time_s"] = time.perf_counter() - t
+    payload["cpu_time_s"] = time.process_time() - cpu  # this process only (the box is shared)
+    payload["load_average"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
     payload["size"] = size
     payload["ib_skipped"] = a.ib and a.study != "reversal"
     if choice is not None:
         payload["threshold_reading"] = choice.describe()
     path = write_json(a.out, a.study, payload)
     reading = f" [rule {choice.rule}, C_h unit {choice.unit}]" if choice is not None else ""
-    print(f"{a.study}{reading}: {payload['wall_time_s']:.1f} s -> {path}")
+    print(f"{a.study}{reading}: {payload['wall_time_s']:.1f} s wall, "
+          f"{payload['cpu_time_s']:.1f} s CPU -> {path}")  # fmt: skip
     return 0
 
 
