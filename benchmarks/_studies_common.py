@@ -424,7 +424,7 @@ def _thin(n: int, k: int) -> np.ndarray:
 # the threshold rule and the unit of the thesis's C_h (modes.flows RULES and THRESHOLD_UNITS;
 # docs/studies.md section 5 compares every pair with the thesis's chapter-4 table)
 DEFAULT_RULE = "re"
-DEFAULT_UNIT = "ch-sq-2pi"
+DEFAULT_UNIT = "ch-share"
 
 
 @dataclass(frozen=True)

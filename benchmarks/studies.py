@@ -9,7 +9,7 @@
 Each study is one file (benchmarks/study_<name>.py) with the shared pieces in
 benchmarks/_studies_common.py. Each writes CSV + PNG + JSON (with runtimes) to
 benchmarks/results/studies/ (or --out). The default sizes run in under 2 minutes each on the
-project's 2-core machine with the linear mode model (`modes`) (rule-unit: about 5 minutes, it
+project's 2-core machine with the linear mode model (`modes`) (rule-unit: 101 s CPU, it
 runs every pair); `--full` is a bigger size for a bigger machine; `--ib` adds a small
 immersed-boundary run (ibcheck, n = 64, N = 128, box 6) where it is affordable (only the single
 reversal: the periodic studies would need millions of IB steps).
