@@ -119,6 +119,10 @@ def simulate(
     exceeds blowup * Delta0 is stopped as numerically unstable.
     """
     if scene.permeable:  # psi > 0: shrinking R(t) (modes/permeable.py, docs/permeable.md)
+        fl = scene.flow  # its own kernel applies only the rearm rule (until it shares ours)
+        if isinstance(fl, ThresholdReversal) and (fl.rule != "rearm" or fl.dwell > 0):
+            raise ValueError(f"flow: permeable scenes support only rule 'rearm' with dwell = 0, "
+                             f"got rule = {fl.rule!r}, dwell = {fl.dwell}")  # fmt: skip
         from modes.permeable import simulate_permeable
 
         return simulate_permeable(scene, method, dt, save_every=save_every, seed=seed, xi=xi,

@@ -223,3 +223,13 @@ def test_cli_bad_threshold_input(args: list[str], word: str) -> None:
     assert p.returncode == 2
     err = p.stderr.strip().splitlines()
     assert len(err) == 1 and word in err[0] and "Traceback" not in p.stderr
+
+
+def test_permeable_scene_refuses_other_rules() -> None:
+    """The permeable kernel (modes/permeable.py) applies only the rearm rule: asking for another
+    is an error, not a silently different protocol."""
+    flow = modes.ThresholdReversal(chi=10.0, threshold=0.6, rule="re")
+    sc = modes.Scene(params=modes.ModelParams(psi=1e-4), shape=modes.Ellipse(), flow=flow, M=8,
+                     t_end=1e-3)  # fmt: skip
+    with pytest.raises(ValueError, match="permeable scenes support only rule 'rearm'"):
+        modes.simulate(sc, "rk2", 1e-5)
