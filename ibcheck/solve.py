@@ -60,6 +60,7 @@ __all__ = [
 ]
 
 DEFAULT_TIME_TOL = 1e-4
+ROS2_RATE_DT = 0.15
 
 
 # ---------------------------------------------------------------------------------------------
@@ -275,10 +276,12 @@ def default_dt(
     scene: Scene, s: IBSettings, dyn: Dynamics, dt_stable: float, tension_scale: float
 ) -> float:
     """Default time step (docs/ibcheck.md 3b). midpoint: dt_safety x the estimated stable
-    step. ros2: from an accuracy criterion, dt = dt_safety / rate_max with rate_max the fastest
-    physical linear rate |beta_m E_m(sigma)| (docs/model.md 3) over the modes the run resolves
-    and records (m <= min(scene.M, N/4)) at the tensions sigma = +-tension_scale the springs
-    were sized for, capped at 1000 x the explicit stable step."""
+    step. ros2: from an accuracy criterion, dt = ROS2_RATE_DT / rate_max with rate_max the
+    fastest physical linear rate |beta_m E_m(sigma)| (docs/model.md 3) over the modes the run
+    resolves and records (m <= min(scene.M, N/4)) at the tensions sigma = +-tension_scale the
+    springs were sized for, capped at 1000 x the explicit stable step. ROS2_RATE_DT = 0.15 is
+    calibrated on the thesis scene (benchmarks/results/ib_semi_implicit_order.json: at n = 64,
+    M = 32 it gives dt = 3.8e-6, where |p_2|(t) is within 0.6 % of the converged run)."""
     if s.scheme == "midpoint":
         return s.dt_safety * dt_stable
     from modes.model import rates
@@ -286,7 +289,7 @@ def default_dt(
     M = max(2, min(scene.M, s.N // 4))
     lam = scene.params.lam
     rmax = max(float(np.max(np.abs(rates(M, lam, sg)))) for sg in (tension_scale, -tension_scale))
-    return min(s.dt_safety / rmax, 1000.0 * dt_stable)
+    return min(ROS2_RATE_DT / rmax, 1000.0 * dt_stable)
 
 
 def _accuracy_verdict(s: IBSettings, info: dict[str, Any], dt: float) -> tuple[int, str]:
