@@ -43,6 +43,7 @@ from ibcheck.setup import (
     spring_constant,
     validate,
 )
+from modes import geometry
 from modes.scene import Scene, ThresholdReversal
 
 __all__ = [
@@ -67,30 +68,59 @@ ROS2_RATE_DT = 0.15
 # Flow protocol state (threshold reversals evaluated on the measured shape)
 # ---------------------------------------------------------------------------------------------
 class _Flow:
+    """The flow protocol of a run: chi(t) with the sign flips of a ThresholdReversal, decided
+    on the measured shape by the flow's own reference rule (modes.flows.ThresholdRule: "rearm",
+    "rising" or "re", with its dwell; docs/studies.md 5), the same rule the mode model's kernel
+    applies."""
+
     def __init__(self, scene: Scene, delta0: float) -> None:
         self.flow = scene.flow
-        self.threshold = (
-            self.flow.absolute_threshold(delta0)
-            if isinstance(self.flow, ThresholdReversal)
-            else None
-        )
+        thr = isinstance(self.flow, ThresholdReversal)
+        self.rule = self.flow.reference_rule(delta0) if thr else None
+        self.threshold = self.rule.threshold if thr else None
         self.flip = 1.0
-        self.armed = False
+        self.state = self.rule.start(self.flow.t_first) if thr else None
+        self.p2_prev: complex | None = None
+
+    @property
+    def armed(self) -> bool:
+        return bool(self.state.armed) if self.state is not None else False
 
     def chi(self, t: float) -> float:
         return self.flip * self.flow.chi_at(t)
 
     def update(self, t: float, X: np.ndarray, Y: np.ndarray) -> None:
-        """ThresholdReversal (docs/model.md "Flow protocols"): after t_first, arm once |p_2|
-        falls below C_h, and reverse the flow when an armed |p_2| rises through C_h."""
-        if self.threshold is None or t < self.flow.t_first:
+        """After t_first, one decision of the rule per step on the complex p_2 at the end and
+        the start of the step (docs/model.md "Flow protocols")."""
+        if self.rule is None or t < self.flow.t_first:
             return
-        a = extract.p2_modulus(X, Y)
-        if not self.armed and a < self.threshold:
-            self.armed = True
-        elif self.armed and a >= self.threshold:
+        p2 = complex(geometry.modes_from_curve(X, Y, 3)[0][0])
+        prev = p2 if self.p2_prev is None else self.p2_prev
+        reverse, self.state = self.rule.update(self.state, t, p2, prev)
+        self.p2_prev = p2
+        if reverse:
             self.flip = -self.flip
-            self.armed = False
+
+    def get_state(self) -> dict[str, Any]:
+        st = self.state
+        p = self.p2_prev
+        return {
+            "flip": self.flip,
+            "armed": bool(st.armed) if st is not None else False,
+            "t_last": float(st.t_last) if st is not None else None,
+            "p2_prev": None if p is None else [p.real, p.imag],
+        }
+
+    def set_state(self, d: dict[str, Any]) -> None:
+        self.flip = d["flip"]
+        if self.state is not None:
+            t_last = d.get("t_last")
+            self.state = type(self.state)(
+                armed=bool(d["armed"]),
+                t_last=self.state.t_last if t_last is None else float(t_last),
+            )
+            p = d.get("p2_prev")
+            self.p2_prev = None if p is None else complex(p[0], p[1])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -180,7 +210,7 @@ def simulate(
         X, Y = ck["X_now"], ck["Y_now"]
         step0, dt, dt_stable, dt_formula = ck["step"], ck["dt"], ck["dt_stable"], ck["dt_formula"]
         rng.bit_generator.state = ck["rng_state"]
-        flow.flip, flow.armed = ck["flip"], ck["armed"]
+        flow.set_state(ck.get("flow", {"flip": ck["flip"], "armed": ck["armed"]}))
         rec = _Record.from_arrays(M, ck["arrays"])
         nsteps = ck["nsteps"]
         Pi = list(ck.get("Pi", []))
@@ -213,6 +243,7 @@ def simulate(
         "nsteps": nsteps,
         "h": s.h,
         "scheme": s.scheme,
+        "delta0": delta0,
     }
     info.update(scheme.setup_info())
     if permeable:
@@ -230,6 +261,7 @@ def simulate(
             "rng_state": rng_state,
             "flip": flow.flip,
             "armed": flow.armed,
+            "flow": flow.get_state(),
             "Pi": Pi[: len(rec.cols["t"])],
             "err": errs,
             "permeation": permeation,

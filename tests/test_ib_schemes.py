@@ -117,3 +117,28 @@ def test_bad_scheme_input() -> None:
         simulate(sc, **SMALL, scheme="midpoint", scheme_options={"gamma": 2.0})
     with pytest.raises(ValueError, match="time_tol"):
         IBSettings(time_tol=-1.0)
+
+
+@pytest.mark.parametrize("rule", ["rearm", "re"])
+def test_ib_threshold_rule_is_the_reference_rule(rule: str) -> None:
+    # ibcheck decides threshold reversals with modes.flows.ThresholdRule on the measured p_2:
+    # replaying that rule on the saved complex p_2 (every step saved) and the saved chi must
+    # give the same flips (the chi recorded at each save is the sign after that step's update).
+    from modes.flows import ThresholdReversal
+
+    fl = ThresholdReversal(chi=80.0, threshold=0.03, unit="p2", t_first=0.0005, rule=rule)
+    sc = Scene(shape=Ellipse(axis_ratio=0.8), flow=fl, t_end=0.0065, M=8)
+    r = simulate(sc, **SMALL, save_every=1)
+    assert r.ok, r.message
+    rule_obj = fl.reference_rule(r.info["delta0"])
+    state, flip, prev = rule_obj.start(fl.t_first), 1.0, None
+    for k in range(1, len(r.t)):
+        if r.t[k] < fl.t_first:
+            continue
+        p2 = complex(r.modes[k, 0])
+        rev, state = rule_obj.update(state, r.t[k], p2, p2 if prev is None else prev)
+        prev = p2
+        flip = -flip if rev else flip
+        assert np.sign(r.chi[k]) == np.sign(flip * fl.chi_at(r.t[k])), k
+    assert np.sum(np.diff(np.sign(r.chi)) != 0) >= 2  # the rule did reverse the flow
+
