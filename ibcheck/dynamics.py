@@ -224,9 +224,3 @@ class Dynamics:
             mu0 = float(self.mobility(X, Y, ex, np.zeros(X.size))[0][0])
             formula = 2.0 / (mu0 * (4.0 * self.k_s + 16.0 * KAPPA / ds**3))
         return 2.0 / lam, formula
-
-    def step(self, X, Y, t, dt, chi_fn, rng):  # noqa: ANN001, ANN201
-        """One explicit midpoint step (ibcheck/schemes.py `midpoint_step`)."""
-        from ibcheck.schemes import midpoint_step
-
-        return midpoint_step(self, X, Y, t, dt, chi_fn, rng)
