@@ -63,7 +63,7 @@ def test_modes_never_imports_ibcheck():
                 names = [node.module]
             if any(n == "ibcheck" or n.startswith("ibcheck.") for n in names):
                 found.append((path.relative_to(ROOT).as_posix(), funcs.get(id(node))))
-    assert found == [("modes/cli.py", "_compare")], found
+    assert set(found) == {("modes/cli.py", "_compare")}, found
 
 
 def test_startup_time_and_the_transient_warning():

@@ -72,7 +72,11 @@ def test_summary_is_what_summary_json_holds(tmp_path, monkeypatch):
     assert cli.main(["run", "--M", "16", "--no-noise", "--t-end", "0.006", "--out", str(out)]) == 0
     saved = json.loads((out / "summary.json").read_text())
     loaded = modes.Result.load(out / "result")
+    # summary.json = the diagnostics of Result.summary() + the status name and the warnings
+    # the CLI adds (modes/cli.py write_outputs)
+    extra = {k: saved.pop(k) for k in ("status_name", "warnings")}
     assert loaded.summary().to_dict() == saved
+    assert extra["status_name"] == "success" and isinstance(extra["warnings"], list)
     for k in ("t_star", "m_star_at_t_star", "min_sigma", "delta_drift", "wall_time_s"):
         assert k in saved
 
