@@ -43,7 +43,7 @@ def matrix() -> dict[str, tuple[Scene, dict]]:
         out[f"threshold_{tag}"] = (
             Scene(
                 params=p, shape=e, t_end=0.006, noise=noise,
-                flow=ThresholdReversal(chi=20.0, threshold=0.9, t_first=0.001),
+                flow=ThresholdReversal(chi=20.0, threshold=0.9, t_first=0.001, rule="rearm"),
             ),
             {},
         )  # fmt: skip

@@ -296,8 +296,11 @@ def _run(a: argparse.Namespace) -> int:
     print(f"  lambda = {sc.params.lam}, Theta = {sc.params.theta:.3g}", flush=True)
     dt = a.dt if a.dt is not None else None
     if dt is None:
-        dt = suggest_dt(sc, method) if not (a.cmd == "demo" and sc.noise and method == "heun") \
-            else 1e-6  # the demo's step: Heun's drift off Delta is 0.5 % here (docs/stochastic.md)
+        dt = (
+            suggest_dt(sc, method)
+            if not (a.cmd == "demo" and sc.noise and method == "heun")
+            else 1e-6
+        )  # the demo's step: Heun's drift off Delta is 0.5 % here (docs/stochastic.md)
     check_resources(sc, method, dt, a.save_every, a.max_memory * gib, a.max_output * gib)
     warm_up(sc, method, dt)  # compile before the timed run
     print(f"  method = {method}, dt = {dt:.3g} tau ({max(1, round(sc.t_end / dt))} steps)")
@@ -568,8 +571,8 @@ def _add_run_options(r: argparse.ArgumentParser, name: str) -> None:
     g.add_argument("--threshold", type=float, default=0.5,
                    help="C_h, as a fraction of sqrt(Delta/3) unless --absolute")  # fmt: skip
     g.add_argument("--absolute", action="store_true", help="threshold given as |p_2|")
-    g.add_argument("--rule", default="rearm",
-                   help="threshold rule: rearm, rising, re (modes.flows.RULES)")  # fmt: skip
+    g.add_argument("--rule", default="re",
+                   help="threshold rule: re (default), rearm, rising")  # fmt: skip
     g.add_argument("--ch-unit", default=None,
                    help="unit of --threshold (modes.flows.THRESHOLD_UNITS; default fraction, "
                         "or p2 with --absolute)")  # fmt: skip

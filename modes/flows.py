@@ -247,8 +247,10 @@ class Reversal(FlowProtocol):
 
 @dataclass(frozen=True)
 class ThresholdReversal(FlowProtocol):
-    """chi until t_first, reversed at t_first, then reversed by the |p_2|-threshold `rule`
-    (see RULES above: "rearm", "rising" or "level"; `dwell` >= 0 a refractory time in tau).
+    """chi until t_first, reversed at t_first, then reversed by the threshold `rule` (see RULES
+    above: "re", the default, the only reading that keeps the thesis's 45-degree final state
+    with the flow still reversing (docs/studies.md 5); "rearm", the rule used before; "rising";
+    `dwell` >= 0 a refractory time in tau).
 
     threshold: the value C_h in `unit` (THRESHOLD_UNITS: "fraction", a fraction of
     sqrt(Delta/3), the |p_2| that holds all the excess length; "p2", |p_2| itself; the "ch-*"
@@ -258,7 +260,7 @@ class ThresholdReversal(FlowProtocol):
     threshold: float = 0.5
     relative: bool = True
     t_first: float = 0.0
-    rule: str = "rearm"
+    rule: str = "re"
     unit: str = "fraction"
     dwell: float = 0.0
     code: int = field(default=FLOW_THRESHOLD, init=False, repr=False)

@@ -37,8 +37,9 @@ def test_deterministic_order(scheme: str) -> None:
     # Self-convergence on a smooth transient (the ellipse deforming toward its steady state in
     # chi = 20, springs carrying sigma ~ 290): errors of the end node positions and of |p_2|(t)
     # (max over 8 common save times; the area changes only by the kernel's leak, ~1e-10, and
-    # is pre-asymptotic here: benchmarks/ib_semi_implicit.py quotes its order) at dt0 / 2^k, k = 0..2, against dt0 / 16 of the same scheme; the
-    # fitted slope must be the declared order within 0.3. dt0 = 0.4 of the explicit stable
+    # is pre-asymptotic here: benchmarks/ib_semi_implicit.py quotes its order) at dt0 / 2^k,
+    # k = 0..2, against dt0 / 16 of the same scheme; the fitted slope must be the declared order
+    # within 0.3. dt0 = 0.4 of the explicit stable
     # step, so the same steps serve both schemes.
     sc = _flow_scene(0.0016)
     dts = _dt_stable(sc)
@@ -141,4 +142,3 @@ def test_ib_threshold_rule_is_the_reference_rule(rule: str) -> None:
         flip = -flip if rev else flip
         assert np.sign(r.chi[k]) == np.sign(flip * fl.chi_at(r.t[k])), k
     assert np.sum(np.diff(np.sign(r.chi)) != 0) >= 2  # the rule did reverse the flow
-

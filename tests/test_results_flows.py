@@ -60,9 +60,11 @@ def test_same_seed_same_numbers_and_independent_streams():
 
 
 def test_threshold_reversals_recorded_and_consistent():
-    """Reversal each time |p_2| rises through C_h after having fallen below it."""
+    """Rule "rearm": reversal each time |p_2| rises through C_h after having fallen below it."""
     delta = 0.06
-    flow = modes.ThresholdReversal(chi=10.0, threshold=0.6, relative=True, t_first=0.0)
+    flow = modes.ThresholdReversal(
+        chi=10.0, threshold=0.6, relative=True, t_first=0.0, rule="rearm"
+    )  # the rule this test spells out
     sc = modes.Scene(shape=modes.ExcessInP2(delta=delta, seed_amplitude=1e-3), flow=flow,
                      M=16, t_end=0.3)  # fmt: skip
     r = modes.simulate(sc, "rk4", 5e-6, save_every=1)
