@@ -1,13 +1,28 @@
 """Private numba kernels of the mode model. They take arrays and write into `out` arrays.
 
-State: complex p (length M - 1, m = 2..M). Coefficients A, G (= Gamma), w (= m^2 - 1) and the
-noise amplitudes b (docs/model.md sections 3-5). The flow protocol is (code, fp) as in
-modes/flows.py; `st` holds the mutable protocol state [sign, armed, first_done].
+State: complex p (length M - 1, m = 2..M) and, on a permeable scene, the radius ratio
+rho = R / R0. Coefficients A, G (= Gamma), w (= m^2 - 1) and the noise amplitudes b
+(docs/model.md sections 3-5). The flow protocol is (code, fp) as in modes/flows.py; `st` holds
+the mutable protocol state [sign, armed, first_done, ...].
+
+One kernel, `integrate_chunk`, serves every fixed-step scheme on both impermeable and
+permeable scenes. Permeation is a compile-time option: the last argument `pm` is None on an
+impermeable scene, and numba prunes every `pm is None` branch when it compiles that
+specialization, so the impermeable kernel is today's operation for operation (bit-identical,
+benchmarks/bitid_modes.py) and pays nothing per step for the option. On a permeable scene `pm`
+is the tuple built by modes.permeable.kernel_data: (pmf, mm, wk, rs, save_rho, save_pi, b) with
+the scalars pmf[PM_*], the mode numbers mm, work rows wk (q_m, gam_m, noise amplitude, frozen
+rate), the state rs = [rho, rho at the step start], the saved R, Pi and the amplitudes b_m.
 
 One increment function serves every scheme (docs/model.md 4 and 5): the raw increment
 r = (chi delta_{m,2} - Gamma_m p_m) dt + b_m dW_m and the tension impulse
 sigma dt = sum w Re(conj(p) r) / sum w A |p|^2 (so that d Delta = 0 to first order),
 increment = r - A p (sigma dt). With dW = 0 this is dt times the deterministic drift.
+With permeation (docs/model.md 6, docs/permeable.md 2) the coefficients are taken at the
+stage's rho, A_m -> q_m = rho^-3 A_m F_m, Gamma_m -> rho^-3 Gamma_m F_m, b_m -> b_m sqrt(F_m) /
+rho, the forcing is chi f_chi, the increment gains the dilation term -g p_m dt, rho gains
+rho g dt (g = tau0 rho'/rho, the m = 0 law), and the tension impulse solves the one linear
+equation d[rho (2 pi + Delta)] = 0 instead.
 """
 
 from __future__ import annotations
@@ -17,10 +32,16 @@ import math
 import numpy as np
 from numba import njit
 
+from modes.osmosis import LAW_EXP, LAW_VANTHOFF
+
 # flow codes (modes/flows.py)
 STEADY, REVERSAL, THRESHOLD, SQUARE, SINE, TABLE = 0, 1, 2, 3, 4, 5
 # scheme codes (modes/integrators)
 EULER, HEUN, RK4, ETD2, EM, SHEUN, EXPOU = 0, 1, 2, 3, 4, 5, 6
+# permeable scalars pmf[...] (modes/permeable.py kernel_data)
+PM_PSI, PM_LAM, PM_EXACT, PM_LAWC, PM_LAWP0, PM_LAWP1, PM_L0, PM_DMAX, PM_SQ = range(9)
+PM_SIZE = 9
+TWO_PI = 2.0 * math.pi
 
 _NUDGE = 1e-9  # stage times are taken inside the step (docs/model.md 8: piecewise protocols)
 # Parts of a mode below _TINY are set to zero after each step. A deterministic run damps every
@@ -55,38 +76,159 @@ def _stage_chi(code, fp, tab, j, s, t, c, dt, sign):
     return _chi(code, fp, t + cc * dt, sign)
 
 
+# --------------------------------------------------------------------------------------------
+# permeation terms (docs/model.md 6, docs/permeable.md 2-3; thesis 5.4, 5.9-5.10, 5.15-5.24)
+# --------------------------------------------------------------------------------------------
 @njit(cache=True)
-def _increment(p, chi, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, out):
-    """out = increment of p over dt (see module doc); returns the tension impulse sigma*dt.
-    Real arithmetic, the first passes fused: the same operations per element in the same order
-    as the complex form (a real times a complex compiles to a full complex multiplication),
-    so the results are bit-identical and the step is ~1.2-1.5x faster (docs/performance.md)."""
+def _pi_at(lawc, lawp0, lawp1, t, rho):
+    """Osmotic pressure Pi in kappa/R0^3 (docs/permeable.md 3; thesis 5.6, 5.9-5.10)."""
+    if lawc == LAW_EXP:
+        return lawp0 * math.exp(-lawp1 * t)
+    if lawc == LAW_VANTHOFF:
+        return lawp0 - lawp1 / (rho * rho)
+    return 0.0
+
+
+@njit(cache=True)
+def _pm_pi(pm, t, rho):
+    pmf = pm[0]
+    return _pi_at(int(pmf[PM_LAWC]), pmf[PM_LAWP0], pmf[PM_LAWP1], t, rho)
+
+
+@njit(cache=True)
+def _pm_coefs(pm, rho, A, G):
+    """Mode coefficients at radius rho into pm's work rows (docs/model.md 6):
+    q_m = rho^-3 A_m F_m (tension part), gam_m = rho^-3 Gamma_m F_m (bending part),
+    bn_m = b_m sqrt(F_m) / rho (noise amplitude). F_m(psi), psi = psi0/rho:
+    exact (1 + c m)/(1 + c/m), additive 1 + c (m^2 - 1)/m, c = 2 (1 + lam) psi. Returns the
+    flow-forcing factor f_chi ((1 + c)/(1 + c/2) exact, 1 additive). At psi0 = 0, rho = 1
+    these are A, Gamma, b exactly."""
+    pmf, mm, wk, b = pm[0], pm[1], pm[2], pm[6]
+    exact = pmf[PM_EXACT] != 0.0
+    inv3 = 1.0 / (rho * rho * rho)
+    c = 2.0 * (1.0 + pmf[PM_LAM]) * (pmf[PM_PSI] / rho)
+    for k in range(mm.shape[0]):
+        m = mm[k]
+        if exact:
+            F = (1.0 + c * m) / (1.0 + c / m)
+        else:
+            F = 1.0 + c * (m * m - 1.0) / m
+        wk[0, k] = inv3 * A[k] * F
+        wk[1, k] = inv3 * G[k] * F
+        wk[2, k] = b[k] * math.sqrt(F) / rho
+    if exact:
+        return (1.0 + c) / (1.0 + 0.5 * c)
+    return 1.0
+
+
+@njit(cache=True)
+def _pm_a01(pm, t, rho, dl, dt):
+    """(a0, a1, 2 pi - Delta) of the m = 0 law drho/rho = a0 - a1 sigma dt,
+    a0 = psi0 (rho^-3/2 - Pi) dt / rho, a1 = psi0 rho^-4 (docs/model.md 6)."""
+    psi0 = pm[0][PM_PSI]
+    inv3 = 1.0 / (rho * rho * rho)
+    a0 = psi0 * (0.5 * inv3 - _pm_pi(pm, t, rho)) * dt / rho
+    a1 = psi0 * inv3 / rho
+    return a0, a1, TWO_PI - dl
+
+
+@njit(cache=True)
+def _rho(pm):
+    if pm is None:
+        return 1.0
+    return pm[3][0]
+
+
+@njit(cache=True)
+def _set_rho(pm, rho):
+    if pm is not None:
+        pm[3][0] = rho
+
+
+@njit(cache=True)
+def _mark_rho(pm):
+    """Remember rho at the step start (rs[1]); `_restore_rho` goes back to it."""
+    if pm is not None:
+        pm[3][1] = pm[3][0]
+
+
+@njit(cache=True)
+def _restore_rho(pm):
+    if pm is not None:
+        pm[3][0] = pm[3][1]
+
+
+# --------------------------------------------------------------------------------------------
+# right-hand side
+# --------------------------------------------------------------------------------------------
+@njit(cache=True)
+def _increment(p, rho, t, chi, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, pm, out):
+    """out = increment of p over dt (see module doc); returns (sigma*dt, increment of rho).
+    Impermeable (pm None): real arithmetic, the first passes fused: the same operations per
+    element in the same order as the complex form (a real times a complex compiles to a full
+    complex multiplication), so the results are bit-identical and the step is ~1.2-1.5x
+    faster (docs/performance.md). Permeable: the tension impulse solves
+    (drho/rho)(2 pi - Delta) + 2 sum w Re(conj(p) r) - 2 (sigma dt) sum w q |p|^2 = 0 with
+    drho/rho = (a0 - a1 sigma) dt (docs/permeable.md 2)."""
     n = p.shape[0]
+    if pm is None:
+        num = 0.0
+        den = 0.0
+        for k in range(n):
+            pr = p[k].real
+            pi = p[k].imag
+            g = -G[k]
+            orr = g * pr * dt
+            oi = g * pi * dt
+            if k == 0:
+                orr += chi * dt
+            if has_noise:
+                orr += bdw[k].real
+                oi += bdw[k].imag
+            out[k] = complex(orr, oi)
+            if not fixed:
+                num += w[k] * (pr * orr + pi * oi)
+                den += w[k] * A[k] * (pr * pr + pi * pi)
+        if fixed:
+            sdt = sigma_fixed * dt
+        else:
+            sdt = num / den
+        for k in range(n):
+            a = A[k]
+            out[k] = complex(out[k].real - a * p[k].real * sdt, out[k].imag - a * p[k].imag * sdt)
+        return sdt, 0.0
+    fchi = _pm_coefs(pm, rho, A, G)
+    wk = pm[2]
     num = 0.0
     den = 0.0
+    dl = 0.0
     for k in range(n):
         pr = p[k].real
         pi = p[k].imag
-        g = -G[k]
+        g = -wk[1, k]
         orr = g * pr * dt
         oi = g * pi * dt
         if k == 0:
-            orr += chi * dt
-        if has_noise:
-            orr += bdw[k].real
-            oi += bdw[k].imag
+            orr += chi * fchi * dt
+        if has_noise:  # bdw holds the standard normals here, the amplitude is the stage's
+            bs = wk[2, k] * pm[0][PM_SQ]
+            orr += bs * bdw[k].real
+            oi += bs * bdw[k].imag
         out[k] = complex(orr, oi)
-        if not fixed:
-            num += w[k] * (pr * orr + pi * oi)
-            den += w[k] * A[k] * (pr * pr + pi * pi)
-    if fixed:
-        sdt = sigma_fixed * dt
-    else:
-        sdt = num / den
+        a2 = pr * pr + pi * pi
+        num += w[k] * (pr * orr + pi * oi)
+        den += w[k] * wk[0, k] * a2
+        dl += w[k] * a2
+    a0, a1, lev = _pm_a01(pm, t, rho, dl, dt)
+    sdt = (a0 * lev + 2.0 * num) / (a1 * lev + 2.0 * den)
+    gdt = a0 - a1 * sdt
     for k in range(n):
-        a = A[k]
+        a = wk[0, k]
         out[k] = complex(out[k].real - a * p[k].real * sdt, out[k].imag - a * p[k].imag * sdt)
-    return sdt
+    if gdt != 0.0:  # the dilation term -g p_m dt
+        for k in range(n):
+            out[k] = complex(out[k].real - gdt * p[k].real, out[k].imag - gdt * p[k].imag)
+    return sdt, rho * gdt
 
 
 @njit(cache=True)
@@ -101,6 +243,48 @@ def _tension_state(p, chi, A, G, w, fixed, sigma_fixed):
         num -= w[k] * G[k] * a2
         den += w[k] * A[k] * a2
     return num / den
+
+
+@njit(cache=True)
+def _tension_g(p, rho, t, chi, A, G, w, fixed, sigma_fixed, pm):
+    """(sigma, g) of the state: the deterministic tension and g = tau0 rho'/rho. Impermeable:
+    `_tension_state`, g = 0. Permeable (docs/model.md 6, length conservation):
+    sigma = [a0 (2 pi - Delta) + 2 (3 chi f_chi Re p_2 - sum w gam |p|^2)] /
+            [a1 (2 pi - Delta) + 2 sum w q |p|^2], g = a0 - a1 sigma.
+    Leaves the coefficients at rho in pm's work rows."""
+    if pm is None:
+        return _tension_state(p, chi, A, G, w, fixed, sigma_fixed), 0.0
+    fchi = _pm_coefs(pm, rho, A, G)
+    wk = pm[2]
+    num = 3.0 * chi * fchi * p[0].real
+    den = 0.0
+    dl = 0.0
+    for k in range(p.shape[0]):
+        a2 = p[k].real * p[k].real + p[k].imag * p[k].imag
+        num -= w[k] * wk[1, k] * a2
+        den += w[k] * wk[0, k] * a2
+        dl += w[k] * a2
+    a0, a1, lev = _pm_a01(pm, t, rho, dl, 1.0)
+    sig = (a0 * lev + 2.0 * num) / (a1 * lev + 2.0 * den)
+    return sig, a0 - a1 * sig
+
+
+@njit(cache=True)
+def _frozen_rates(sig_n, g_n, A, G, pm):
+    """Permeable: wk[3] = q_m sigma_n + gam_m + g_n, the linear rate frozen at the step start
+    (after `_tension_g`, which left q, gam at that state in wk). Impermeable: nothing."""
+    if pm is not None:
+        wk = pm[2]
+        for k in range(wk.shape[1]):
+            wk[3, k] = wk[0, k] * sig_n + wk[1, k] + g_n
+
+
+@njit(cache=True)
+def _rate(k, sig_n, A, G, pm):
+    """Frozen linear rate of mode k (docs/model.md 7; permeable: `_frozen_rates`)."""
+    if pm is None:
+        return A[k] * sig_n + G[k]
+    return pm[2][3, k]
 
 
 @njit(cache=True)
@@ -134,6 +318,45 @@ def _project(p, A, w, delta0):
 
 
 @njit(cache=True)
+def _project_length(p, t, A, G, w, pm):
+    """Permeable projection (docs/permeable.md 2): restore L = rho (2 pi + Delta) = L0 by a
+    tension impulse s acting on the modes and on rho as the tension does in a step,
+    p_m <- p_m exp(-q_m s), rho <- rho exp(-a1 s) (q, a1 at the current rho); 1D Newton on
+    ln L(s) - ln L0. Returns s."""
+    rho = pm[3][0]
+    _pm_coefs(pm, rho, A, G)
+    wk = pm[2]
+    _a0, a1, _lev = _pm_a01(pm, t, rho, 0.0, 1.0)
+    l0 = pm[0][PM_L0]
+    n = p.shape[0]
+    s = 0.0
+    for _it in range(50):
+        d = 0.0
+        dd = 0.0
+        for k in range(n):
+            a2 = (p[k].real * p[k].real + p[k].imag * p[k].imag) * math.exp(-2.0 * wk[0, k] * s)
+            d += w[k] * a2
+            dd -= 2.0 * w[k] * wk[0, k] * a2
+        f = math.log(rho) - a1 * s + math.log(TWO_PI + d) - math.log(l0)
+        fp = -a1 + dd / (TWO_PI + d)
+        ds = -f / fp
+        s += ds
+        if abs(ds) < 1e-15 * (1.0 + abs(s)):
+            break
+    for k in range(n):
+        p[k] *= math.exp(-wk[0, k] * s)
+    pm[3][0] = rho * math.exp(-a1 * s)
+    return s
+
+
+@njit(cache=True)
+def _project_any(p, t, A, G, w, delta0, pm):
+    if pm is None:
+        return _project(p, A, w, delta0)
+    return _project_length(p, t, A, G, w, pm)
+
+
+@njit(cache=True)
 def _flush_tiny(p):
     """Set the parts of p below _TINY to zero (no subnormal arithmetic; see _TINY)."""
     for k in range(p.shape[0]):
@@ -158,70 +381,94 @@ def _phi12(z):
 
 @njit(cache=True)
 def _one_step(scheme, p, t, dt, j, sign, code, fp, tab, A, G, w, bdw, has_noise, fixed,
-              sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2):  # fmt: skip
-    """Advance p (in place) by one step of `scheme` from t to t + dt; returns sigma*dt, the
-    tension impulse the step applied. bdw: this step's noise increments b dW."""
+              sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2, pm):  # fmt: skip
+    """Advance p (in place; and rho, when pm is given) by one step of `scheme` from t to
+    t + dt; returns sigma*dt, the tension impulse the step applied. bdw: this step's noise
+    increments b dW (impermeable) or standard normals (permeable). rho is one more (real)
+    component with no linear part: every scheme combines its stage increments as those of p
+    (etd2 and expou: Heun's and the exponential Euler step of rho' = g rho)."""
     n = p.shape[0]
+    rho = _rho(pm)
     sdt = 0.0
     if scheme == EULER or scheme == EM:
         c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
-        sdt = _increment(p, c0, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, k1)
+        sdt, d1 = _increment(p, rho, t, c0, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed,
+                             pm, k1)  # fmt: skip
         for k in range(n):
             p[k] += k1[k]
+        rho = rho + d1
     elif scheme == HEUN or scheme == SHEUN:
         c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
         c1 = _stage_chi(code, fp, tab, j, 1, t, 1.0, dt, sign)
-        s1 = _increment(p, c0, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, k1)
+        s1, d1 = _increment(p, rho, t, c0, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed,
+                            pm, k1)  # fmt: skip
         for k in range(n):
             q[k] = p[k] + k1[k]
-        s2 = _increment(q, c1, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, k2)
+        s2, d2 = _increment(q, rho + d1, t + dt, c1, dt, A, G, w, bdw, has_noise, fixed,
+                            sigma_fixed, pm, k2)  # fmt: skip
         for k in range(n):
             p[k] += 0.5 * (k1[k] + k2[k])
+        rho = rho + 0.5 * (d1 + d2)
         sdt = 0.5 * (s1 + s2)
     elif scheme == RK4:
         c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
         ch = _stage_chi(code, fp, tab, j, 1, t, 0.5, dt, sign)
         c1 = _stage_chi(code, fp, tab, j, 2, t, 1.0, dt, sign)
-        s1 = _increment(p, c0, dt, A, G, w, bdw, False, fixed, sigma_fixed, k1)
+        s1, d1 = _increment(p, rho, t, c0, dt, A, G, w, bdw, False, fixed, sigma_fixed, pm,
+                            k1)  # fmt: skip
         for k in range(n):
             q[k] = p[k] + 0.5 * k1[k]
-        s2 = _increment(q, ch, dt, A, G, w, bdw, False, fixed, sigma_fixed, k2)
+        s2, d2 = _increment(q, rho + 0.5 * d1, t + 0.5 * dt, ch, dt, A, G, w, bdw, False,
+                            fixed, sigma_fixed, pm, k2)  # fmt: skip
         for k in range(n):
             q[k] = p[k] + 0.5 * k2[k]
-        s3 = _increment(q, ch, dt, A, G, w, bdw, False, fixed, sigma_fixed, k3)
+        s3, d3 = _increment(q, rho + 0.5 * d2, t + 0.5 * dt, ch, dt, A, G, w, bdw, False,
+                            fixed, sigma_fixed, pm, k3)  # fmt: skip
         for k in range(n):
             q[k] = p[k] + k3[k]
-        s4 = _increment(q, c1, dt, A, G, w, bdw, False, fixed, sigma_fixed, k4)
+        s4, d4 = _increment(q, rho + d3, t + dt, c1, dt, A, G, w, bdw, False, fixed,
+                            sigma_fixed, pm, k4)  # fmt: skip
         for k in range(n):
             p[k] += (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k]) / 6.0
+        rho = rho + (d1 + 2.0 * d2 + 2.0 * d3 + d4) / 6.0
         sdt = (s1 + 2.0 * s2 + 2.0 * s3 + s4) / 6.0
     elif scheme == ETD2:
         # ETD2RK (Cox-Matthews) on the linear part frozen at this step's tension:
-        # L_m = -(A_m sigma_n + Gamma_m); remainder N(p) = f(p) - L p (docs/model.md 7).
+        # L_m = -(A_m sigma_n + Gamma_m) (permeable: -(q_m sigma_n + gam_m + g_n));
+        # remainder N(p) = f(p) - L p (docs/model.md 7, docs/permeable.md 2). rho has no
+        # linear part, so its update is Heun's.
         c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
         c1 = _stage_chi(code, fp, tab, j, 1, t, 1.0, dt, sign)
-        sig_n = _tension_state(p, c0, A, G, w, fixed, sigma_fixed)
+        sig_n, g_n = _tension_g(p, rho, t, c0, A, G, w, fixed, sigma_fixed, pm)
+        _frozen_rates(sig_n, g_n, A, G, pm)
         for k in range(n):
-            z = -(A[k] * sig_n + G[k]) * dt
+            z = -_rate(k, sig_n, A, G, pm) * dt
             ex[k] = math.exp(z)
             ph1[k], ph2[k] = _phi12(z)
-        s1 = _increment(p, c0, dt, A, G, w, bdw, False, fixed, sigma_fixed, k1)
+        s1, d1 = _increment(p, rho, t, c0, dt, A, G, w, bdw, False, fixed, sigma_fixed, pm,
+                            k1)  # fmt: skip
         for k in range(n):
             # N dt = f dt - L p dt ; f dt = k1
-            k1[k] = k1[k] + (A[k] * sig_n + G[k]) * dt * p[k]
+            k1[k] = k1[k] + _rate(k, sig_n, A, G, pm) * dt * p[k]
             q[k] = ex[k] * p[k] + ph1[k] * k1[k]
-        s2 = _increment(q, c1, dt, A, G, w, bdw, False, fixed, sigma_fixed, k2)
+        s2, d2 = _increment(q, rho + d1, t + dt, c1, dt, A, G, w, bdw, False, fixed,
+                            sigma_fixed, pm, k2)  # fmt: skip
         for k in range(n):
-            k2[k] = k2[k] + (A[k] * sig_n + G[k]) * dt * q[k]
+            k2[k] = k2[k] + _rate(k, sig_n, A, G, pm) * dt * q[k]
             p[k] = q[k] + ph2[k] * (k2[k] - k1[k])
+        rho = rho + 0.5 * (d1 + d2)
         sdt = 0.5 * (s1 + s2)
     elif scheme == EXPOU:
         # exponential Euler on the frozen-tension linear part, exact Ornstein-Uhlenbeck
-        # noise increment of that part, then the tension projection (docs/model.md 7)
+        # noise increment of that part, then the tension projection (docs/model.md 7);
+        # permeable: the rates, amplitudes and forcing at the step's rho, rho <- rho e^{g dt}
         c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
-        sig_n = _tension_state(p, c0, A, G, w, fixed, sigma_fixed)
+        sig_n, g_n = _tension_g(p, rho, t, c0, A, G, w, fixed, sigma_fixed, pm)
+        _frozen_rates(sig_n, g_n, A, G, pm)
+        if pm is not None:
+            c0 = c0 * _pm_coefs(pm, rho, A, G)  # the forcing chi f_chi
         for k in range(n):
-            rate = A[k] * sig_n + G[k]
+            rate = _rate(k, sig_n, A, G, pm)
             z = -rate * dt
             e = math.exp(z)
             phi1, _ = _phi12(z)
@@ -232,20 +479,40 @@ def _one_step(scheme, p, t, dt, j, sign, code, fp, tab, A, G, w, bdw, has_noise,
                     f = 1.0 - 0.5 * x
                 else:
                     f = -math.expm1(-x) / x
-                p[k] += bdw[k] * math.sqrt(f)
+                if pm is None:
+                    p[k] += bdw[k] * math.sqrt(f)
+                else:
+                    p[k] += bdw[k] * (pm[2][2, k] * pm[0][PM_SQ] * math.sqrt(f))
             if k == 0:
                 p[k] += phi1 * c0 * dt
+        rho = rho * math.exp(g_n * dt)
         sdt = sig_n * dt
+    _set_rho(pm, rho)
     return sdt
+
+
+@njit(cache=True, inline="always")
+def _raw_stage(k, pr, pim, c, dt, G, bsq, xi, j, has_noise):
+    """Raw increment (chi delta_{m,2} - Gamma_m p_m) dt + b_m dW_m of mode k, real and
+    imaginary parts (docs/model.md 4-5): the one stage body of `_heun_fused`."""
+    ar = -G[k] * pr * dt
+    ai = -G[k] * pim * dt
+    if k == 0:
+        ar += c * dt
+    if has_noise:
+        ar += bsq[k] * xi[j, k, 0]
+        ai += bsq[k] * xi[j, k, 1]
+    return ar, ai
 
 
 @njit(cache=True)
 def _heun_fused(p, prev, xi, j, bsq, c0, c1, dt, A, G, w, has_noise, fixed, sigma_fixed,
                 euler, r1r, r1i, r2r, r2i, qr, qi):  # fmt: skip
-    """The hot path of euler/em and rk2/heun: the same operations in the same order as
-    `_one_step` with `_increment` (docs/model.md 4-5), so bit-identical to it, fused into
-    three passes over real and imaginary parts.
-    Copies p into prev; returns (sigma*dt applied, Delta of the new state)."""
+    """The hot path of euler/em and rk2/heun (impermeable): the same operations in the same
+    order as `_one_step` with `_increment` (docs/model.md 4-5), so bit-identical to it, fused
+    into three passes over real and imaginary parts; both stages' raw increments and tension
+    sums come from `_raw_stage`. Copies p into prev; returns (sigma*dt applied, Delta of the
+    new state)."""
     n = p.shape[0]
     num = 0.0
     den = 0.0
@@ -253,13 +520,7 @@ def _heun_fused(p, prev, xi, j, bsq, c0, c1, dt, A, G, w, has_noise, fixed, sigm
         pr = p[k].real
         pim = p[k].imag
         prev[k] = p[k]
-        ar = -G[k] * pr * dt
-        ai = -G[k] * pim * dt
-        if k == 0:
-            ar += c0 * dt
-        if has_noise:
-            ar += bsq[k] * xi[j, k, 0]
-            ai += bsq[k] * xi[j, k, 1]
+        ar, ai = _raw_stage(k, pr, pim, c0, dt, G, bsq, xi, j, has_noise)
         r1r[k] = ar
         r1i[k] = ai
         num += w[k] * (pr * ar + pim * ai)
@@ -292,13 +553,7 @@ def _heun_fused(p, prev, xi, j, bsq, c0, c1, dt, A, G, w, has_noise, fixed, sigm
         xq = pim + k1i
         qr[k] = xr
         qi[k] = xq
-        br = -G[k] * xr * dt
-        bi = -G[k] * xq * dt
-        if k == 0:
-            br += c1 * dt
-        if has_noise:
-            br += bsq[k] * xi[j, k, 0]
-            bi += bsq[k] * xi[j, k, 1]
+        br, bi = _raw_stage(k, xr, xq, c1, dt, G, bsq, xi, j, has_noise)
         r2r[k] = br
         r2i[k] = bi
         num += w[k] * (xr * br + xq * bi)
@@ -351,13 +606,19 @@ def integrate_chunk(
     rev,
     nrev,
     blowup,
+    pm,
 ):
-    """Advance p (in place) by nsteps steps, global step index n0..n0+nsteps-1.
+    """Advance p (in place; and rho = pm[3][0] on a permeable scene) by nsteps steps, global
+    step index n0..n0+nsteps-1.
 
     xi: (nsteps, n, 2) standard normals (ignored without noise). Saves at global steps that are
     multiples of save_every and at n_total. Returns (status, isave, nrev): status 0 ok,
     1 blow-up (non-finite, or Delta > blowup * delta0 with the constraint, or Delta > 100 at
-    fixed tension); on blow-up p holds the last finite state.
+    fixed tension; permeable: Delta > pmf[PM_DMAX] or rho outside (0, 10)); on blow-up p (and
+    rho) hold the last finite state and st[4] the time of failure.
+
+    pm: None (impermeable; numba prunes every permeable branch of this specialization) or
+    the permeable data of modes.permeable.kernel_data (module doc).
 
     Threshold reversals (docs/model.md 8): when |p_2| crosses C_h upward during a step, a
     deterministic run locates the crossing by linear interpolation of |p_2| in the step and
@@ -387,6 +648,9 @@ def integrate_chunk(
     fused = (scheme == EULER or scheme == EM or scheme == HEUN or scheme == SHEUN) and (
         code != TABLE
     )
+    if pm is not None:
+        fused = False
+        pm[0][PM_SQ] = sq
     euler = scheme == EULER or scheme == EM
     status = 0
     for j in range(nsteps):
@@ -408,13 +672,18 @@ def integrate_chunk(
                                     sigma_fixed, euler, r1r, r1i, r2r, r2i, qr, qi)  # fmt: skip
         else:
             if has_noise:
-                for k in range(n):
-                    bs = b[k] * sq
-                    bdw[k] = complex(bs * xi[j, k, 0], bs * xi[j, k, 1])
+                if pm is None:
+                    for k in range(n):
+                        bs = b[k] * sq
+                        bdw[k] = complex(bs * xi[j, k, 0], bs * xi[j, k, 1])
+                else:  # the amplitude depends on the stage's rho (`_increment`)
+                    for k in range(n):
+                        bdw[k] = complex(xi[j, k, 0], xi[j, k, 1])
             for k in range(n):
                 prev[k] = p[k]
+            _mark_rho(pm)
             sdt = _one_step(scheme, p, t, dt, j, sign, code, fp, tab, A, G, w, bdw, has_noise,
-                            fixed, sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2)  # fmt: skip
+                            fixed, sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2, pm)  # fmt: skip
             _flush_tiny(p)
         tn = (gstep + 1) * dt
         # ---- threshold protocol: reverse when |p_2| rises through the threshold
@@ -430,12 +699,14 @@ def integrate_chunk(
                     if theta > 1e-12 and theta < 1.0 - 1e-12:
                         for k in range(n):
                             p[k] = prev[k]
+                        _restore_rho(pm)
                         sdt = _one_step(scheme, p, t, theta * dt, j, sign, code, fp, tab, A,
                                         G, w, bdw, has_noise, fixed, sigma_fixed, k1, k2, k3,
-                                        k4, q, ex, ph1, ph2)  # fmt: skip
+                                        k4, q, ex, ph1, ph2, pm)  # fmt: skip
                         sdt += _one_step(scheme, p, t + theta * dt, (1.0 - theta) * dt, j,
                                          -sign, code, fp, tab, A, G, w, bdw, has_noise, fixed,
-                                         sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2)  # fmt: skip
+                                         sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2,
+                                         pm)  # fmt: skip
                         t_rev = t + theta * dt
                         dnow = -1.0
                 st[0] = -st[0]
@@ -443,23 +714,30 @@ def integrate_chunk(
                 if nrev < rev.shape[0]:
                     rev[nrev] = t_rev
                 nrev += 1
-        # optional projection back onto the constraint (always for expou; docs/model.md 7)
+        # optional projection back onto the constraint (always for expou; docs/model.md 7;
+        # permeable: onto the length L0, docs/permeable.md 2)
         if (project or scheme == EXPOU) and not fixed:
-            sdt += _project(p, A, w, delta0)
+            sdt += _project_any(p, tn, A, G, w, delta0, pm)
             dnow = -1.0
         # ---- health check (numerical failure is a result, docs/model.md 7): a NaN or inf in
         # any mode makes Delta non-finite
         if dnow < 0.0:
             dnow = _delta(p, w)
         bad = not math.isfinite(dnow)
-        if not bad:
-            if not fixed and dnow > blowup * delta0:
-                bad = True
-            elif fixed and dnow > 100.0:
+        if pm is None:
+            if not bad:
+                if not fixed and dnow > blowup * delta0:
+                    bad = True
+                elif fixed and dnow > 100.0:
+                    bad = True
+        else:
+            rho_n = _rho(pm)
+            if not (math.isfinite(rho_n) and 0.0 < rho_n < 10.0) or dnow > pm[0][PM_DMAX]:
                 bad = True
         if bad:
             for k in range(n):
                 p[k] = prev[k]
+            _restore_rho(pm)
             status = 1
             st[4] = gstep * dt
             break
@@ -467,7 +745,12 @@ def integrate_chunk(
         # largest tension applied so far (for the predicted stable step of explicit schemes)
         if has_noise:
             if gstep % 8 == 0:
-                sg = _tension_state(p, _chi(code, fp, t, st[0]), A, G, w, fixed, sigma_fixed)
+                if pm is None:
+                    sg = _tension_state(p, _chi(code, fp, t, st[0]), A, G, w, fixed,
+                                        sigma_fixed)  # fmt: skip
+                else:
+                    sg, _g = _tension_g(p, _rho(pm), tn, _chi(code, fp, t, st[0]), A, G, w,
+                                        fixed, sigma_fixed, pm)  # fmt: skip
                 if sg > st[6]:
                     st[6] = sg
         elif sdt / dt > st[6]:
@@ -480,7 +763,14 @@ def integrate_chunk(
                 save_p[isave, k] = p[k]
             save_t[isave] = tn
             save_chi[isave] = chi_now
-            save_sigma[isave] = _tension_state(p, chi_now, A, G, w, fixed, sigma_fixed)
+            if pm is None:
+                save_sigma[isave] = _tension_state(p, chi_now, A, G, w, fixed, sigma_fixed)
+            else:
+                rho_n = _rho(pm)
+                save_sigma[isave], _g = _tension_g(p, rho_n, tn, chi_now, A, G, w, fixed,
+                                                   sigma_fixed, pm)  # fmt: skip
+                pm[4][isave] = rho_n
+                pm[5][isave] = _pm_pi(pm, tn, rho_n)
             nstep_int = (gstep + 1) - st[5]
             save_savg[isave] = st[3] / (nstep_int * dt)
             save_delta[isave] = dnow

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from modes import _kernels as K
+from modes import permeable
 from modes.flows import Custom, ThresholdReversal
 from modes.geometry import excess_length
 from modes.integrators import Scheme, get_scheme
@@ -117,16 +118,53 @@ def simulate(
     (n_steps, M - 1, 2) to use instead of drawing (the same Brownian path across schemes or
     step sizes). rtol/atol: for the scipy methods. blowup: a constrained run whose Delta
     exceeds blowup * Delta0 is stopped as numerically unstable.
-    """
-    if scene.permeable:  # psi > 0: shrinking R(t) (modes/permeable.py, docs/permeable.md)
-        from modes.permeable import simulate_permeable
 
-        return simulate_permeable(scene, method, dt, save_every=save_every, seed=seed, xi=xi,
-                                  progress=progress, blowup=blowup)  # fmt: skip
+    A permeable scene (psi > 0; docs/permeable.md) runs on the same kernel and peers with the
+    permeation terms switched on: every method works, t is in tau0, and the Result carries
+    R, area and Pi (modes/permeable.py).
+    """
+    return _simulate(scene, method, dt, scene.permeable, save_every=save_every, seed=seed,
+                     project=project, xi=xi, rtol=rtol, atol=atol, progress=progress,
+                     blowup=blowup)  # fmt: skip
+
+
+def simulate_permeable(
+    scene: Scene,
+    method: str = "rk2",
+    dt: float | None = None,
+    *,
+    max_slope: float = permeable.MAX_SLOPE,
+    **kw: Any,
+) -> Result:
+    """`simulate` with the permeation terms on even at psi = 0 (then it is the impermeable
+    model on the permeable branch of the kernel, equal to `simulate` to round-off;
+    docs/permeable.md 7). max_slope: the quasi-circular bound of
+    `modes.permeable.check_resolvable`. A run whose Delta exceeds blowup * max(Delta0,
+    predicted Delta needed) is stopped with status 1."""
+    return _simulate(scene, method, dt, True, max_slope=max_slope, **kw)
+
+
+def _simulate(
+    scene: Scene,
+    method: str,
+    dt: float | None,
+    perm: bool,
+    *,
+    save_every: int = 1,
+    seed: int | np.random.SeedSequence | None = None,
+    project: bool = False,
+    xi: np.ndarray | None = None,
+    rtol: float = 1e-8,
+    atol: float = 1e-12,
+    progress: bool | None = None,
+    blowup: float = 4.0,
+    max_slope: float = permeable.MAX_SLOPE,
+) -> Result:
     scheme = get_scheme(method)
     p0 = _validate(scene, scheme, dt, save_every)
+    need = permeable.validate(scene, max_slope) if perm else 0.0
     if scheme.code is None and scheme.kind == "deterministic":
-        return _simulate_scipy(scene, scheme, p0, dt, save_every, rtol, atol)
+        return _simulate_scipy(scene, scheme, p0, dt, save_every, rtol, atol, perm)
     if dt is None:
         dt = suggest_dt(scene, method)
     n_steps = max(1, int(round(scene.t_end / dt)))
@@ -134,7 +172,8 @@ def simulate(
     ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     seed_int = seed if isinstance(seed, int) else None
     if scheme.code is None:
-        return _simulate_sdeint(scene, scheme, p0, dt_used, n_steps, save_every, ss, xi, seed_int)
+        return _simulate_sdeint(scene, scheme, p0, dt_used, n_steps, save_every, ss, xi,
+                                seed_int, perm)  # fmt: skip
 
     coef = Coefficients.build(scene.M, scene.params.lam, scene.params.theta if scene.noise else 0)
     nm = scene.M - 1
@@ -159,10 +198,17 @@ def simulate(
     save_chi = np.empty(n_save)
     save_delta = np.empty(n_save)
     chi0 = flow.chi_at(0.0)
+    dmax = blowup * max(delta0, need)
+    # the permeation term of the kernel: None (impermeable, compiled out) or its data
+    pm = permeable.kernel_data(scene, coef, delta0, dmax, n_save) if perm else None
     save_p[0] = p0
     save_t[0] = 0.0
     save_chi[0] = chi0
-    save_sigma[0] = K._tension_state(p0, chi0, coef.A, coef.Gamma, coef.w, fixed, sigma_fixed)
+    if pm is None:
+        save_sigma[0] = K._tension_state(p0, chi0, coef.A, coef.Gamma, coef.w, fixed,
+                                         sigma_fixed)  # fmt: skip
+    else:
+        save_sigma[0] = permeable.initial_tension(p0, chi0, coef, pm)
     save_savg[0] = save_sigma[0]
     save_delta[0] = delta0
     rev = np.zeros(10_000)
@@ -174,13 +220,13 @@ def simulate(
             scheme.code, p, n0, ns, dt_used, coef.A, coef.Gamma, coef.w, coef.b, x,
             has_noise, fixed, sigma_fixed, project, delta0, code, fp, tab, st,
             int(save_every), n_steps, save_p, save_t, save_sigma, save_savg, save_chi,
-            save_delta, isave, rev, nrev, blowup,
+            save_delta, isave, rev, nrev, blowup, pm,
         )  # fmt: skip
 
     p = p0.copy()
     status, isave, nrev, wall = run_chunks(
         chunk_fn, n_steps, nm, has_noise, xi, rng, flow, scheme, dt_used, progress,
-        f"{scene.name} [{method}]",
+        f"{scene.name} [{method}{', permeable' if perm else ''}]",
     )  # fmt: skip
 
     info: dict[str, Any] = {
@@ -190,8 +236,14 @@ def simulate(
         "project": bool(project),
         "delta0": delta0,
     }
+    if perm:
+        info.update(permeable.INFO, delta_needed=need, mobility=scene.params.mobility)
     if status == 0:
         message = "success"
+    elif pm is not None:
+        message, more = permeable.failure_message(scene, scheme, st, float(pm[3][0]), dt_used,
+                                                  dmax)  # fmt: skip
+        info.update(more)
     else:
         t_fail = float(st[4])
         sig = float(K._tension_state(p, flow.chi_at(t_fail), coef.A, coef.Gamma, coef.w,
@@ -216,6 +268,10 @@ def simulate(
     if isinstance(flow, Custom):
         tt = np.maximum(save_t[:isave] - K._NUDGE * dt_used, 0.0)  # left limits, as the kernel
         chi_saved = np.array([flow.chi_at(t) for t in tt])
+    extra: dict[str, Any] = {}
+    if pm is not None:
+        R = pm[4][:isave].copy()
+        extra = {"R": R, "area": math.pi * R * R, "Pi": pm[5][:isave].copy()}
     return Result(
         t=save_t[:isave].copy(),
         m=scene.m,
@@ -233,6 +289,7 @@ def simulate(
         save_every=int(save_every),
         seed=seed_int,
         info=info,
+        **extra,
     )
 
 
@@ -328,7 +385,7 @@ def _drift_real(scene: Scene, coef: Coefficients, fixed: bool, sigma_fixed: floa
     nm = scene.M - 1
     A, G, w = coef.A, coef.Gamma, coef.w
 
-    def f(y: np.ndarray, chi: float) -> tuple[np.ndarray, float]:
+    def f(y: np.ndarray, chi: float, t: float = 0.0) -> tuple[np.ndarray, float]:
         p = y[:nm] + 1j * y[nm:]
         if fixed:
             sig = sigma_fixed
@@ -354,17 +411,22 @@ def _simulate_scipy(
     save_every: int,
     rtol: float,
     atol: float,
+    perm: bool = False,
 ) -> Result:
     """Reference solution by scipy.integrate.solve_ivp (BDF or Radau), split at the known
     reversal times; threshold reversals by terminal events (rising |p_2| - C_h, armed after
-    the falling crossing). Saved on the grid k * save_every * dt (dt default t_end / 1000)."""
+    the falling crossing). Saved on the grid k * save_every * dt (dt default t_end / 1000).
+    perm: the permeable model, state (Re p, Im p, rho) (modes.permeable.drift_real)."""
     from scipy.integrate import solve_ivp
 
     nm = scene.M - 1
     fixed = scene.params.tension is not None
     sigma_fixed = float(scene.params.tension) if fixed else 0.0
     coef = Coefficients.build(scene.M, scene.params.lam)
-    f = _drift_real(scene, coef, fixed, sigma_fixed)
+    if perm:
+        f = permeable.drift_real(scene, coef)
+    else:
+        f = _drift_real(scene, coef, fixed, sigma_fixed)
     flow = scene.flow
     thr = isinstance(flow, ThresholdReversal)
     delta0 = float(excess_length(p0))
@@ -381,7 +443,7 @@ def _simulate_scipy(
         return flow.chi_at(t)
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
-        return f(y, chi_of(t))[0]
+        return f(y, chi_of(t), t)[0]
 
     def jac(t: float, y: np.ndarray) -> np.ndarray:  # numerical Jacobian is fine for M ~ 100
         eps = 1e-7 * max(1.0, float(np.max(np.abs(y))))
@@ -396,7 +458,7 @@ def _simulate_scipy(
     breaks = [0.0] + _breaks(scene) + [scene.t_end]
     if thr:
         breaks = [0.0] + ([flow.t_first] if 0 < flow.t_first < scene.t_end else []) + [scene.t_end]
-    y = np.concatenate([p0.real, p0.imag])
+    y = np.concatenate([p0.real, p0.imag] + ([[1.0]] if perm else []))
     ts, ys, rev = [], [], []
     nfev = 0
     status, message = 0, "success"
@@ -447,7 +509,7 @@ def _simulate_scipy(
     Y = np.concatenate(ys)
     keep = np.concatenate([[True], np.diff(t) > 1e-15]) if t.size else np.zeros(0, bool)
     t, Y = t[keep], Y[keep]
-    p = Y[:, :nm] + 1j * Y[:, nm:]
+    p = Y[:, :nm] + 1j * Y[:, nm : 2 * nm]
     if thr:
         sgn = np.ones_like(t)
         for r in rev:
@@ -455,15 +517,22 @@ def _simulate_scipy(
         chi = sgn * flow.chi
     else:
         chi = np.array([flow.chi_at(tt - 1e-12) if tt > 0 else flow.chi_at(0.0) for tt in t])
-    sig = np.array(
-        [f(np.concatenate([pp.real, pp.imag]), c)[1] for pp, c in zip(p, chi, strict=True)]
-    )
+    extra: dict[str, Any] = {}
+    if perm:
+        R = Y[:, 2 * nm].copy()
+        sig = permeable.tension_series(scene, coef, t, p, R, chi)
+        extra = {"R": R, "area": math.pi * R * R, "Pi": _pi_series(scene, t, R)}
+    else:
+        sig = np.array(
+            [f(np.concatenate([pp.real, pp.imag]), c)[1] for pp, c in zip(p, chi, strict=True)]
+        )
     return Result(
         t=t, m=scene.m, p=p, sigma=sig, sigma_avg=sig.copy(), chi=chi,
         delta=excess_length(p), reversal_times=np.array(sorted(set(rev))), status=status,
         message=message, scene=scene, method=scheme.name, dt=dt, save_every=save_every,
         seed=None, info={"nfev": nfev, "rtol": rtol, "atol": atol,
-                         "wall_time_s": time.perf_counter() - t_wall},
+                         "wall_time_s": time.perf_counter() - t_wall,
+                         **(permeable.INFO if perm else {})}, **extra,
     )  # fmt: skip
 
 
@@ -507,12 +576,21 @@ def _simulate_sdeint(
     ss: np.random.SeedSequence,
     xi: np.ndarray | None,
     seed_int: int | None,
+    perm: bool = False,
 ) -> Result:
-    """The peer reference: sdeint.itoEuler / sdeint.stratHeun on the same increments."""
+    """The peer reference: sdeint.itoEuler / sdeint.stratHeun on the same increments
+    (permeable: on y = (Re p, Im p, rho), modes.permeable.sdeint_functions)."""
     import sdeint
 
     nm = scene.M - 1
-    f, G = sdeint_functions(scene)
+    if perm:
+        if isinstance(scene.flow, ThresholdReversal):
+            raise ValueError("the sdeint peers do not support threshold reversals")
+        coef = Coefficients.build(scene.M, scene.params.lam,
+                                  scene.params.theta if scene.noise else 0.0)  # fmt: skip
+        f, G = permeable.sdeint_functions(scene, coef, scene.flow.chi_at)
+    else:
+        f, G = sdeint_functions(scene)
     if xi is None:
         xi = np.random.Generator(np.random.PCG64(ss)).standard_normal((n_steps, nm, 2))
     if not scene.noise:
@@ -520,7 +598,7 @@ def _simulate_sdeint(
     # our complex dW_k = sqrt(dt/2)(xi_k0 + i xi_k1); real B_j increments sqrt(dt) xi
     dW = np.concatenate([xi[:, :, 0], xi[:, :, 1]], axis=1) * math.sqrt(dt)
     tspan = np.linspace(0.0, n_steps * dt, n_steps + 1)
-    y0 = np.concatenate([p0.real, p0.imag])
+    y0 = np.concatenate([p0.real, p0.imag] + ([[1.0]] if perm else []))
     t_wall = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -528,18 +606,32 @@ def _simulate_sdeint(
         Y = fn(f, G, y0, tspan, dW=dW)
     wall = time.perf_counter() - t_wall
     idx = np.unique(np.r_[np.arange(0, n_steps + 1, save_every), n_steps])
-    p = Y[idx, :nm] + 1j * Y[idx, nm:]
+    p = Y[idx, :nm] + 1j * Y[idx, nm : 2 * nm]
     t = tspan[idx]
     chi = np.array([scene.flow.chi_at(tt) for tt in t])
     from modes.model import tension
 
-    sig = np.asarray(tension(p, chi, scene.params.lam)) if scene.params.tension is None else (
-        np.full(t.shape, float(scene.params.tension)))  # fmt: skip
-    ok = bool(np.all(np.isfinite(p)))
+    extra: dict[str, Any] = {}
+    if perm:
+        R = Y[idx, 2 * nm].copy()
+        sig = permeable.tension_series(scene, coef, t, p, R, chi)
+        extra = {"R": R, "area": math.pi * R * R, "Pi": _pi_series(scene, t, R)}
+    else:
+        sig = np.asarray(tension(p, chi, scene.params.lam)) if scene.params.tension is None else (
+            np.full(t.shape, float(scene.params.tension)))  # fmt: skip
+    ok = bool(np.all(np.isfinite(p))) and bool(np.all(np.isfinite(Y[idx])))
     return Result(
         t=t, m=scene.m, p=p, sigma=sig, sigma_avg=sig.copy(), chi=chi, delta=excess_length(p),
         reversal_times=np.array(scene.flow.known_reversals(scene.t_end)), status=0 if ok else 1,
         message="success" if ok else "sdeint run produced non-finite values", scene=scene,
         method=scheme.name, dt=dt, save_every=save_every, seed=seed_int,
-        info={"n_steps": n_steps, "wall_time_s": wall},
+        info={"n_steps": n_steps, "wall_time_s": wall, **(permeable.INFO if perm else {})},
+        **extra,
     )  # fmt: skip
+
+
+def _pi_series(scene: Scene, t: np.ndarray, R: np.ndarray) -> np.ndarray:
+    law = scene.osmosis
+    if law is None:
+        return np.zeros_like(t)
+    return np.asarray(law.pi_at(t, R), dtype=float) * np.ones_like(t)

@@ -111,3 +111,107 @@ def test_strong_order_additive_noise(scheme):
             errs[i] += np.mean(np.abs(res.p[-1] - ref)) / n_paths
     order = fitted_order(T / np.array(levels), errs)
     assert abs(order - scheme.strong_order) < 0.3, (scheme.name, order, errs)
+
+
+# ---- permeable scenes: a shrinking vesicle --------------------------------------------------
+# Every scheme of the registry on the permeable model (docs/permeable.md 2): lambda = 0.5,
+# psi_hat0 = 0.05 (exact mobility), van 't Hoff c_out = 200, c_in0 = 190 (R falls from R0 to
+# 0.993 R0 over the run, the oscillating flow tension modulating it), p_2 forced by
+# chi(t) = 5 sin(2 pi t / 0.03), M = 6, t in [0, 0.05].
+# No closed form: the reference is scipy DOP853 (rtol 1e-13) on the equations of docs/model.md
+# 6 written out below, independently of the package, with the tension found numerically from
+# d/dt [rho (2 pi + Delta)] = 0 (affine in sigma: two evaluations).
+P_LAM, P_PSI, P_CHI, P_PERIOD, P_M, P_T = 0.5, 0.05, 5.0, 0.03, 6, 0.05
+P_COUT, P_CIN = 200.0, 190.0
+
+
+def _perm_scene():
+    return modes.Scene(
+        params=modes.ModelParams(lam=P_LAM, psi=P_PSI, mobility="exact"),
+        shape=modes.Ellipse(axis_ratio=0.85, seed_amplitude=1e-3, seed_rng=1),
+        flow=modes.Periodic(chi=P_CHI, period=P_PERIOD, waveform="sine"),
+        M=P_M,
+        t_end=P_T,
+        osmosis=modes.VantHoff(c_out=P_COUT, c_in0=P_CIN),
+    )
+
+
+def _perm_rhs(t, y):
+    """tau0 rho' = psi0 [rho^-3 (1/2 - sigma) - Pi], Pi = c_out - c_in0 / rho^2;
+    tau0 p_m' = chi psi_factor delta_m2 - (rho'/rho) p_m - rho^-3 rate_m(psi0/rho, sigma) p_m,
+    rate_m = m^2 (1 + 2(1+lam) m psi)(m^2 - 3/2 + sigma) / (2(1+lam)(m + 2(1+lam) psi)),
+    chi factor (1 + 2(1+lam) psi)/(1 + (1+lam) psi) (docs/model.md 6)."""
+    m = np.arange(2, P_M + 1, dtype=float)
+    nm = m.size
+    p = y[:nm] + 1j * y[nm : 2 * nm]
+    rho = y[2 * nm]
+    chi = P_CHI * math.sin(2 * math.pi * t / P_PERIOD)
+    ps = P_PSI / rho
+    c = 1 + P_LAM
+
+    def parts(sig):
+        rate = m**2 * (1 + 2 * c * m * ps) * (m**2 - 1.5 + sig) / (2 * c * (m + 2 * c * ps))
+        drho = P_PSI * (rho**-3 * (0.5 - sig) - (P_COUT - P_CIN / rho**2))
+        dp = -(drho / rho) * p - rho**-3 * rate * p
+        dp[0] += chi * (1 + 2 * c * ps) / (1 + c * ps)
+        dL = drho * (2 * np.pi + np.sum((m**2 - 1) * abs(p) ** 2)) + rho * 2 * np.sum(
+            (m**2 - 1) * (np.conj(p) * dp).real
+        )
+        return drho, dp, dL
+
+    l0, l1 = parts(0.0)[2], parts(1.0)[2]
+    drho, dp, _ = parts(-l0 / (l1 - l0))
+    return np.concatenate([dp.real, dp.imag, [drho]])
+
+
+def _perm_reference(t_eval):
+    from scipy.integrate import solve_ivp
+
+    p0 = _perm_scene().initial_modes()
+    y0 = np.concatenate([p0.real, p0.imag, [1.0]])
+    sol = solve_ivp(_perm_rhs, (0, P_T), y0, method="DOP853", t_eval=t_eval, rtol=1e-13,
+                    atol=1e-15)  # fmt: skip
+    assert sol.success
+    nm = P_M - 1
+    return sol.y[:nm].T + 1j * sol.y[nm : 2 * nm].T, sol.y[2 * nm]
+
+
+PERM_FIXED = [(s, False) for s in FIXED] + [(SCHEMES["rk2"], True), (SCHEMES["euler"], True)]
+
+
+@pytest.mark.parametrize(
+    ("scheme", "project"), PERM_FIXED,
+    ids=lambda v: v.name if hasattr(v, "name") else ("project" if v else "plain"),
+)  # fmt: skip
+def test_deterministic_order_permeable_shrinking_vesicle(scheme, project):
+    """Declared order of every fixed-step scheme (stochastic ones with the noise off; with
+    `project=True` the length projection onto L0) on the shrinking vesicle: error = max over
+    20 saved times of |p - p_ref| + |R - R_ref|, dt = T/40 .. T/320 (T/40 .. T/160 for the
+    python peers), fitted order within 0.25 of the declared one."""
+    n = [40, 80, 160, 320] if scheme.code is not None else [40, 80, 160]
+    sc = _perm_scene()
+    dts, errs = [], []
+    for k in n:
+        r = modes.simulate(sc, scheme.name, P_T / k, save_every=k // 20, project=project)
+        assert r.success, r.message
+        assert r.R is not None and r.R[-1] < 0.995  # it shrinks (to 0.993 R0)
+        pref, rref = _perm_reference(r.t)
+        errs.append(np.max(np.abs(r.p - pref)) + np.max(np.abs(r.R - rref)))
+        dts.append(P_T / k)
+    order = fitted_order(np.array(dts), np.array(errs))
+    assert abs(order - scheme.order) < 0.25, (scheme.name, order, errs)
+
+
+@pytest.mark.parametrize("scheme", ADAPTIVE, ids=lambda s: s.name)
+def test_adaptive_reference_permeable_follows_tolerance(scheme):
+    """scipy BDF / Radau on the permeable model: the error at T against the independent
+    reference falls with rtol and is below 1e-8 at rtol = 1e-9."""
+    sc = _perm_scene()
+    pref, rref = _perm_reference([P_T])
+    errs = []
+    for rtol in [1e-5, 1e-7, 1e-9]:
+        r = modes.simulate(sc, scheme.name, rtol=rtol, atol=rtol * 1e-3)
+        assert r.success, r.message
+        errs.append(np.max(np.abs(r.p[-1] - pref[-1])) + abs(r.R[-1] - rref[-1]))
+    assert errs[0] > errs[1] > errs[2]
+    assert errs[2] < 1e-8

@@ -11,13 +11,9 @@ from scipy.integrate import cumulative_trapezoid
 
 import modes
 from modes.osmosis import ExponentialDecay, PermeableSI, VantHoff
-from modes.permeable import (
-    length_ratio,
-    mobility_factor,
-    permeable_rates,
-    simulate_permeable,
-)
+from modes.permeable import length_ratio, mobility_factor, permeable_rates
 from modes.result import Result
+from modes.solve import simulate_permeable
 
 PSI_THESIS = 2.795e-4  # psi_hat0 of the thesis's psi = 5e-6 m^3/(N s), R0 = 17.9 um
 
@@ -254,8 +250,9 @@ def test_bad_input_names_the_argument():
                      osmosis=VantHoff(c_out=1e4, c_in0=5e3))  # fmt: skip
     with pytest.raises(ValueError, match=r"c_out.*M >= \d+ modes"):
         modes.simulate(sc, "rk2", 1e-5)
-    with pytest.raises(ValueError, match="permeable kernel"):
-        simulate_permeable(_quiescent(), "expou", 1e-6)
+    with pytest.raises(ValueError, match="tension"):
+        modes.simulate(_quiescent().replace(params=modes.ModelParams(psi=1e-3, tension=1.0)),
+                       "rk2", 1e-6)  # fmt: skip
 
 
 # ---- SI conversion and persistence -----------------------------------------------------------
