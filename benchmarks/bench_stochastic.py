@@ -4,6 +4,8 @@
     python benchmarks/bench_stochastic.py --quick    # the same with fewer repetitions
     python benchmarks/bench_stochastic.py --table31  # Heun's Delta error at h..h/8 (thesis scene)
     python benchmarks/bench_stochastic.py --validation  # the numbers behind tests/test_stochastic
+    python benchmarks/bench_stochastic.py --ab /work/main  # old tree vs this one, one run;
+                                                    # writes results/bench_stochastic_ab.json
 
 Speed: the per-step cost of modes.simulate with "em", "heun", "expou" (noise on, length
 constraint, no flow, an equilibrium start, dt = 1/4 of the explicit limit, one save) against
@@ -13,6 +15,11 @@ Against sdeint.stratHeun on the same SDE (modes.solve.sdeint_functions, dW given
 Then the per-step cost against M = 16..512 with a log-log slope. Times are this thread's CPU
 time (time.thread_time; every timed piece is single-threaded), which a busy shared machine
 perturbs much less than wall time (also recorded). docs/performance.md quotes the results.
+
+--ab OLD: the per-step cost of the same runs with `modes` imported from OLD and from this tree,
+in alternating worker processes (OLD, new, OLD, new, ...; each worker warms its numba cache
+first), medians over the rounds and the median of the paired new/old ratios (docs/numerics.md
+5: the one-kernel refactor must cost nothing per step on impermeable scenes).
 """
 
 from __future__ import annotations
@@ -34,7 +41,7 @@ import numba
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+sys.path.insert(0, os.environ.get("MODES_TREE", str(ROOT)))  # --ab workers: the tree to time
 
 import modes  # noqa: E402
 from modes import noise  # noqa: E402
@@ -292,11 +299,70 @@ def validation() -> None:
         )
 
 
+def ab_worker(Ms: list[int], reps: int) -> dict[str, Any]:
+    """Per-step CPU time of each method (drawing included, and xi given) in this process."""
+    for M in Ms:  # compile / warm caches
+        for m in METHODS:
+            dt, _ = step_for(M)
+            modes.simulate(bench_scene(M, 50 * dt), m, dt, seed=0, progress=False)
+    out: dict[str, Any] = {"modes_file": modes.__file__}
+    for M in Ms:
+        _, n = step_for(M)
+        xi = np.random.default_rng(1).standard_normal((n, M - 1, 2))
+        row: dict[str, float] = {}
+        for m in METHODS:
+            row[m] = float(np.median([time_sim(M, m, 1000 + r)[0] for r in range(reps)]))
+            row[m + "_xi"] = float(np.median([time_kernel_only(M, m, xi)[0]
+                                              for _ in range(reps)]))  # fmt: skip
+        out[str(M)] = row
+    return out
+
+
+def run_ab(old: str, Ms: list[int], rounds: int, reps: int) -> dict[str, Any]:
+    import subprocess
+
+    trees = {"old": str(Path(old).resolve()), "new": str(ROOT)}
+    res: dict[str, list[dict[str, Any]]] = {"old": [], "new": []}
+    for rnd in range(rounds):
+        for which in ("old", "new") if rnd % 2 == 0 else ("new", "old"):
+            env = dict(os.environ, MODES_TREE=trees[which], PYTHONPATH=trees[which])
+            cmd = [sys.executable, __file__, "--ab-worker", ",".join(map(str, Ms)), str(reps)]
+            out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
+            res[which].append(json.loads(out.stdout.strip().splitlines()[-1]))
+        print(f"round {rnd + 1}/{rounds} done", flush=True)
+    table: dict[str, Any] = {}
+    for M in Ms:
+        row: dict[str, Any] = {}
+        for k in res["old"][0][str(M)]:
+            o = np.array([r[str(M)][k] for r in res["old"]])
+            nw = np.array([r[str(M)][k] for r in res["new"]])
+            row[k] = {
+                "old_median_s_per_step": float(np.median(o)),
+                "new_median_s_per_step": float(np.median(nw)),
+                "ratio_of_medians": float(np.median(nw) / np.median(o)),
+                "median_paired_ratio": float(np.median(nw / o)),
+                "old_all": o.tolist(),
+                "new_all": nw.tolist(),
+            }
+        table[str(M)] = row
+        print(f"M={M:4d} " + "  ".join(f"{k} {row[k]['ratio_of_medians']:.3f}"
+                                       for k in row), flush=True)  # fmt: skip
+    return {"trees": trees, "modes_files": {k: v[0]["modes_file"] for k, v in res.items()},
+            "rounds": rounds, "reps_per_round": reps, "clock": "thread CPU time",
+            "per_M": table}  # fmt: skip
+
+
 def main(argv: list[str] | None = None) -> None:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] == "--ab-worker":
+        print(json.dumps(ab_worker([int(x) for x in argv[1].split(",")], int(argv[2]))))
+        return
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer repetitions")
     ap.add_argument("--table31", action="store_true", help="stochastic column of Table 3.1")
     ap.add_argument("--validation", action="store_true", help="numbers behind the tests")
+    ap.add_argument("--ab", metavar="OLD_TREE", help="time OLD_TREE's modes against this tree's")
+    ap.add_argument("--rounds", type=int, default=6, help="--ab: alternating rounds")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "bench_stochastic.json"))
     a = ap.parse_args(argv)
     if a.table31:
@@ -305,6 +371,18 @@ def main(argv: list[str] | None = None) -> None:
         return
     if a.validation:
         validation()
+        return
+    if a.ab:
+        ab = run_ab(a.ab, [16, 64, 256], 4 if a.quick else a.rounds, 2 if a.quick else 3)
+        summary = {M: {k: v["ratio_of_medians"] for k, v in row.items()}
+                   for M, row in ab["per_M"].items()}  # fmt: skip
+        out = {"machine": machine(), "command": "python benchmarks/bench_stochastic.py --ab "
+               + a.ab + (" --quick" if a.quick else f" --rounds {a.rounds}"), "tolerance": 1.03,
+               "summary_new_over_old": summary, **ab}  # fmt: skip
+        path = Path(a.out).with_name("bench_stochastic_ab.json")
+        path.write_text(json.dumps(out, indent=2) + "\n")
+        print(json.dumps(summary, indent=2))
+        print(f"wrote {path}")
         return
     reps = 3 if a.quick else 11
     info = machine()

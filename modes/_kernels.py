@@ -280,14 +280,6 @@ def _frozen_rates(sig_n, g_n, A, G, pm):
 
 
 @njit(cache=True)
-def _rate(k, sig_n, A, G, pm):
-    """Frozen linear rate of mode k (docs/model.md 7; permeable: `_frozen_rates`)."""
-    if pm is None:
-        return A[k] * sig_n + G[k]
-    return pm[2][3, k]
-
-
-@njit(cache=True)
 def _delta(p, w):
     d = 0.0
     for k in range(p.shape[0]):
@@ -347,13 +339,6 @@ def _project_length(p, t, A, G, w, pm):
         p[k] *= math.exp(-wk[0, k] * s)
     pm[3][0] = rho * math.exp(-a1 * s)
     return s
-
-
-@njit(cache=True)
-def _project_any(p, t, A, G, w, delta0, pm):
-    if pm is None:
-        return _project(p, A, w, delta0)
-    return _project_length(p, t, A, G, w, pm)
 
 
 @njit(cache=True)
@@ -439,22 +424,37 @@ def _one_step(scheme, p, t, dt, j, sign, code, fp, tab, A, G, w, bdw, has_noise,
         # linear part, so its update is Heun's.
         c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
         c1 = _stage_chi(code, fp, tab, j, 1, t, 1.0, dt, sign)
-        sig_n, g_n = _tension_g(p, rho, t, c0, A, G, w, fixed, sigma_fixed, pm)
+        if pm is None:  # (branches, not wrapper calls, on the impermeable path)
+            sig_n, g_n = _tension_state(p, c0, A, G, w, fixed, sigma_fixed), 0.0
+        else:
+            sig_n, g_n = _tension_g(p, rho, t, c0, A, G, w, fixed, sigma_fixed, pm)
         _frozen_rates(sig_n, g_n, A, G, pm)
         for k in range(n):
-            z = -_rate(k, sig_n, A, G, pm) * dt
+            if pm is None:  # (a branch, not a call: pruned at compile time)
+                rate = A[k] * sig_n + G[k]
+            else:
+                rate = pm[2][3, k]
+            z = -rate * dt
             ex[k] = math.exp(z)
             ph1[k], ph2[k] = _phi12(z)
         s1, d1 = _increment(p, rho, t, c0, dt, A, G, w, bdw, False, fixed, sigma_fixed, pm,
                             k1)  # fmt: skip
         for k in range(n):
             # N dt = f dt - L p dt ; f dt = k1
-            k1[k] = k1[k] + _rate(k, sig_n, A, G, pm) * dt * p[k]
+            if pm is None:
+                rate = A[k] * sig_n + G[k]
+            else:
+                rate = pm[2][3, k]
+            k1[k] = k1[k] + rate * dt * p[k]
             q[k] = ex[k] * p[k] + ph1[k] * k1[k]
         s2, d2 = _increment(q, rho + d1, t + dt, c1, dt, A, G, w, bdw, False, fixed,
                             sigma_fixed, pm, k2)  # fmt: skip
         for k in range(n):
-            k2[k] = k2[k] + _rate(k, sig_n, A, G, pm) * dt * q[k]
+            if pm is None:
+                rate = A[k] * sig_n + G[k]
+            else:
+                rate = pm[2][3, k]
+            k2[k] = k2[k] + rate * dt * q[k]
             p[k] = q[k] + ph2[k] * (k2[k] - k1[k])
         rho = rho + 0.5 * (d1 + d2)
         sdt = 0.5 * (s1 + s2)
@@ -463,12 +463,18 @@ def _one_step(scheme, p, t, dt, j, sign, code, fp, tab, A, G, w, bdw, has_noise,
         # noise increment of that part, then the tension projection (docs/model.md 7);
         # permeable: the rates, amplitudes and forcing at the step's rho, rho <- rho e^{g dt}
         c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
-        sig_n, g_n = _tension_g(p, rho, t, c0, A, G, w, fixed, sigma_fixed, pm)
+        if pm is None:  # (branches, not wrapper calls, on the impermeable path)
+            sig_n, g_n = _tension_state(p, c0, A, G, w, fixed, sigma_fixed), 0.0
+        else:
+            sig_n, g_n = _tension_g(p, rho, t, c0, A, G, w, fixed, sigma_fixed, pm)
         _frozen_rates(sig_n, g_n, A, G, pm)
         if pm is not None:
             c0 = c0 * _pm_coefs(pm, rho, A, G)  # the forcing chi f_chi
         for k in range(n):
-            rate = _rate(k, sig_n, A, G, pm)
+            if pm is None:
+                rate = A[k] * sig_n + G[k]
+            else:
+                rate = pm[2][3, k]
             z = -rate * dt
             e = math.exp(z)
             phi1, _ = _phi12(z)
@@ -492,17 +498,26 @@ def _one_step(scheme, p, t, dt, j, sign, code, fp, tab, A, G, w, bdw, has_noise,
 
 
 @njit(cache=True, inline="always")
-def _raw_stage(k, pr, pim, c, dt, G, bsq, xi, j, has_noise):
+def _raw_stage(k, pr, pim, c, dt, g, bs, x0, x1, has_noise):
     """Raw increment (chi delta_{m,2} - Gamma_m p_m) dt + b_m dW_m of mode k, real and
-    imaginary parts (docs/model.md 4-5): the one stage body of `_heun_fused`."""
-    ar = -G[k] * pr * dt
-    ai = -G[k] * pim * dt
+    imaginary parts (docs/model.md 4-5), g = Gamma_m, bs = b_m sqrt(dt/2): the one stage body
+    of `_heun_fused`. Scalar arguments only: with arrays (G, xi) the call was not inlined
+    and the fused step cost 2.5-3.7x more (measured with tests' thesis-type scene, M = 64)."""
+    ar = -g * pr * dt
+    ai = -g * pim * dt
     if k == 0:
         ar += c * dt
     if has_noise:
-        ar += bsq[k] * xi[j, k, 0]
-        ai += bsq[k] * xi[j, k, 1]
+        ar += bs * x0
+        ai += bs * x1
     return ar, ai
+
+
+@njit(cache=True, inline="always")
+def _noise_pair(xi, j, k, has_noise):
+    if has_noise:
+        return xi[j, k, 0], xi[j, k, 1]
+    return 0.0, 0.0
 
 
 @njit(cache=True)
@@ -520,7 +535,8 @@ def _heun_fused(p, prev, xi, j, bsq, c0, c1, dt, A, G, w, has_noise, fixed, sigm
         pr = p[k].real
         pim = p[k].imag
         prev[k] = p[k]
-        ar, ai = _raw_stage(k, pr, pim, c0, dt, G, bsq, xi, j, has_noise)
+        x0, x1 = _noise_pair(xi, j, k, has_noise)
+        ar, ai = _raw_stage(k, pr, pim, c0, dt, G[k], bsq[k], x0, x1, has_noise)
         r1r[k] = ar
         r1i[k] = ai
         num += w[k] * (pr * ar + pim * ai)
@@ -553,7 +569,8 @@ def _heun_fused(p, prev, xi, j, bsq, c0, c1, dt, A, G, w, has_noise, fixed, sigm
         xq = pim + k1i
         qr[k] = xr
         qi[k] = xq
-        br, bi = _raw_stage(k, xr, xq, c1, dt, G, bsq, xi, j, has_noise)
+        x0, x1 = _noise_pair(xi, j, k, has_noise)
+        br, bi = _raw_stage(k, xr, xq, c1, dt, G[k], bsq[k], x0, x1, has_noise)
         r2r[k] = br
         r2i[k] = bi
         num += w[k] * (xr * br + xq * bi)
@@ -717,7 +734,10 @@ def integrate_chunk(
         # optional projection back onto the constraint (always for expou; docs/model.md 7;
         # permeable: onto the length L0, docs/permeable.md 2)
         if (project or scheme == EXPOU) and not fixed:
-            sdt += _project_any(p, tn, A, G, w, delta0, pm)
+            if pm is None:
+                sdt += _project(p, A, w, delta0)
+            else:
+                sdt += _project_length(p, tn, A, G, w, pm)
             dnow = -1.0
         # ---- health check (numerical failure is a result, docs/model.md 7): a NaN or inf in
         # any mode makes Delta non-finite

@@ -371,3 +371,54 @@ def test_kernel_against_independent_scipy_reference(mobility):
     assert abs(r.R[-1] - yr[0]) < 1e-10
     assert np.max(np.abs(r.p[-1] - (yr[1 : nm + 1] + 1j * yr[nm + 1 :]))) < 1e-10
     assert abs(r.R[-1] - 1.0) > 1e-3  # the permeable terms did something
+
+
+# ---- the peers and expou on permeable scenes (one kernel, issue 12) --------------------------
+def _noisy_permeable(M=8):
+    return modes.Scene(
+        params=modes.ModelParams(lam=1.0, psi=0.05, theta=0.01),
+        shape=modes.Equilibrium(delta=0.06),
+        flow=modes.Periodic(chi=5.0, period=0.02, waveform="sine"),
+        M=M, t_end=0.02, noise=True, osmosis=ExponentialDecay(Pi0=50.0, k=20.0),
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize(("ours", "peer"), [("heun", "sdeint_strat"), ("em", "sdeint_ito")])
+def test_permeable_kernel_matches_sdeint_on_same_increments(ours, peer):
+    """The kernel's permeable em / heun and sdeint.itoEuler / stratHeun on the state
+    (Re p, Im p, rho) with the projected noise of modes.permeable.sdeint_functions, the same
+    200 x 7 x 2 standard normals: p within 1e-10 of max |p| and R within 1e-12 (they sum in
+    different orders; measured 2.8e-12 and 9e-14 relative in p). The noise acted: the
+    deterministic run differs by > 1e3 times that."""
+    sc = _noisy_permeable()
+    n = 200
+    xi = np.random.default_rng(1).standard_normal((n, 7, 2))
+    a = modes.simulate(sc, ours, sc.t_end / n, xi=xi, save_every=20)
+    b = modes.simulate(sc, peer, sc.t_end / n, xi=xi, save_every=20)
+    assert a.status == b.status == 0
+    assert a.R[-1] < 0.99 and b.R is not None
+    err = float(np.max(np.abs(a.p - b.p)))
+    assert err <= 1e-10 * float(np.max(np.abs(a.p)))
+    assert float(np.max(np.abs(a.R - b.R))) <= 1e-12
+    det = modes.simulate(sc.replace(noise=False), "rk2" if ours == "heun" else "euler",
+                         sc.t_end / n, save_every=20)  # fmt: skip
+    assert float(np.max(np.abs(a.p - det.p))) > 1e3 * err
+
+
+def test_expou_and_projection_keep_the_length_exactly():
+    """expou (always projected) and rk2 with project=True restore L = rho (2 pi + Delta) to
+    L0 after every step (Newton to 1e-15): |L/L0 - 1| < 1e-13 over a noisy shrinking run, where
+    unprojected heun drifts by > 1e-9; the projected runs still shrink as heun does
+    (R at the end within 1e-3)."""
+    sc = _noisy_permeable(M=12)
+    n = 400
+    xi = np.random.default_rng(2).standard_normal((n, 11, 2))
+    ex = modes.simulate(sc, "expou", sc.t_end / n, xi=xi, save_every=10)
+    he = modes.simulate(sc, "heun", sc.t_end / n, xi=xi, save_every=10)
+    hp = modes.simulate(sc, "heun", sc.t_end / n, xi=xi, save_every=10, project=True)
+    assert ex.status == he.status == hp.status == 0
+    assert np.max(np.abs(length_ratio(ex) - 1)) < 1e-13
+    assert np.max(np.abs(length_ratio(hp) - 1)) < 1e-13
+    assert np.max(np.abs(length_ratio(he) - 1)) > 1e-9
+    assert abs(ex.R[-1] - he.R[-1]) < 1e-3 and abs(hp.R[-1] - he.R[-1]) < 1e-4
+    assert he.R[-1] < 0.99
