@@ -151,7 +151,7 @@ def compare(ref: dict[str, np.ndarray], new: dict[str, np.ndarray]) -> dict[str,
         row["fields"] += 1
         if b is None or a.shape != b.shape:
             row["identical"] = False
-            row["max_rel_diff"] = math.inf
+            row["max_rel_diff"] = -1.0
             row.setdefault("missing_or_shape", []).append(k.rsplit("|", 1)[1])
             continue
         if a.dtype == np.float64:
@@ -162,7 +162,8 @@ def compare(ref: dict[str, np.ndarray], new: dict[str, np.ndarray]) -> dict[str,
             row["identical"] = False
             scale = max(float(np.max(np.abs(a))) if a.size else 0.0, 1e-300)
             d = float(np.max(np.abs(a - b))) / scale if a.size else 0.0
-            row["max_rel_diff"] = max(row["max_rel_diff"], d)
+            if row["max_rel_diff"] >= 0.0:
+                row["max_rel_diff"] = max(row["max_rel_diff"], d)
     imp = {k: v for k, v in rows.items() if not k.startswith("perm")}
     per = {k: v for k, v in rows.items() if k.startswith("perm")}
     return {
@@ -171,8 +172,9 @@ def compare(ref: dict[str, np.ndarray], new: dict[str, np.ndarray]) -> dict[str,
         "impermeable_all_bit_identical": all(v["identical"] for v in imp.values()),
         "impermeable_not_identical": sorted(k for k, v in imp.items() if not v["identical"]),
         "permeable_cases": len(per),
-        "permeable_max_rel_diff": max([v["max_rel_diff"] for v in per.values()] or [0.0]),
         "permeable_bit_identical": sum(v["identical"] for v in per.values()),
+        "permeable_not_identical": sorted(k for k, v in per.items() if not v["identical"]),
+        "note": "max_rel_diff -1: an array changed shape (e.g. a different number of reversals)",
         "cases": rows,
     }
 
