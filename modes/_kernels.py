@@ -162,7 +162,7 @@ def _restore_rho(pm):
 # right-hand side
 # --------------------------------------------------------------------------------------------
 @njit(cache=True)
-def _increment(p, rho, t, chi, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, pm, out):
+def _increment(p, rho, t, chi, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, pm, out, fx=None):
     """out = increment of p over dt (see module doc); returns (sigma*dt, increment of rho).
     Impermeable (pm None): real arithmetic, the first passes fused: the same operations per
     element in the same order as the complex form (a real times a complex compiles to a full
@@ -174,10 +174,16 @@ def _increment(p, rho, t, chi, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, 
     if pm is None:
         num = 0.0
         den = 0.0
+        fxg = 0.0
+        if fx is not None:
+            # Fixman drift -(Theta/2) A_m^2 p_m / sum w A |p|^2 (docs/stochastic.md 1)
+            fxg = fx[0] / _metric(p, A, w)
         for k in range(n):
             pr = p[k].real
             pi = p[k].imag
             g = -G[k]
+            if fx is not None:
+                g = g - fxg * A[k] * A[k]
             orr = g * pr * dt
             oi = g * pi * dt
             if k == 0:
@@ -229,6 +235,16 @@ def _increment(p, rho, t, chi, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, 
         for k in range(n):
             out[k] = complex(out[k].real - gdt * p[k].real, out[k].imag - gdt * p[k].imag)
     return sdt, rho * gdt
+
+
+@njit(cache=True)
+def _metric(p, A, w):
+    """sum w A |p|^2: the squared length of grad Delta in the mobility metric (up to a factor),
+    whose square root weights the law of the projected dynamics (docs/stochastic.md 1)."""
+    g = 0.0
+    for k in range(p.shape[0]):
+        g += w[k] * A[k] * (p[k].real * p[k].real + p[k].imag * p[k].imag)
+    return g
 
 
 @njit(cache=True)
@@ -366,7 +382,7 @@ def _phi12(z):
 
 @njit(cache=True)
 def _one_step(scheme, p, t, dt, j, sign, code, fp, tab, A, G, w, bdw, has_noise, fixed,
-              sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2, pm):  # fmt: skip
+              sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2, pm, fx):  # fmt: skip
     """Advance p (in place; and rho, when pm is given) by one step of `scheme` from t to
     t + dt; returns sigma*dt, the tension impulse the step applied. bdw: this step's noise
     increments b dW (impermeable) or standard normals (permeable). rho is one more (real)
@@ -386,11 +402,11 @@ def _one_step(scheme, p, t, dt, j, sign, code, fp, tab, A, G, w, bdw, has_noise,
         c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
         c1 = _stage_chi(code, fp, tab, j, 1, t, 1.0, dt, sign)
         s1, d1 = _increment(p, rho, t, c0, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed,
-                            pm, k1)  # fmt: skip
+                            pm, k1, fx)  # fmt: skip
         for k in range(n):
             q[k] = p[k] + k1[k]
         s2, d2 = _increment(q, rho + d1, t + dt, c1, dt, A, G, w, bdw, has_noise, fixed,
-                            sigma_fixed, pm, k2)  # fmt: skip
+                            sigma_fixed, pm, k2, fx)  # fmt: skip
         for k in range(n):
             p[k] += 0.5 * (k1[k] + k2[k])
         rho = rho + 0.5 * (d1 + d2)
@@ -470,11 +486,17 @@ def _one_step(scheme, p, t, dt, j, sign, code, fp, tab, A, G, w, bdw, has_noise,
         _frozen_rates(sig_n, g_n, A, G, pm)
         if pm is not None:
             c0 = c0 * _pm_coefs(pm, rho, A, G)  # the forcing chi f_chi
+        fxg = 0.0
+        if fx is not None:
+            # Fixman rate (Theta/2) A_m^2 / sum w A |p|^2, frozen (docs/stochastic.md 1)
+            fxg = fx[0] / _metric(p, A, w)
         for k in range(n):
             if pm is None:
                 rate = A[k] * sig_n + G[k]
             else:
                 rate = pm[2][3, k]
+            if fx is not None:
+                rate = rate + fxg * A[k] * A[k]
             z = -rate * dt
             e = math.exp(z)
             phi1, _ = _phi12(z)
@@ -624,6 +646,7 @@ def integrate_chunk(
     nrev,
     blowup,
     pm,
+    fx,
 ):
     """Advance p (in place; and rho = pm[3][0] on a permeable scene) by nsteps steps, global
     step index n0..n0+nsteps-1.
@@ -636,6 +659,8 @@ def integrate_chunk(
 
     pm: None (impermeable; numba prunes every permeable branch of this specialization) or
     the permeable data of modes.permeable.kernel_data (module doc).
+    fx: None, or [Theta/2] for the Fixman drift of heun and expou (docs/stochastic.md 1;
+    impermeable, constrained, noisy runs only; not on the fused path).
 
     Threshold reversals (docs/model.md 8): when |p_2| crosses C_h upward during a step, a
     deterministic run locates the crossing by linear interpolation of |p_2| in the step and
@@ -668,6 +693,8 @@ def integrate_chunk(
     if pm is not None:
         fused = False
         pm[0][PM_SQ] = sq
+    if fx is not None:
+        fused = False
     euler = scheme == EULER or scheme == EM
     status = 0
     for j in range(nsteps):
@@ -700,7 +727,8 @@ def integrate_chunk(
                 prev[k] = p[k]
             _mark_rho(pm)
             sdt = _one_step(scheme, p, t, dt, j, sign, code, fp, tab, A, G, w, bdw, has_noise,
-                            fixed, sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2, pm)  # fmt: skip
+                            fixed, sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2, pm,
+                            fx)  # fmt: skip
             _flush_tiny(p)
         tn = (gstep + 1) * dt
         # ---- threshold protocol: reverse when |p_2| rises through the threshold
@@ -719,11 +747,11 @@ def integrate_chunk(
                         _restore_rho(pm)
                         sdt = _one_step(scheme, p, t, theta * dt, j, sign, code, fp, tab, A,
                                         G, w, bdw, has_noise, fixed, sigma_fixed, k1, k2, k3,
-                                        k4, q, ex, ph1, ph2, pm)  # fmt: skip
+                                        k4, q, ex, ph1, ph2, pm, fx)  # fmt: skip
                         sdt += _one_step(scheme, p, t + theta * dt, (1.0 - theta) * dt, j,
                                          -sign, code, fp, tab, A, G, w, bdw, has_noise, fixed,
                                          sigma_fixed, k1, k2, k3, k4, q, ex, ph1, ph2,
-                                         pm)  # fmt: skip
+                                         pm, fx)  # fmt: skip
                         t_rev = t + theta * dt
                         dnow = -1.0
                 st[0] = -st[0]

@@ -107,6 +107,7 @@ def simulate(
     atol: float = 1e-12,
     progress: bool | None = None,
     blowup: float = 4.0,
+    fixman: bool = False,
 ) -> Result:
     """Integrate `scene` with `method` (see modes.integrators.SCHEMES).
 
@@ -117,7 +118,11 @@ def simulate(
     tension impulse (docs/model.md 7; expou always does). xi: optional standard normals of shape
     (n_steps, M - 1, 2) to use instead of drawing (the same Brownian path across schemes or
     step sizes). rtol/atol: for the scipy methods. blowup: a constrained run whose Delta
-    exceeds blowup * Delta0 is stopped as numerically unstable.
+    exceeds blowup * Delta0 is stopped as numerically unstable. fixman: add the metric
+    (Fixman) drift -(Theta/2) A_m^2 p_m / sum w A |p|^2 so that the constrained noisy dynamics
+    of heun, expou and sdeint_strat sample the plain constrained Boltzmann law instead of the
+    sqrt(sum w A |p|^2)-weighted one (docs/stochastic.md 1; impermeable scenes with noise
+    and the length constraint).
 
     A permeable scene (psi > 0; docs/permeable.md) runs on the same kernel and peers with the
     permeation terms switched on: every method works, t is in tau0, and the Result carries
@@ -125,7 +130,7 @@ def simulate(
     """
     return _simulate(scene, method, dt, scene.permeable, save_every=save_every, seed=seed,
                      project=project, xi=xi, rtol=rtol, atol=atol, progress=progress,
-                     blowup=blowup)  # fmt: skip
+                     blowup=blowup, fixman=fixman)  # fmt: skip
 
 
 def simulate_permeable(
@@ -159,9 +164,16 @@ def _simulate(
     progress: bool | None = None,
     blowup: float = 4.0,
     max_slope: float = permeable.MAX_SLOPE,
+    fixman: bool = False,
 ) -> Result:
     scheme = get_scheme(method)
     p0 = _validate(scene, scheme, dt, save_every)
+    if fixman and (method not in ("heun", "expou", "sdeint_strat") or perm
+                   or scene.params.tension is not None or not scene.noise):  # fmt: skip
+        raise ValueError(
+            "fixman=True needs method heun, expou or sdeint_strat on an impermeable scene "
+            f"with noise and the length constraint (got method {method!r})"
+        )
     need = permeable.validate(scene, max_slope) if perm else 0.0
     if scheme.code is None and scheme.kind == "deterministic":
         return _simulate_scipy(scene, scheme, p0, dt, save_every, rtol, atol, perm)
@@ -173,7 +185,7 @@ def _simulate(
     seed_int = seed if isinstance(seed, int) else None
     if scheme.code is None:
         return _simulate_sdeint(scene, scheme, p0, dt_used, n_steps, save_every, ss, xi,
-                                seed_int, perm)  # fmt: skip
+                                seed_int, perm, fixman)  # fmt: skip
 
     coef = Coefficients.build(scene.M, scene.params.lam, scene.params.theta if scene.noise else 0)
     nm = scene.M - 1
@@ -201,6 +213,7 @@ def _simulate(
     dmax = blowup * max(delta0, need)
     # the permeation term of the kernel: None (impermeable, compiled out) or its data
     pm = permeable.kernel_data(scene, coef, delta0, dmax, n_save) if perm else None
+    fx = np.array([0.5 * float(scene.params.theta)]) if fixman else None  # Fixman drift
     save_p[0] = p0
     save_t[0] = 0.0
     save_chi[0] = chi0
@@ -220,7 +233,7 @@ def _simulate(
             scheme.code, p, n0, ns, dt_used, coef.A, coef.Gamma, coef.w, coef.b, x,
             has_noise, fixed, sigma_fixed, project, delta0, code, fp, tab, st,
             int(save_every), n_steps, save_p, save_t, save_sigma, save_savg, save_chi,
-            save_delta, isave, rev, nrev, blowup, pm,
+            save_delta, isave, rev, nrev, blowup, pm, fx,
         )  # fmt: skip
 
     p = p0.copy()
@@ -235,6 +248,7 @@ def _simulate(
         "wall_time_s": wall,
         "project": bool(project),
         "delta0": delta0,
+        "fixman": bool(fixman),
     }
     if perm:
         info.update(permeable.INFO, delta_needed=need, mobility=scene.params.mobility)
@@ -536,10 +550,12 @@ def _simulate_scipy(
     )  # fmt: skip
 
 
-def sdeint_functions(scene: Scene):
+def sdeint_functions(scene: Scene, fixman: bool = False):
     """(f, G) of the scene's SDE in the real form y = (Re p, Im p) for sdeint:
     dy = f dt + G dB with 2(M-1) standard Brownian motions; the noise is projected by the
-    tension (docs/model.md 5): G = (I - (A y)(w y)^T / sum w A y^2) diag(b / sqrt 2)."""
+    tension (docs/model.md 5): G = (I - (A y)(w y)^T / sum w A y^2) diag(b / sqrt 2).
+    fixman: f gains the metric drift -(Theta/2) A^2 y / sum w A y^2, projected as the kernel
+    projects it (docs/stochastic.md 1)."""
     if isinstance(scene.flow, ThresholdReversal):
         raise ValueError("the sdeint peers do not support threshold reversals")
     nm = scene.M - 1
@@ -553,7 +569,12 @@ def sdeint_functions(scene: Scene):
     flow = scene.flow
 
     def f(y: np.ndarray, t: float) -> np.ndarray:
-        return fr(y, flow.chi_at(t))[0]
+        if not fixman:
+            return fr(y, flow.chi_at(t))[0]
+        ay = a * y
+        wy = ww * y
+        fxd = -0.5 * scene.params.theta * a * ay / np.dot(wy, ay)
+        return fr(y, flow.chi_at(t))[0] + fxd - ay * (np.dot(wy, fxd) / np.dot(wy, ay))
 
     def G(y: np.ndarray, t: float) -> np.ndarray:
         if fixed:
@@ -577,6 +598,7 @@ def _simulate_sdeint(
     xi: np.ndarray | None,
     seed_int: int | None,
     perm: bool = False,
+    fixman: bool = False,
 ) -> Result:
     """The peer reference: sdeint.itoEuler / sdeint.stratHeun on the same increments
     (permeable: on y = (Re p, Im p, rho), modes.permeable.sdeint_functions)."""
@@ -590,7 +612,7 @@ def _simulate_sdeint(
                                   scene.params.theta if scene.noise else 0.0)  # fmt: skip
         f, G = permeable.sdeint_functions(scene, coef, scene.flow.chi_at)
     else:
-        f, G = sdeint_functions(scene)
+        f, G = sdeint_functions(scene, fixman)
     if xi is None:
         xi = np.random.Generator(np.random.PCG64(ss)).standard_normal((n_steps, nm, 2))
     if not scene.noise:
