@@ -486,17 +486,11 @@ def _one_step(scheme, p, t, dt, j, sign, code, fp, tab, A, G, w, bdw, has_noise,
         _frozen_rates(sig_n, g_n, A, G, pm)
         if pm is not None:
             c0 = c0 * _pm_coefs(pm, rho, A, G)  # the forcing chi f_chi
-        fxg = 0.0
-        if fx is not None:
-            # Fixman rate (Theta/2) A_m^2 / sum w A |p|^2, frozen (docs/stochastic.md 1)
-            fxg = fx[0] / _metric(p, A, w)
         for k in range(n):
             if pm is None:
                 rate = A[k] * sig_n + G[k]
             else:
                 rate = pm[2][3, k]
-            if fx is not None:
-                rate = rate + fxg * A[k] * A[k]
             z = -rate * dt
             e = math.exp(z)
             phi1, _ = _phi12(z)
@@ -659,7 +653,7 @@ def integrate_chunk(
 
     pm: None (impermeable; numba prunes every permeable branch of this specialization) or
     the permeable data of modes.permeable.kernel_data (module doc).
-    fx: None, or [Theta/2] for the Fixman drift of heun and expou (docs/stochastic.md 1;
+    fx: None, or [Theta/2] for the Fixman drift of stochastic Heun (docs/stochastic.md 1;
     impermeable, constrained, noisy runs only; not on the fused path).
 
     Threshold reversals (docs/model.md 8): when |p_2| crosses C_h upward during a step, a

@@ -120,9 +120,10 @@ def simulate(
     step sizes). rtol/atol: for the scipy methods. blowup: a constrained run whose Delta
     exceeds blowup * Delta0 is stopped as numerically unstable. fixman: add the metric
     (Fixman) drift -(Theta/2) A_m^2 p_m / sum w A |p|^2 so that the constrained noisy dynamics
-    of heun, expou and sdeint_strat sample the plain constrained Boltzmann law instead of the
+    of heun and sdeint_strat sample the plain constrained Boltzmann law instead of the
     sqrt(sum w A |p|^2)-weighted one (docs/stochastic.md 1; impermeable scenes with noise
-    and the length constraint).
+    and the length constraint). expou needs none: with its exact projection it samples the
+    plain law already (measured, docs/stochastic.md 1).
 
     A permeable scene (psi > 0; docs/permeable.md) runs on the same kernel and peers with the
     permeation terms switched on: every method works, t is in tau0, and the Result carries
@@ -168,10 +169,10 @@ def _simulate(
 ) -> Result:
     scheme = get_scheme(method)
     p0 = _validate(scene, scheme, dt, save_every)
-    if fixman and (method not in ("heun", "expou", "sdeint_strat") or perm
+    if fixman and (method not in ("heun", "sdeint_strat") or perm
                    or scene.params.tension is not None or not scene.noise):  # fmt: skip
         raise ValueError(
-            "fixman=True needs method heun, expou or sdeint_strat on an impermeable scene "
+            "fixman=True needs method heun or sdeint_strat on an impermeable scene "
             f"with noise and the length constraint (got method {method!r})"
         )
     need = permeable.validate(scene, max_slope) if perm else 0.0

@@ -58,7 +58,8 @@ def test_fixman_heun_samples_the_plain_constrained_law():
     Asserted: |heun_fixman - plain| < 2 combined SE (the issue's criterion), and the
     metric-weighted law (plain reweighted by sqrt(sum w A |p|^2)) is > 2 SE away.
     Measured: 1.0260 +- 0.0041 against plain 1.0235 +- 0.0015 (z = 0.6) and weighted 1.0388
-    (z = -2.9); without the drift Heun gives 1.0411 (docs/stochastic.md 1)."""
+    (z = -2.8); without the drift Heun gives 1.0411 (docs/stochastic.md 1;
+    benchmarks/fixman_check.py)."""
     rng = np.random.default_rng(2024)
     a2 = cb_draws(rng, N_CB)
     sbar = sigma_mf(DELTA)
@@ -112,9 +113,9 @@ def test_fixman_refused_where_it_does_not_apply():
 
     sc = modes.Scene(params=modes.ModelParams(theta=0.25), shape=modes.Equilibrium(delta=0.05),
                      M=8, t_end=0.01, noise=True)  # fmt: skip
-    for method in ("em", "rk2"):
+    for method in ("em", "rk2", "expou"):
         with pytest.raises(ValueError, match="fixman"):
-            modes.simulate(sc.replace(noise=method == "em"), method, 1e-4, fixman=True)
+            modes.simulate(sc.replace(noise=method != "rk2"), method, 1e-4, fixman=True)
     with pytest.raises(ValueError, match="fixman"):
         modes.simulate(sc.replace(params=modes.ModelParams(theta=0.25, tension=2.0)), "heun",
                        1e-4, fixman=True)  # fmt: skip
