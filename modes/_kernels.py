@@ -513,37 +513,13 @@ def _one_step(scheme, p, t, dt, j, sign, code, fp, tab, A, G, w, bdw, has_noise,
     return sdt
 
 
-@njit(cache=True, inline="always")
-def _raw_stage(k, pr, pim, c, dt, g, bs, x0, x1, has_noise):
-    """Raw increment (chi delta_{m,2} - Gamma_m p_m) dt + b_m dW_m of mode k, real and
-    imaginary parts (docs/model.md 4-5), g = Gamma_m, bs = b_m sqrt(dt/2): the one stage body
-    of `_heun_fused`. Scalar arguments only: with arrays (G, xi) the call was not inlined
-    and the fused step cost 2.5-3.7x more (measured with tests' thesis-type scene, M = 64)."""
-    ar = -g * pr * dt
-    ai = -g * pim * dt
-    if k == 0:
-        ar += c * dt
-    if has_noise:
-        ar += bs * x0
-        ai += bs * x1
-    return ar, ai
-
-
-@njit(cache=True, inline="always")
-def _noise_pair(xi, j, k, has_noise):
-    if has_noise:
-        return xi[j, k, 0], xi[j, k, 1]
-    return 0.0, 0.0
-
-
 @njit(cache=True)
 def _heun_fused(p, prev, xi, j, bsq, c0, c1, dt, A, G, w, has_noise, fixed, sigma_fixed,
                 euler, r1r, r1i, r2r, r2i, qr, qi):  # fmt: skip
-    """The hot path of euler/em and rk2/heun (impermeable): the same operations in the same
-    order as `_one_step` with `_increment` (docs/model.md 4-5), so bit-identical to it, fused
-    into three passes over real and imaginary parts; both stages' raw increments and tension
-    sums come from `_raw_stage`. Copies p into prev; returns (sigma*dt applied, Delta of the
-    new state)."""
+    """The hot path of euler/em and rk2/heun: the same operations in the same order as
+    `_one_step` with `_increment` (docs/model.md 4-5), so bit-identical to it, fused into
+    three passes over real and imaginary parts.
+    Copies p into prev; returns (sigma*dt applied, Delta of the new state)."""
     n = p.shape[0]
     num = 0.0
     den = 0.0
@@ -551,8 +527,13 @@ def _heun_fused(p, prev, xi, j, bsq, c0, c1, dt, A, G, w, has_noise, fixed, sigm
         pr = p[k].real
         pim = p[k].imag
         prev[k] = p[k]
-        x0, x1 = _noise_pair(xi, j, k, has_noise)
-        ar, ai = _raw_stage(k, pr, pim, c0, dt, G[k], bsq[k], x0, x1, has_noise)
+        ar = -G[k] * pr * dt
+        ai = -G[k] * pim * dt
+        if k == 0:
+            ar += c0 * dt
+        if has_noise:
+            ar += bsq[k] * xi[j, k, 0]
+            ai += bsq[k] * xi[j, k, 1]
         r1r[k] = ar
         r1i[k] = ai
         num += w[k] * (pr * ar + pim * ai)
@@ -585,8 +566,13 @@ def _heun_fused(p, prev, xi, j, bsq, c0, c1, dt, A, G, w, has_noise, fixed, sigm
         xq = pim + k1i
         qr[k] = xr
         qi[k] = xq
-        x0, x1 = _noise_pair(xi, j, k, has_noise)
-        br, bi = _raw_stage(k, xr, xq, c1, dt, G[k], bsq[k], x0, x1, has_noise)
+        br = -G[k] * xr * dt
+        bi = -G[k] * xq * dt
+        if k == 0:
+            br += c1 * dt
+        if has_noise:
+            br += bsq[k] * xi[j, k, 0]
+            bi += bsq[k] * xi[j, k, 1]
         r2r[k] = br
         r2i[k] = bi
         num += w[k] * (xr * br + xq * bi)
