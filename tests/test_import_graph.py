@@ -19,8 +19,6 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("modes", "ibcheck")
 
@@ -161,7 +159,7 @@ def test_graph_resolves_real_edges() -> None:
 # The dispatch-by-import-back cycles of issue 12 section 3, still in the tree when this test
 # was written (each closed by a function-level import: modes/solve.py -> modes.permeable,
 # ibcheck/solve.py -> ibcheck.permeable, ibcheck/result.py -> ibcheck.solve).
-KNOWN_CYCLES = (("modes.permeable", "modes.solve"),)  # the ibcheck one is gone (one Dynamics)
+KNOWN_CYCLES: tuple[tuple[str, ...], ...] = ()  # both removed: one kernel, one Dynamics
 
 
 def test_no_new_cycle() -> None:
@@ -170,10 +168,6 @@ def test_no_new_cycle() -> None:
     assert not new, "import cycles: " + "; ".join(" <-> ".join(c) for c in new)
 
 
-CYCLES_LEFT = "issue 12 section 3 solve <-> permeable cycles (KNOWN_CYCLES) not yet removed"
-
-
-@pytest.mark.xfail(strict=True, reason=CYCLES_LEFT)
 def test_no_module_level_cycle() -> None:
     found = cycles(import_graph())
     assert not found, "import cycles: " + "; ".join(" <-> ".join(c) for c in found)

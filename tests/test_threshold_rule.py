@@ -225,11 +225,17 @@ def test_cli_bad_threshold_input(args: list[str], word: str) -> None:
     assert len(err) == 1 and word in err[0] and "Traceback" not in p.stderr
 
 
-def test_permeable_scene_refuses_other_rules() -> None:
-    """The permeable kernel (modes/permeable.py) applies only the rearm rule: asking for another
-    is an error, not a silently different protocol."""
-    flow = modes.ThresholdReversal(chi=10.0, threshold=0.6, rule="re")
-    sc = modes.Scene(params=modes.ModelParams(psi=1e-4), shape=modes.Ellipse(), flow=flow, M=8,
-                     t_end=1e-3)  # fmt: skip
-    with pytest.raises(ValueError, match="permeable scenes support only rule 'rearm'"):
-        modes.simulate(sc, "rk2", 1e-5)
+@pytest.mark.parametrize("rule", ["re", "rising"])
+def test_permeable_scene_applies_the_rule(rule: str) -> None:
+    """Permeable scenes run on the same kernel (issue 12), threshold blocks included: at a
+    vanishing permeability (psi = 1e-12) every rule reverses at the impermeable run's times
+    (within one step; the permeable branch differs from the impermeable one by round-off)."""
+    flow = modes.ThresholdReversal(chi=10.0, threshold=0.6, rule=rule)
+    base = modes.Scene(shape=modes.ExcessInP2(delta=0.06, seed_amplitude=1e-3), flow=flow, M=8,
+                       t_end=0.3)  # fmt: skip
+    imp = modes.simulate(base, "rk2", 1e-4)
+    per = modes.simulate(base.replace(params=modes.ModelParams(psi=1e-12)), "rk2", 1e-4,
+                         drift_tol=None)  # fmt: skip
+    assert len(imp.reversal_times) >= 3
+    assert len(per.reversal_times) == len(imp.reversal_times)
+    assert np.max(np.abs(np.asarray(per.reversal_times) - imp.reversal_times)) <= 1e-4
