@@ -3,8 +3,12 @@
 Delta = 0.05, 160 realizations of 0.15 tau from exact draws of the plain law, dt = 2e-6),
 pooled <|p_m|^2> E_m / Theta over m = 10..20, against the plain law and the metric-weighted one.
 
-    python benchmarks/fixman_check.py [--cases heun,heun_fixman,expou]
+    python benchmarks/fixman_check.py [--cases heun,heun_fixman,heunproj,heunproj_fixman,expou]
                                       # writes benchmarks/results/fixman_check.json
+
+Cases: "heun" is stochastic Heun without projection, "heunproj" with the projection onto the
+length constraint after each step (the default of modes.simulate for heun with noise),
+"_fixman" adds the metric drift; "expou" always projects.
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ spec.loader.exec_module(T)
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--cases", default="heun,heun_fixman,expou")
+    ap.add_argument("--cases", default="heun,heun_fixman,heunproj,heunproj_fixman,expou")
     a = ap.parse_args()
     rng = np.random.default_rng(2024)
     a2 = T.cb_draws(rng, T.N_CB)
@@ -50,14 +54,17 @@ def main() -> None:
            "cases": {}}  # fmt: skip
     for case in a.cases.split(","):
         method, fx = case.split("_")[0], case.endswith("_fixman")
+        proj = method in ("heunproj", "expou")
+        method = "heun" if method == "heunproj" else method
         pooled = []
         for i in range(T.R):
             sc = modes.Scene(params=modes.ModelParams(lam=T.LAM, theta=T.THETA),
                              shape=modes.FromArray(values=tuple(p0[i])),
                              flow=modes.Steady(chi=0.0), M=T.M, t_end=T.T_END,
                              noise=True)  # fmt: skip
-            r = modes.simulate(sc, method, T.DT, save_every=T.SAVE,
-                               seed=np.random.SeedSequence([99, i]), fixman=fx)  # fmt: skip
+            r = modes.simulate(sc, method, T.DT, save_every=T.SAVE, project=proj,
+                               drift_tol=None, seed=np.random.SeedSequence([99, i]),
+                               fixman=fx)  # fmt: skip
             keep = r.t > T.BURN
             e = T.E(np.interp(r.delta[keep], grid, sg))
             pooled.append(np.mean((np.abs(r.p[keep]) ** 2 * e / T.THETA)[:, 8:]))
