@@ -37,23 +37,15 @@ import numpy as np
 from numba import njit
 from scipy import fft as sfft
 
+from ibcheck.permeation import chord_frame
 
-@njit(cache=True)
+
 def frame(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(cos a, sin a) of the local tangent of the chord X_{i+1} - X_{i-1} (counter-clockwise
-    nodes); the outward normal is (sin a, -cos a)."""
-    N = X.shape[0]
-    c = np.empty(N)
-    s = np.empty(N)
-    for i in range(N):
-        a = (i - 1) % N
-        b = (i + 1) % N
-        tx = X[b] - X[a]
-        ty = Y[b] - Y[a]
-        le = math.sqrt(tx * tx + ty * ty)
-        c[i] = tx / le
-        s[i] = ty / le
-    return c, s
+    nodes), from the chord frame of ibcheck/permeation.py; the outward normal is
+    (sin a, -cos a)."""
+    nx, ny, _ = chord_frame(X, Y)
+    return -ny, nx
 
 
 @njit(cache=True)

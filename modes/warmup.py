@@ -15,14 +15,11 @@ from typing import Any
 
 
 def _dispatchers(permeable: bool) -> list[Any]:
+    """The numba dispatchers a run compiles: one kernel for both kinds of scene (a permeable
+    run compiles its own specialization of the same dispatcher)."""
     from modes import _kernels as K
 
-    out = [K.integrate_chunk, K._tension_state]
-    if permeable:
-        from modes import permeable as P
-
-        out = [P.integrate_permeable, P._tension]
-    return out
+    return [K.integrate_chunk, K._tension_state]
 
 
 def kernels_cached(permeable: bool = False) -> bool:

@@ -179,11 +179,13 @@ def test_permeable_mobility_matches_the_stokes_solution(lam, psi) -> None:
                                    first(m, lam, psi) * e, rtol=1e-12, atol=1e-12)  # fmt: skip
     rf = D.solve_circle(2, 0, flow=D.gd, perm=D.psih)
     fac = sp.lambdify((D.lam, D.psih), sp.simplify(rf["V"] / (2 * D.gd / (1 + D.lam))))
-    n = M - 1
-    z = np.zeros(n)
+    from modes import _kernels as K
+    from modes.scene import ModelParams, Scene
+
     c = model.Coefficients.build(M, lam)
-    got = permeable._coefs(1.0, psi, lam, True, m, c.A, c.Gamma, c.b, z.copy(), z.copy(),
-                           z.copy())  # fmt: skip
+    sc = Scene(params=ModelParams(lam=lam, psi=psi, mobility="exact"), M=M)
+    pm = permeable.kernel_data(sc, c, 0.06, 1.0, 2)  # the one kernel's permeation data
+    got = K._pm_coefs(pm, 1.0, c.A, c.Gamma)  # its flow-forcing factor f_chi at rho = 1
     assert got == pytest.approx(fac(lam, psi), rel=1e-13)
 
 
