@@ -142,6 +142,10 @@ def write_outputs(
         from modes.diagnostics import summary_warnings  # numbers that mean nothing (t* w/o a dip)
 
         summary["warnings"] = summary_warnings(result)
+        fl = result.scene.flow if result.scene is not None else None
+        if fl is not None and hasattr(fl, "rule") and hasattr(fl, "unit"):
+            # the threshold reading of the run (docs/studies.md 5)
+            summary["threshold_rule"], summary["threshold_unit"] = fl.rule, fl.unit
         rows = csv_rows(result, csv_every, full)
         nm = result.p.shape[1]
         p = result.p[rows]

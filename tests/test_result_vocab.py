@@ -73,8 +73,9 @@ def test_summary_is_what_summary_json_holds(tmp_path, monkeypatch):
     saved = json.loads((out / "summary.json").read_text())
     loaded = modes.Result.load(out / "result")
     # summary.json = the diagnostics of Result.summary() + the status name and the warnings
-    # the CLI adds (modes/cli.py write_outputs)
+    # the CLI adds (modes/cli.py write_outputs; and the threshold rule/unit for such flows)
     extra = {k: saved.pop(k) for k in ("status_name", "warnings")}
+    assert "threshold_rule" not in saved  # a reversal scene: no threshold reading
     assert loaded.summary().to_dict() == saved
     assert extra["status_name"] == "success" and isinstance(extra["warnings"], list)
     for k in ("t_star", "m_star_at_t_star", "min_sigma", "delta_drift", "wall_time_s"):

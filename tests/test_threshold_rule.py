@@ -239,3 +239,18 @@ def test_permeable_scene_applies_the_rule(rule: str) -> None:
     assert len(imp.reversal_times) >= 3
     assert len(per.reversal_times) == len(imp.reversal_times)
     assert np.max(np.abs(np.asarray(per.reversal_times) - imp.reversal_times)) <= 1e-4
+
+
+def test_run_summary_names_the_rule_and_unit(tmp_path) -> None:  # noqa: ANN001
+    """`modes run` with a threshold flow writes its reading into summary.json (issue 13)."""
+    import json
+
+    from modes import cli
+
+    out = tmp_path / "run"
+    argv = ["run", "--flow", "threshold", "--chi", "50", "--t-end", "0.002", "--M", "16",
+            "--no-noise", "--rule", "rearm", "--ch-unit", "p2", "--threshold", "0.05",
+            "--out", str(out)]  # fmt: skip
+    assert cli.main(argv) in (0, 1)
+    s = json.loads((out / "summary.json").read_text())
+    assert s["threshold_rule"] == "rearm" and s["threshold_unit"] == "p2"
