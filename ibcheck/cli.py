@@ -47,6 +47,13 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--checkpoint-every", type=int, default=0)
     r.add_argument("--resume", action="store_true", help="continue from --checkpoint")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--scheme", default=d.scheme,
+                   help="time stepper: midpoint (explicit) or ros2 (semi-implicit, "
+                        "docs/ibcheck.md 3b)")  # fmt: skip
+    r.add_argument("--images", default=d.images,
+                   help="periodic (default), corrected or free (docs/ibcheck.md 10)")  # fmt: skip
+    r.add_argument("--time-tol", type=float, default=None,
+                   help="local time-error bound per step, R0 (default 1e-4)")  # fmt: skip
     return p
 
 
@@ -133,6 +140,9 @@ def _run(args: argparse.Namespace) -> int:
         stretch_tol=args.stretch_tol,
         checkpoint_every=args.checkpoint_every,
         checkpoint_path=args.checkpoint,
+        scheme=args.scheme,
+        images=args.images,
+        time_tol=args.time_tol,
     )
     _check_writable_file(args.out, "--out")
     if args.checkpoint:
@@ -150,7 +160,8 @@ def _run(args: argparse.Namespace) -> int:
         **overrides,
     )
     res.save(args.out)
-    summary = {k: res.info[k] for k in ("dt", "dt_stable", "k_spring", "steps_done", "wall_time")}
+    keys = ("scheme", "dt", "dt_stable", "k_spring", "steps_done", "wall_time", "local_error_max")
+    summary = {k: res.info.get(k) for k in keys}
     summary.update(status=res.status, message=res.message, out=args.out)
     print(json.dumps(summary, indent=1))
     if res.status == STATUS_INTERRUPTED:

@@ -29,3 +29,23 @@ def test_cli_run_writes_result(tmp_path, capsys) -> None:
     assert r.scene.name == "cli test" and r.t[-1] > 0.0019
     assert np.all(np.isfinite(r.X))
     assert '"status": 0' in capsys.readouterr().out
+
+
+def test_cli_scheme_and_images(tmp_path, capsys) -> None:  # noqa: ANN001
+    # --scheme ros2 and --images corrected reach the run (its settings and info say so);
+    # an unknown scheme is one line, exit status 2, before any step
+    import json
+
+    f = tmp_path / "s.toml"
+    f.write_text(TOML)
+    out = tmp_path / "r.npz"
+    rc = main(["run", str(f), "--n", "32", "--N", "64", "--box", "4", "--out", str(out),
+               "--quiet", "--scheme", "ros2", "--images", "corrected"])  # fmt: skip
+    assert rc == 0
+    r = IBResult.load(str(out))
+    assert r.settings.scheme == "ros2" and r.settings.images == "corrected"
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["scheme"] == "ros2" and "local_error_max" in summary
+    rc = main(["run", str(f), "--out", str(out), "--scheme", "rk4"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "scheme must be one of" in err[0]
