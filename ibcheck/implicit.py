@@ -37,6 +37,7 @@ import numpy as np
 from numba import njit
 from scipy import fft as sfft
 
+from ibcheck.membrane import _edge_terms
 from ibcheck.permeation import chord_frame
 
 
@@ -50,8 +51,9 @@ def frame(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 @njit(cache=True)
 def hessian_plus(
-    X: np.ndarray,
-    Y: np.ndarray,
+    ex: np.ndarray,
+    ey: np.ndarray,
+    le: np.ndarray,
     VX: np.ndarray,
     VY: np.ndarray,
     dL: float,
@@ -61,20 +63,16 @@ def hessian_plus(
     HY: np.ndarray,
 ) -> None:
     """HX, HY = H_+ V (module docstring) for a closed chain of nodes: Gauss-Newton spring and
-    bending terms and the stretched springs' tension term (docs/ibcheck.md 3b)."""
-    N = X.shape[0]
+    bending terms and the stretched springs' tension term (docs/ibcheck.md 3b). ex, ey, le: the
+    edges of X (ibcheck.membrane._edge_terms), computed once per step by the caller, since
+    every PCG iteration applies H_+ at the same X."""
+    N = ex.shape[0]
     gx = np.zeros(N)
     gy = np.zeros(N)
-    ex = np.empty(N)
-    ey = np.empty(N)
-    le = np.empty(N)
     dex = np.empty(N)
     dey = np.empty(N)
     for i in range(N):
         j = (i + 1) % N
-        ex[i] = X[j] - X[i]
-        ey[i] = Y[j] - Y[i]
-        le[i] = math.sqrt(ex[i] * ex[i] + ey[i] * ey[i])
         dex[i] = VX[j] - VX[i]
         dey[i] = VY[j] - VY[i]
     for i in range(N):
@@ -296,6 +294,7 @@ class StageSolver:
     def prepare(self, X: np.ndarray, Y: np.ndarray, g: float) -> None:
         self.X, self.Y, self.g = X, Y, g
         self.c, self.s = frame(X, Y)
+        self.edges = _edge_terms(X, Y, True)
         le = np.hypot(np.roll(X, -1) - X, np.roll(Y, -1) - Y)
         lbar = float(le.mean())
         ten = self.k_s * (lbar - self.dL)
@@ -314,7 +313,8 @@ class StageSolver:
 
     def _A(self, VX: np.ndarray, VY: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         AX, AY = self._blocks(VX, VY, self.inv_c)
-        hessian_plus(self.X, self.Y, VX, VY, self.dL, self.k_s, self.kappa, self.HX, self.HY)
+        ex, ey, le = self.edges
+        hessian_plus(ex, ey, le, VX, VY, self.dL, self.k_s, self.kappa, self.HX, self.HY)
         return AX + self.g * self.HX, AY + self.g * self.HY
 
     def solve(

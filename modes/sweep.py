@@ -40,6 +40,7 @@ import numpy as np
 import pandas as pd
 
 from modes.diagnostics import Summary
+from modes.scene import PATH_ALIASES
 
 POINTS_FILE = "points.jsonl"
 RECORD_VERSION = 1
@@ -48,20 +49,10 @@ RECORD_VERSION = 1
 RUN_KEYS = ("method", "dt", "seed", "save_every", "project")
 #: top-level scene keys (modes.Scene.from_dict)
 SCENE_KEYS = ("name", "M", "t_end", "noise")
-#: short names accepted in [sweep]; the column keeps the name as written
-ALIASES = {
-    "chi": "flow.chi",
-    "lambda": "params.lam",
-    "lam": "params.lam",
-    "Theta": "params.theta",
-    "theta": "params.theta",
-    "Delta": "shape.delta",
-    "delta": "shape.delta",
-    "C_h": "flow.threshold",
-    "threshold": "flow.threshold",
-    "psi": "params.psi",
-    "Pi0": "params.Pi0",
-}
+#: short names accepted in [sweep]; the column keeps the name as written: the aliases of
+#: Scene.replace (modes.scene.PATH_ALIASES), except Pi0, which a sweep refuses as params.Pi0
+#: (docs/sweeps.md: osmotic laws are not a sweep axis)
+ALIASES = {**PATH_ALIASES, "Pi0": "params.Pi0"}
 _RESERVED = ("mode", "seeds")
 _SUMMARY_FIELDS = [f.name for f in dataclasses.fields(Summary)]
 #: diagnostics a sweep records beside modes.diagnostics.Summary: sigma_period, the median
