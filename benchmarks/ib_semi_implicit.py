@@ -2,7 +2,7 @@
 quasi-circular scene (axis ratio 0.8, chi = 287, reversed at t0; deterministic, M = 32;
 docs/ibcheck.md 3b). Usage:
 
-    python benchmarks/ib_semi_implicit.py order     [--n 64]          # time order, error estimate
+    python benchmarks/ib_semi_implicit.py order     [--n 64] [--scheme ros2|trap]  # time order
     python benchmarks/ib_semi_implicit.py stability [--n 64 128 256]  # largest stable dt factor
     python benchmarks/ib_semi_implicit.py cost      [--n 256 512]     # wall time per step
 
@@ -47,11 +47,13 @@ def explicit_stable_dt(n: int) -> float:
     return float(r.info["dt_stable"])
 
 
-def order(n: int, t_end: float | None) -> dict:
+def order(n: int, t_end: float | None, scheme: str = "ros2") -> dict:
     sc = _scene(t_end)
     dts = explicit_stable_dt(n)
     # dt_k = t_end / (n0 2^k): every run saves at the same 8 times (no interpolation)
     n0 = 8 * int(np.ceil(sc.t_end / (32.0 * dts) / 8))
+
+    si = scheme
 
     def run(scheme: str, k: int) -> ibcheck.IBResult:
         nst = n0 * 2**k
@@ -64,7 +66,7 @@ def order(n: int, t_end: float | None) -> dict:
         print(scheme, k, r.status, r.info["steps_done"], f"{r.info['wall']:.1f}s", flush=True)
         return r
 
-    ref = run("ros2", 6)
+    ref = run(si, 6)
 
     def errs(r: ibcheck.IBResult) -> dict:
         return {
@@ -75,8 +77,8 @@ def order(n: int, t_end: float | None) -> dict:
 
     rows = []
     for k in range(5):
-        r = run("ros2", k)
-        rows.append({"scheme": "ros2", "factor": r.info["factor"], "dt": r.info["dt"],
+        r = run(si, k)
+        rows.append({"scheme": si, "factor": r.info["factor"], "dt": r.info["dt"],
                      "status": r.status, "local_error_max": r.info["local_error_max"],
                      "stage_iterations": r.info["mean_stage_iterations"],
                      "wall_s": r.info["wall"], **errs(r)})  # fmt: skip
@@ -86,10 +88,10 @@ def order(n: int, t_end: float | None) -> dict:
     rows.append({"scheme": "midpoint", "factor": mid.info["factor"], "dt": mid.info["dt"],
                  "status": mid.status, "wall_s": mid.info["wall"], **errs(mid),
                  "midpoint_self_error_p2": self_err})  # fmt: skip
-    ro = [r for r in rows if r["scheme"] == "ros2"]
+    ro = [r for r in rows if r["scheme"] == si]
     # the two schemes at the same dt (the reference's): their difference against the
     # midpoint's own time error (its difference to itself at dt / 2, times 4/3)
-    same_dt = {"factor": mid.info["factor"], "ros2_minus_midpoint_p2": errs(mid)["p2_err"],
+    same_dt = {"factor": mid.info["factor"], f"{si}_minus_midpoint_p2": errs(mid)["p2_err"],
                "midpoint_own_time_error_p2": 4.0 / 3.0 * self_err}  # fmt: skip
     fit = {}
     for key in ("p2_err", "area_err"):
@@ -152,10 +154,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--n", type=int, nargs="+", default=None)
     ap.add_argument("--t-end", type=float, default=None)
     ap.add_argument("--steps", type=int, default=20)
+    ap.add_argument("--scheme", default="ros2", help="semi-implicit scheme: ros2 or trap")
     ap.add_argument("--factors", type=float, nargs="+", default=[30.0, 100.0, 300.0, 1000.0])
     a = ap.parse_args(argv)
     if a.what == "order":
-        data = order((a.n or [64])[0], a.t_end)
+        data = order((a.n or [64])[0], a.t_end, a.scheme)
     elif a.what == "stability":
         data = stability(a.n or [64, 128, 256], a.factors)
     else:
@@ -163,6 +166,8 @@ def main(argv: list[str] | None = None) -> None:
     data.update(machine=machine_info(), date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
     RES.mkdir(exist_ok=True)
     tag = a.what
+    if a.scheme != "ros2":
+        tag += f"_{a.scheme}"
     if a.what == "stability" and a.n is not None:
         tag += "_n" + "_".join(map(str, a.n))
     (RES / f"ib_semi_implicit_{tag}.json").write_text(json.dumps(data, indent=1))

@@ -48,8 +48,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--resume", action="store_true", help="continue from --checkpoint")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--scheme", default=d.scheme,
-                   help="time stepper: midpoint (explicit) or ros2 (semi-implicit, "
-                        "docs/ibcheck.md 3b)")  # fmt: skip
+                   help="time stepper: midpoint (explicit), ros2 (semi-implicit, "
+                        "deterministic runs, docs/ibcheck.md 3b) or trap (semi-implicit, "
+                        "thermal runs, 3c)")  # fmt: skip
     r.add_argument("--images", default=d.images,
                    help="periodic (default), corrected or free (docs/ibcheck.md 10)")  # fmt: skip
     r.add_argument("--time-tol", type=float, default=None,

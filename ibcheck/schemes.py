@@ -203,11 +203,79 @@ class ROS2:
         return X + h * (1.5 * k1x + 0.5 * k2x), Y + h * (1.5 * k1y + 0.5 * k2y), e
 
 
-SCHEMES: dict[str, type] = {"midpoint": Midpoint, "ros2": ROS2}
+class Trapezoid(ROS2):
+    """The linearly implicit trapezoidal rule (docs/ibcheck.md 3c): one simplified-Newton
+    iteration of the implicit trapezoidal rule with the approximate stiffness A = C H_+ of
+    ibcheck/implicit.py, started from a linearly implicit Euler predictor, W = I + (h/2) A:
+        W D = h F(X),                      (predictor, D = X* - X)
+        W K = h/2 (F(X) + F(X + D)) - D,   (correction; (h/2) A D = h F(X) - D by the predictor)
+        X_new = X + D + K,
+    F the drift plus the whole step's thermal velocity (both stages, as in ROS2). Second order
+    for any A (the correction removes the O(h^2) predictor error up to (J + A) O(h^3)); for a
+    linear system with A = -J exact it is the Crank-Nicolson step, whose stationary covariance
+    solves the continuous Lyapunov equation exactly for every h: equipartition of the stiff
+    (node-scale) spring modes is kept at any step (ROS2's L-stable damping suppresses their
+    variance ~ 1/(lam dt) and leaves the membrane slack). Its price: stiff modes are not damped
+    (amplification -> -1 + O(A - J) as lam dt -> inf), so deterministic runs keep ros2.
+    K = X_new - X* is the local error estimate (zero on a linear stiff mode with A exact)."""
+
+    info = SchemeInfo(
+        name="trap",
+        order=2,
+        implicit=True,
+        stochastic="whole-step increment in both stages; Crank-Nicolson stationary covariance "
+        "(equipartition of stiff modes at any dt)",
+        description="linearly implicit trapezoidal rule in the spring + bending stiffness",
+    )
+
+    def __init__(
+        self,
+        dyn: Dynamics,
+        X: np.ndarray,
+        Y: np.ndarray,
+        rtol: float = 1e-7,
+        max_iter: int = 300,
+        n_probe: int = 48,
+        solve: str = "pcg",
+    ) -> None:
+        super().__init__(dyn, X, Y, gamma=0.5, rtol=rtol, max_iter=max_iter, n_probe=n_probe,
+                         solve=solve)  # fmt: skip
+
+    def setup_info(self) -> dict[str, Any]:
+        return {"stage_rtol": self.solver.rtol}
+
+    def _force(self, X, Y, t, chi_fn, w, z, dt):  # noqa: ANN001, ANN202
+        dyn = self.dyn
+        fx, fy = dyn.drift(X, Y, t, chi_fn(t), w)
+        if z is not None:
+            DX, DY = dyn.perm_displacement(X, Y, z)
+            fx, fy = fx + DX / dt, fy + DY / dt
+        return fx, fy
+
+    def _substep(self, X, Y, t, h, chi_fn, w, z, dt):  # noqa: ANN001, ANN202
+        self.solver.prepare(X, Y, 0.5 * h)
+        f1x, f1y = self._force(X, Y, t, chi_fn, w, z, dt)
+        dx, dy = self.solver.solve(h * f1x, h * f1y)
+        # end of the (sub-)step; just before a break: its left limit
+        t2 = t + h * (1.0 - 1e-12)
+        f2x, f2y = self._force(X + dx, Y + dy, t2, chi_fn, w, z, dt)
+        kx, ky = self.solver.solve(0.5 * h * (f1x + f2x) - dx, 0.5 * h * (f1y + f2y) - dy)
+        e = float(np.max(np.hypot(kx, ky)))
+        return X + dx + kx, Y + dy + ky, e
+
+
+SCHEMES: dict[str, type] = {"midpoint": Midpoint, "ros2": ROS2, "trap": Trapezoid}
 
 
 def make_scheme(name: str, dyn: Dynamics, X: np.ndarray, Y: np.ndarray, **options: Any):  # noqa: ANN201
     """The scheme `name` of SCHEMES for this run (ValueError naming the admissible names)."""
     if name not in SCHEMES:
         raise ValueError(f"scheme must be one of {sorted(SCHEMES)}, got {name!r}")
+    import inspect
+
+    params = inspect.signature(SCHEMES[name].__init__).parameters
+    bad = sorted(set(options) - {k for k in params if k not in ("self", "dyn", "X", "Y")})
+    if bad and not any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        ok = sorted(k for k in params if k not in ("self", "dyn", "X", "Y"))
+        raise ValueError(f"scheme_options: {name} takes {ok}, got unknown {bad}")
     return SCHEMES[name](dyn, X, Y, **options)

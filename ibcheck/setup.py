@@ -41,7 +41,8 @@ class IBSettings:
     stretch_guard: a step whose max local stretch exceeds stretch_guard * stretch_tol (and 0.5
     in any case) is called unstable; fft_workers: threads for scipy.fft;
     scheme: time stepper, a name of ibcheck.schemes.SCHEMES ("midpoint", the explicit default;
-    "ros2", semi-implicit); scheme_options: keyword options of that scheme;
+    "ros2", semi-implicit for deterministic runs; "trap", semi-implicit for thermal runs);
+    scheme_options: keyword options of that scheme;
     time_tol: bound on the local time-step error estimate per step (R0) of a deterministic
     run (None: 1e-4 R0; docs/ibcheck.md 3b); a run that exceeds it ends with status 4;
     interrupt_path: where Ctrl-C writes its checkpoint when checkpoint_path is None;

@@ -6,9 +6,9 @@ scaled to area pi), time in tau = eta R0^3 / kappa, kT_2D = scene.params.theta.
 
 The equation (its terms: fluid, thermal noise, applied flow, permeation) is
 `ibcheck.dynamics.Dynamics`; the time stepper a scheme of `ibcheck.schemes.SCHEMES`
-(explicit "midpoint", the default, or semi-implicit "ros2"); this module owns the run: set-up
-(ibcheck/setup.py), the stepping loop with its guards, the flow protocol, the saved record and
-checkpoints.
+(explicit "midpoint", the default, or semi-implicit "ros2" / "trap"); this module owns the
+run: set-up (ibcheck/setup.py), the stepping loop with its guards, the flow protocol, the
+saved record and checkpoints.
 """
 
 from __future__ import annotations
@@ -60,6 +60,11 @@ __all__ = [
     "validate",
 ]
 
+# largest dt / dt_stable of a thermal ros2 run called accurate: the scalar model of ROS2's
+# stochastic form (rate lam, both stages fed the step's increment) samples the stationary
+# variance x 0.87 at lam dt = 0.5, 0.54 at 2, 0.09 at 20; the stiffest mode has
+# lam dt = 2 dt / dt_stable, so 0.1 keeps it within 5 % (docs/ibcheck.md 3c)
+ROS2_THERMAL_FACTOR = 0.1
 DEFAULT_TIME_TOL = 1e-4
 ROS2_RATE_DT = 0.15
 
@@ -279,6 +284,19 @@ def simulate(
         info.update(scheme.stats())
     if status == STATUS_OK and not (dyn.kT > 0.0):
         status, message = _accuracy_verdict(s, info, dt)
+    elif status == STATUS_OK and s.scheme == "ros2" and dt > ROS2_THERMAL_FACTOR * dt_stable:
+        # ROS2's stochastic form under-samples the stiff (node-scale) thermal modes: at 10 x
+        # the explicit step the rms spring stretch is 25 % below equipartition, the membrane
+        # slack
+        # (docs/ibcheck.md 3c; tests/test_ib_schemes.py::
+        # test_trap_keeps_the_stiff_modes_equipartition_at_10x)
+        status = STATUS_INACCURATE
+        message = (
+            f"thermal run with scheme ros2 at dt = {dt:.4g} = {dt / dt_stable:.3g} x the explicit "
+            f"stable step: ROS2 damps the stiff thermal modes (equipartition not kept beyond "
+            f"{ROS2_THERMAL_FACTOR:g} x); use scheme='trap' or dt <= "
+            f"{ROS2_THERMAL_FACTOR * dt_stable:.4g}"
+        )
     if permeable:
         info["Pi"] = [float(p) for p in Pi[: len(rec.cols["t"])]]
     info["steps_done"] = step

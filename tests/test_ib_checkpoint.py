@@ -43,7 +43,8 @@ def _interrupting(at: int):  # noqa: ANN202
 @pytest.mark.parametrize(
     "psi,scheme,at",
     [(0.0, "midpoint", 41), (0.0, "midpoint", 42), (0.0, "midpoint", 44),
-     (0.002, "midpoint", 43), (0.0, "ros2", 21), (0.002, "ros2", 22)],
+     (0.002, "midpoint", 43), (0.0, "ros2", 21), (0.002, "ros2", 22), (0.0, "trap", 21),
+     (0.002, "trap", 22)],
 )  # fmt: skip
 def test_ctrl_c_with_noise_resumes_bit_identically(tmp_path, psi, scheme, at) -> None:  # noqa: ANN001
     # the flow function is called at every stage (and at saves), so `at` lands in different
@@ -58,7 +59,10 @@ def test_ctrl_c_with_noise_resumes_bit_identically(tmp_path, psi, scheme, at) ->
     calls["at"] = -1  # never again
     rest = simulate(sc, s, resume_from=str(ck))
     full = simulate(sc, s)
-    assert rest.ok and full.ok
+    # ros2 with noise beyond 0.1 x the explicit step ends with status 4 (its stochastic form
+    # under-samples stiff modes, ibcheck/solve.py ROS2_THERMAL_FACTOR): same verdict both ways
+    assert full.status == (4 if scheme == "ros2" else 0), full.message
+    assert rest.status == full.status and rest.message == full.message
     for k in FIELDS:
         assert np.array_equal(getattr(rest, k), getattr(full, k)), k
 

@@ -116,6 +116,8 @@ def test_bad_scheme_input() -> None:
         simulate(sc, **SMALL, scheme="ros2", scheme_options={"gamma": 0.1})
     with pytest.raises(ValueError, match="scheme_options"):
         simulate(sc, **SMALL, scheme="midpoint", scheme_options={"gamma": 2.0})
+    with pytest.raises(ValueError, match="scheme_options: trap takes"):
+        simulate(sc, **SMALL, scheme="trap", scheme_options={"gamma": 2.0})
     with pytest.raises(ValueError, match="time_tol"):
         IBSettings(time_tol=-1.0)
 
@@ -142,3 +144,35 @@ def test_ib_threshold_rule_is_the_reference_rule(rule: str) -> None:
         flip = -flip if rev else flip
         assert np.sign(r.chi[k]) == np.sign(flip * fl.chi_at(r.t[k])), k
     assert np.sum(np.diff(np.sign(r.chi)) != 0) >= 2  # the rule did reverse the flow
+
+
+def test_trap_keeps_the_stiff_modes_equipartition_at_10x() -> None:
+    # Thermal scene (Theta = 0.01, n = 32, N = 64, box 4): the rms stretch of one spring about
+    # its frame mean, a node-scale (stiff) quantity, against equipartition of one spring,
+    # sqrt(kT / k_s) / dL (thesis eq. A.7; docs/ibcheck.md 3c). At 10 x the explicit stable step
+    # the linearly implicit trapezoid ("trap", Crank-Nicolson stationary covariance) keeps it
+    # within 7 % (measured 3 % low at t_end = 4, the explicit midpoint 1 % low); ROS2's
+    # L-stable damping suppresses it (measured 25 % low), which this test also asserts (> 12 %
+    # low), so the check can tell the two apart. Samples: 64 springs x ~100 frames after
+    # t = 0.5 (node-scale modes decorrelate within a few steps); the frame-to-frame scatter
+    # of the estimate is < 1 %.
+    from modes.scene import ExcessInP2, ModelParams
+
+    th = 0.01
+    sc = Scene(params=ModelParams(theta=th), shape=ExcessInP2(delta=0.006), noise=True,
+               t_end=1.5, M=12)  # fmt: skip
+    base = dict(n=32, N=64, box=4.0, seed=3, M=12)
+    r0 = simulate(sc.replace(t_end=1e-9), **base, dt=1e-9)
+    dts, k_s, dL = r0.info["dt_stable"], r0.info["k_spring"], r0.info["dL"]
+    theory = math.sqrt(th / k_s) / dL
+    rms = {}
+    for scheme in ("trap", "ros2"):
+        r = simulate(sc, **base, scheme=scheme, dt=10 * dts, save_every=2)
+        # a thermal ros2 run this far beyond the explicit step says it is inaccurate
+        assert r.status == (0 if scheme == "trap" else 4), r.message
+        sel = r.t >= 0.5
+        X, Y = r.X[sel], r.Y[sel]
+        s = np.hypot(np.roll(X, -1, 1) - X, np.roll(Y, -1, 1) - Y) / dL - 1.0
+        rms[scheme] = float(np.sqrt(np.mean((s - s.mean(axis=1, keepdims=True)) ** 2)))
+    assert abs(rms["trap"] / theory - 1.0) < 0.07, (rms, theory)
+    assert rms["ros2"] / theory < 0.88, (rms, theory)
