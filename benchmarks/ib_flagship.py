@@ -66,9 +66,17 @@ def _settings(n: int, kind: str, k: int, save_every: int = 10) -> dict:
     import ibcheck
 
     return {
+        # accuracy_bound inf: the step is set by the modes m <= DT_M (above), not by the
+        # recorded m <= 64 that the scheme's default bound would use
         "settings": ibcheck.IBSettings(
-            n=n, N=2 * n, box=BOX, scheme=SCHEME[kind], seed=1000 + k, save_every=save_every
-        ),  # fmt: skip
+            n=n,
+            N=2 * n,
+            box=BOX,
+            scheme=SCHEME[kind],
+            seed=1000 + k,
+            save_every=save_every,
+            scheme_options={"accuracy_bound": math.inf},
+        ),
     }
 
 

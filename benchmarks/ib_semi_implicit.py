@@ -39,6 +39,10 @@ def _scene(t_end: float | None = None) -> modes.Scene:
 
 
 def _settings(n: int, **kw) -> ibcheck.IBSettings:  # noqa: ANN003
+    # these studies probe dt beyond the semi-implicit accuracy bound on purpose
+    # (ibcheck.solve.check_semi_implicit_dt); the explicit midpoint takes no options
+    if kw.get("scheme", "midpoint") != "midpoint":
+        kw.setdefault("scheme_options", {"accuracy_bound": float("inf")})
     return ibcheck.IBSettings(n=n, N=2 * n, box=BOX, **kw)
 
 

@@ -99,7 +99,9 @@ class ROS2:
     """The Rosenbrock-W method ROS2 with the implicit stiffness of ibcheck/implicit.py
     (module docstring). Options: gamma (1 + 1/sqrt(2), the L-stable choice), rtol and max_iter
     of the stage solves, n_probe (wavenumbers at which the mobility symbol is measured),
-    solve ("pcg" or "diag": the Fourier-diagonal approximation alone, for comparison)."""
+    solve ("pcg" or "diag": the Fourier-diagonal approximation alone, for comparison),
+    accuracy_bound (a deterministic run's dt must be <= accuracy_bound / the fastest linear
+    rate of its recorded modes, ibcheck.solve.check_semi_implicit_dt; inf: no bound)."""
 
     SETTLE = 3
 
@@ -121,9 +123,13 @@ class ROS2:
         max_iter: int = 300,
         n_probe: int = 48,
         solve: str = "pcg",
+        accuracy_bound: float = 1.0,
     ) -> None:
         if not (math.isfinite(gamma) and gamma > 0.25):
             raise ValueError(f"scheme_options gamma must be > 1/4 (ROS2 stability), got {gamma}")
+        if not (isinstance(accuracy_bound, int | float) and accuracy_bound > 0):
+            raise ValueError(f"scheme_options accuracy_bound must be > 0, got {accuracy_bound!r}")
+        self.accuracy_bound = float(accuracy_bound)
         self.dyn = dyn
         self.gamma = float(gamma)
         if dyn.with_fluid:
@@ -237,9 +243,10 @@ class Trapezoid(ROS2):
         max_iter: int = 300,
         n_probe: int = 48,
         solve: str = "pcg",
+        accuracy_bound: float = 1.0,
     ) -> None:
         super().__init__(dyn, X, Y, gamma=0.5, rtol=rtol, max_iter=max_iter, n_probe=n_probe,
-                         solve=solve)  # fmt: skip
+                         solve=solve, accuracy_bound=accuracy_bound)  # fmt: skip
 
     def setup_info(self) -> dict[str, Any]:
         return {"stage_rtol": self.solver.rtol}

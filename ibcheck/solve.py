@@ -228,6 +228,8 @@ def simulate(
     else:
         dt_stable, dt_formula = dyn.stable_dt(X, Y)
         dt = s.dt if s.dt is not None else default_dt(scene, s, dyn, dt_stable, tscale)
+        if s.dt is not None and scheme.info.implicit:
+            check_semi_implicit_dt(scene, s, dt, tscale, scheme.accuracy_bound)
         nsteps = max(1, int(math.ceil(t_end / dt - 1e-9)))
         dt = t_end / nsteps
         step0 = 0
@@ -329,17 +331,43 @@ def default_dt(
     step. ros2: from an accuracy criterion, dt = ROS2_RATE_DT / rate_max with rate_max the
     fastest physical linear rate |beta_m E_m(sigma)| (docs/model.md 3) over the modes the run
     resolves and records (m <= min(scene.M, N/4)) at the tensions sigma = +-tension_scale the
-    springs were sized for, capped at 1000 x the explicit stable step. ROS2_RATE_DT = 0.15 is
-    calibrated on the thesis scene (benchmarks/results/ib_semi_implicit_order.json: at n = 64,
-    M = 32 it gives dt = 3.8e-6, where |p_2|(t) is within 0.6 % of the converged run)."""
+    springs were sized for, capped at 1000 x the explicit stable step (trap: the same).
+    ROS2_RATE_DT = 0.15 is calibrated on the thesis scene
+    (benchmarks/results/ib_semi_implicit_order.json: at n = 64, M = 32 it gives dt = 3.8e-6,
+    where |p_2|(t) is within 0.6 % of the converged run)."""
     if s.scheme == "midpoint":
         return s.dt_safety * dt_stable
+    return min(ROS2_RATE_DT / physical_rate_max(scene, s, tension_scale), 1000.0 * dt_stable)
+
+
+def physical_rate_max(scene: Scene, s: IBSettings, tension_scale: float) -> float:
+    """The fastest linear rate |beta_m E_m(sigma)| (docs/model.md 3, thesis eq. 2.36) of the
+    modes m <= min(scene.M, N/4) at sigma = +-tension_scale (docs/ibcheck.md 3b)."""
     from modes.model import rates
 
     M = max(2, min(scene.M, s.N // 4))
     lam = scene.params.lam
-    rmax = max(float(np.max(np.abs(rates(M, lam, sg)))) for sg in (tension_scale, -tension_scale))
-    return min(ROS2_RATE_DT / rmax, 1000.0 * dt_stable)
+    return max(float(np.max(np.abs(rates(M, lam, sg)))) for sg in (tension_scale, -tension_scale))
+
+
+def check_semi_implicit_dt(
+    scene: Scene, s: IBSettings, dt: float, tension_scale: float, bound_factor: float
+) -> None:
+    """ValueError for the dt of a deterministic semi-implicit run above the scheme's accuracy
+    bound dt <= bound_factor / rate_max (rate_max of `physical_rate_max`; the schemes' option
+    accuracy_bound, default 1): beyond it the fastest mode the run records is not resolved at
+    all (docs/ibcheck.md 3b). Thermal runs are not checked: trap samples the equilibrium of
+    the linearized modes at any dt (docs/ibcheck.md 3c)."""
+    if scene.noise or not math.isfinite(bound_factor):
+        return
+    bound = bound_factor / physical_rate_max(scene, s, tension_scale)
+    if dt > bound:
+        raise ValueError(
+            f"dt = {dt:.4g} is above the {s.scheme} scheme's accuracy bound: it needs "
+            f"0 < dt <= {bound:.4g} (= {bound_factor:g} / the fastest linear rate of the "
+            f"recorded modes m <= {max(2, min(scene.M, s.N // 4))}); "
+            "scheme_options={'accuracy_bound': inf} runs beyond it (stability studies)"
+        )
 
 
 def _accuracy_verdict(s: IBSettings, info: dict[str, Any], dt: float) -> tuple[int, str]:

@@ -176,3 +176,26 @@ def test_trap_keeps_the_stiff_modes_equipartition_at_10x() -> None:
         rms[scheme] = float(np.sqrt(np.mean((s - s.mean(axis=1, keepdims=True)) ** 2)))
     assert abs(rms["trap"] / theory - 1.0) < 0.07, (rms, theory)
     assert rms["ros2"] / theory < 0.88, (rms, theory)
+
+
+@pytest.mark.parametrize("scheme", ["ros2", "trap"])
+def test_semi_implicit_dt_above_its_accuracy_bound_is_refused(scheme: str) -> None:
+    # A deterministic run's dt above 1 / (the fastest linear rate of its recorded modes,
+    # computed here from the linear rates of docs/model.md 3 written out) is refused before
+    # the run with a message naming dt and the admissible range; accuracy_bound = inf lifts it.
+    sc = _flow_scene(0.002)
+    r0 = simulate(sc.replace(t_end=1e-9), **SMALL, dt=1e-9)
+    ts = r0.info["tension_scale"]
+    m = np.arange(2, min(sc.M, SMALL["N"] // 4) + 1)
+    # beta_m E_m(sigma) = |m| (m^2 - 3/2 + sigma) / (2 (1 + lambda)), lambda = 1 (docs/model.md 3,
+    # thesis eq. 3.27-3.29), at sigma = +-tension_scale
+    rate = max(abs(mm * (mm * mm - 1.5 + sg) / 4.0) for mm in m for sg in (ts, -ts))
+    with pytest.raises(ValueError, match=r"accuracy bound: it needs 0 < dt <= ") as e:
+        simulate(sc, **SMALL, scheme=scheme, dt=10.0 / rate)
+    bound = float(str(e.value).split("dt <= ")[1].split()[0])
+    assert abs(bound * rate - 1.0) < 1e-3, (bound, 1.0 / rate)  # message rounds to 4 digits
+    r = simulate(sc.replace(t_end=2.0 * bound), **SMALL, scheme=scheme, dt=0.99 * bound)
+    assert r.status in (0, 4), r.message
+    r = simulate(sc.replace(t_end=4.0 * bound), **SMALL, scheme=scheme, dt=2.0 * bound,
+                 scheme_options={"accuracy_bound": math.inf}, time_tol=1.0)  # fmt: skip
+    assert r.status in (0, 4), r.message
