@@ -20,13 +20,16 @@ def linear_rate(m: int, s0: float) -> float:
     return m * (m * m - 1.5 + s0) / 4.0
 
 
-def fitted_rate(m: int, n: int, N: int, box: float, s0: float = 2.0, decay: float = 0.4) -> float:
+def fitted_rate(
+    m: int, n: int, N: int, box: float, s0: float = 2.0, decay: float = 0.4, **kw: object
+) -> float:
     M = max(m + 2, 6)
     v = np.zeros(M - 1, complex)
     v[m - 2] = 1e-3
     T = decay / linear_rate(m, s0)
     sc = Scene(shape=FromArray(values=tuple(v)), M=M, t_end=T)
-    r = simulate(sc, n=n, N=N, box=box, pretension=s0, save_every=5)
+    se = 5 if kw.get("scheme", "midpoint") == "midpoint" else 1
+    r = simulate(sc, n=n, N=N, box=box, pretension=s0, save_every=se, **kw)
     assert r.ok, r.message
     # springs carry the prescribed tension: sigma_hat measured by eq. (A.12) within 2.5 %
     assert abs(np.mean(r.tension) - s0) < 0.025 * s0
@@ -40,6 +43,16 @@ def test_relaxation_rate_within_2_percent(m: int) -> None:
     # periodic images do not change the rate (box 8 and 16 agree to 1e-5).
     k = fitted_rate(m, n=256, N=256, box=8.0)
     assert abs(k / linear_rate(m, 2.0) - 1) < 0.02
+
+
+@pytest.mark.parametrize("scheme", ["ros2", "trap"])
+def test_relaxation_rate_semi_implicit(scheme: str) -> None:
+    # The same check (m = 3, h = R/32, box 8, tolerance 2 %) with the semi-implicit schemes at
+    # their default step (0.15 / the fastest linear rate, docs/ibcheck.md 3b), which is many
+    # times the explicit one here: the rate is a property of the spatial discretization, so it
+    # must not move by more than the 2 % tolerance.
+    k = fitted_rate(3, n=256, N=256, box=8.0, scheme=scheme)
+    assert abs(k / linear_rate(3, 2.0) - 1) < 0.02
 
 
 def test_relaxation_rate_m2_box16() -> None:
@@ -184,7 +197,8 @@ def constraint_tension(p: np.ndarray) -> np.ndarray:
     return -np.sum(w * G * a2, axis=-1) / np.sum(w * A * a2, axis=-1)
 
 
-def test_two_modes_exchange_excess_length() -> None:
+@pytest.mark.parametrize("scheme", ["midpoint", "ros2", "trap"])
+def test_two_modes_exchange_excess_length(scheme: str) -> None:
     # p_2 = p_3 = 0.03 on a circle, no flow: the length constraint makes sigma_hat negative
     # (-6.5 at t = 0), p_3 decays and hands its excess length to p_2, which grows. The spring
     # tension must follow the constraint value of the measured modes; measured at
@@ -194,8 +208,14 @@ def test_two_modes_exchange_excess_length() -> None:
     v = np.zeros(5, complex)
     v[0] = v[1] = 0.03
     sc = Scene(shape=FromArray(values=tuple(v)), M=6, t_end=0.04)
-    r = simulate(sc, n=64, N=128, box=8.0, stretch_tol=2e-5, save_every=500)
-    assert r.ok
+    # the semi-implicit schemes at dt = 2e-4, 25 x the explicit stable step (8.1e-6): their
+    # default step here (0.15 / the fastest linear rate of m <= 6, 258 x) is refused by the
+    # runs themselves (ros2: the stretch guard at step 1 with these stiff springs; trap:
+    # status 4, naming dt <= 2.4e-4), so the check is made at a step they accept
+    se, dt = (500, None) if scheme == "midpoint" else (10, 2e-4)
+    r = simulate(sc, n=64, N=128, box=8.0, stretch_tol=2e-5, save_every=se, scheme=scheme,
+                 dt=dt)  # fmt: skip
+    assert r.ok, r.message
     a = np.abs(r.modes)
     assert a[-1, 0] > a[0, 0] * 1.02 and a[-1, 1] < a[0, 1] * 0.98
     sel = r.t > 0.02
