@@ -492,8 +492,8 @@ def _sweep(a: argparse.Namespace) -> int:
     pts = spec.points()
     axes = ", ".join(f"{k} ({len(v)} values)" for k, v in spec.axes.items())
     seeds = f" x {len(spec.seeds)} seeds" if spec.seeds else ""
-    print(f"sweep {spec.name!r}: {axes}{seeds} = {len(pts)} runs of modes.simulate "
-          f"({pts[0].run['method']}), diagnostics per run into {a.out}/")  # fmt: skip
+    print(f"sweep {spec.name!r}: {axes}{seeds} = {len(pts)} runs of {spec.label()}, "
+          f"diagnostics per run into {a.out}/")  # fmt: skip
     df = run_sweep(spec, out=a.out, workers=a.workers, scheduler=a.scheduler,
                    progress=not a.no_progress, max_points=a.max_points,
                    retry_failed=a.retry_failed, save_results=a.save_results)  # fmt: skip

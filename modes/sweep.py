@@ -18,6 +18,11 @@ keyed by a stable hash of the point (the resolved scene dict, the numerical sett
 seed); a rerun skips the keys already there. A point that raises (e.g. an invalid parameter)
 is recorded with its error and the sweep goes on; an explicit scheme blowing up is a result
 (status 1), not an error.
+
+Solvers: `solver = "modes"` (the default) runs modes.simulate; another solver is a plugin
+(SweepSolver) that the engine finds by name in SOLVER_PLUGINS and imports on first use, so that
+no module of modes imports it (the arrows of docs/architecture.md): `solver = "ibcheck"` runs
+ibcheck.simulate with the settings of an [ibcheck] table (ibcheck/sweep.py; docs/sweeps.md 7).
 """
 
 from __future__ import annotations
@@ -25,13 +30,14 @@ from __future__ import annotations
 import copy
 import dataclasses
 import hashlib
+import importlib
 import itertools
 import json
 import math
 import os
 import time
 import traceback
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -60,6 +66,48 @@ _SUMMARY_FIELDS = [f.name for f in dataclasses.fields(Summary)]
 #: with fewer than two peaks)
 EXTRA_FIELDS = ("sigma_period",)
 _WALL_COLUMNS = ("wall_time_s", "point_wall_s")
+#: solvers besides "modes": name -> the module whose SWEEP_SOLVER (a SweepSolver) runs its
+#: points; imported by name (importlib) in the process that needs it, a pool or dask worker
+#: included, so modes has no import of it (tests/test_import_graph.py)
+SOLVER_PLUGINS = {"ibcheck": "ibcheck.sweep"}
+_LOADED: dict[str, SweepSolver] = {}
+
+
+@dataclass(frozen=True)
+class SweepSolver:
+    """A solver other than modes.simulate that a sweep can run at each point (a plugin named in
+    SOLVER_PLUGINS; ibcheck/sweep.py is one). Its numerical settings are the SWEEP.toml table
+    named like the solver (`[ibcheck]`), and an axis `NAME.KEY` sweeps one of them.
+
+    keys: the keys that table accepts. resolve(table) -> the settings of every point, defaults
+    filled in (ValueError naming an unknown key with the list of `keys`, or a bad value).
+    run(scene_dict, settings) -> (a modes.Result for modes.diagnostics, the result to store);
+    it raises for the point's own errors and KeyboardInterrupt when the run was interrupted
+    (the point is then not recorded). save(result, stem) -> the file written (stem + suffix).
+    label(settings) -> what the CLI says it runs."""
+
+    name: str
+    keys: tuple[str, ...]
+    resolve: Callable[[Mapping[str, Any]], dict[str, Any]]
+    run: Callable[[dict[str, Any], dict[str, Any]], tuple[Any, Any]]
+    save: Callable[[Any, Path], Path]
+    label: Callable[[Mapping[str, Any]], str]
+
+
+def solver_names() -> list[str]:
+    """The values `solver = ...` accepts."""
+    return ["modes", *sorted(SOLVER_PLUGINS)]
+
+
+def get_solver(name: str) -> SweepSolver:
+    """The plugin of solver `name` (ValueError for a name that is none of solver_names())."""
+    if name in _LOADED:
+        return _LOADED[name]
+    if not isinstance(name, str) or name not in SOLVER_PLUGINS:
+        raise ValueError(f"unknown solver {name!r}; choose from {solver_names()}")
+    solver = importlib.import_module(SOLVER_PLUGINS[name]).SWEEP_SOLVER
+    _LOADED[name] = solver
+    return solver
 
 
 # --------------------------------------------------------------------------------------------
@@ -68,13 +116,14 @@ _WALL_COLUMNS = ("wall_time_s", "point_wall_s")
 @dataclass(frozen=True)
 class Point:
     """One run of a sweep: the swept values (by column name), the resolved scene dict (input of
-    modes.Scene.from_dict), the numerical settings and the stable key."""
+    modes.Scene.from_dict), the numerical settings, the stable key and the solver."""
 
     index: int
     values: dict[str, Any]
     scene: dict[str, Any]
     run: dict[str, Any]
     key: str
+    solver: str = "modes"
 
 
 @dataclass(frozen=True)
@@ -82,7 +131,9 @@ class SweepSpec:
     """A base scene (a dict in the format of modes.Scene.from_dict), default numerical settings
     (`run`: method, dt, seed, save_every, project), the swept axes (column name -> list of
     values, in the order given) and how they combine (`mode`: grid or zip); `seeds` (optional)
-    replicates every point with each seed. `save_results` writes OUT/results/KEY.npz/.json."""
+    replicates every point with each seed. `save_results` writes OUT/results/KEY.* (default:
+    off for modes, on for a plugin solver). `solver`: "modes" or a name of SOLVER_PLUGINS,
+    whose numerical settings are `settings` (the [ibcheck] table; then `run` must be empty)."""
 
     base: dict[str, Any]
     axes: dict[str, list[Any]]
@@ -90,14 +141,30 @@ class SweepSpec:
     seeds: list[int] | None = None
     run: dict[str, Any] = field(default_factory=dict)
     name: str = "sweep"
-    save_results: bool = False
+    save_results: bool | None = None
+    solver: str = "modes"
+    settings: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.mode not in ("grid", "zip"):
             raise ValueError(f"sweep mode must be 'grid' or 'zip', got {self.mode!r}")
+        plugin = None if self.solver == "modes" else get_solver(self.solver)
+        if self.save_results is None:
+            object.__setattr__(self, "save_results", plugin is not None)
         unknown = set(self.run) - set(RUN_KEYS)
         if unknown:
             raise ValueError(f"unknown [run] keys {sorted(unknown)}; known: {list(RUN_KEYS)}")
+        if plugin is None and self.settings:
+            raise ValueError(f"settings {sorted(self.settings)} need a solver other than "
+                             f"'modes' (solver = one of {solver_names()[1:]})")  # fmt: skip
+        if plugin is not None:
+            if self.run:
+                raise ValueError(
+                    f"[run] keys {sorted(self.run)} are settings of solver 'modes'; solver "
+                    f"{self.solver!r} takes its settings from [{self.solver}] (keys: "
+                    f"{list(plugin.keys)})"
+                )
+            plugin.resolve(self.settings)  # unknown keys and bad values fail fast
         paths = {}
         for col, values in self.axes.items():
             path = canonical_path(col)
@@ -106,6 +173,8 @@ class SweepSpec:
             paths[col] = path
             if not isinstance(values, list) or not values:
                 raise ValueError(f"sweep key {col!r} must map to a non-empty list of values")
+        if plugin is not None:
+            paths = _check_solver_paths(plugin, paths)
         if self.seeds is not None:
             if "seed" in paths.values():
                 raise ValueError("give seeds either as [sweep] seeds = ... or as a seed axis")
@@ -128,8 +197,22 @@ class SweepSpec:
         sweep = d.pop("sweep", None)
         if not isinstance(sweep, dict) or not sweep:
             raise ValueError("a sweep needs a [sweep] table of parameter lists")
+        solver = d.pop("solver", "modes")
+        if solver != "modes":
+            get_solver(solver)  # an unknown name fails here, before its table is looked at
+        settings = {}
+        for other in SOLVER_PLUGINS:
+            if other in d:
+                table = d.pop(other)
+                if other != solver:
+                    raise ValueError(f"an [{other}] table needs solver = {other!r} (got solver "
+                                     f"= {solver!r})")  # fmt: skip
+                if not isinstance(table, dict):
+                    raise ValueError(f"[{other}] must be a table of settings, got {table!r}")
+                settings = table
         run = d.pop("run", {})
-        save_results = bool(run.pop("save_results", False)) if isinstance(run, dict) else False
+        save_results = run.pop("save_results", None) if isinstance(run, dict) else None
+        save_results = None if save_results is None else bool(save_results)
         base = d.pop("scene", None)
         if base is None:
             base = d
@@ -145,7 +228,7 @@ class SweepSpec:
         axes = {k: _expand_values(k, v) for k, v in _flatten(sweep).items()}
         name = str(base.get("name", "sweep"))
         return cls(base=base, axes=axes, mode=mode, seeds=seeds, run=run, name=name,
-                   save_results=save_results)  # fmt: skip
+                   save_results=save_results, solver=solver, settings=settings)  # fmt: skip
 
     @classmethod
     def from_toml(cls, path: str | Path) -> SweepSpec:
@@ -163,23 +246,31 @@ class SweepSpec:
         seeds: list[int | None] = list(self.seeds) if self.seeds is not None else [None]
         out: list[Point] = []
         seen: dict[str, int] = {}
+        plugin = None if self.solver == "modes" else get_solver(self.solver)
+        prefix = f"{self.solver}."
         for combo in combos:
             for seed in seeds:
                 values = dict(zip(cols, combo, strict=True))
                 scene = copy.deepcopy(self.base)
-                # project None: modes.simulate's default (on for em/heun with noise)
-                run = {"method": None, "dt": None, "seed": 0, "save_every": 1, "project": None}
-                run.update(self.run)
+                if plugin is None:
+                    # project None: modes.simulate's default (on for em/heun with noise)
+                    run = {"method": None, "dt": None, "seed": 0, "save_every": 1,
+                           "project": None}  # fmt: skip
+                    run.update(self.run)
+                else:  # the solver's name is part of the key: never the key of a modes point
+                    run = {"solver": self.solver, **plugin.resolve(self.settings)}
                 for col, v in values.items():
                     path = canonical_path(col)
-                    if path in RUN_KEYS:
+                    if plugin is not None and path.startswith(prefix):
+                        run[path[len(prefix) :]] = v
+                    elif path in RUN_KEYS:
                         run[path] = v
                     else:
                         _set_path(scene, path, v)
                 if seed is not None:
                     run["seed"] = int(seed)
                     values["seed"] = int(seed)
-                if run["method"] is None:
+                if plugin is None and run["method"] is None:
                     run["method"] = "heun" if scene.get("noise", False) else "rk2"
                 key = point_key(scene, run)
                 if key in seen:
@@ -188,11 +279,19 @@ class SweepSpec:
                         f"({values}); remove the duplicate values"
                     )
                 seen[key] = len(out)
-                out.append(Point(len(out), values, scene, run, key))
+                out.append(Point(len(out), values, scene, run, key, self.solver))
         return out
 
+    def label(self) -> str:
+        """What each point runs, for the CLI: "modes.simulate (heun)", "ibcheck.simulate
+        (midpoint, n = 32, ...)"."""
+        p = self.points()[0]
+        if self.solver == "modes":
+            return f"modes.simulate ({p.run['method']})"
+        return get_solver(self.solver).label(p.run)
+
     def to_dict(self) -> dict[str, Any]:
-        return {
+        d = {
             "name": self.name,
             "mode": self.mode,
             "axes": self.axes,
@@ -200,7 +299,11 @@ class SweepSpec:
             "run": self.run,
             "base": self.base,
             "save_results": self.save_results,
+            "solver": self.solver,
         }
+        if self.solver != "modes":
+            d[self.solver] = self.settings
+        return d
 
 
 def canonical_path(col: str) -> str:
@@ -222,10 +325,10 @@ def point_key(scene: Mapping[str, Any], run: Mapping[str, Any]) -> str:
 # --------------------------------------------------------------------------------------------
 def _run_point(point: Point, keep_result: bool = False) -> tuple[dict[str, Any], Any]:
     """Run one point; never raises for the point's own errors (they go in the record).
-    Returns (record, Result or None)."""
+    Returns (record, the result to store or None). The diagnostics are the same functions
+    for every solver: modes.diagnostics.summarize and tension_peak_periods of a modes.Result
+    (a plugin's run returns its result as one, e.g. ibcheck.sweep.as_modes_result)."""
     from modes.diagnostics import summarize, tension_peak_periods
-    from modes.scene import Scene
-    from modes.solve import simulate
 
     t0 = time.perf_counter()
     rec: dict[str, Any] = {
@@ -238,12 +341,13 @@ def _run_point(point: Point, keep_result: bool = False) -> tuple[dict[str, Any],
         "error": None,
         "traceback": None,
     }
-    res = None
+    stored = None
     try:
-        scene = Scene.from_dict(copy.deepcopy(point.scene))
-        r = point.run
-        res = simulate(scene, r["method"], r["dt"], save_every=r["save_every"], seed=r["seed"],
-                       project=r["project"], progress=False)  # fmt: skip
+        if point.solver == "modes":
+            res = stored = _run_modes(point)
+        else:
+            run = {k: v for k, v in point.run.items() if k != "solver"}
+            res, stored = get_solver(point.solver).run(copy.deepcopy(point.scene), run)
         rec["summary"] = summarize(res).to_dict()
         periods = tension_peak_periods(res.t, res.sigma)
         rec["summary"]["sigma_period"] = float(np.median(periods)) if len(periods) else None
@@ -251,9 +355,19 @@ def _run_point(point: Point, keep_result: bool = False) -> tuple[dict[str, Any],
     except Exception as e:  # a failing point is a recorded result of the sweep
         rec["error"] = f"{type(e).__name__}: {e}"
         rec["traceback"] = traceback.format_exc()
-        res = None
+        stored = None
     rec["point_wall_s"] = time.perf_counter() - t0
-    return rec, (res if keep_result else None)
+    return rec, (stored if keep_result else None)
+
+
+def _run_modes(point: Point) -> Any:
+    from modes.scene import Scene
+    from modes.solve import simulate
+
+    scene = Scene.from_dict(copy.deepcopy(point.scene))
+    r = point.run
+    return simulate(scene, r["method"], r["dt"], save_every=r["save_every"], seed=r["seed"],
+                    project=r["project"], progress=False)  # fmt: skip
 
 
 # --------------------------------------------------------------------------------------------
@@ -370,8 +484,9 @@ def run_sweep(
     many new points in this call (the rest stay missing for a later call). retry_failed: rerun
     the points recorded with an error. save_results: default from the spec's [run] table.
 
-    Columns: point, key, the swept values (named as in [sweep]), seed, status (0 success,
-    1 numerical blow-up, 2 solver failure as in modes.Result; -1 the point raised), error,
+    Columns: point, key, solver, the swept values (named as in [sweep]), seed, status (0
+    success, 1 numerical blow-up, 2 solver failure as in modes.Result, or the status of the
+    plugin's result, e.g. ibcheck.IBResult; -1 the point raised), error,
     the fields of modes.diagnostics.Summary (dt as dt_used: the step the run used), and
     point_wall_s. df.attrs holds the counts n_points, computed, reused, failed, missing.
     """
@@ -425,8 +540,12 @@ def run_sweep(
     try:
         for p, rec, res, persist in it:
             if res is not None and outdir is not None:
-                res.save(outdir / "results" / p.key)
-                rec["result_file"] = f"results/{p.key}"
+                if p.solver == "modes":
+                    res.save(outdir / "results" / p.key)
+                    rec["result_file"] = f"results/{p.key}"
+                else:
+                    f = get_solver(p.solver).save(res, outdir / "results" / p.key)
+                    rec["result_file"] = f"results/{Path(f).name}"
             if persist:
                 computed += 1
                 if fh is not None:
@@ -496,7 +615,8 @@ def aggregate(df: pd.DataFrame, x: str, y: str) -> pd.DataFrame:
     if x not in df.columns or y not in df.columns:
         raise ValueError(f"sweep frame has no column {x if x not in df.columns else y!r}; "
                          f"columns: {list(df.columns)}")  # fmt: skip
-    fixed = {"point", "key", "seed", "status", "error", "result_file", "point_wall_s", x, y}
+    fixed = {"point", "key", "solver", "seed", "status", "error", "result_file", "point_wall_s",
+             x, y}  # fmt: skip
     others = [c for c in df.columns[: list(df.columns).index("status")] if c not in fixed]
     keys = [*others, x]
     vals = pd.to_numeric(df[y], errors="coerce")
@@ -567,7 +687,7 @@ def _frame(
         rec = records.get(p.key)
         if rec is None:
             continue
-        row: dict[str, Any] = {"point": p.index, "key": p.key}
+        row: dict[str, Any] = {"point": p.index, "key": p.key, "solver": p.solver}
         for c in value_cols:
             row[c] = p.values[c] if c in p.values else p.run["seed"]
         row["status"] = rec["status"]
@@ -578,7 +698,7 @@ def _frame(
         row["result_file"] = rec.get("result_file")
         row["point_wall_s"] = rec.get("point_wall_s")
         rows.append(row)
-    cols = (["point", "key", *value_cols, "status", "error"]
+    cols = (["point", "key", "solver", *value_cols, "status", "error"]
             + ["dt_used" if c == "dt" else c for c in summary_cols]
             + ["result_file", "point_wall_s"])  # fmt: skip
     df = pd.DataFrame(rows, columns=cols)
@@ -659,6 +779,26 @@ def _init_fields(cls: type) -> set[str]:
     return {f.name for f in dataclasses.fields(cls) if f.init}
 
 
+def _check_solver_paths(plugin: SweepSolver, paths: dict[str, str]) -> dict[str, str]:
+    """The axes of a plugin solver: NAME.KEY for KEY in plugin.keys (checked here), seed, and
+    the scene's paths (returned, for _check_paths); the settings of modes.simulate are not."""
+    prefix = f"{plugin.name}."
+    known = list(plugin.keys)
+    scene_paths = {}
+    for col, path in paths.items():
+        if path.startswith(prefix):
+            key = path[len(prefix) :]
+            if key not in plugin.keys:
+                raise ValueError(f"sweep key {col!r}: [{plugin.name}] has no setting {key!r} "
+                                 f"(settings: {known})")  # fmt: skip
+        elif path in RUN_KEYS and path != "seed":
+            raise ValueError(f"sweep key {col!r} is a setting of solver 'modes'; solver "
+                             f"{plugin.name!r} sweeps {prefix}KEY, KEY in {known}")  # fmt: skip
+        else:
+            scene_paths[col] = path
+    return scene_paths
+
+
 def _check_paths(base: dict[str, Any], paths: dict[str, str], axes: dict[str, list]) -> None:
     """Fail fast on a path that names no parameter (a typo); bad values fail per point."""
     from modes.flows import FLOWS
@@ -712,14 +852,18 @@ def _json_default(x: Any) -> Any:
 
 __all__ = [
     "ALIASES",
+    "SOLVER_PLUGINS",
     "Point",
+    "SweepSolver",
     "SweepSpec",
     "aggregate",
     "canonical_path",
+    "get_solver",
     "numeric_columns",
     "plot_sweep",
     "plottable_columns",
     "point_key",
     "read_points",
     "run_sweep",
+    "solver_names",
 ]
