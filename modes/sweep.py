@@ -206,7 +206,8 @@ class SweepSpec:
                 table = d.pop(other)
                 if other != solver:
                     raise ValueError(f"an [{other}] table needs solver = {other!r} (got solver "
-                                     f"= {solver!r})")  # fmt: skip
+                                     f"= {solver!r}; the solver key goes at the top of the file, "
+                                     "before any table)")  # fmt: skip
                 if not isinstance(table, dict):
                     raise ValueError(f"[{other}] must be a table of settings, got {table!r}")
                 settings = table
