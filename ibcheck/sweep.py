@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -53,10 +55,16 @@ def resolve(table: Mapping[str, Any]) -> dict[str, Any]:
 def run(scene: dict[str, Any], settings: dict[str, Any]) -> tuple[Result, IBResult]:
     """One point: ibcheck.simulate(Scene.from_dict(scene), IBSettings(**settings)). Returns
     (as_modes_result of it, the IBResult). A run interrupted by Ctrl-C (status 2) raises
-    KeyboardInterrupt, so the point is not recorded and a rerun computes it."""
-    res = simulate(Scene.from_dict(scene), IBSettings(**settings))
+    KeyboardInterrupt, so the point is not recorded and a rerun computes it; the checkpoint
+    ibcheck writes on Ctrl-C goes to a temporary folder, removed at once (not into the current
+    folder: a sweep resumes by points)."""
+    s = IBSettings(**settings)
+    with tempfile.TemporaryDirectory(prefix="ibcheck-sweep-") as tmp:
+        where = dataclasses.replace(s, interrupt_path=os.path.join(tmp, "interrupted.npz"))
+        res = simulate(Scene.from_dict(scene), where)
     if res.status == STATUS_INTERRUPTED:
         raise KeyboardInterrupt(res.message)
+    res = dataclasses.replace(res, settings=s)  # the settings as given, without the tmp path
     return as_modes_result(res), res
 
 

@@ -653,7 +653,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--save-results",
         action=argparse.BooleanOptionalAction,
         default=None,
-        help="write results/KEY.npz/.json per point (default: the spec's [run])",
+        help="write results/KEY.npz/.json per point (default: the spec's [run]; on for "
+        "solver = 'ibcheck')",
     )
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
     s.set_defaults(func=_sweep)

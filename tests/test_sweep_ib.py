@@ -268,6 +268,62 @@ def test_killed_ib_sweep_resumes_with_only_the_missing_points(tmp_path, monkeypa
     pd.testing.assert_frame_equal(_timeless(again), _timeless(df), check_exact=True)
 
 
+def test_ctrl_c_leaves_the_running_ib_point_unrecorded(tmp_path, monkeypatch):
+    """Ctrl-C inside the IB stepping loop of the second point (a KeyboardInterrupt raised by
+    its 50th step, caught by ibcheck's loop, which writes its checkpoint and returns status 2):
+    the sweep stops with KeyboardInterrupt, points.jsonl keeps only the first point, nothing is
+    left in the current folder, and the rerun computes the second point."""
+    import ibcheck.solve
+
+    out = tmp_path / "out"
+    spec = _spec(tmp_path, IB)
+    sweep.run_sweep(spec, out=out, max_points=1, progress=False)
+    real = ibcheck.solve.make_scheme
+
+    def interrupted_scheme(*args, **kw):
+        scheme = real(*args, **kw)
+        step, calls = scheme.step, [0]
+
+        def step_then_ctrl_c(*a, **k):
+            calls[0] += 1
+            if calls[0] == 50:
+                raise KeyboardInterrupt
+            return step(*a, **k)
+
+        scheme.step = step_then_ctrl_c
+        return scheme
+
+    monkeypatch.setattr(ibcheck.solve, "make_scheme", interrupted_scheme)
+    work = tmp_path / "cwd"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    with pytest.raises(KeyboardInterrupt, match="interrupted at step 49"):
+        sweep.run_sweep(spec, out=out, progress=False)
+    assert _complete_lines(out / "points.jsonl") == 1
+    assert not list(work.iterdir())
+    monkeypatch.setattr(ibcheck.solve, "make_scheme", real)
+    df = sweep.run_sweep(spec, out=out, progress=False)
+    assert df.attrs["computed"] == 1 and (df["status"] == 0).all()
+
+
+def test_the_plugin_table_and_the_one_way_arrow():
+    """Every name of SOLVER_PLUGINS resolves to a SweepSolver of that name; a modes sweep does
+    not import ibcheck at all (the plugin is loaded only when a spec asks for it)."""
+    import importlib
+
+    for name, module in sweep.SOLVER_PLUGINS.items():
+        solver = importlib.import_module(module).SWEEP_SOLVER
+        assert isinstance(solver, sweep.SweepSolver) and solver.name == name
+    code = (
+        "import sys; from modes import sweep; "
+        "sweep.run_sweep({'M': 8, 't_end': 0.01, 'sweep': {'chi': [1.0]}}, progress=False); "
+        "assert not [m for m in sys.modules if m.split('.')[0] == 'ibcheck'], 'ibcheck loaded'"
+    )
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+
+
 # --------------------------------------------------------------------------------------------
 # bad input
 # --------------------------------------------------------------------------------------------
