@@ -1,6 +1,6 @@
 """The thesis's chapter 3 and 4 studies (Wang 2019), one subcommand each (docs/studies.md).
 
-    python benchmarks/studies.py reversal      [--full] [--ib]   # Figs 3.3-3.5
+    python benchmarks/studies.py reversal      [--full] [--ib] [--ib-resolved]  # Figs 3.3-3.5
     python benchmarks/studies.py threshold     [--full] [--rule R] [--ch-unit U]  # Figs 3.6-3.25
     python benchmarks/studies.py mstar-vs-chi  [--full] [--rule R] [--ch-unit U]  # Fig 4.5
     python benchmarks/studies.py period-vs-ch  [--full] [--rule R] [--ch-unit U]  # Fig 4.10
@@ -12,7 +12,9 @@ benchmarks/results/studies/ (or --out). The default sizes run in under 2 minutes
 project's 2-core machine with the linear mode model (`modes`) (rule-unit: 101 s CPU, it
 runs every pair); `--full` is a bigger size for a bigger machine; `--ib` adds a small
 immersed-boundary run (ibcheck, n = 64, N = 128, box 6) where it is affordable (only the single
-reversal: the periodic studies would need millions of IB steps).
+reversal: the periodic studies would need millions of IB steps); `--ib-resolved` then runs the
+IB at the grids that resolve the wrinkles (n = 256 and 512, semi-implicit steps,
+benchmarks/ib_flagship.py: about 1.5 h on 2 cores, resumable; docs/studies.md 1b).
 
 Scenes (thesis sections 3.2-3.3 and chapter 4): kappa = 1e-19 J, eta = 1e-3 Pa s (lambda = 1),
 T = 293 K, L_d = 4e-4 m; quasi-circular: axis ratio 0.8, A = 1.0053e-9 m^2; elongated: a = 2e-5 m,
@@ -116,6 +118,11 @@ def main(argv: list[str] | None = None) -> int:
         help="explicit size (toy: the smoke test's; overrides --full)",
     )
     ap.add_argument("--ib", action="store_true", help="add small ibcheck runs where affordable")
+    ap.add_argument(
+        "--ib-resolved",
+        action="store_true",
+        help="reversal: also the IB at n = 256 and 512 (benchmarks/ib_flagship.py)",
+    )
     ap.add_argument("--out", type=Path, default=OUT, help=f"output folder (default {OUT})")
     ap.add_argument("--rule", default=DEFAULT_RULE,
                     help=f"threshold rule, one of {', '.join(modes.flows.RULES)} "
@@ -151,6 +158,11 @@ def main(argv: list[str] | None = None) -> int:
     if choice is not None:
         kw["choice"] = choice
     payload = fn(**kw)
+    if a.study == "reversal" and a.ib_resolved:
+        import ib_flagship
+
+        ib_flagship.main(["run", "--jobs", "2"])
+        payload["ib_resolved"] = "benchmarks/results/ib_flagship.json"
     payload["wall_time_s"] = time.perf_counter() - t
     payload["cpu_time_s"] = time.process_time() - cpu  # this process only (the box is shared)
     payload["load_average"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
