@@ -199,6 +199,50 @@ def plan_grid(
     m_top, needs_m2, band, smin, M, shares = needed_modes(
         scene, content_tol if content_tol is not None else tol, pilot_M, seed
     )
+    n, N, box_, h = grid_for_mode(
+        scene, m_top, tol, needs_m2=needs_m2, margin=margin, node_ratio=node_ratio, n_max=n_max
+    )
+    return GridPlan(
+        n=n,
+        N=N,
+        box=box_,
+        h=h,
+        tol=float(tol),
+        m_top=m_top,
+        needs_m2=needs_m2,
+        band_top=band,
+        predicted_error_top=predicted_rate_error(m_top, h, box_),
+        predicted_error_m2=predicted_rate_error(2, h, box_),
+        pilot_M=M,
+        sigma_min=smin,
+        shares=shares,
+    )
+
+
+def grid_for_mode(
+    scene: Scene,
+    m_top: int,
+    tol: float,
+    *,
+    needs_m2: bool = False,
+    margin: float = 0.8,
+    node_ratio: float = 0.9,
+    n_max: int = 4096,
+) -> tuple[int, int, float, float]:
+    """(n, N, box, h): steps 3-4 of the module docstring for a given highest mode m_top (and
+    m = 2 with its image error if needs_m2), without the pilot run of `needed_modes`: the
+    coarsest grid whose predicted relaxation-rate error of m_top is <= margin * tol. `plan_grid`
+    calls it with the pilot's m_top; `ibcheck.compare` with the linear model's m* at t*.
+    Raises ValueError if no n <= n_max is enough."""
+    if not (isinstance(tol, int | float) and math.isfinite(tol) and 0 < tol < 0.5):
+        raise ValueError(f"tol must be in (0, 0.5), got {tol!r}")
+    if int(m_top) != m_top or m_top < 2:
+        raise ValueError(f"m_top must be an integer >= 2, got {m_top!r}")
+    if not 0 < margin <= 1:
+        raise ValueError(f"margin must be in (0, 1], got {margin!r}")
+    if not 0 < node_ratio <= 1:
+        raise ValueError(f"node_ratio must be in (0, 1] (node spacing <= h), got {node_ratio!r}")
+    m_top = int(m_top)
     budget = margin * tol
     from ibcheck.solve import initial_nodes
 
@@ -215,22 +259,7 @@ def plan_grid(
         if np.any(ok):
             h = float(hs[np.argmax(ok)])  # hs decreasing: the first feasible is the coarsest
             box_ = n * h
-            N = _nodes_for(scene, h, box_, m_top, node_ratio)
-            return GridPlan(
-                n=n,
-                N=N,
-                box=box_,
-                h=h,
-                tol=float(tol),
-                m_top=m_top,
-                needs_m2=needs_m2,
-                band_top=band,
-                predicted_error_top=predicted_rate_error(m_top, h, box_),
-                predicted_error_m2=predicted_rate_error(2, h, box_),
-                pilot_M=M,
-                sigma_min=smin,
-                shares=shares,
-            )
+            return n, _nodes_for(scene, h, box_, m_top, node_ratio), box_, h
         n *= 2
     raise ValueError(
         f"no grid with n <= n_max = {n_max} reaches tol = {tol} for m_top = {m_top}"
