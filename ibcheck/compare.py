@@ -6,12 +6,19 @@ reaches it by importing `ibcheck.compare` inside its command function (modes/cli
 `_compare`), so no module of `modes` imports `ibcheck` (tests/test_compare.py checks that).
 Both solvers use the same scene, units (R0, tau) and p_m normalization (modes.geometry), so
 their modes are compared directly, at the IB's saved times.
+
+`compare` runs one pair (the grid given); `plan_comparison_grid` picks a resolving IB grid
+for the linear model's m* (docs/ibcheck.md 11); `run_comparison` is what `modes compare`
+calls: a deterministic scene gives one `Comparison` (run vs run, per-mode differences), a
+noisy scene an `EnsembleComparison` of K realizations (mean and spread of |p_m|; the
+difference of two single noisy runs is not a meaningful number).
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+import math
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -165,11 +172,409 @@ def compare(
     )  # fmt: skip
 
 
-def make_figures(c: Comparison, modes_to_show: tuple[int, ...] = (2, 3, 4)) -> dict:
+# ---------------------------------------------------------------------------------------------
+# A resolving grid for the comparison, and the ensembles of a noisy scene (docs/ibcheck.md 11)
+# ---------------------------------------------------------------------------------------------
+#: docs/ibcheck.md 3b "Cost" (benchmarks/results/ib_semi_implicit_cost.json, N = 2n): the
+#: measured cost of one ROS2 step over one midpoint step, by grid size n
+ROS2_STEP_COST: dict[int, float] = {256: 5.21, 512: 0.93}
+
+
+def ros2_step_cost(n: int) -> float:
+    """Cost of a ROS2 step in midpoint steps at grid size n: the measured ratios of
+    ROS2_STEP_COST, interpolated in log-log between n = 256 and 512 and held constant outside
+    (below 256 unmeasured: the node-side work, which makes ROS2 dearer, then weighs more; above
+    512 the grid dominates more and the ratio should fall further, so 0.93 is on the safe side).
+    "auto" takes ROS2 when its default step is at least this many times the midpoint's."""
+    (n0, c0), (n1, c1) = sorted(ROS2_STEP_COST.items())
+    x = min(max(math.log(n), math.log(n0)), math.log(n1))
+    w = (x - math.log(n0)) / (math.log(n1) - math.log(n0))
+    return math.exp((1 - w) * math.log(c0) + w * math.log(c1))
+
+
+@dataclass(frozen=True)
+class GridChoice:
+    """The IB grid of a comparison and why (docs/ibcheck.md 11). source: "autogrid" (from
+    `ibcheck.autogrid.grid_for_mode` for m_resolve), "autogrid.plan_grid" (the linear run has
+    no t*: the modes carrying the excess length) or "user"; m_star_linear / t_star_linear: the
+    linear model's m* and t* per seed (NaN without a reversal before t_end); m_resolve: the mode
+    whose rate error is predicted (ceil of the largest m*); predicted_error: the predicted
+    relative rate error of m_resolve on this grid (`ibcheck.autogrid.predicted_rate_error`),
+    predicted_error_m2 that of m = 2 (periodic images included); scheme and scheme_reason:
+    the IB time stepper and why; dt_midpoint / dt_ros2: the two schemes' default steps."""
+
+    source: str
+    n: int
+    N: int
+    box: float
+    h: float
+    scheme: str
+    scheme_reason: str
+    rate_tol: float
+    m_resolve: int
+    predicted_error: float
+    predicted_error_m2: float
+    seeds: tuple[int, ...]
+    m_star_linear: tuple[float, ...]
+    t_star_linear: tuple[float, ...]
+    dt_midpoint: float = math.nan
+    dt_ros2: float = math.nan
+
+    @property
+    def within_tol(self) -> bool:
+        return bool(self.predicted_error <= self.rate_tol)
+
+    def line(self) -> str:
+        """The one line `modes compare` prints."""
+        ms = [m for m in self.m_star_linear if math.isfinite(m)]
+        why = (f"linear m* = {max(ms):.3g} at t*" if ms
+               else "no t* in the linear run")  # fmt: skip
+        return (f"IB grid ({self.source}, {why}; resolve m = {self.m_resolve}, rate tol "
+                f"{self.rate_tol:g}): n = {self.n}, N = {self.N}, box = {self.box:.4g} R "
+                f"(h = {self.h:.3g} R), scheme {self.scheme}; predicted rate error at "
+                f"m = {self.m_resolve}: {self.predicted_error:.3g}")  # fmt: skip
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["within_tol"] = self.within_tol
+        return d
+
+
+def check_comparison_args(rate_tol: float, realizations: int) -> None:
+    """ValueError naming the argument: rate_tol in (0, 0.5) (the range of
+    `ibcheck.autogrid.grid_for_mode`), realizations an integer >= 1."""
+    if isinstance(rate_tol, bool) or not isinstance(rate_tol, int | float):
+        raise ValueError(f"rate_tol must be a number in (0, 0.5), got {rate_tol!r}")
+    if not (math.isfinite(rate_tol) and 0 < rate_tol < 0.5):
+        raise ValueError(f"rate_tol must be in (0, 0.5), got {rate_tol!r}")
+    if isinstance(realizations, bool) or int(realizations) != realizations or realizations < 1:
+        raise ValueError(f"realizations must be an integer >= 1, got {realizations!r}")
+
+
+def _ib_overrides(scene: Scene) -> dict[str, Any]:
+    # a fixed-tension scene: the IB springs are pre-stretched to carry that tension
+    return {"pretension": float(scene.params.tension)} if scene.params.tension is not None else {}
+
+
+def linear_m_star(
+    scene: Scene, seeds: tuple[int, ...] = (0,), method: str | None = None, dt: float | None = None
+) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(m*, t*) of the linear model per seed (thesis eq. 3.2 at the t* of section 3.2.1,
+    modes.diagnostics): rk4 (heun with noise) at `modes.suggest_dt`; NaN without a reversal
+    before t_end and where |p_2| never dipped after it (`modes.diagnostics.t_star_warning`:
+    then m* is not the wrinkles' mode). A deterministic scene is run once."""
+    meth = method or ("heun" if scene.noise else "rk4")
+    step = dt if dt is not None else suggest_dt(scene, meth)
+    ms, ts = [], []
+    for sd in seeds if scene.noise else seeds[:1]:
+        r = simulate(scene, meth, step, seed=sd)
+        rev = r.reversal_times
+        if not r.success or not len(rev) or r.t[-1] < rev[0]:
+            ms.append(math.nan)
+            ts.append(math.nan)
+            continue
+        tt, i = t_star(r.t, r.p, float(rev[0]))
+        if t_star_warning(r.t, r.p, float(rev[0])):  # |p_2| never dipped: no wrinkles' mode
+            ms.append(math.nan)
+            ts.append(math.nan)
+            continue
+        ms.append(float(dominant_mode(r.p[i])))
+        ts.append(float(tt))
+    return tuple(ms), tuple(ts)
+
+
+def default_steps(scene: Scene, n: int, N: int, box: float) -> tuple[float, float]:
+    """(midpoint, ros2) default time steps of an IB run of `scene` on this grid
+    (`ibcheck.solve.default_dt`; the midpoint's from the power-iteration stable step)."""
+    from ibcheck.setup import IBSettings, make_dynamics
+    from ibcheck.solve import default_dt
+
+    s = IBSettings(n=n, N=N, box=box, **_ib_overrides(scene))
+    dyn, X, Y, (_, _, tscale), _ = make_dynamics(scene, s)
+    dt_stable, _ = dyn.stable_dt(X, Y)
+    return (
+        default_dt(scene, s, dyn, dt_stable, tscale),
+        default_dt(scene, replace(s, scheme="ros2"), dyn, dt_stable, tscale),
+    )
+
+
+def plan_comparison_grid(
+    scene: Scene,
+    rate_tol: float = 0.1,
+    *,
+    seeds: tuple[int, ...] = (0,),
+    n: int | None = None,
+    N: int | None = None,
+    box: float | None = None,
+    scheme: str = "auto",
+    method: str | None = None,
+    dt: float | None = None,
+) -> GridChoice:
+    """The IB grid and scheme of a comparison (docs/ibcheck.md 11).
+
+    The linear model is run first (`linear_m_star`, one run per seed); the mode to resolve is
+    m_resolve = ceil(max m*), and without n, N, box the grid is
+    `ibcheck.autogrid.grid_for_mode(scene, m_resolve, rate_tol)` (m = 2 with its image error if
+    m_resolve = 2), with N raised to 4 scene.M (a multiple of 8) so that the IB records every
+    mode of the scene and the linear model of the comparison is the scene's (the IB extracts
+    M = min(scene.M, N // 4), docs/ibcheck.md 5). Without a t* (no reversal before t_end) the
+    grid is `ibcheck.autogrid.plan_grid(scene, rate_tol)`'s. Any of n, N, box given: the user's
+    grid (the others from IBSettings' defaults 64, 128, 8), with its predicted error.
+    scheme: "midpoint", "ros2" or "auto": ROS2 when its default step is >= `ros2_step_cost(n)`
+    times the midpoint's (then it is the cheaper per tau, docs/ibcheck.md 3b "Cost")."""
+    from ibcheck import autogrid
+    from ibcheck.schemes import SCHEMES
+
+    check_comparison_args(rate_tol, 1)
+    if scheme != "auto" and scheme not in SCHEMES:
+        raise ValueError(f"scheme must be 'auto' or one of {sorted(SCHEMES)}, got {scheme!r}")
+    seeds = tuple(int(s) for s in seeds)
+    ms, ts = linear_m_star(scene, seeds, method, dt)
+    finite = [m for m in ms if math.isfinite(m)]
+    if n is not None or N is not None or box is not None:
+        source = "user"
+        n_, N_, box_ = int(n or 64), int(N or 128), float(box or 8.0)
+        m_res = max(2, math.ceil(max(finite) - 1e-9)) if finite else 2
+    elif finite:
+        source = "autogrid"
+        m_res = max(2, math.ceil(max(finite) - 1e-9))
+        n_, N_, box_, _ = autogrid.grid_for_mode(scene, m_res, rate_tol, needs_m2=m_res == 2)
+        N_ = max(N_, 8 * math.ceil(4 * scene.M / 8))
+    else:
+        source = "autogrid.plan_grid"
+        plan = autogrid.plan_grid(scene, rate_tol)
+        m_res, (n_, N_, box_) = plan.m_top, plan.as_tuple()
+        N_ = max(N_, 8 * math.ceil(4 * scene.M / 8))
+    h = box_ / n_
+    dt_mid = dt_ros = math.nan
+    if scheme == "auto":
+        dt_mid, dt_ros = default_steps(scene, n_, N_, box_)
+        ratio, cost = dt_ros / dt_mid, ros2_step_cost(n_)
+        scheme = "ros2" if ratio >= cost else "midpoint"
+        reason = (f"auto: ROS2's default step is {ratio:.3g} x the midpoint's "
+                  f"({'>=' if scheme == 'ros2' else '<'} {cost:.3g}, the cost of a ROS2 step in "
+                  f"midpoint steps at n = {n_}, docs/ibcheck.md 3b)")  # fmt: skip
+    else:
+        reason = "given"
+    return GridChoice(
+        source=source, n=n_, N=N_, box=box_, h=h, scheme=scheme, scheme_reason=reason,
+        rate_tol=float(rate_tol), m_resolve=int(m_res),
+        predicted_error=autogrid.predicted_rate_error(m_res, h, box_),
+        predicted_error_m2=autogrid.predicted_rate_error(2, h, box_), seeds=seeds,
+        m_star_linear=ms, t_star_linear=ts, dt_midpoint=dt_mid, dt_ros2=dt_ros,
+    )  # fmt: skip
+
+
+@dataclass(frozen=True, eq=False)
+class EnsembleComparison:
+    """K realizations of a noisy scene through both solvers (`runs`, one `Comparison` per seed,
+    realization k on seed seeds[k] in both), aligned on the common saved times `t`; `abs_modes`
+    and `abs_ib` of shape (K, len(t), M - 1) hold |p_m|. Compared are ensemble statistics: the
+    mean and the spread (standard deviation, ddof = 1) of |p_m| over the realizations, and the
+    difference of the means in units of its standard error (`z_score`), never the difference of
+    two single noisy runs (docs/ibcheck.md 11)."""
+
+    scene: Scene
+    runs: tuple[Comparison, ...]
+    seeds: tuple[int, ...]
+    t: np.ndarray
+    m: np.ndarray
+    abs_modes: np.ndarray
+    abs_ib: np.ndarray
+    sigma_modes: np.ndarray
+    sigma_ib: np.ndarray
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def K(self) -> int:
+        return len(self.runs)
+
+    def stats(self) -> dict[str, np.ndarray]:
+        """mean_modes, std_modes, mean_ib, std_ib of |p_m| over the realizations, shape
+        (len(t), M - 1)."""
+        return {
+            "mean_modes": self.abs_modes.mean(axis=0),
+            "std_modes": self.abs_modes.std(axis=0, ddof=1),
+            "mean_ib": self.abs_ib.mean(axis=0),
+            "std_ib": self.abs_ib.std(axis=0, ddof=1),
+        }
+
+    def z_score(self) -> np.ndarray:
+        """(mean_ib - mean_modes) / sqrt(std_ib^2 / K + std_modes^2 / K) per time and mode: the
+        difference of the ensemble means of |p_m| in units of its standard error (Welch's t;
+        with K realizations each it has ~K - 1 to 2 (K - 1) degrees of freedom, so |z| of 2-4
+        is chance at K = 2-4). NaN where both spreads vanish (the deterministic t = 0)."""
+        s = self.stats()
+        se = np.sqrt((s["std_ib"] ** 2 + s["std_modes"] ** 2) / self.K)
+        d = s["mean_ib"] - s["mean_modes"]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(se > 0, d / np.where(se > 0, se, 1.0), np.nan)
+
+    def startup_time(self, tol: float = 0.1) -> float:
+        """`startup_time` of the ensemble-mean tensions (Comparison.startup_time)."""
+        return startup_time(self.t, self.sigma_ib.mean(axis=0), self.sigma_modes.mean(axis=0), tol)
+
+    def summary(self) -> pd.DataFrame:
+        """Per solver: mean and spread over the realizations of t*, m* at t*, min sigma and min
+        sigma after the IB's start-up transient (each realization's `Comparison.summary`),
+        with K; the z of the t* and m* means in a row of their own is in `summary_dict`."""
+        rows = []
+        per = [c.summary() for c in self.runs]
+        for j, name in enumerate(("modes", "ibcheck")):
+            row: dict[str, Any] = {"solver": name, "realizations": self.K}
+            for col in ("t_star", "m_star", "min_sigma", "min_sigma_after_startup"):
+                v = np.array([float(p[col].iloc[j]) for p in per])
+                ok = v[np.isfinite(v)]
+                row[f"{col}_mean"] = float(ok.mean()) if ok.size else np.nan
+                row[f"{col}_std"] = float(ok.std(ddof=1)) if ok.size > 1 else np.nan
+            rows.append(row)
+        return pd.DataFrame(rows)
+
+    def warnings(self, tol: float = 0.1) -> list[str]:
+        out = []
+        for sd, c in zip(self.seeds, self.runs, strict=True):
+            out += [f"seed {sd}: {w}" for w in c.warnings(tol)]
+        return out
+
+    def mode_statistics(self) -> dict[str, list[float]]:
+        """Per mode m = 2..M over the compared times t > 0: the largest and the median |z|, and
+        the largest ensemble means and spreads of |p_m| of both solvers."""
+        z = np.abs(self.z_score()[self.t > 0])
+        s = self.stats()
+        nm = len(self.m)
+        if z.shape[0]:
+            empty = np.all(np.isnan(z), axis=0)
+            zmax = np.where(empty, np.nan, np.where(np.isnan(z), -1.0, z).max(axis=0))
+            with np.errstate(all="ignore"):
+                zmed = np.array([np.median(col[~np.isnan(col)]) if (~np.isnan(col)).any()
+                                 else np.nan for col in z.T])  # fmt: skip
+        else:
+            zmax = zmed = np.full(nm, np.nan)
+        out: dict[str, list[Any]] = {"m": [int(m) for m in self.m]}
+        out["max_abs_z"] = [float(v) for v in zmax]
+        out["median_abs_z"] = [float(v) for v in zmed]
+        for k, a in s.items():
+            out[f"max_{k}"] = [float(v) for v in np.max(a, axis=0)]
+        return out
+
+    def summary_dict(self) -> dict[str, Any]:
+        sm = self.summary()
+        out: dict[str, Any] = {
+            "comparison": "ensemble",
+            "description": (f"ensemble statistics over K = {self.K} realizations per solver "
+                            f"(seeds {list(self.seeds)}): mean and spread (std) of |p_m|; "
+                            "z = difference of the means / its standard error"),
+            "realizations": self.K, "seeds": list(self.seeds),
+            "modes": self.mode_statistics(), "summary": sm.to_dict(orient="records"),
+        }  # fmt: skip
+        for col in ("t_star", "m_star"):
+            a, b = sm[f"{col}_mean"], sm[f"{col}_std"]
+            se = math.sqrt((float(b.iloc[0]) ** 2 + float(b.iloc[1]) ** 2) / self.K)
+            d = float(a.iloc[1] - a.iloc[0])
+            out[f"{col}_z"] = d / se if se > 0 else math.nan
+        return out
+
+    def to_frame(self) -> pd.DataFrame:
+        nt, nm = len(self.t), len(self.m)
+        s = self.stats()
+        cols = {"t": np.repeat(self.t, nm), "m": np.tile(self.m, nt)}
+        cols.update({k: v.ravel() for k, v in s.items()})
+        cols["z"] = self.z_score().ravel()
+        return pd.DataFrame(cols)
+
+
+def _deterministic_summary(c: Comparison) -> dict[str, Any]:
+    rd = c.relative_difference()
+    return {
+        "comparison": "deterministic",
+        "description": ("deterministic scene: one run per solver, compared run vs run; "
+                        "rel_diff = |p_IB - p_modes| / max_t |p_modes| per mode and time"),
+        "realizations": 1,
+        "modes": {"m": [int(m) for m in c.m],
+                  "max_rel_diff": [float(v) for v in rd.max(axis=0)]},
+        "summary": c.summary().to_dict(orient="records"),
+    }  # fmt: skip
+
+
+def run_comparison(
+    scene: Scene,
+    *,
+    grid: GridChoice | None = None,
+    rate_tol: float = 0.1,
+    realizations: int = 4,
+    seed: int = 0,
+    n: int | None = None,
+    N: int | None = None,
+    box: float | None = None,
+    scheme: str = "auto",
+    save_every: int = 20,
+    method: str | None = None,
+    dt: float | None = None,
+    progress: bool = False,
+    on_run: Any = None,
+) -> Comparison | EnsembleComparison:
+    """What `modes compare` runs (docs/ibcheck.md 11). The grid: `grid`, else
+    `plan_comparison_grid(scene, rate_tol, seeds=..., n=..., N=..., box=..., scheme=...)`. A
+    deterministic scene: one `Comparison` (run vs run; `realizations` is not used). A noisy
+    scene: an `EnsembleComparison` of `realizations` >= 2 pairs on seeds seed, seed + 1, ...
+    Both carry info["grid"] (GridChoice.to_dict) and info["summary"] (what was compared, the
+    statistics). on_run(k, seed): called before realization k (progress messages)."""
+    check_comparison_args(rate_tol, realizations)
+    if scene.noise and realizations < 2:
+        raise ValueError(
+            f"realizations must be >= 2 for a noisy scene (an ensemble spread needs two), got "
+            f"{realizations}"
+        )
+    seeds = tuple(seed + k for k in range(realizations)) if scene.noise else (seed,)
+    if grid is None:
+        grid = plan_comparison_grid(scene, rate_tol, seeds=seeds, n=n, N=N, box=box,
+                                    scheme=scheme, method=method, dt=dt)  # fmt: skip
+    kw = dict(n=grid.n, N=grid.N, box=grid.box, scheme=grid.scheme, save_every=save_every)
+    runs = []
+    for k, sd in enumerate(seeds):
+        if on_run is not None:
+            on_run(k, sd)
+        runs.append(compare(scene, method=method, dt=dt, seed=sd, progress=progress, **kw))
+    if not scene.noise:
+        c = runs[0]
+        c.info.update(grid=grid.to_dict(), seeds=list(seeds))
+        c.info["summary"] = _deterministic_summary(c)
+        return c
+    nt = min(len(c.t) for c in runs)
+    t = runs[0].t[:nt]
+    for c in runs[1:]:
+        if not np.allclose(c.t[:nt], t, rtol=1e-12, atol=0.0):
+            raise RuntimeError("the realizations' IB save times differ; cannot align them")
+    info = {
+        "grid": grid.to_dict(), "seeds": list(seeds), "modes_method": runs[0].info["modes_method"],
+        "modes_dt": runs[0].info["modes_dt"],
+        "ib_status": max(c.info["ib_status"] for c in runs),
+        "modes_status": max(c.info["modes_status"] for c in runs),
+        "ib_statuses": [c.info["ib_status"] for c in runs],
+        "ib_messages": [c.info["ib_message"] for c in runs],
+        "modes_statuses": [c.info["modes_status"] for c in runs],
+        "compared_times": int(nt),
+    }  # fmt: skip
+    e = EnsembleComparison(
+        scene=runs[0].scene, runs=tuple(runs), seeds=seeds, t=t, m=runs[0].m,
+        abs_modes=np.stack([np.abs(c.p_modes[:nt]) for c in runs]),
+        abs_ib=np.stack([np.abs(c.p_ib[:nt]) for c in runs]),
+        sigma_modes=np.stack([c.sigma_modes[:nt] for c in runs]),
+        sigma_ib=np.stack([c.sigma_ib[:nt] for c in runs]), info=info,
+    )  # fmt: skip
+    info["summary"] = e.summary_dict()
+    return e
+
+
+def make_figures(c: Comparison | EnsembleComparison, modes_to_show: tuple[int, ...] = (2, 3, 4)
+                 ) -> dict:  # fmt: skip
     """The comparison's figures, by file name (matplotlib Figures, not yet saved): |p_m|(t)
     overlaid, the two spectra side by side, shapes at five times, the tensions (with the IB's
     start-up transient shaded), the per-mode relative difference. Legends sit outside the
-    data; time axes carry at most 6 ticks."""
+    data; time axes carry at most 6 ticks. An EnsembleComparison: `_ensemble_figures` (mean
+    +- spread side by side, compare_zscore.png in place of compare_reldiff.png)."""
+    if isinstance(c, EnsembleComparison):
+        return _ensemble_figures(c, modes_to_show)
     import matplotlib
 
     matplotlib.use("Agg")
@@ -249,20 +654,118 @@ def make_figures(c: Comparison, modes_to_show: tuple[int, ...] = (2, 3, 4)) -> d
     return figs
 
 
-def write_figures(c: Comparison, out: str | Path, modes_to_show: tuple[int, ...] = (2, 3, 4)
-                  ) -> list[Path]:  # fmt: skip
+def _ensemble_figures(e: EnsembleComparison, modes_to_show: tuple[int, ...]) -> dict:
+    """The figures of an ensemble comparison: |p_m| ensemble mean +- spread of the linear model
+    next to the IB's (two panels, shared axes), the spectra of the means, the shapes of the
+    first realization, the tensions (mean +- spread), and the z score of the means per mode."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
+
+    def time_axis(ax) -> None:  # noqa: ANN001
+        ax.xaxis.set_major_locator(MaxNLocator(nbins=5, min_n_ticks=3))
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4), useMathText=True)
+        ax.set_xlabel(r"$t/\tau$")
+
+    figs = {}
+    outside = dict(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    s = e.stats()
+    K = e.K
+    i_dom = int(np.argmax(np.max(s["mean_modes"][:, 2:], axis=0))) + 4 if len(e.m) > 2 else 2
+    show = list(dict.fromkeys([m for m in (*modes_to_show, i_dom) if m <= e.m[-1]]))
+    fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.0), sharey=True)
+    for ax, key, title in zip(axes, ("modes", "ib"), ("linear model (modes)", "immersed boundary"),
+                              strict=True):  # fmt: skip
+        mu, sd = s[f"mean_{key}"], s[f"std_{key}"]
+        for k, m in enumerate(show):
+            lo = np.maximum(mu[:, m - 2] - sd[:, m - 2], 1e-300)
+            ax.fill_between(e.t, lo, mu[:, m - 2] + sd[:, m - 2], color=f"C{k}", alpha=0.25, lw=0)
+            ax.semilogy(e.t, mu[:, m - 2] + 1e-300, color=f"C{k}",
+                        label=f"m={m}" if key == "ib" else None)  # fmt: skip
+        ax.set_title(f"{title}: mean $\\pm$ std over {K} realizations", fontsize=9)
+        time_axis(ax)
+    axes[0].set_ylabel(r"$|p_m|$")
+    axes[0].set_ylim(1e-7, 1.0)
+    axes[1].legend(fontsize=7, **outside)
+    figs["compare_modes.png"] = fig
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), sharey=True)
+    zs = [np.log10(s[k].T + 1e-12) for k in ("mean_modes", "mean_ib")]
+    lo, hi = max(min(z.min() for z in zs), -8), max(z.max() for z in zs)
+    for ax, z, title in zip(axes, zs, ("modes (linear)", "ibcheck (nonlinear)"), strict=True):
+        im = ax.pcolormesh(e.t, e.m, z, shading="nearest", vmin=lo, vmax=hi)
+        ax.set_title(f"{title}, mean of {K}", fontsize=9)
+        time_axis(ax)
+    axes[0].set_ylabel("m")
+    fig.colorbar(im, ax=axes, label=r"$\log_{10}\langle|p_m|\rangle$")
+    figs["compare_spectra.png"] = fig
+    first = make_figures(e.runs[0], modes_to_show)
+    shapes = first.pop("compare_shapes.png")
+    shapes.axes[0].set_title(f"realization 1 of {K} (seed {e.seeds[0]})", fontsize=8)
+    figs["compare_shapes.png"] = shapes
+    for f in first.values():
+        plt.close(f)
+    fig, ax = plt.subplots(figsize=(7.6, 4.2))
+    for k, (sig, lab) in enumerate(((e.sigma_modes, "modes"), (e.sigma_ib, "IB (A.12)"))):
+        mu, sd = sig.mean(axis=0), sig.std(axis=0, ddof=1)
+        ax.fill_between(e.t, mu - sd, mu + sd, color=f"C{k}", alpha=0.25, lw=0)
+        ax.plot(e.t, mu, "-" if k == 0 else "--", color=f"C{k}", label=f"{lab} mean $\\pm$ std")
+    ax.axvspan(e.t[0], e.startup_time(), color="0.85", zorder=0, label="IB start-up transient")
+    time_axis(ax)
+    ax.set_ylabel(r"$\hat\sigma$")
+    ax.legend(fontsize=7, **outside)
+    figs["compare_tension.png"] = fig
+    fig, ax = plt.subplots(figsize=(7.6, 4.2))
+    z = e.z_score()
+    for k, m in enumerate(show):
+        ax.plot(e.t, z[:, m - 2], color=f"C{k}", label=f"m={m}")
+    for y in (-2.0, 2.0):
+        ax.axhline(y, color="0.5", lw=0.8, ls=":")
+    time_axis(ax)
+    ax.set_ylabel(r"$(\langle|p^{IB}_m|\rangle - \langle|p^{modes}_m|\rangle)\ /\ \mathrm{SE}$")
+    ax.set_title(f"difference of the ensemble means in standard errors (K = {K})", fontsize=9)
+    ax.legend(fontsize=7, **outside)
+    figs["compare_zscore.png"] = fig
+    return figs
+
+
+def write_figures(c: Comparison | EnsembleComparison, out: str | Path,
+                  modes_to_show: tuple[int, ...] = (2, 3, 4)) -> list[Path]:  # fmt: skip
     """compare_modes.png, compare_spectra.png, compare_shapes.png, compare_tension.png,
-    compare_reldiff.png (`make_figures`); summary.csv, modes.csv, info.json (with the
-    warnings of `Comparison.warnings`)."""
+    compare_reldiff.png (an ensemble: compare_zscore.png) (`make_figures`); summary.csv,
+    modes.csv, info.json (with the warnings of `Comparison.warnings`) and summary.json (what
+    was compared, the grid choice and the statistics: info["summary"] and info["grid"])."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = [_save(fig, out / name, tight=name != "compare_spectra.png")
              for name, fig in make_figures(c, modes_to_show).items()]  # fmt: skip
     c.summary().to_csv(out / "summary.csv", index=False)
     c.to_frame().to_csv(out / "modes.csv", index=False)
-    info = dict(c.info, warnings=c.warnings())
+    summ = c.info.get("summary")
+    if summ is None:
+        summ = c.summary_dict() if isinstance(c, EnsembleComparison) else _deterministic_summary(c)
+    summ = dict(summ, grid=c.info.get("grid"), warnings=c.warnings())
+    info = {k: v for k, v in c.info.items() if k != "summary"}
+    info["warnings"] = summ["warnings"]
     (out / "info.json").write_text(json.dumps(info, indent=2, default=str))
+    (out / "summary.json").write_text(json.dumps(_jsonable(summ), indent=2))
     return paths
+
+
+def _jsonable(x: Any) -> Any:
+    """JSON with NaN/inf as null (strict JSON has no NaN)."""
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, int | float | str | bool) or x is None:
+        return x
+    return str(x)
 
 
 def _save(fig, path: Path, tight: bool = True) -> Path:  # noqa: ANN001

@@ -376,37 +376,80 @@ def _bench(a: argparse.Namespace) -> int:
 def _compare(a: argparse.Namespace) -> int:
     """Run one scene through modes and ibcheck; figures + summary into --out. The comparison
     lives in the layer above both packages (ibcheck/compare.py) and is imported here, inside
-    the command, so that no module of `modes` imports `ibcheck`."""
+    the command, so that no module of `modes` imports `ibcheck`. Without --n/--N/--box the IB
+    grid is chosen by ibcheck.autogrid for the linear model's m* and --rate-tol; a noisy scene
+    is compared by ensemble statistics over --realizations runs (docs/ibcheck.md 11)."""
     import numpy as np
 
-    from ibcheck.compare import compare, write_figures
+    from ibcheck.compare import (
+        check_comparison_args,
+        plan_comparison_grid,
+        run_comparison,
+        write_figures,
+    )
     from modes.scene import Scene, default_scene
     from modes.warmup import warm_up
 
+    check_comparison_args(a.rate_tol, a.realizations)
     sc = Scene.from_toml(a.scene) if a.scene else default_scene()
     if a.t_end is not None:
         sc = sc.replace(t_end=a.t_end)
     sc = _shorten(sc)
+    if sc.noise and a.realizations < 2:
+        raise ValueError(f"--realizations must be >= 2 for a noisy scene (an ensemble spread "
+                         f"needs two), got {a.realizations}")  # fmt: skip
+    K = a.realizations if sc.noise else 1
+    seeds = tuple(a.seed + k for k in range(K))
     print(f"scene: {sc.name}")
-    print(f"  1. modes (Fourier modes 2..{sc.M}); 2. ibcheck immersed boundary: {a.n} x {a.n} "
-          f"grid, {a.N} membrane nodes, box {a.box:g} R (progress bar: IB steps)")  # fmt: skip
+    if sc.noise:
+        print(f"  noisy scene: ensemble comparison, {K} realizations per solver, seeds "
+              f"{list(seeds)} (mean and spread of |p_m|; z = difference of the means in "
+              "standard errors)")  # fmt: skip
+    else:
+        print("  deterministic scene: one run per solver, compared run vs run (per-mode "
+              "relative difference)" + (f"; --realizations {a.realizations} not used"
+                                         if a.realizations > 1 else ""))  # fmt: skip
     warm_up(sc, "heun" if sc.noise else "rk2", min(1e-6, sc.t_end / 4))
+    print("  linear model first: its m* at t* is the mode the IB grid must resolve ...",
+          flush=True)  # fmt: skip
+    g = plan_comparison_grid(sc, a.rate_tol, seeds=seeds, n=a.n, N=a.N, box=a.box,
+                             scheme=a.scheme)  # fmt: skip
+    print(g.line())
+    print(f"  scheme: {g.scheme_reason}")
+    if not g.within_tol:
+        print(f"warning: the predicted rate error at m = {g.m_resolve} on this grid, "
+              f"{g.predicted_error:.3g}, exceeds --rate-tol {a.rate_tol:g}"
+              + ("; drop --n/--N/--box to let autogrid choose"
+                 if g.source == "user" else ""))  # fmt: skip
     import ibcheck
 
     print("preparing the IB solver (numba compiles its kernels on the first run only) ...",
           flush=True)  # fmt: skip
     t_ib = time.perf_counter()
-    ibcheck.simulate(sc, None, n=a.n, N=a.N, box=a.box, t_end=min(1e-7, sc.t_end / 100))
+    ibcheck.simulate(sc, None, n=g.n, N=g.N, box=g.box, scheme=g.scheme,
+                     t_end=min(1e-7, sc.t_end / 100))  # fmt: skip
     print(f"  ready in {time.perf_counter() - t_ib:.1f} s")
-    c = compare(sc, n=a.n, N=a.N, box=a.box, save_every=a.save_every, seed=a.seed,
-                progress=True)  # fmt: skip
+
+    def on_run(k: int, sd: int) -> None:
+        if sc.noise:
+            print(f"realization {k + 1}/{K} (seed {sd}): modes and IB", flush=True)
+
+    c = run_comparison(sc, grid=g, rate_tol=a.rate_tol, realizations=K, seed=a.seed,
+                       save_every=a.save_every, progress=True, on_run=on_run)  # fmt: skip
     write_figures(c, a.out)
+    summ = c.info["summary"]
+    print(f"comparison: {summ['description']}")
     print(c.summary().to_string(index=False))
-    rd = c.relative_difference()
-    print("max relative difference per mode:", np.round(rd.max(axis=0), 4))
+    if summ["comparison"] == "ensemble":
+        st = summ["modes"]
+        print("max |z| per mode (m = 2..):", np.round(st["max_abs_z"], 2))
+        print("median |z| per mode:", np.round(st["median_abs_z"], 2))
+        print(f"z of t*: {summ['t_star_z']:.3g}, z of m*: {summ['m_star_z']:.3g}")
+    else:
+        print("max relative difference per mode:", np.round(summ["modes"]["max_rel_diff"], 4))
     for w in c.warnings():
         print(f"warning: {w}")
-    print(f"wrote {a.out}/compare_*.png summary.csv modes.csv info.json")
+    print(f"wrote {a.out}/compare_*.png summary.csv summary.json modes.csv info.json")
     return 0 if c.info["ib_status"] == 0 and c.info["modes_status"] == 0 else 1
 
 
@@ -659,12 +702,20 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_sweep)
     c = sub.add_parser("compare", help="one scene through modes and ibcheck, side by side")
     c.add_argument("scene", nargs="?", help="scene TOML (default: the demo scene)")
-    c.add_argument("--n", type=int, default=64, help="IB grid points per side")
-    c.add_argument("--N", type=int, default=128, help="IB membrane nodes")
-    c.add_argument("--box", type=float, default=8.0, help="IB box side L_C / R")
+    c.add_argument("--n", type=int, help="IB grid points per side (default: ibcheck.autogrid "
+                   "for the linear model's m* and --rate-tol; any of --n/--N/--box: the given "
+                   "grid, the others 64, 128, 8)")  # fmt: skip
+    c.add_argument("--N", type=int, help="IB membrane nodes (default: autogrid's, >= 4 M)")
+    c.add_argument("--box", type=float, help="IB box side L_C / R (default: autogrid's)")
+    c.add_argument("--rate-tol", dest="rate_tol", type=float, default=0.1,
+                   help="target relative error of the IB rate of m* (0.1)")  # fmt: skip
+    c.add_argument("--realizations", type=int, default=4,
+                   help="noisy scene: runs per solver, seeds SEED..SEED+K-1 (4)")  # fmt: skip
+    c.add_argument("--scheme", choices=("auto", "midpoint", "ros2"), default="auto",
+                   help="IB time stepper (auto: ros2 where it is the cheaper per tau)")  # fmt: skip
     c.add_argument("--save-every", type=int, default=20, help="IB steps between snapshots")
     c.add_argument("--t-end", dest="t_end", type=float, help="override the scene's t_end")
-    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--seed", type=int, default=0, help="first seed (realization k: SEED + k)")
     c.add_argument("--out", default="compare-out")
     c.set_defaults(func=_compare)
     b = sub.add_parser("bench", help="work-precision chart or stability map (JSON + PNG)")
