@@ -735,7 +735,8 @@ def write_figures(c: Comparison | EnsembleComparison, out: str | Path,
     """compare_modes.png, compare_spectra.png, compare_shapes.png, compare_tension.png,
     compare_reldiff.png (an ensemble: compare_zscore.png) (`make_figures`); summary.csv,
     modes.csv, info.json (with the warnings of `Comparison.warnings`) and summary.json (what
-    was compared, the grid choice and the statistics: info["summary"] and info["grid"])."""
+    was compared, the grid choice and the statistics: info["summary"] and info["grid"]); an
+    ensemble also ensemble.npz (t, m, seeds, |p_m| and sigma of every realization)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     paths = [_save(fig, out / name, tight=name != "compare_spectra.png")
@@ -750,6 +751,10 @@ def write_figures(c: Comparison | EnsembleComparison, out: str | Path,
     info["warnings"] = summ["warnings"]
     (out / "info.json").write_text(json.dumps(info, indent=2, default=str))
     (out / "summary.json").write_text(json.dumps(_jsonable(summ), indent=2))
+    if isinstance(c, EnsembleComparison):  # the realizations themselves, for re-analysis
+        np.savez_compressed(out / "ensemble.npz", t=c.t, m=c.m, seeds=np.array(c.seeds),
+                            abs_modes=c.abs_modes, abs_ib=c.abs_ib, sigma_modes=c.sigma_modes,
+                            sigma_ib=c.sigma_ib)  # fmt: skip
     return paths
 
 

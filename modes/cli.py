@@ -390,7 +390,11 @@ def _compare(a: argparse.Namespace) -> int:
     from modes.scene import Scene, default_scene
     from modes.warmup import warm_up
 
-    check_comparison_args(a.rate_tol, a.realizations)
+    try:
+        check_comparison_args(a.rate_tol, a.realizations)
+    except ValueError as e:  # name the options as the user typed them
+        msg = str(e).replace("rate_tol", "--rate-tol").replace("realizations", "--realizations")
+        raise ValueError(msg) from None
     sc = Scene.from_toml(a.scene) if a.scene else default_scene()
     if a.t_end is not None:
         sc = sc.replace(t_end=a.t_end)
@@ -449,7 +453,8 @@ def _compare(a: argparse.Namespace) -> int:
         print("max relative difference per mode:", np.round(summ["modes"]["max_rel_diff"], 4))
     for w in c.warnings():
         print(f"warning: {w}")
-    print(f"wrote {a.out}/compare_*.png summary.csv summary.json modes.csv info.json")
+    extra = " ensemble.npz" if summ["comparison"] == "ensemble" else ""
+    print(f"wrote {a.out}/compare_*.png summary.csv summary.json modes.csv info.json{extra}")
     return 0 if c.info["ib_status"] == 0 and c.info["modes_status"] == 0 else 1
 
 

@@ -1,0 +1,190 @@
+"""`modes compare` with a chosen grid and the right statistics (issue 9, section 4; docs/ibcheck.md
+11): the IB grid comes from ibcheck.autogrid for the linear model's m* (printed and stored), a
+deterministic scene is compared run vs run, a noisy one by ensemble statistics over K
+realizations with distinct seeds (never the difference of two single noisy runs), and bad
+options are one line and exit status 2. Tiny scenes (M = 6, t_end <= 8e-3, coarse grids): these
+test the wiring; whether autogrid's grid meets its tolerance is tests/test_ib_autogrid.py's."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from modes.cli import main
+from modes.scene import Scene
+
+SCENE = """name = "tiny reversal"
+M = 6
+t_end = 0.008
+noise = {noise}
+[params]
+theta = {theta}
+[shape]
+kind = "ellipse"
+axis_ratio = 0.9
+seed_amplitude = {amp}
+[flow]
+kind = "reversal"
+chi = 100.0
+t0 = 0.002
+"""
+
+
+def _scene_file(tmp: Path, noise: bool) -> Path:
+    # deterministic: a seed of 1e-3 grows after the reversal (|p_2| dips, t* is meaningful);
+    # noisy: Theta = 1e-3 seeds the wrinkles instead
+    text = SCENE.format(noise=str(noise).lower(), theta=1e-3 if noise else 0.0,
+                        amp=0.0 if noise else 1e-3)  # fmt: skip
+    p = tmp / ("noisy.toml" if noise else "det.toml")
+    p.write_text(text)
+    return p
+
+
+def test_autogrid_choice_is_printed_stored_and_autogrids(tmp_path, capsys):
+    """Deterministic scene, no --n/--N/--box, --rate-tol 0.4: the printed grid line and
+    summary.json's grid are autogrid.grid_for_mode's for ceil(max m*) of the linear run, m*
+    recomputed here from a modes run (eq. 3.2 written out), N raised to 4 M = 24 at least; the
+    predicted error is predicted_rate_error's on that grid and within the tolerance; the scheme
+    follows the stated rule; the comparison says it is deterministic and gives a per-mode
+    relative difference (m = 2..6), the max of modes.csv's rel_diff."""
+    from ibcheck import autogrid
+    from ibcheck.compare import ros2_step_cost
+    from modes.solve import simulate, suggest_dt
+
+    f = _scene_file(tmp_path, noise=False)
+    out = tmp_path / "out"
+    rc = main(["compare", str(f), "--rate-tol", "0.4", "--out", str(out)])
+    text = capsys.readouterr().out
+    assert rc in (0, 1)  # 1: the coarse ROS2 step's accuracy status (status 4), said in info
+    # m* of the linear run at t*, computed here: sum m |p_m|^2 / sum |p_m|^2 at min |p_2| after t0
+    sc = Scene.from_toml(f)
+    r = simulate(sc, "rk4", suggest_dt(sc, "rk4"))
+    after = np.nonzero(r.t >= 0.002)[0]
+    i = after[np.argmin(np.abs(r.p[after, 0]))]
+    a2 = np.abs(r.p[i]) ** 2
+    m = np.arange(2, sc.M + 1)
+    keep = m <= m[a2 > 1e-10].max()  # modes.diagnostics' floor 1e-5 on |p_m|
+    m_star = float(np.sum(m[keep] * a2[keep]) / np.sum(a2[keep]))
+    m_res = math.ceil(m_star)
+    n, N, box, h = autogrid.grid_for_mode(sc, m_res, 0.4)
+    N = max(N, 24)
+    summ = json.loads((out / "summary.json").read_text())
+    g = summ["grid"]
+    assert g["source"] == "autogrid" and g["m_resolve"] == m_res
+    assert g["m_star_linear"][0] == pytest.approx(m_star, rel=1e-9)
+    assert (g["n"], g["N"]) == (n, N) and g["box"] == pytest.approx(box, rel=1e-12)
+    err = autogrid.predicted_rate_error(m_res, box / n, box)
+    assert g["predicted_error"] == pytest.approx(err, rel=1e-12) and err <= 0.4
+    ratio = g["dt_ros2"] / g["dt_midpoint"]
+    assert g["scheme"] == ("ros2" if ratio >= ros2_step_cost(n) else "midpoint")
+    line = [ln for ln in text.splitlines() if ln.startswith("IB grid (autogrid")]
+    assert len(line) == 1, text
+    assert f"n = {n}, N = {N}, box = {box:.4g} R" in line[0]
+    assert f"scheme {g['scheme']}" in line[0] and f"{err:.3g}" in line[0]
+    # deterministic: run vs run, a per-mode relative difference
+    assert summ["comparison"] == "deterministic" and summ["realizations"] == 1
+    rd = summ["modes"]["max_rel_diff"]
+    df = pd.read_csv(out / "modes.csv")
+    assert np.allclose(rd, df.groupby("m")["rel_diff"].max().to_numpy())
+    assert len(rd) == 5 and "max relative difference per mode" in text
+    assert "deterministic scene: one run per solver, compared run vs run" in text
+
+
+def test_noisy_compare_is_an_ensemble_with_distinct_seeds(tmp_path, capsys):
+    """Noisy scene, the user's grid (n = 32, N = 64, box 8: far too coarse for m*, so the
+    predicted rate error and a warning are printed), --realizations 2 --seed 5: seeds 5, 6,
+    stored; the realizations differ; modes.csv holds ensemble means, spreads (ddof 1) and z =
+    (mean_IB - mean_modes) / sqrt((s_IB^2 + s_modes^2) / K), all recomputed here from
+    ensemble.npz; no per-mode relative difference anywhere (summary.json, modes.csv, output)."""
+    f = _scene_file(tmp_path, noise=True)
+    out = tmp_path / "out"
+    rc = main(["compare", str(f), "--n", "32", "--N", "64", "--box", "8", "--realizations", "2",
+               "--seed", "5", "--rate-tol", "0.1", "--out", str(out)])  # fmt: skip
+    text = capsys.readouterr().out
+    assert rc in (0, 1)
+    summ = json.loads((out / "summary.json").read_text())
+    assert summ["comparison"] == "ensemble" and summ["realizations"] == 2
+    assert summ["seeds"] == [5, 6] and summ["grid"]["seeds"] == [5, 6]
+    g = summ["grid"]
+    assert g["source"] == "user" and (g["n"], g["N"], g["box"]) == (32, 64, 8.0)
+    assert g["predicted_error"] > 0.1 and not g["within_tol"]
+    assert re.search(r"warning: the predicted rate error at m = \d+ on this grid", text)
+    assert "ensemble comparison, 2 realizations per solver, seeds [5, 6]" in text
+    assert "rel_diff" not in json.dumps(summ) and "relative difference" not in text
+    e = np.load(out / "ensemble.npz")
+    assert list(e["seeds"]) == [5, 6]
+    A, B = e["abs_modes"], e["abs_ib"]
+    assert A.shape[0] == B.shape[0] == 2
+    assert not np.allclose(B[0], B[1]) and not np.allclose(A[0], A[1])  # distinct noise
+    df = pd.read_csv(out / "modes.csv")
+    assert "rel_diff" not in df.columns
+    nt, nm = A.shape[1:]
+    mean_m, mean_i = (A[0] + A[1]) / 2, (B[0] + B[1]) / 2
+    sd_m, sd_i = np.abs(A[0] - A[1]) / np.sqrt(2), np.abs(B[0] - B[1]) / np.sqrt(2)  # ddof 1, K 2
+    with np.errstate(divide="ignore", invalid="ignore"):  # t = 0: both spreads vanish
+        z = (mean_i - mean_m) / np.sqrt((sd_m**2 + sd_i**2) / 2)
+    for col, ref in (("mean_modes", mean_m), ("std_modes", sd_m), ("mean_ib", mean_i),
+                     ("std_ib", sd_i), ("z", z)):  # fmt: skip
+        got = df[col].to_numpy().reshape(nt, nm)
+        ok = np.isfinite(ref)
+        assert np.allclose(got[ok], ref[ok], rtol=1e-9, atol=1e-300), col
+    zmax = np.nanmax(np.abs(z[e["t"] > 0]), axis=0)
+    assert np.allclose(summ["modes"]["max_abs_z"], zmax)
+
+
+@pytest.mark.parametrize(
+    ("args", "word"),
+    [
+        (["--realizations", "0"], "--realizations"),
+        (["--rate-tol", "-0.1"], "--rate-tol"),
+        (["--rate-tol", "0.6"], "--rate-tol"),
+        (["--realizations", "1"], "--realizations"),  # a noisy scene needs two for a spread
+    ],
+)
+def test_bad_options_are_one_line_exit_2(tmp_path, capsys, args, word):
+    f = _scene_file(tmp_path, noise=True)
+    rc = main(["compare", str(f), *args, "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert len(err.strip().splitlines()) == 1 and word in err and "Traceback" not in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_ensemble_figures_mean_and_spread_side_by_side(tmp_path):
+    """The API (ibcheck.compare.run_comparison) on the noisy scene, K = 2, n = 32: the figures
+    of an ensemble are the mean +- spread of the linear model next to the IB's (two panels, one
+    band per shown mode in each) and the z score in place of the relative difference; legends
+    hide no plotted point (as tests/test_compare.py checks for a single pair)."""
+    from ibcheck.compare import EnsembleComparison, make_figures, run_comparison
+
+    sc = Scene.from_toml(_scene_file(tmp_path, noise=True))
+    e = run_comparison(sc, n=32, N=64, box=8.0, realizations=2, seed=3, scheme="midpoint")
+    assert isinstance(e, EnsembleComparison) and e.seeds == (3, 4)
+    assert [c.ib_result.settings.seed for c in e.runs] == [3, 4]
+    assert [c.ib_result.settings.scheme for c in e.runs] == ["midpoint", "midpoint"]
+    figs = make_figures(e)
+    assert "compare_zscore.png" in figs and "compare_reldiff.png" not in figs
+    ax_l, ax_r = figs["compare_modes.png"].axes[:2]
+    assert "linear" in ax_l.get_title() and "immersed" in ax_r.get_title()
+    assert len(ax_l.collections) == len(ax_r.collections) >= 3  # one +-std band per mode
+    for name, fig in figs.items():
+        fig.canvas.draw()
+        for ax in fig.axes:
+            leg = ax.get_legend()
+            if leg is None:
+                continue
+            box = leg.get_window_extent()
+            for ln in ax.get_lines():
+                xy = ln.get_transform().transform(ln.get_xydata())
+                inside = ((xy[:, 0] > box.x0) & (xy[:, 0] < box.x1) & (xy[:, 1] > box.y0)
+                          & (xy[:, 1] < box.y1))  # fmt: skip
+                assert not inside.any(), (name, ln.get_label())
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
