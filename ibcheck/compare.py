@@ -656,7 +656,8 @@ def make_figures(c: Comparison | EnsembleComparison, modes_to_show: tuple[int, .
 
 def _ensemble_figures(e: EnsembleComparison, modes_to_show: tuple[int, ...]) -> dict:
     """The figures of an ensemble comparison: |p_m| ensemble mean +- spread of the linear model
-    next to the IB's (two panels, shared axes), the spectra of the means, the shapes of the
+    next to the IB's (two panels, shared axes; a band's lower edge stops at mean / 10, where
+    mean - std would be <= 0 on the log axis), the spectra of the means, the shapes of the
     first realization, the tensions (mean +- spread), and the z score of the means per mode."""
     import matplotlib
 
@@ -680,7 +681,8 @@ def _ensemble_figures(e: EnsembleComparison, modes_to_show: tuple[int, ...]) -> 
                               strict=True):  # fmt: skip
         mu, sd = s[f"mean_{key}"], s[f"std_{key}"]
         for k, m in enumerate(show):
-            lo = np.maximum(mu[:, m - 2] - sd[:, m - 2], 1e-300)
+            # the log axis cannot show mean - std <= 0: the lower edge stops at mean / 10
+            lo = np.maximum(mu[:, m - 2] - sd[:, m - 2], 0.1 * mu[:, m - 2])
             ax.fill_between(e.t, lo, mu[:, m - 2] + sd[:, m - 2], color=f"C{k}", alpha=0.25, lw=0)
             ax.semilogy(e.t, mu[:, m - 2] + 1e-300, color=f"C{k}",
                         label=f"m={m}" if key == "ib" else None)  # fmt: skip

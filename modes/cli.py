@@ -446,8 +446,12 @@ def _compare(a: argparse.Namespace) -> int:
     print(c.summary().to_string(index=False))
     if summ["comparison"] == "ensemble":
         st = summ["modes"]
-        print("max |z| per mode (m = 2..):", np.round(st["max_abs_z"], 2))
-        print("median |z| per mode:", np.round(st["median_abs_z"], 2))
+
+        def fmt(v: list[float]) -> str:
+            return " ".join(f"{x:.3g}" for x in v)
+
+        print(f"max |z| over t > 0 per mode m = 2..{st['m'][-1]}: {fmt(st['max_abs_z'])}")
+        print(f"median |z| over t > 0 per mode: {fmt(st['median_abs_z'])}")
         print(f"z of t*: {summ['t_star_z']:.3g}, z of m*: {summ['m_star_z']:.3g}")
     else:
         print("max relative difference per mode:", np.round(summ["modes"]["max_rel_diff"], 4))
