@@ -175,21 +175,27 @@ def compare(
 # ---------------------------------------------------------------------------------------------
 # A resolving grid for the comparison, and the ensembles of a noisy scene (docs/ibcheck.md 11)
 # ---------------------------------------------------------------------------------------------
-#: docs/ibcheck.md 3b "Cost" (benchmarks/results/ib_semi_implicit_cost.json, N = 2n): the
-#: measured cost of one ROS2 step over one midpoint step, by grid size n
-ROS2_STEP_COST: dict[int, float] = {256: 5.21, 512: 0.93}
+#: The measured cost of one ROS2 step in midpoint steps, by grid size n (thesis scene, M = 32,
+#: N = 2n, box 6; midpoint at 0.5 x, ROS2 at 30 x the explicit limit): n = 256, 512 from
+#: docs/ibcheck.md 3b "Cost" (benchmarks/results/ib_semi_implicit_cost.json, one run each);
+#: n = 64, 128 from `python benchmarks/compare_grid.py --part cost --n 32 64 128 64 128 64 128
+#: --steps 40` (benchmarks/results/compare_step_cost.json, fastest step of each scheme over
+#: three repeats). A ROS2 step costs ~0.017 s up to n = 128 (node-side work), the midpoint's
+#: grows with n^2 log n.
+ROS2_STEP_COST: dict[int, float] = {64: 9.38, 128: 3.40, 256: 5.21, 512: 0.93}
 
 
 def ros2_step_cost(n: int) -> float:
-    """Cost of a ROS2 step in midpoint steps at grid size n: the measured ratios of
-    ROS2_STEP_COST, interpolated in log-log between n = 256 and 512 and held constant outside
-    (below 256 unmeasured: the node-side work, which makes ROS2 dearer, then weighs more; above
-    512 the grid dominates more and the ratio should fall further, so 0.93 is on the safe side).
-    "auto" takes ROS2 when its default step is at least this many times the midpoint's."""
-    (n0, c0), (n1, c1) = sorted(ROS2_STEP_COST.items())
-    x = min(max(math.log(n), math.log(n0)), math.log(n1))
-    w = (x - math.log(n0)) / (math.log(n1) - math.log(n0))
-    return math.exp((1 - w) * math.log(c0) + w * math.log(c1))
+    """Cost of a ROS2 step in midpoint steps at grid size n, for the "auto" scheme rule: the
+    conservative envelope of ROS2_STEP_COST (at each tabulated n the largest ratio measured at
+    that n or above: the timings of this shared machine scatter by 2-10x, and 128's 3.40 below
+    256's 5.21 is such scatter), interpolated in log-log, held constant outside 64..512 (above
+    512 the grid dominates more and the ratio should fall further). "auto" takes ROS2 when its
+    default step is at least this many times the midpoint's."""
+    ns = sorted(ROS2_STEP_COST)
+    env = np.maximum.accumulate([ROS2_STEP_COST[k] for k in ns][::-1])[::-1]
+    x = min(max(math.log(n), math.log(ns[0])), math.log(ns[-1]))
+    return float(np.exp(np.interp(x, np.log(ns), np.log(env))))
 
 
 @dataclass(frozen=True)
