@@ -325,7 +325,8 @@ def plan_comparison_grid(
     mode of the scene and the linear model of the comparison is the scene's (the IB extracts
     M = min(scene.M, N // 4), docs/ibcheck.md 5). Without a t* (no reversal before t_end) the
     grid is `ibcheck.autogrid.plan_grid(scene, rate_tol)`'s. Any of n, N, box given: the user's
-    grid (the others from IBSettings' defaults 64, 128, 8), with its predicted error.
+    grid (the others from IBSettings' defaults 64, 128, 8), with its predicted error at
+    m_resolve (without a t*: `autogrid.needed_modes`' m_top).
     scheme: "midpoint", "ros2" or "auto": ROS2 when its default step is >= `ros2_step_cost(n)`
     times the midpoint's (then it is the cheaper per tau, docs/ibcheck.md 3b "Cost")."""
     from ibcheck import autogrid
@@ -340,7 +341,10 @@ def plan_comparison_grid(
     if n is not None or N is not None or box is not None:
         source = "user"
         n_, N_, box_ = int(n or 64), int(N or 128), float(box or 8.0)
-        m_res = max(2, math.ceil(max(finite) - 1e-9)) if finite else 2
+        if finite:
+            m_res = max(2, math.ceil(max(finite) - 1e-9))
+        else:  # as plan_grid would: the highest mode carrying the excess length
+            m_res = autogrid.needed_modes(scene, rate_tol)[0]
     elif finite:
         source = "autogrid"
         m_res = max(2, math.ceil(max(finite) - 1e-9))

@@ -188,3 +188,20 @@ def test_ensemble_figures_mean_and_spread_side_by_side(tmp_path):
     import matplotlib.pyplot as plt
 
     plt.close("all")
+
+
+def test_without_a_t_star_the_grid_is_plan_grids():
+    """A steady flow has no reversal, so no t* and no m*: the grid is
+    ibcheck.autogrid.plan_grid's for the tolerance (the modes carrying the excess length), N
+    raised to 4 M, and the line says there is no t*. (Plan only, no IB run.)"""
+    from ibcheck import autogrid
+    from ibcheck.compare import plan_comparison_grid
+    from modes.scene import Ellipse, Steady
+
+    sc = Scene(shape=Ellipse(axis_ratio=0.9), flow=Steady(chi=5.0), M=6, t_end=0.02)
+    g = plan_comparison_grid(sc, 0.3, scheme="midpoint")
+    plan = autogrid.plan_grid(sc, 0.3)
+    assert g.source == "autogrid.plan_grid" and math.isnan(g.m_star_linear[0])
+    assert (g.n, g.N, g.box) == (plan.n, max(plan.N, 24), plan.box)
+    assert g.m_resolve == plan.m_top and g.scheme == "midpoint"
+    assert "no t* in the linear run" in g.line()
