@@ -447,8 +447,11 @@ class EnsembleComparison:
         return out
 
     def mode_statistics(self) -> dict[str, list[float]]:
-        """Per mode m = 2..M over the compared times t > 0: the largest and the median |z|, and
-        the largest ensemble means and spreads of |p_m| of both solvers."""
+        """Per mode m = 2..M over the compared times t > 0: the largest and the median |z|; the
+        size of the difference of the means, max_mean_gap = max_t |mean_IB - mean_modes| /
+        max_t mean_modes (z says whether a gap is beyond chance, not how large it is: a mode
+        driven by the flow, such as p_2, has a tiny spread and a huge z for a 1 % gap); the
+        largest ensemble means and spreads of |p_m| of both solvers."""
         z = np.abs(self.z_score()[self.t > 0])
         s = self.stats()
         nm = len(self.m)
@@ -463,6 +466,9 @@ class EnsembleComparison:
         out: dict[str, list[Any]] = {"m": [int(m) for m in self.m]}
         out["max_abs_z"] = [float(v) for v in zmax]
         out["median_abs_z"] = [float(v) for v in zmed]
+        gap = np.max(np.abs(s["mean_ib"] - s["mean_modes"]), axis=0)
+        scale = np.max(s["mean_modes"], axis=0)
+        out["max_mean_gap"] = [float(v) for v in gap / np.where(scale > 0, scale, 1.0)]
         for k, a in s.items():
             out[f"max_{k}"] = [float(v) for v in np.max(a, axis=0)]
         return out
@@ -473,7 +479,8 @@ class EnsembleComparison:
             "comparison": "ensemble",
             "description": (f"ensemble statistics over K = {self.K} realizations per solver "
                             f"(seeds {list(self.seeds)}): mean and spread (std) of |p_m|; "
-                            "z = difference of the means / its standard error"),
+                            "z = difference of the means / its standard error; max_mean_gap = "
+                            "max_t |difference of the means| / max_t mean_modes"),
             "realizations": self.K, "seeds": list(self.seeds),
             "modes": self.mode_statistics(), "summary": sm.to_dict(orient="records"),
         }  # fmt: skip
@@ -734,6 +741,7 @@ def _ensemble_figures(e: EnsembleComparison, modes_to_show: tuple[int, ...]) -> 
         ax.plot(e.t, z[:, m - 2], color=f"C{k}", label=f"m={m}")
     for y in (-2.0, 2.0):
         ax.axhline(y, color="0.5", lw=0.8, ls=":")
+    ax.set_yscale("symlog", linthresh=2.0)  # linear inside +-2 (chance), logarithmic beyond
     time_axis(ax)
     ax.set_ylabel(r"$(\langle|p^{IB}_m|\rangle - \langle|p^{modes}_m|\rangle)\ /\ \mathrm{SE}$")
     ax.set_title(f"difference of the ensemble means in standard errors (K = {K})", fontsize=9)

@@ -452,6 +452,8 @@ def _compare(a: argparse.Namespace) -> int:
 
         print(f"max |z| over t > 0 per mode m = 2..{st['m'][-1]}: {fmt(st['max_abs_z'])}")
         print(f"median |z| over t > 0 per mode: {fmt(st['median_abs_z'])}")
+        print(f"gap of the ensemble means, max_t |<|p_m|>_IB - <|p_m|>_modes| / max_t "
+              f"<|p_m|>_modes, per mode: {fmt(st['max_mean_gap'])}")  # fmt: skip
         print(f"z of t*: {summ['t_star_z']:.3g}, z of m*: {summ['m_star_z']:.3g}")
     else:
         print("max relative difference per mode:", np.round(summ["modes"]["max_rel_diff"], 4))

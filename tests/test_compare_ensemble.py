@@ -100,8 +100,9 @@ def test_noisy_compare_is_an_ensemble_with_distinct_seeds(tmp_path, capsys):
     """Noisy scene, the user's grid (n = 32, N = 64, box 8: far too coarse for m*, so the
     predicted rate error and a warning are printed), --realizations 2 --seed 5: seeds 5, 6,
     stored; the realizations differ; modes.csv holds ensemble means, spreads (ddof 1) and z =
-    (mean_IB - mean_modes) / sqrt((s_IB^2 + s_modes^2) / K), all recomputed here from
-    ensemble.npz; no per-mode relative difference anywhere (summary.json, modes.csv, output)."""
+    (mean_IB - mean_modes) / sqrt((s_IB^2 + s_modes^2) / K), and the gap of the means
+    max_t |mean_IB - mean_modes| / max_t mean_modes, all recomputed here from ensemble.npz; no
+    per-mode relative difference of single runs anywhere (summary.json, modes.csv, output)."""
     f = _scene_file(tmp_path, noise=True)
     out = tmp_path / "out"
     rc = main(["compare", str(f), "--n", "32", "--N", "64", "--box", "8", "--realizations", "2",
@@ -136,6 +137,8 @@ def test_noisy_compare_is_an_ensemble_with_distinct_seeds(tmp_path, capsys):
         assert np.allclose(got[ok], ref[ok], rtol=1e-9, atol=1e-300), col
     zmax = np.nanmax(np.abs(z[e["t"] > 0]), axis=0)
     assert np.allclose(summ["modes"]["max_abs_z"], zmax)
+    gap = np.max(np.abs(mean_i - mean_m), axis=0) / np.max(mean_m, axis=0)
+    assert np.allclose(summ["modes"]["max_mean_gap"], gap)
 
 
 @pytest.mark.parametrize(
