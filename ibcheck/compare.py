@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ibcheck.setup import IBSettings
 from ibcheck.solve import simulate as ib_simulate
 from modes.diagnostics import dominant_mode, t_star, t_star_warning, tension_peak_periods
 from modes.result import Result
@@ -292,7 +293,7 @@ def linear_m_star(
 def default_steps(scene: Scene, n: int, N: int, box: float) -> tuple[float, float]:
     """(midpoint, ros2) default time steps of an IB run of `scene` on this grid
     (`ibcheck.solve.default_dt`; the midpoint's from the power-iteration stable step)."""
-    from ibcheck.setup import IBSettings, make_dynamics
+    from ibcheck.setup import make_dynamics
     from ibcheck.solve import default_dt
 
     s = IBSettings(n=n, N=N, box=box, **_ib_overrides(scene))
@@ -324,7 +325,8 @@ def plan_comparison_grid(
     m_resolve = 2), with N raised to 4 scene.M (a multiple of 8) so that the IB records every
     mode of the scene and the linear model of the comparison is the scene's (the IB extracts
     M = min(scene.M, N // 4), docs/ibcheck.md 5). Without a t* (no reversal before t_end) the
-    grid is `ibcheck.autogrid.plan_grid(scene, rate_tol)`'s. Any of n, N, box given: the user's
+    grid is `ibcheck.autogrid.plan_grid(scene, rate_tol, pilot_M=scene.M)`'s (the pilot at the
+    scene's own M, the M the comparison runs). Any of n, N, box given: the user's
     grid (the others from IBSettings' defaults 64, 128, 8), with its predicted error at
     m_resolve (without a t*: `autogrid.needed_modes`' m_top).
     scheme: "midpoint", "ros2" or "auto": ROS2 when its default step is >= `ros2_step_cost(n)`
@@ -344,7 +346,7 @@ def plan_comparison_grid(
         if finite:
             m_res = max(2, math.ceil(max(finite) - 1e-9))
         else:  # as plan_grid would: the highest mode carrying the excess length
-            m_res = autogrid.needed_modes(scene, rate_tol)[0]
+            m_res = autogrid.needed_modes(scene, rate_tol, pilot_M=scene.M)[0]
     elif finite:
         source = "autogrid"
         m_res = max(2, math.ceil(max(finite) - 1e-9))
@@ -352,7 +354,7 @@ def plan_comparison_grid(
         N_ = max(N_, 8 * math.ceil(4 * scene.M / 8))
     else:
         source = "autogrid.plan_grid"
-        plan = autogrid.plan_grid(scene, rate_tol)
+        plan = autogrid.plan_grid(scene, rate_tol, pilot_M=scene.M)
         m_res, (n_, N_, box_) = plan.m_top, plan.as_tuple()
         N_ = max(N_, 8 * math.ceil(4 * scene.M / 8))
     h = box_ / n_
@@ -528,14 +530,20 @@ def run_comparison(
     method: str | None = None,
     dt: float | None = None,
     progress: bool = False,
+    refine_dt: bool = True,
     on_run: Any = None,
+    on_refine: Any = None,
 ) -> Comparison | EnsembleComparison:
     """What `modes compare` runs (docs/ibcheck.md 11). The grid: `grid`, else
     `plan_comparison_grid(scene, rate_tol, seeds=..., n=..., N=..., box=..., scheme=...)`. A
-    deterministic scene: one `Comparison` (run vs run; `realizations` is not used). A noisy
-    scene: an `EnsembleComparison` of `realizations` >= 2 pairs on seeds seed, seed + 1, ...
-    Both carry info["grid"] (GridChoice.to_dict) and info["summary"] (what was compared, the
-    statistics). on_run(k, seed): called before realization k (progress messages)."""
+    deterministic scene: one `Comparison` (run vs run; `realizations` is not used); with
+    refine_dt, an IB run that ends with status 4 (its local time-step error estimate above
+    time_tol, docs/ibcheck.md 3b) is run once more at the step that status names,
+    0.5 dt time_tol / max error (info["ib_dt_first"], info["ib_first_message"] keep the first
+    run's). A noisy scene: an `EnsembleComparison` of `realizations` >= 2 pairs on seeds seed,
+    seed + 1, ... (noisy runs are not judged by that estimate). Both carry info["grid"]
+    (GridChoice.to_dict) and info["summary"] (what was compared, the statistics). on_run(k,
+    seed): called before realization k; on_refine(dt, new_dt): before the rerun."""
     check_comparison_args(rate_tol, realizations)
     if scene.noise and realizations < 2:
         raise ValueError(
@@ -554,6 +562,15 @@ def run_comparison(
         runs.append(compare(scene, method=method, dt=dt, seed=sd, progress=progress, **kw))
     if not scene.noise:
         c = runs[0]
+        ii = c.ib_result.info
+        if refine_dt and c.info["ib_status"] == 4 and math.isfinite(ii.get("local_error_max", 0)):
+            new = 0.5 * ii["dt"] * ii["time_tol"] / ii["local_error_max"]
+            if on_refine is not None:
+                on_refine(ii["dt"], new)
+            c2 = compare(scene, IBSettings(dt=new), method=method, dt=dt, seed=seed,
+                         progress=progress, **kw)  # fmt: skip
+            c2.info.update(ib_dt_first=ii["dt"], ib_first_message=c.info["ib_message"])
+            c = c2
         c.info.update(grid=grid.to_dict(), seeds=list(seeds))
         c.info["summary"] = _deterministic_summary(c)
         return c

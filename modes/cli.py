@@ -438,8 +438,14 @@ def _compare(a: argparse.Namespace) -> int:
         if sc.noise:
             print(f"realization {k + 1}/{K} (seed {sd}): modes and IB", flush=True)
 
+    def on_refine(dt: float, new: float) -> None:
+        print(f"IB status 4 at dt = {dt:.4g} (local time-step error above its tolerance): "
+              f"rerun at dt = {new:.4g}, the step it names (--no-refine-dt: keep the first run)",
+              flush=True)  # fmt: skip
+
     c = run_comparison(sc, grid=g, rate_tol=a.rate_tol, realizations=K, seed=a.seed,
-                       save_every=a.save_every, progress=True, on_run=on_run)  # fmt: skip
+                       save_every=a.save_every, progress=True, refine_dt=a.refine_dt,
+                       on_run=on_run, on_refine=on_refine)  # fmt: skip
     write_figures(c, a.out)
     summ = c.info["summary"]
     print(f"comparison: {summ['description']}")
@@ -457,6 +463,11 @@ def _compare(a: argparse.Namespace) -> int:
         print(f"z of t*: {summ['t_star_z']:.3g}, z of m*: {summ['m_star_z']:.3g}")
     else:
         print("max relative difference per mode:", np.round(summ["modes"]["max_rel_diff"], 4))
+    msgs = c.info["ib_messages"] if "ib_messages" in c.info else [c.info["ib_message"]]
+    sts = c.info["ib_statuses"] if "ib_statuses" in c.info else [c.info["ib_status"]]
+    for st_, msg in zip(sts, msgs, strict=True):
+        if st_ != 0:
+            print(f"warning: IB status {st_}: {msg}")
     for w in c.warnings():
         print(f"warning: {w}")
     extra = " ensemble.npz" if summ["comparison"] == "ensemble" else ""
@@ -722,6 +733,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="target relative error of the IB rate of m* (0.1)")  # fmt: skip
     c.add_argument("--realizations", type=int, default=4,
                    help="noisy scene: runs per solver, seeds SEED..SEED+K-1 (4)")  # fmt: skip
+    c.add_argument("--refine-dt", dest="refine_dt", action=argparse.BooleanOptionalAction,
+                   default=True, help="deterministic scene: rerun an IB run of status 4 (step "
+                   "too coarse) at the step it names (default on)")  # fmt: skip
     c.add_argument("--scheme", choices=("auto", "midpoint", "ros2"), default="auto",
                    help="IB time stepper (auto: ros2 where it is the cheaper per tau)")  # fmt: skip
     c.add_argument("--save-every", type=int, default=20, help="IB steps between snapshots")

@@ -59,9 +59,10 @@ def test_autogrid_choice_is_printed_stored_and_autogrids(tmp_path, capsys):
 
     f = _scene_file(tmp_path, noise=False)
     out = tmp_path / "out"
-    rc = main(["compare", str(f), "--rate-tol", "0.4", "--out", str(out)])
+    rc = main(["compare", str(f), "--rate-tol", "0.4", "--no-refine-dt", "--out", str(out)])
     text = capsys.readouterr().out
-    assert rc in (0, 1)  # 1: the coarse ROS2 step's accuracy status (status 4), said in info
+    assert rc in (0, 1)  # 1: the coarse ROS2 step's accuracy status (4; --no-refine-dt keeps it)
+    assert rc == 0 or "warning: IB status 4: time step too coarse" in text
     # m* of the linear run at t*, computed here: sum m |p_m|^2 / sum |p_m|^2 at min |p_2| after t0
     sc = Scene.from_toml(f)
     r = simulate(sc, "rk4", suggest_dt(sc, "rk4"))
@@ -195,7 +196,8 @@ def test_ensemble_figures_mean_and_spread_side_by_side(tmp_path):
 
 def test_without_a_t_star_the_grid_is_plan_grids():
     """A steady flow has no reversal, so no t* and no m*: the grid is
-    ibcheck.autogrid.plan_grid's for the tolerance (the modes carrying the excess length), N
+    ibcheck.autogrid.plan_grid's for the tolerance at the scene's M (the modes carrying the
+    excess length), N
     raised to 4 M, and the line says there is no t*. (Plan only, no IB run.)"""
     from ibcheck import autogrid
     from ibcheck.compare import plan_comparison_grid
@@ -203,8 +205,30 @@ def test_without_a_t_star_the_grid_is_plan_grids():
 
     sc = Scene(shape=Ellipse(axis_ratio=0.9), flow=Steady(chi=5.0), M=6, t_end=0.02)
     g = plan_comparison_grid(sc, 0.3, scheme="midpoint")
-    plan = autogrid.plan_grid(sc, 0.3)
+    plan = autogrid.plan_grid(sc, 0.3, pilot_M=sc.M)
     assert g.source == "autogrid.plan_grid" and math.isnan(g.m_star_linear[0])
     assert (g.n, g.N, g.box) == (plan.n, max(plan.N, 24), plan.box)
     assert g.m_resolve == plan.m_top and g.scheme == "midpoint"
     assert "no t* in the linear run" in g.line()
+
+
+def test_deterministic_status_4_is_rerun_at_the_step_it_names():
+    """A deterministic ROS2 comparison whose IB run ends with status 4 (the coarse default step
+    through the flow reversal: local error estimate above time_tol) is rerun once at the step
+    that status message names ("use dt <= X", the solver's words): the kept run's dt is <= X
+    (t_end / nsteps rounds it down) and within 10 % of it, and its status is 0; the first run's
+    dt and message are kept in info. n = 32, t_end = 1e-3, about 12 s."""
+    from ibcheck.compare import run_comparison
+    from modes.scene import Ellipse, Reversal
+
+    sc = Scene(shape=Ellipse(axis_ratio=0.9, seed_amplitude=1e-3),
+               flow=Reversal(chi=100.0, t0=5e-4), M=6, t_end=1e-3)  # fmt: skip
+    seen = []
+    c = run_comparison(sc, n=32, N=64, box=8.0, scheme="ros2",
+                       on_refine=lambda dt, new: seen.append((dt, new)))  # fmt: skip
+    first = c.info["ib_first_message"]
+    assert "time step too coarse" in first and len(seen) == 1
+    named = float(re.search(r"use dt <= ([0-9.eE+-]+)", first).group(1))
+    dt = c.ib_result.info["dt"]
+    assert 0.9 * named <= dt <= named * (1 + 1e-3)  # the message rounds X to 4 digits
+    assert c.info["ib_status"] == 0 and c.info["ib_dt_first"] == seen[0][0] > dt
