@@ -397,6 +397,12 @@ class EnsembleComparison:
     sigma_ib: np.ndarray
     info: dict[str, Any] = field(default_factory=dict)
 
+    def __repr__(self) -> str:
+        return (
+            f"<ibcheck.compare.EnsembleComparison {self.scene.name!r}: {self.K} realizations "
+            f"(seeds {list(self.seeds)}), {len(self.t)} times, m = 2..{self.m[-1]}>"
+        )
+
     @property
     def K(self) -> int:
         return len(self.runs)

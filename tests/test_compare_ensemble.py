@@ -170,6 +170,7 @@ def test_ensemble_figures_mean_and_spread_side_by_side(tmp_path):
     sc = Scene.from_toml(_scene_file(tmp_path, noise=True))
     e = run_comparison(sc, n=32, N=64, box=8.0, realizations=2, seed=3, scheme="midpoint")
     assert isinstance(e, EnsembleComparison) and e.seeds == (3, 4)
+    assert "2 realizations (seeds [3, 4])" in repr(e) and len(repr(e)) < 200
     assert [c.ib_result.settings.seed for c in e.runs] == [3, 4]
     assert [c.ib_result.settings.scheme for c in e.runs] == ["midpoint", "midpoint"]
     figs = make_figures(e)
