@@ -207,6 +207,21 @@ def report() -> dict:
                 f"{c}_mean": float(g[c].mean()) for c in ("t_star_prime", "m_star", "min_sigma")
             } | {"realizations": len(g)}
     out["machine"] = machine_info()
+    # the table quoted in docs/studies.md 1b (printed, from the numbers above)
+    print("| vesicle | run | n (N = 2n) | scheme, dt / explicit | t'* | m* at t'* | min sigma |"
+          " wall per run (s) |\n|---|---|---|---|---|---|---|---|")  # fmt: skip
+    for key, g in out["groups"].items():
+        case, n, kind = key.split("/")
+        k = g["realizations"]
+        run = "IB det" if kind == "det" else f"IB sto ({k})"
+
+        def f(c: str, d: int, g: dict = g) -> str:
+            m, sd = g[f"{c}_mean"], g[f"{c}_std"]
+            return f"{m:.{d}f}" if g["realizations"] == 1 else f"{m:.{d}f} +- {sd:.{d}f}"
+
+        print(f"| {case} | {run} | {n[1:]} | {SCHEME[kind]}, {g['dt_factor']:.1f} | "
+              f"{f('t_star_prime', 3)} | {f('m_star', 1)} | {f('min_sigma', 0)} | "
+              f"{g['wall_s_mean']:.0f} |")  # fmt: skip
     (RES / "ib_flagship.json").write_text(json.dumps(out, indent=1))
     _plot(df)
     print(json.dumps({k: out[k] for k in ("groups", "convergence", "halving", "linear_model")},
@@ -280,10 +295,11 @@ def main(argv: list[str] | None = None) -> None:
         report()
         return
     if a.what == "halving":  # the deterministic runs at dt / 2
-        for n in a.n:
-            for case in a.cases:
-                if not (RUNS / f"{_name(case, n, 'det', 0)}_dt0.5.json").exists():
-                    run_one(case, n, "det", 0, a.tp_end, 0.5)
+        todo = [(case, n) for n in a.n for case in a.cases
+                if not (RUNS / f"{_name(case, n, 'det', 0)}_dt0.5.json").exists()]  # fmt: skip
+        with ProcessPoolExecutor(max(1, a.jobs)) as ex:
+            for f in [ex.submit(run_one, c, n, "det", 0, a.tp_end, 0.5) for c, n in todo]:
+                f.result()
         report()
         return
     jobs = [j for j in _todo(a.cases, a.n, a.realizations) if j[2] in a.kinds]

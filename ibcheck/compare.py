@@ -362,10 +362,13 @@ def plan_comparison_grid(
     if scheme == "auto":
         dt_mid, dt_ros = default_steps(scene, n_, N_, box_)
         ratio, cost = dt_ros / dt_mid, ros2_step_cost(n_)
-        scheme = "ros2" if ratio >= cost else "midpoint"
-        reason = (f"auto: ROS2's default step is {ratio:.3g} x the midpoint's "
-                  f"({'>=' if scheme == 'ros2' else '<'} {cost:.3g}, the cost of a ROS2 step in "
-                  f"midpoint steps at n = {n_}, docs/ibcheck.md 3b)")  # fmt: skip
+        implicit = "trap" if scene.noise else "ros2"
+        scheme = implicit if ratio >= cost else "midpoint"
+        reason = (f"auto: the semi-implicit default step is {ratio:.3g} x the midpoint's "
+                  f"({'>=' if scheme != 'midpoint' else '<'} {cost:.3g}, the cost of a "
+                  f"semi-implicit step in midpoint steps at n = {n_}, docs/ibcheck.md 3b); "
+                  "noisy scenes take trap (equipartition at large steps, 3c), "
+                  "deterministic ones ros2")  # fmt: skip
     else:
         reason = "given"
     return GridChoice(

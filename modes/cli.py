@@ -737,8 +737,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--refine-dt", dest="refine_dt", action=argparse.BooleanOptionalAction,
                    default=True, help="deterministic scene: rerun an IB run of status 4 (step "
                    "too coarse) at the step it names (default on)")  # fmt: skip
-    c.add_argument("--scheme", choices=("auto", "midpoint", "ros2"), default="auto",
-                   help="IB time stepper (auto: ros2 where it is the cheaper per tau)")  # fmt: skip
+    c.add_argument("--scheme", choices=("auto", "midpoint", "ros2", "trap"), default="auto",
+                   help="IB time stepper (auto: the semi-implicit one where it is the cheaper "
+                        "per tau: ros2 deterministic, trap noisy)")  # fmt: skip
     c.add_argument("--save-every", type=int, default=20, help="IB steps between snapshots")
     c.add_argument("--t-end", dest="t_end", type=float, help="override the scene's t_end")
     c.add_argument("--seed", type=int, default=0, help="first seed (realization k: SEED + k)")

@@ -83,7 +83,8 @@ def test_autogrid_choice_is_printed_stored_and_autogrids(tmp_path, capsys):
     err = autogrid.predicted_rate_error(m_res, box / n, box)
     assert g["predicted_error"] == pytest.approx(err, rel=1e-12) and err <= 0.4
     ratio = g["dt_ros2"] / g["dt_midpoint"]
-    assert g["scheme"] == ("ros2" if ratio >= ros2_step_cost(n) else "midpoint")
+    semi = "trap" if sc.noise else "ros2"  # noisy scenes: trap (docs/ibcheck.md 3c)
+    assert g["scheme"] == (semi if ratio >= ros2_step_cost(n) else "midpoint")
     line = [ln for ln in text.splitlines() if ln.startswith("IB grid (autogrid")]
     assert len(line) == 1, text
     assert f"n = {n}, N = {N}, box = {box:.4g} R" in line[0]
