@@ -266,7 +266,14 @@ def _run(a: argparse.Namespace) -> int:
     import numpy as np
 
     from modes.integrators import get_scheme
-    from modes.solve import _validate, check_resources, read_checkpoint_meta, simulate, suggest_dt
+    from modes.solve import (
+        _validate,
+        check_resources,
+        default_fixman,
+        read_checkpoint_meta,
+        simulate,
+        suggest_dt,
+    )
     from modes.warmup import warm_up
 
     csv_indices(1, a.csv_every)  # a bad --csv-every fails before the run, not after
@@ -286,6 +293,9 @@ def _run(a: argparse.Namespace) -> int:
             raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {v!r}")
     if not sc.permeable:
         _validate(sc, scheme, a.dt, a.save_every)
+    if a.fixman and not default_fixman(sc, method):  # refused before any work
+        raise ValueError("--fixman needs method heun or sdeint_strat on an impermeable scene "
+                         f"with noise and the length constraint (got {method!r})")  # fmt: skip
     gib = 2.0**30
     out = check_out_dir(a.out)
     ck = None
@@ -308,10 +318,13 @@ def _run(a: argparse.Namespace) -> int:
     check_resources(sc, method, dt, a.save_every, a.max_memory * gib, a.max_output * gib)
     warm_up(sc, method, dt)  # compile before the timed run
     print(f"  method = {method}, dt = {dt:.3g} tau ({max(1, round(sc.t_end / dt))} steps)")
+    if a.fixman is None and default_fixman(sc, method):
+        print("  Fixman (metric) drift on: samples the plain constrained law "
+              "(docs/stochastic.md 1; --no-fixman for the uncorrected scheme)")  # fmt: skip
     res = simulate(sc, method, dt, save_every=a.save_every, seed=a.seed, project=a.project,
                    progress=True, drift_tol=a.drift_tol, max_memory=a.max_memory * gib,
                    checkpoint=ck, checkpoint_every=a.checkpoint_every,
-                   resume_from=a.resume)  # fmt: skip
+                   resume_from=a.resume, fixman=a.fixman)  # fmt: skip
     print("writing outputs and figures ...", flush=True)
     t_out = time.perf_counter()
     summary = write_outputs(res, a.out, csv_every=a.csv_every, full=a.full)
@@ -594,6 +607,10 @@ def _add_run_options(r: argparse.ArgumentParser, name: str) -> None:
     n.add_argument("--project", action=argparse.BooleanOptionalAction, default=None,
                    help="project back onto the length constraint after each step "
                         "(default: on for em/heun with noise)")  # fmt: skip
+    n.add_argument("--fixman", action=argparse.BooleanOptionalAction, default=None,
+                   help="add the metric (Fixman) drift so that heun/sdeint_strat with noise "
+                        "sample the plain constrained law (default: on where it applies; "
+                        "--no-fixman: the uncorrected scheme; docs/stochastic.md 1)")  # fmt: skip
     n.add_argument("--drift-tol", type=float, default=0.01,
                    help="tolerance on the relative drift of Delta (default 0.01)")  # fmt: skip
     n.add_argument("--max-memory", type=float, default=4.0,

@@ -75,7 +75,9 @@ class Summary:
     theta: the effective temperature of the run (params.theta with noise on, 0 without);
     theta_scene: the scene's params.theta. delta_drift: relative drift of the conserved
     length (Result.delta_drift), drift_tol: the tolerance it was judged against (None: not
-    checked, e.g. at fixed tension)."""
+    checked, e.g. at fixed tension). fixman: whether the run added the metric (Fixman) drift
+    (Result.info["fixman"]; docs/stochastic.md 1), so whether it sampled the plain constrained
+    law (heun/sdeint_strat with it) or the metric-weighted one (without it)."""
 
     chi: float
     lam: float
@@ -96,6 +98,7 @@ class Summary:
     delta_drift: float
     drift_tol: float | None
     wall_time_s: float | None
+    fixman: bool = False
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -134,6 +137,7 @@ def summarize(result, floor: float = 1e-5) -> Summary:  # noqa: ANN001  (modes.R
         delta_drift=result.delta_drift,
         drift_tol=getattr(result, "drift_tol", None),
         wall_time_s=result.info.get("wall_time_s"),
+        fixman=bool(result.info.get("fixman", False)),
     )
 
 

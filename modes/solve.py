@@ -99,6 +99,19 @@ def default_project(scene: Scene, method: str) -> bool:
     )  # fmt: skip
 
 
+def default_fixman(scene: Scene, method: str, perm: bool = False) -> bool:
+    """Whether the metric (Fixman) drift applies, and so whether `simulate` adds it when
+    fixman=None (docs/stochastic.md 1): the Stratonovich schemes heun and sdeint_strat on an
+    impermeable scene with noise and the length constraint (perm: the permeation terms on, as
+    in `simulate_permeable`). Elsewhere there is no metric weight to cancel (no noise, fixed
+    tension) or the correction is not derived (em is Ito; expou samples the plain law without
+    it; permeable scenes)."""
+    return bool(
+        method in ("heun", "sdeint_strat") and scene.noise and not perm
+        and not scene.permeable and scene.params.tension is None
+    )  # fmt: skip
+
+
 def estimate_resources(
     scene: Scene, method: str, dt: float | None = None, save_every: int = 1
 ) -> dict[str, Any]:
@@ -249,7 +262,7 @@ def simulate(
     checkpoint: str | Path | None = None,
     checkpoint_every: int = 0,
     resume_from: str | Path | None = None,
-    fixman: bool = False,
+    fixman: bool | None = None,
 ) -> Result:
     """Integrate `scene` with `method` (see modes.integrators.SCHEMES).
 
@@ -276,15 +289,21 @@ def simulate(
     states saved so far (a second Ctrl-C aborts at once). fixman: add the metric (Fixman)
     drift -(Theta/2) A_m^2 p_m / sum w A |p|^2 so that the constrained noisy dynamics of heun
     and sdeint_strat sample the plain constrained Boltzmann law instead of the
-    sqrt(sum w A |p|^2)-weighted one (docs/stochastic.md 1; impermeable scenes with noise and
-    the length constraint). expou needs none: with its exact projection it samples the plain
-    law already (measured, docs/stochastic.md 1).
+    sqrt(sum w A |p|^2)-weighted one (docs/stochastic.md 1). None (default): on wherever it
+    applies (`default_fixman`: heun or sdeint_strat on an impermeable scene with noise and
+    the length constraint), off elsewhere; True where it does not apply is a ValueError;
+    False: the uncorrected scheme (the weighted law; the behaviour before the default
+    changed). Result.info["fixman"] says which ran. expou needs none: with its exact
+    projection it samples the plain law already (measured, docs/stochastic.md 1).
 
     A permeable scene (psi > 0; docs/permeable.md) runs on the same kernel and peers with the
     permeation terms switched on: every method works, t is in tau0, and the Result carries
     R, area and Pi (modes/permeable.py).
     """
     scheme = _check_args(scene, method, dt, save_every, drift_tol, max_memory, checkpoint_every)
+    if fixman is not None and not isinstance(fixman, bool | np.bool_):
+        raise TypeError(f"fixman must be True, False or None (on where it applies), got "
+                        f"{fixman!r}")  # fmt: skip
     if project is None:
         project = default_project(scene, method)
     if (checkpoint is not None or resume_from is not None) and scheme.code is None:
@@ -420,7 +439,7 @@ def _simulate(
     progress: bool | None = None,
     blowup: float = 4.0,
     max_slope: float = permeable.MAX_SLOPE,
-    fixman: bool = False,
+    fixman: bool | None = None,
     checkpoint: str | Path | None = None,
     checkpoint_every: int = 0,
     resume_from: str | Path | None = None,
@@ -429,12 +448,16 @@ def _simulate(
     the permeation terms of the kernel on (docs/permeable.md)."""
     scheme = get_scheme(method)
     p0 = _validate(scene, scheme, dt, save_every)
-    if fixman and (method not in ("heun", "sdeint_strat") or perm
-                   or scene.params.tension is not None or not scene.noise):  # fmt: skip
+    applies = default_fixman(scene, method, perm)
+    if fixman is None:  # the default: on wherever it applies (docs/stochastic.md 1)
+        fixman = applies
+    elif fixman and not applies:
         raise ValueError(
             "fixman=True needs method heun or sdeint_strat on an impermeable scene "
-            f"with noise and the length constraint (got method {method!r})"
+            f"with noise and the length constraint (got method {method!r}); use "
+            "fixman=None (on where it applies) or False"
         )
+    fixman = bool(fixman)
     need = permeable.validate(scene, max_slope) if perm else 0.0
     if scheme.code is None and scheme.kind == "deterministic":
         return _simulate_scipy(scene, scheme, p0, dt, save_every, rtol, atol, perm)
@@ -501,7 +524,8 @@ def _simulate(
     start = (0, 1, 0)
     settings = {"method": method, "dt": dt_used, "n_steps": n_steps, "save_every": int(save_every),
                 "project": bool(project), "blowup": float(blowup), "noise": has_noise,
-                "xi_given": xi is not None, "scene": scene.to_dict()}  # fmt: skip
+                "xi_given": xi is not None, "fixman": fixman,
+                "scene": scene.to_dict()}  # fmt: skip
     saves = {"p": save_p, "t": save_t, "sigma": save_sigma, "sigma_avg": save_savg,
              "chi": save_chi, "delta": save_delta}  # fmt: skip
     if resume_from is not None:
@@ -996,7 +1020,7 @@ def _simulate_scipy(
         delta=excess_length(p), reversal_times=np.array(sorted(set(rev))), status=status,
         message=message, scene=scene, method=scheme.name, dt=dt, save_every=save_every,
         seed=None, info={"nfev": nfev, "rtol": rtol, "atol": atol,
-                         "wall_time_s": time.perf_counter() - t_wall,
+                         "wall_time_s": time.perf_counter() - t_wall, "fixman": False,
                          **(permeable.INFO if perm else {})}, **extra,
     )  # fmt: skip
 
@@ -1098,7 +1122,8 @@ def _simulate_sdeint(
         reversal_times=np.array(scene.flow.known_reversals(scene.t_end)), status=0 if ok else 1,
         message="success" if ok else "sdeint run produced non-finite values", scene=scene,
         method=scheme.name, dt=dt, save_every=save_every, seed=seed_int,
-        info={"n_steps": n_steps, "wall_time_s": wall, **(permeable.INFO if perm else {})},
+        info={"n_steps": n_steps, "wall_time_s": wall, "fixman": bool(fixman),
+              **(permeable.INFO if perm else {})},
         **extra,
     )  # fmt: skip
 

@@ -2,11 +2,11 @@
 
 A sweep is a base scene (the format of `modes.Scene.from_toml`) plus a `[sweep]` table that
 maps dotted paths into the scene ("flow.chi", "params.lam", "shape.delta", "M", ...) or into the
-numerical settings ("method", "dt", "seed", "save_every", "project") to lists of values, and
-`mode = "grid"` (Cartesian product) or `"zip"` (the lists side by side). `seeds` replicates
-every point. Each point runs `modes.simulate` and `modes.diagnostics.summarize`; the returned
-DataFrame has one row per point: the swept values, the seed, the status and error, and the
-summary's columns. Docs and the SWEEP.toml format: docs/sweeps.md.
+numerical settings ("method", "dt", "seed", "save_every", "project", "fixman") to lists of
+values, and `mode = "grid"` (Cartesian product) or `"zip"` (the lists side by side). `seeds`
+replicates every point. Each point runs `modes.simulate` and `modes.diagnostics.summarize`;
+the returned DataFrame has one row per point: the swept values, the seed, the status and
+error, and the summary's columns. Docs and the SWEEP.toml format: docs/sweeps.md.
 
 Execution: in this process (workers=1), a local process pool (workers=n,
 concurrent.futures.ProcessPoolExecutor with spawned processes) or a dask.distributed cluster
@@ -46,7 +46,7 @@ POINTS_FILE = "points.jsonl"
 RECORD_VERSION = 1
 
 #: numerical settings a point may set (arguments of modes.simulate)
-RUN_KEYS = ("method", "dt", "seed", "save_every", "project")
+RUN_KEYS = ("method", "dt", "seed", "save_every", "project", "fixman")
 #: top-level scene keys (modes.Scene.from_dict)
 SCENE_KEYS = ("name", "M", "t_end", "noise")
 #: short names accepted in [sweep]; the column keeps the name as written: the aliases of
@@ -80,7 +80,7 @@ class Point:
 @dataclass(frozen=True)
 class SweepSpec:
     """A base scene (a dict in the format of modes.Scene.from_dict), default numerical settings
-    (`run`: method, dt, seed, save_every, project), the swept axes (column name -> list of
+    (`run`: method, dt, seed, save_every, project, fixman), the swept axes (column name -> list of
     values, in the order given) and how they combine (`mode`: grid or zip); `seeds` (optional)
     replicates every point with each seed. `save_results` writes OUT/results/KEY.npz/.json."""
 
@@ -167,8 +167,11 @@ class SweepSpec:
             for seed in seeds:
                 values = dict(zip(cols, combo, strict=True))
                 scene = copy.deepcopy(self.base)
-                # project None: modes.simulate's default (on for em/heun with noise)
-                run = {"method": None, "dt": None, "seed": 0, "save_every": 1, "project": None}
+                # project / fixman None: modes.simulate's defaults (projection on for em/heun
+                # with noise; the Fixman drift on for heun/sdeint_strat with noise). fixman is
+                # in every key, so points run before the Fixman default are not reused.
+                run = {"method": None, "dt": None, "seed": 0, "save_every": 1, "project": None,
+                       "fixman": None}  # fmt: skip
                 run.update(self.run)
                 for col, v in values.items():
                     path = canonical_path(col)
@@ -243,7 +246,8 @@ def _run_point(point: Point, keep_result: bool = False) -> tuple[dict[str, Any],
         scene = Scene.from_dict(copy.deepcopy(point.scene))
         r = point.run
         res = simulate(scene, r["method"], r["dt"], save_every=r["save_every"], seed=r["seed"],
-                       project=r["project"], progress=False)  # fmt: skip
+                       project=r["project"], progress=False,
+                       fixman=r.get("fixman"))  # fmt: skip
         rec["summary"] = summarize(res).to_dict()
         periods = tension_peak_periods(res.t, res.sigma)
         rec["summary"]["sigma_period"] = float(np.median(periods)) if len(periods) else None
@@ -483,7 +487,7 @@ def numeric_columns(df: pd.DataFrame) -> list[str]:
 
 def plottable_columns(spec: SweepSpec) -> list[str]:
     """The numeric diagnostics of a sweep's table that `plot_sweep` can draw."""
-    skip = {"chi", "lam", "theta", "noise", "M", "method", "message", "status", "dt"}
+    skip = {"chi", "lam", "theta", "noise", "M", "method", "message", "status", "dt", "fixman"}
     cols = [c for c in [*_SUMMARY_FIELDS, *EXTRA_FIELDS] if c not in skip]
     return [*cols, "dt_used", "point_wall_s"]
 
