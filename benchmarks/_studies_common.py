@@ -246,7 +246,11 @@ def run_stochastic(
     case: Case, flow: modes.flows.FlowProtocol, M: int, t_end: float, save_every: int, seed: int
 ) -> Series:
     sc = case.scene(flow, M, t_end, True)
-    r = _run(sc, "heun", case.dt(M, "heun"), save_every=save_every, seed=seed, project=True)
+    # fixman=False: the plain projected heun behind the committed study results (the default
+    # adds the Fixman drift since issue 10, docs/stochastic.md 1; it changes the equilibrium
+    # law by ~1.5 % in the high modes, not the wrinkling the studies measure)
+    r = _run(sc, "heun", case.dt(M, "heun"), save_every=save_every, seed=seed, project=True,
+             fixman=False)  # fmt: skip
     return as_series(r)
 
 

@@ -44,7 +44,10 @@ def m256(t_end: float = 4e-5) -> dict:
     fine = n_s * 32
     rng = np.random.default_rng(0)
     xi = rng.standard_normal((fine, M - 1, 2))
-    ref = modes.simulate(sc, "heun", t_end / fine, save_every=fine // 10, xi=xi)
+    # fixman=False in every run here: the peers (sdeint.stratHeun, expou) and our heun solve the
+    # same SDE, the one without the metric drift that is the default for noisy heun since
+    # issue 10 (docs/stochastic.md 1; results/bench_peers.json was measured so)
+    ref = modes.simulate(sc, "heun", t_end / fine, save_every=fine // 10, xi=xi, fixman=False)
 
     def coarse(n, fine=fine, xi=xi):  # noqa: ANN001, ANN202
         r = fine // n
@@ -52,7 +55,8 @@ def m256(t_end: float = 4e-5) -> dict:
 
     xs = coarse(n_s)
     sd, w_sd = _timed(lambda: modes.simulate(sc, "sdeint_strat", t_end / n_s,
-                                             save_every=n_s // 10, xi=xs), 1)  # fmt: skip
+                                             save_every=n_s // 10, xi=xs, fixman=False),
+                      1)  # fmt: skip
     e_sd = _rel(sd.p, ref.p)
     out = {"M": M, "t_end": t_end, "sdeint_steps": n_s, "sdeint_wall_s": w_sd,
            "sdeint_error": e_sd, "ours": []}  # fmt: skip
@@ -62,7 +66,7 @@ def m256(t_end: float = 4e-5) -> dict:
             if fine % n == 0:
                 xc = coarse(n)
                 r, w = _timed(lambda n=n, name=name, xc=xc: modes.simulate(
-                    sc, name, t_end / n, save_every=n // 10, xi=xc))  # fmt: skip
+                    sc, name, t_end / n, save_every=n // 10, xi=xc, fixman=False))  # fmt: skip
                 e = _rel(r.p, ref.p) if r.success else math.inf
                 if e <= e_sd:
                     out["ours"].append({"method": name, "steps": n, "wall_s": w, "error": e,

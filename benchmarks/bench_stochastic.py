@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import datetime as _dt
 import importlib.util
+import inspect
 import json
 import math
 import os
@@ -49,6 +50,12 @@ from modes.solve import sdeint_functions  # noqa: E402
 
 THETA, DELTA = 1.81e-3, 0.0587  # the thesis's Theta and quasi-circular Delta
 METHODS = ("em", "heun", "expou")
+#: fixman=False everywhere here: the timed and tabulated heun is the plain scheme (the fused
+#: kernel path, the same SDE as sdeint_functions(scene) for the sdeint comparison, and the
+#: runs behind results/bench_stochastic*.json and the Table 3.1 column). Since issue 10 the
+#: default adds the Fixman drift to noisy heun (docs/stochastic.md 1); its cost is measured by
+#: benchmarks/bench_fixman_cost.py. Empty for an older tree (--ab), which has no argument.
+FX = {"fixman": False} if "fixman" in inspect.signature(modes.simulate).parameters else {}
 VALUES_PER_RUN = 1_500_000  # normals' complex values per timed run (one kernel chunk)
 
 
@@ -115,7 +122,7 @@ def time_sim(M: int, method: str, seed: int) -> tuple[float, float]:
     dt, n = step_for(M)
     sc = bench_scene(M, t_end=n * dt)
     with Clock() as c:
-        r = modes.simulate(sc, method, dt, save_every=n, seed=seed, progress=False)
+        r = modes.simulate(sc, method, dt, save_every=n, seed=seed, progress=False, **FX)
     if r.status != 0:
         raise RuntimeError(f"{method} M={M}: {r.message}")
     return c.cpu / n, c.wall / n
@@ -135,7 +142,7 @@ def time_kernel_only(M: int, method: str, xi: np.ndarray) -> tuple[float, float]
     dt, n = step_for(M)
     sc = bench_scene(M, t_end=n * dt)
     with Clock() as c:
-        modes.simulate(sc, method, dt, save_every=n, xi=xi, progress=False)
+        modes.simulate(sc, method, dt, save_every=n, xi=xi, progress=False, **FX)
     return c.cpu / n, c.wall / n
 
 
@@ -159,7 +166,7 @@ def run_speed(reps: int, Ms: list[int]) -> dict[str, Any]:
     for M in Ms:  # compile / warm caches
         for m in METHODS:
             dt, _ = step_for(M)
-            modes.simulate(bench_scene(M, 50 * dt), m, dt, seed=0, progress=False)
+            modes.simulate(bench_scene(M, 50 * dt), m, dt, seed=0, progress=False, **FX)
     out: dict[str, Any] = {"per_M": {}, "clock": "thread CPU time (time.thread_time)"}
     keys = [*METHODS, "draw"]
     for M in Ms:
@@ -233,7 +240,8 @@ def table31(Ms: list[int], seeds: list[int]) -> list[dict[str, Any]]:
                 lev.insert(0, (lev[0][0::2] + lev[0][1::2]) / math.sqrt(2.0))
             errs = []
             for k, x in zip((1, 2, 4, 8), lev, strict=True):
-                r = modes.simulate(scene, "heun", scene.t_end / (n0 * k), xi=x, progress=False)
+                r = modes.simulate(scene, "heun", scene.t_end / (n0 * k), xi=x, progress=False,
+                                   **FX)  # fmt: skip
                 errs.append(r.delta_drift if r.status == 0 else float("nan"))
             e = np.array(errs)
             loc = np.log2(e[:-1] / e[1:])
@@ -304,7 +312,7 @@ def ab_worker(Ms: list[int], reps: int) -> dict[str, Any]:
     for M in Ms:  # compile / warm caches
         for m in METHODS:
             dt, _ = step_for(M)
-            modes.simulate(bench_scene(M, 50 * dt), m, dt, seed=0, progress=False)
+            modes.simulate(bench_scene(M, 50 * dt), m, dt, seed=0, progress=False, **FX)
     out: dict[str, Any] = {"modes_file": modes.__file__}
     for M in Ms:
         _, n = step_for(M)

@@ -35,7 +35,9 @@ def make_spec(n_seeds: int, dt: float) -> SweepSpec:
     return SweepSpec.from_dict(
         {
             **base,
-            "run": {"method": "heun", "dt": dt, "save_every": 8},
+            # fixman False: the runs timed for results/bench_sweep.json (before the Fixman
+            # default of issue 10; the drift runs on the generic kernel path)
+            "run": {"method": "heun", "dt": dt, "save_every": 8, "fixman": False},
             "sweep": {"flow.chi": [150.0, 200.0, 250.0, 287.0, 320.0], "seeds": n_seeds},
         }
     )

@@ -16,6 +16,7 @@ The script imports `modes` from PYTHONPATH first (so the same file runs old and 
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import math
 import sys
@@ -105,6 +106,11 @@ def run_case(small: bool, sname: str, fname: str, meth: str, project: bool) -> m
                           "project": bool(project), "drift_tol": None}  # fmt: skip
     if meth in ("bdf", "radau"):
         kw.update(rtol=1e-6, atol=1e-10)
+    if "fixman" in inspect.signature(modes.simulate).parameters:
+        # fixman=False: the old code's schemes (no metric drift); since issue 10 the default
+        # adds it to noisy heun/sdeint_strat, which the stored arrays predate. Code without
+        # the argument (the refactor's base) always ran without it.
+        kw["fixman"] = False
     return modes.simulate(sc, meth, dt, **kw)
 
 

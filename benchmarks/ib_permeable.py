@@ -233,7 +233,11 @@ def scene_b(tag: str = "b") -> dict[str, Any]:
     scenes = _reversal_scenes()
     t0 = scenes["impermeable"].flow.t0
     ib = {k: simulate_permeable(sc, save_every=20, seed=5, **GRID) for k, sc in scenes.items()}
-    md = {k: modes.simulate(sc, "heun", 2e-6, seed=5, save_every=10) for k, sc in scenes.items()}
+    # fixman=False: the same (uncorrected) heun on the impermeable scene as on the permeable
+    # ones, which the Fixman drift does not cover (docs/stochastic.md 1), and as the committed
+    # results were run with
+    md = {k: modes.simulate(sc, "heun", 2e-6, seed=5, save_every=10, fixman=False)
+          for k, sc in scenes.items()}  # fmt: skip
     fig, ax = plt.subplots(3, 3, figsize=(15, 12))
     for j, k in enumerate(scenes):
         _heat(ax[0, j], ib[k].t, ib[k].modes, f"IB (n = {GRID['n']}, N = {GRID['N']}), {k}")
@@ -302,9 +306,11 @@ def scene_d(seeds: tuple[int, ...] = (1, 2, 3), tag: str = "d") -> dict[str, Any
         for s in seeds:
             r = simulate_permeable(sc.replace(M=max(M_ib, 32)), save_every=20, seed=s, **GRID)
             series[IBLAB].append((r.t, r.modes))
-            m = modes.simulate(sc, "heun", 2e-6, seed=s, save_every=10)
+            # fixman=False: one scheme for permeable and impermeable (see scene_b)
+            m = modes.simulate(sc, "heun", 2e-6, seed=s, save_every=10, fixman=False)
             series["modes M=32"].append((m.t, m.p))
-            m96 = modes.simulate(sc.replace(M=96), "heun", 2e-6, seed=s, save_every=10)
+            m96 = modes.simulate(sc.replace(M=96), "heun", 2e-6, seed=s, save_every=10,
+                                 fixman=False)  # fmt: skip
             series["modes M=96"].append((m96.t, m96.p))
         for lab, c in ((IBLAB, "r"), ("modes M=32", "k"), ("modes M=96", "b")):
             tt = series[lab][0][0]

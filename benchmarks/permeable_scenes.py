@@ -128,7 +128,8 @@ def scene_a(quick: bool) -> dict[str, Any]:
                 M=M, t_end=t_end, noise=noise, osmosis=law, name=f"a {law_name}",
             )  # fmt: skip
             runs[(law_name, noise)] = modes.simulate(sc, "heun" if noise else "rk2", dt,
-                                                     seed=11, save_every=25)  # fmt: skip
+                                                     seed=11, save_every=25,
+                                                     fixman=False)  # fmt: skip
     rd, rs = runs[("exp", False)], runs[("exp", True)]
     fig, ax = plt.subplots(2, 3, figsize=(15, 8.5))
     _heat(ax[0, 0], rd, "[a] deterministic (rk2, seeded 1e-4), exponential Pi")
@@ -205,8 +206,10 @@ def scene_b(quick: bool) -> dict[str, Any]:
                 shape=modes.Ellipse(axis_ratio=0.8, seed_amplitude=0.0 if noise else 1e-4),
                 t_end=t_end, noise=noise, osmosis=law, name=f"b {name}",
             )  # fmt: skip
+            # fixman=False: one scheme for psi = 0 and psi > 0 (the Fixman drift, the default
+            # since issue 10 on impermeable noisy runs, is not derived for permeable ones)
             runs[(name, noise)] = modes.simulate(sc, "heun" if noise else "rk2", 2e-6, seed=5,
-                                                 save_every=10)  # fmt: skip
+                                                 save_every=10, fixman=False)  # fmt: skip
     t138 = 1.38 / (SI.strain_rate * SI.tau)  # the thesis's t' = 1.38
     fig, ax = plt.subplots(3, 3, figsize=(15, 12))
     for j, (name, _, _) in enumerate(cases):
@@ -294,7 +297,7 @@ def scene_c(quick: bool) -> dict[str, Any]:
                 noise = real > 0
                 sc = _reversal_scene(S, M, psi, Pi0, k0, noise)
                 r = modes.simulate(sc, "heun" if noise else "rk2", dt, seed=100 + real,
-                                   save_every=5)  # fmt: skip
+                                   save_every=5, fixman=False)  # fmt: skip
                 row = dict(sweep=sweep, S=S, psi_si=p_si, psi_hat=psi, Pi0_hat=Pi0,
                            noise=noise, realization=real, status=r.status, dt=dt)  # fmt: skip
                 if r.status == 0:

@@ -135,7 +135,12 @@ def work_precision_stochastic(
     walls: dict[str, list[float]] = {n: [0.0] * n_levels for n in names}
     for ip in range(n_paths):
         xi = rng.standard_normal((nf, M - 1, 2))
-        ref = modes.simulate(sc, "heun", sc.t_end / nf, save_every=nf // n_save, xi=xi)
+        # fixman=False in the strong-error runs: every scheme and the reference solve the same
+        # SDE, the one without the metric drift (em and expou have none; heun and
+        # sdeint_strat would add it by default since issue 10, docs/stochastic.md 1), as in
+        # the committed benchmarks/results/work_precision.json
+        ref = modes.simulate(sc, "heun", sc.t_end / nf, save_every=nf // n_save, xi=xi,
+                             fixman=False)  # fmt: skip
         for name in names:
             for k in range(n_levels):
                 if name.startswith("sdeint") and (k > 2 or ip > 1):
@@ -144,7 +149,7 @@ def work_precision_stochastic(
                 r_ = nf // n
                 xc = xi.reshape(n, r_, M - 1, 2).sum(axis=1) / math.sqrt(r_)
                 res, wall = _timed(lambda n=n, xc=xc, name=name: modes.simulate(
-                    sc, name, sc.t_end / n, save_every=n // n_save, xi=xc),
+                    sc, name, sc.t_end / n, save_every=n // n_save, xi=xc, fixman=False),
                     1 if name.startswith("sdeint") else repeat)  # fmt: skip
                 if res.success:
                     acc[name][k].append(_err(res.p, ref.p))

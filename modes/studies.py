@@ -33,7 +33,9 @@ def table31(
         prev = None
         for k in range(levels):
             dt = h / 2**k
-            r = simulate(sc, meth, dt, save_every=8, progress=False)
+            # fixman=False: Table 3.1 is the plain schemes (on this deterministic scene the
+            # metric drift does not apply anyway; pinned so that a noisy method stays plain)
+            r = simulate(sc, meth, dt, save_every=8, progress=False, fixman=False)
             if r.status != 0:
                 raise RuntimeError(r.message)
             err = r.delta_drift

@@ -11,6 +11,10 @@ patterns. Impermeable: every case bit-identical. Permeable: bit-identical too, e
 deterministic threshold runs, where the one kernel now locates the reversal inside the step
 (as the impermeable kernel always did) instead of at the step's end; for those the saved
 times and the status must still agree (docs/numerics.md 5).
+
+The stored arrays predate the Fixman default (issue 10): `benchmarks/bitid_modes.py` runs
+every case with fixman=False, so the noisy heun and sdeint_strat cases here also show that
+fixman=False is exactly the scheme before the default changed.
 """
 
 from __future__ import annotations

@@ -40,9 +40,12 @@ def test_kernel_matches_sdeint_on_same_increments(
     scene = _scene(fixed, chi)
     dt = scene.t_end / N_STEPS
     xi = np.random.default_rng(11).standard_normal((N_STEPS, M - 1, 2))
-    # the peers have no projection: compare the unprojected schemes, drift not judged
-    a = modes.simulate(scene, ours, dt, xi=xi, project=False, drift_tol=None)
-    b = modes.simulate(scene, peer, dt, xi=xi, drift_tol=None)
+    # the peers have no projection: compare the unprojected schemes, drift not judged;
+    # fixman=False: the plain schemes, so that sdeint's drift f is the model's alone (the
+    # default adds our metric drift to both heun and sdeint_strat since issue 10; that pair is
+    # compared in tests/test_fixman.py)
+    a = modes.simulate(scene, ours, dt, xi=xi, project=False, drift_tol=None, fixman=False)
+    b = modes.simulate(scene, peer, dt, xi=xi, drift_tol=None, fixman=False)
     assert a.status == 0 and b.status == 0
     assert a.p.shape == b.p.shape == (N_STEPS + 1, M - 1)
     np.testing.assert_allclose(a.t, b.t, rtol=0, atol=1e-14)

@@ -278,7 +278,9 @@ def _ito_runs(method: str, dt: float) -> tuple[np.ndarray, np.ndarray]:
         progress=False,
         project=False,
         drift_tol=None,
-    )  # the unprojected schemes' drift
+        fixman=False,
+    )  # the unprojected schemes' drift; fixman=False: the uncorrected heun whose Delta drift
+    # docs/stochastic.md 2 quotes (fixman=False is also what em always runs)
     meas, pred = [], []
     for r in ens.results:
         assert r.status == 0, r.message
@@ -355,9 +357,11 @@ def equipartition_numbers(dt: float = EQ_DT, t_end: float = EQ_T) -> dict[str, A
         )
         seed = np.random.SeedSequence([99, i])
         save = max(1, int(round(EQ_SAVE * EQ_DT / dt)))
-        # the unprojected scheme, as documented (its Delta drift is divided out below)
+        # the unprojected scheme, as documented (its Delta drift is divided out below);
+        # fixman=False: this measures the law heun samples WITHOUT the metric drift (the
+        # weighted law asserted below); the default run with the drift is tests/test_fixman.py
         r = modes.simulate(scene, "heun", dt, save_every=save, seed=seed, project=False,
-                           drift_tol=0.05)  # fmt: skip
+                           drift_tol=0.05, fixman=False)  # fmt: skip
         assert r.status == 0, r.message
         keep = r.t > EQ_BURN
         e = E_m(M, _mf_tension_of(r.delta[keep]))
@@ -448,8 +452,15 @@ def test_heun_constraint_drift_order_thesis_scene() -> None:
     errs = []
     for k, x in zip((1, 2, 4, 8), refine_path(xi, 3), strict=True):
         r = modes.simulate(
-            scene, "heun", scene.t_end / (n0 * k), xi=x, progress=False, project=False
-        )  # the unprojected scheme's drift
+            scene,
+            "heun",
+            scene.t_end / (n0 * k),
+            xi=x,
+            progress=False,
+            project=False,
+            fixman=False,
+        )  # the unprojected scheme's drift; fixman=False: the plain Heun scheme of the
+        # thesis's Table 3.1 (and of the numbers quoted in the docstring)
         assert r.status == 0
         d = r.delta
         errs.append(float((d.max() - d.min()) / d.max()))
