@@ -316,7 +316,7 @@ def _run(a: argparse.Namespace) -> int:
             else 1e-6
         )  # the demo's step: Heun's drift off Delta is 0.5 % here (docs/stochastic.md)
     check_resources(sc, method, dt, a.save_every, a.max_memory * gib, a.max_output * gib)
-    warm_up(sc, method, dt)  # compile before the timed run
+    warm_up(sc, method, dt, fixman=a.fixman)  # compile before the timed run
     print(f"  method = {method}, dt = {dt:.3g} tau ({max(1, round(sc.t_end / dt))} steps)")
     if a.fixman is None and default_fixman(sc, method):
         print("  Fixman (metric) drift on: samples the plain constrained law "

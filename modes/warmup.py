@@ -43,10 +43,13 @@ def warm_up(
     dt: float,
     *,
     echo: Callable[[str], None] | None = print,
+    fixman: bool | None = None,
 ) -> dict[str, Any]:
     """Run `scene` for two steps of `dt` with `method` (no noise drawn beyond those two steps),
     so the kernels are compiled or loaded before the timed run. Returns {"compiled": bool,
-    "seconds": float}: compiled is False when the machine code came from numba's cache."""
+    "seconds": float}: compiled is False when the machine code came from numba's cache.
+    fixman: as in `simulate` (with and without the Fixman drift the kernel is a different
+    specialization, so the warm-up must use the timed run's setting)."""
     from modes.solve import simulate
 
     cached = kernels_cached(scene.permeable)
@@ -54,7 +57,7 @@ def warm_up(
         echo("compiling kernels (first run only) ...")
     t0 = time.perf_counter()
     short = scene.replace(t_end=2 * dt, name=scene.name + " (warm-up)")
-    simulate(short, method, dt, save_every=1, seed=0, progress=False)
+    simulate(short, method, dt, save_every=1, seed=0, progress=False, fixman=fixman)
     seconds = time.perf_counter() - t0
     if echo is not None:
         echo(f"  compiled in {seconds:.1f} s (cached for later runs)" if not cached

@@ -43,8 +43,11 @@ def test_psi_zero_reproduces_impermeable_kernel(method, noise):
     """The permeable kernel at psi = 0 (with an osmotic law present, which then has no effect)
     against modes.simulate's kernel, same scene, method, dt and Brownian increments."""
     sc = modes.thesis_scene(noise=noise, M=32).replace(osmosis=ExponentialDecay(Pi0=50.0))
-    # the permeable kernel has no projection: compare with the unprojected impermeable one
-    a = modes.simulate(sc, method, 4e-6, seed=7, save_every=40, project=False, drift_tol=None)
+    # the permeable kernel has no projection: compare with the unprojected impermeable one;
+    # and no Fixman drift (not derived for permeable scenes): compare with fixman=False, which
+    # the impermeable default is not for noisy heun since issue 10 (docs/stochastic.md 1)
+    a = modes.simulate(sc, method, 4e-6, seed=7, save_every=40, project=False, drift_tol=None,
+                       fixman=False)  # fmt: skip
     b = simulate_permeable(sc, method, 4e-6, seed=7, save_every=40)
     assert a.status == b.status == 0
     assert a.p.shape == b.p.shape
