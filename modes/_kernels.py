@@ -517,20 +517,33 @@ def _one_step(scheme, p, t, dt, j, sign, code, fp, tab, A, G, w, bdw, has_noise,
 
 @njit(cache=True)
 def _heun_fused(p, prev, xi, j, bsq, c0, c1, dt, A, G, w, has_noise, fixed, sigma_fixed,
-                euler, r1r, r1i, r2r, r2i, qr, qi):  # fmt: skip
+                euler, r1r, r1i, r2r, r2i, qr, qi, fxon, fx0):  # fmt: skip
     """The hot path of euler/em and rk2/heun: the same operations in the same order as
     `_one_step` with `_increment` (docs/model.md 4-5), so bit-identical to it, fused into
-    three passes over real and imaginary parts.
+    three passes over real and imaginary parts (four per stage with the Fixman drift: fxon,
+    fx0 = Theta/2, docs/stochastic.md 1, whose factor fx0 / sum w A |p|^2 needs a pass over the
+    stage's base point first, as `_increment` computes it).
     Copies p into prev; returns (sigma*dt applied, Delta of the new state)."""
     n = p.shape[0]
     num = 0.0
     den = 0.0
+    fxg = 0.0
+    if fxon:  # Fixman drift at p: -(fx0 / sum w A |p|^2) A_m^2 p_m (the order of `_metric`)
+        g0 = 0.0
+        for k in range(n):
+            g0 += w[k] * A[k] * (p[k].real * p[k].real + p[k].imag * p[k].imag)
+        fxg = fx0 / g0
     for k in range(n):
         pr = p[k].real
         pim = p[k].imag
         prev[k] = p[k]
-        ar = -G[k] * pr * dt
-        ai = -G[k] * pim * dt
+        if fxon:
+            g = -G[k] - fxg * A[k] * A[k]
+            ar = g * pr * dt
+            ai = g * pim * dt
+        else:
+            ar = -G[k] * pr * dt
+            ai = -G[k] * pim * dt
         if k == 0:
             ar += c0 * dt
         if has_noise:
@@ -557,28 +570,59 @@ def _heun_fused(p, prev, xi, j, bsq, c0, c1, dt, A, G, w, has_noise, fixed, sigm
         return s1, dnow
     num = 0.0
     den = 0.0
-    for k in range(n):
-        pr = prev[k].real
-        pim = prev[k].imag
-        k1r = r1r[k] - A[k] * pr * s1
-        k1i = r1i[k] - A[k] * pim * s1
-        r1r[k] = k1r
-        r1i[k] = k1i
-        xr = pr + k1r
-        xq = pim + k1i
-        qr[k] = xr
-        qi[k] = xq
-        br = -G[k] * xr * dt
-        bi = -G[k] * xq * dt
-        if k == 0:
-            br += c1 * dt
-        if has_noise:
-            br += bsq[k] * xi[j, k, 0]
-            bi += bsq[k] * xi[j, k, 1]
-        r2r[k] = br
-        r2i[k] = bi
-        num += w[k] * (xr * br + xq * bi)
-        den += w[k] * A[k] * (xr * xr + xq * xq)
+    if fxon:  # the second stage's base point q = p + k1 first, then the drift at q
+        g0 = 0.0
+        for k in range(n):
+            pr = prev[k].real
+            pim = prev[k].imag
+            k1r = r1r[k] - A[k] * pr * s1
+            k1i = r1i[k] - A[k] * pim * s1
+            r1r[k] = k1r
+            r1i[k] = k1i
+            xr = pr + k1r
+            xq = pim + k1i
+            qr[k] = xr
+            qi[k] = xq
+            g0 += w[k] * A[k] * (xr * xr + xq * xq)
+        fxg = fx0 / g0
+        for k in range(n):
+            xr = qr[k]
+            xq = qi[k]
+            g = -G[k] - fxg * A[k] * A[k]
+            br = g * xr * dt
+            bi = g * xq * dt
+            if k == 0:
+                br += c1 * dt
+            if has_noise:
+                br += bsq[k] * xi[j, k, 0]
+                bi += bsq[k] * xi[j, k, 1]
+            r2r[k] = br
+            r2i[k] = bi
+            num += w[k] * (xr * br + xq * bi)
+            den += w[k] * A[k] * (xr * xr + xq * xq)
+    else:
+        for k in range(n):
+            pr = prev[k].real
+            pim = prev[k].imag
+            k1r = r1r[k] - A[k] * pr * s1
+            k1i = r1i[k] - A[k] * pim * s1
+            r1r[k] = k1r
+            r1i[k] = k1i
+            xr = pr + k1r
+            xq = pim + k1i
+            qr[k] = xr
+            qi[k] = xq
+            br = -G[k] * xr * dt
+            bi = -G[k] * xq * dt
+            if k == 0:
+                br += c1 * dt
+            if has_noise:
+                br += bsq[k] * xi[j, k, 0]
+                bi += bsq[k] * xi[j, k, 1]
+            r2r[k] = br
+            r2i[k] = bi
+            num += w[k] * (xr * br + xq * bi)
+            den += w[k] * A[k] * (xr * xr + xq * xq)
     s2 = sigma_fixed * dt if fixed else num / den
     for k in range(n):
         k2r = r2r[k] - A[k] * qr[k] * s2
@@ -642,7 +686,7 @@ def integrate_chunk(
     pm: None (impermeable; numba prunes every permeable branch of this specialization) or
     the permeable data of modes.permeable.kernel_data (module doc).
     fx: None, or [Theta/2] for the Fixman drift of stochastic Heun (docs/stochastic.md 1;
-    impermeable, constrained, noisy runs only; not on the fused path).
+    impermeable, constrained, noisy runs only; on the fused path too).
 
     Threshold reversals (docs/model.md 8): when |p_2| crosses C_h upward during a step, a
     deterministic run locates the crossing by linear interpolation of |p_2| in the step and
@@ -675,8 +719,10 @@ def integrate_chunk(
     if pm is not None:
         fused = False
         pm[0][PM_SQ] = sq
+    fxon = fx is not None  # the Fixman drift (heun only; fused as well, `_heun_fused`)
+    fx0 = 0.0
     if fx is not None:
-        fused = False
+        fx0 = fx[0]
     euler = scheme == EULER or scheme == EM
     status = 0
     for j in range(nsteps):
@@ -694,7 +740,8 @@ def integrate_chunk(
             c0 = _stage_chi(code, fp, tab, j, 0, t, 0.0, dt, sign)
             c1 = _stage_chi(code, fp, tab, j, 1, t, 1.0, dt, sign)
             sdt, dnow = _heun_fused(p, prev, xi, j, bsq, c0, c1, dt, A, G, w, has_noise, fixed,
-                                    sigma_fixed, euler, r1r, r1i, r2r, r2i, qr, qi)  # fmt: skip
+                                    sigma_fixed, euler, r1r, r1i, r2r, r2i, qr, qi, fxon,
+                                    fx0)  # fmt: skip
         else:
             if has_noise:
                 if pm is None:

@@ -216,3 +216,44 @@ def test_cli_reports_fixman_and_no_fixman_turns_it_off(tmp_path, monkeypatch, ca
     assert cli.main(bad) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("modes: error: --fixman") and "\n" not in err
+
+
+def _five(t: float) -> float:
+    return 5.0
+
+
+@pytest.mark.parametrize("project", [False, True])
+def test_fused_fixman_heun_is_the_stage_loop_bit_for_bit(project: bool):
+    """The default noisy heun (Fixman drift on) runs on the fused kernel path; a tabulated
+    flow (modes.Custom) runs the same scheme on the generic stage loop (`_one_step` with
+    `_increment`, modes/_kernels.py). With chi = 5 both ways the saved arrays are equal as
+    int64 bit patterns, with and without the drift (M = 12, Theta = 0.25, 500 steps)."""
+    base = modes.Scene(params=modes.ModelParams(lam=1.0, theta=0.25),
+                       shape=modes.Equilibrium(delta=0.05), M=12, t_end=0.01,
+                       noise=True)  # fmt: skip
+    for fx in (None, False):
+        kw = {"seed": 3, "save_every": 7, "project": project, "drift_tol": None, "fixman": fx}
+        a = modes.simulate(base.replace(flow=modes.Steady(chi=5.0)), "heun", 2e-5, **kw)
+        b = modes.simulate(base.replace(flow=modes.Custom(func=_five)), "heun", 2e-5, **kw)
+        assert a.info["fixman"] is b.info["fixman"] is (fx is None)
+        for f in ("p", "sigma", "sigma_avg", "delta", "chi"):
+            x, y = np.asarray(getattr(a, f)), np.asarray(getattr(b, f))
+            if np.iscomplexobj(x):
+                x, y = np.stack([x.real, x.imag], -1), np.stack([y.real, y.imag], -1)
+            assert np.array_equal(x.view(np.int64), y.view(np.int64)), (fx, f)
+
+
+def test_checkpoint_records_fixman(tmp_path):
+    """A checkpoint stores the run's fixman setting: a run with the default drift is resumed
+    bit-identically by the default, and refused (ValueError naming fixman) with fixman=False,
+    as a checkpoint written before the default changed would be by a default run."""
+    sc = modes.Scene(params=modes.ModelParams(lam=1.0, theta=0.25),
+                     shape=modes.Equilibrium(delta=0.05), M=8, t_end=0.004, noise=True)  # fmt: skip
+    ck = tmp_path / "ck.npz"
+    kw = {"save_every": 10, "seed": 5, "drift_tol": None}
+    full = modes.simulate(sc, "heun", 2e-5, checkpoint=ck, checkpoint_every=100, **kw)
+    assert full.info["fixman"] and ck.exists()
+    again = modes.simulate(sc, "heun", 2e-5, resume_from=ck, **kw)
+    assert np.array_equal(again.p, full.p)
+    with pytest.raises(ValueError, match="fixman"):
+        modes.simulate(sc, "heun", 2e-5, resume_from=ck, fixman=False, **kw)
