@@ -8,7 +8,10 @@ pooled <|p_m|^2> E_m / Theta over m = 10..20, against the plain law and the metr
 
 Cases: "heun" is stochastic Heun without projection, "heunproj" with the projection onto the
 length constraint after each step (the default of modes.simulate for heun with noise),
-"_fixman" adds the metric drift; "expou" always projects.
+"_fixman" adds the metric drift; "expou" always projects. Every case passes fixman explicitly
+(True or False), so the results do not depend on simulate's default; "heunproj_fixman" is what
+the default `modes.simulate(scene, "heun", dt)` runs since issue 10 (tests/test_fixman.py
+test_default_heun_samples_the_plain_constrained_law reproduces its number).
 """
 
 from __future__ import annotations
