@@ -10,16 +10,17 @@ one thread, `fft_workers = 1`) and the wall time, of the whole `ibcheck.simulate
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from ibcheck.result import STATUS_OK, IBResult
+from ibcheck.result import STATUS_INACCURATE, STATUS_OK, STATUS_UNSTABLE, IBResult
 from ibcheck.solve import IBSettings, simulate
 from modes.bench import _stamp, machine_info
-from modes.scene import Ellipse, FromArray, Scene
+from modes.scene import Ellipse, FromArray, Reversal, Scene, thesis_scene
 
 PRETENSION = 2.0  # sigma_hat of the pre-tensioned circle (docs/ibcheck.md 6, "Relaxation rates")
 
@@ -227,6 +228,115 @@ def stability_map(
     return out
 
 
+# semi-implicit panel: the thesis scene's tension must build up before the reversal, and the
+# run must cover the negative-tension phase after it (measured with ros2 at n = 64, 128, box 6,
+# factors 2, 10, 30: the mean spring tension reaches 90 % of its pre-reversal ~5300 at
+# t ~ 1e-4 tau, 120 dt_stable at n = 64 and 200 at n = 128; after the reversal it is most
+# negative, ~ -4300, about 2e-4 tau later and positive again about 8e-4 tau later)
+SI_T_BUILD = 1.5e-4
+SI_T_PAST = 1.0e-3
+
+
+def _si_short_scene(scene: Scene, dt: float, k: int) -> tuple[Scene, int, int]:
+    """The scene with its Reversal moved to t0 = k_before dt and t_end = t0 + k_after dt,
+    k_before = max(k, ceil(SI_T_BUILD / dt)) (the tension built up), k_after =
+    max(k, ceil(SI_T_PAST / dt)) (through the negative-tension phase)."""
+    kb = max(k, math.ceil(SI_T_BUILD / dt - 1e-9))
+    ka = max(k, math.ceil(SI_T_PAST / dt - 1e-9))
+    chi = scene.flow.chi
+    return scene.replace(flow=Reversal(chi=chi, t0=kb * dt), t_end=(kb + ka) * dt), kb, ka
+
+
+def _si_run(sc0: Scene, s: IBSettings, f: float, dts: float, steps: int) -> dict[str, Any]:
+    """One run of `semi_implicit_stability`: dt = f dts on `_si_short_scene`."""
+    dt = f * dts
+    sc, kb, ka = _si_short_scene(sc0, dt, steps)
+    w0 = time.perf_counter()
+    r = simulate(sc, s, dt=dt, save_every=1)
+    wall = time.perf_counter() - w0
+    i0 = int(np.searchsorted(r.t, sc.flow.t0 - 0.5 * dt))  # the save at t0
+    pre = float(r.tension[min(i0, r.t.size - 1)])
+    post = float(np.min(r.tension[i0:])) if r.t.size > i0 + 1 else math.nan
+    row = {"n": s.n, "N": s.N, "scheme": s.scheme, "factor": f, "dt": r.info["dt"],
+           "dt_stable_explicit": dts, "status": r.status,
+           "stable": r.status in (STATUS_OK, STATUS_INACCURATE),
+           "steps_before": kb, "steps_after": ka, "t0": sc.flow.t0,
+           "steps_done": r.info["steps_done"], "nsteps": r.info["nsteps"],
+           "tension_at_reversal": pre, "tension_min_after": post,
+           "tension_end": float(r.tension[-1]),
+           "local_error_max": r.info.get("local_error_max", math.nan),
+           "stage_iterations": r.info.get("mean_stage_iterations", math.nan),
+           "wall_s": wall, "message": r.message}  # fmt: skip
+    if r.status == STATUS_UNSTABLE:
+        row["stopped_after_reversal"] = r.info["steps_done"] >= kb
+        row["stop_time_after_reversal"] = (r.info["steps_done"] + 1 - kb) * dt
+    return row
+
+
+def semi_implicit_stability(
+    ns: tuple[int, ...] = (64, 128, 256, 512),
+    schemes: tuple[str, ...] = ("ros2", "trap"),
+    factors: tuple[float, ...] = (10.0, 30.0, 100.0, 300.0, 1000.0),
+    box: float = 6.0,
+    steps: int = 30,
+    bisect: int = 2,
+    scene: Scene | None = None,
+    log: Callable[[dict[str, Any]], None] | None = None,
+) -> dict[str, Any]:
+    """Largest stable dt / info["dt_stable"] (the explicit estimate, docs/ibcheck.md 3) of
+    the semi-implicit schemes (docs/ibcheck.md 3b, 3c) on the thesis quasi-circular scene
+    (deterministic, M = 32, chi = 287 reversed), grids n (N = 2 n, `box`), on a short scene
+    per dt (`_si_short_scene`: reversal after max(steps, SI_T_BUILD / dt) steps, then
+    max(steps, SI_T_PAST / dt) steps). Each scheme climbs `factors` until the first status
+    other than 0 / 4 (0 ok, 4 completed with the local error estimate above time_tol; 1 the
+    stepping loop's guard), then bisects geometrically `bisect` times between the last stable
+    and the first unstable factor. A run is recorded with its status, steps, the mean spring
+    tension at the reversal and its minimum after, the message (status 1: the node move and
+    stretch against the guards, and whether the stop came after the reversal), the PCG
+    iterations and the wall time."""
+    sc0 = scene if scene is not None else thesis_scene(noise=False, M=32)
+    load0 = os.getloadavg()
+    out: dict[str, Any] = {"scene": sc0.name, "box": box, "steps": steps, "bisect": bisect,
+                           "factors": list(factors), "t_build": SI_T_BUILD,
+                           "t_past": SI_T_PAST, "lines": []}  # fmt: skip
+    for n in ns:
+        est = estimated_dt(sc0, IBSettings(n=n, N=2 * n, box=box))
+        dts = est["dt_stable"]
+        for scheme in schemes:
+            s = IBSettings(n=n, N=2 * n, box=box, scheme=scheme,
+                           scheme_options={"accuracy_bound": float("inf")})  # fmt: skip
+            runs: list[dict[str, Any]] = []
+
+            def run(f: float, s: IBSettings = s, runs: list = runs, dts: float = dts) -> bool:
+                row = _si_run(sc0, s, f, dts, steps)
+                runs.append(row)
+                if log is not None:
+                    log(row)
+                return row["stable"]
+
+            lo, hi = None, None
+            for f in factors:
+                if run(f):
+                    lo = f
+                else:
+                    hi = f
+                    break
+            if lo is not None and hi is not None:
+                for _ in range(bisect):
+                    mid = math.sqrt(lo * hi)
+                    lo, hi = (mid, hi) if run(mid) else (lo, mid)
+            out["lines"].append({"n": n, "N": 2 * n, "h": box / n, "scheme": scheme,
+                                 "dt_stable_explicit": dts, "dt_formula": est["dt_formula"],
+                                 "factor_max": lo, "factor_unstable": hi,
+                                 "dt_max": None if lo is None else lo * dts,
+                                 "runs": runs,
+                                 "wall_s": sum(r["wall_s"] for r in runs)})  # fmt: skip
+    out["load_avg_start"] = list(load0)
+    out["load_avg_end"] = list(os.getloadavg())
+    out["machine"] = machine_info()
+    return out
+
+
 # --------------------------------------------------------------------------------------------
 # plots
 # --------------------------------------------------------------------------------------------
@@ -308,6 +418,58 @@ def plot_stability_map(data: dict[str, Any], path: str) -> None:
         ax.set_ylabel("largest stable dt [tau]")
         ax.set_title(f"{data['scene']}: labels measured / estimated", fontsize=8)
         ax.legend(fontsize=6)
+    _stamp(fig, data)
+    fig.tight_layout(rect=(0, 0.03, 1, 1))
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_semi_implicit_stability(data: dict[str, Any], path: str) -> None:
+    """Largest stable dt / explicit estimate against n per scheme (left; open markers: the
+    largest factor run was stable, a lower bound) and the explicit estimate and the largest
+    stable dt against h (right)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    schemes = sorted({ln["scheme"] for ln in data["lines"]})
+    for j, sch in enumerate(schemes):
+        lines = [ln for ln in data["lines"] if ln["scheme"] == sch and ln["factor_max"]]
+        if not lines:
+            continue
+        ns = np.array([ln["n"] for ln in lines], float)
+        fm = np.array([ln["factor_max"] for ln in lines])
+        bound = np.array([ln["factor_unstable"] is None for ln in lines])
+        c = f"C{j}"
+        a1.loglog(ns, fm, "-", color=c, label=f"{sch}: largest stable factor")
+        a1.loglog(ns[~bound], fm[~bound], "o", color=c)
+        a1.loglog(
+            ns[bound],
+            fm[bound],
+            "o",
+            mfc="none",
+            color=c,
+            label=f"{sch}: stable at the top of the ladder" if bound.any() else None,
+        )
+        fu = [(ln["n"], ln["factor_unstable"]) for ln in lines if ln["factor_unstable"]]
+        if fu:
+            a1.loglog(*zip(*fu, strict=True), "x", color=c, label=f"{sch}: first unstable")
+        a2.loglog([ln["h"] for ln in lines], [ln["dt_max"] for ln in lines], "o-", color=c,
+                  label=f"{sch}: largest stable dt")  # fmt: skip
+    first = [ln for ln in data["lines"] if ln["scheme"] == schemes[0]]
+    a2.loglog([ln["h"] for ln in first], [ln["dt_stable_explicit"] for ln in first], "k--",
+              label="explicit estimate dt_stable = 2 / lam_max")  # fmt: skip
+    a1.set_xlabel("n (N = 2 n, box {:g})".format(data["box"]))
+    a1.set_ylabel("largest stable dt / explicit dt_stable")
+    a1.set_title(f"{data['scene']}\nshort scene: reversal after >= {data['steps']} steps, "
+                 f"status 0/4 stable, 1 unstable", fontsize=8)  # fmt: skip
+    a2.set_xlabel("h = box / n")
+    a2.set_ylabel("dt [tau]")
+    a2.set_title("largest stable dt and the explicit estimate", fontsize=8)
+    for ax in (a1, a2):
+        ax.legend(fontsize=7)
     _stamp(fig, data)
     fig.tight_layout(rect=(0, 0.03, 1, 1))
     fig.savefig(path, dpi=120)
