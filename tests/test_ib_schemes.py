@@ -1,5 +1,5 @@
 """ibcheck's time-stepping schemes (docs/ibcheck.md 3, 3b): one parametrized order test over the
-registry, the semi-implicit scheme's stability gain where the explicit one blows up, agreement
+registry, the semi-implicit schemes' stability gain where the explicit one blows up, agreement
 of the two at the same dt, the accuracy status, and bad input.
 
 Expected values come from theory (the declared order; a stable step bounded by the explicit
@@ -75,6 +75,29 @@ def test_semi_implicit_is_stable_where_explicit_blows_up() -> None:
     assert si.info["steps_done"] == si.info["nsteps"]
     a, b = abs(si.modes[-1, 0]), abs(ref.modes[-1, 0])
     assert abs(a / b - 1) < 0.05, (a, b)
+
+
+def test_trap_is_stable_through_a_reversal_where_explicit_blows_up() -> None:
+    # The trapezoid of docs/ibcheck.md 3c at 40 x the explicit estimate (where the explicit
+    # midpoint rule, stable only for dt lam_max <= 2, stops with status 1 at once) completes the
+    # reversal with status 0, its spring tension going from > 0 to < 0 (the compressed phase,
+    # which A = C H_+ leaves explicit), and ends within 2 % of |p_2| of the explicit run at
+    # 0.4 x (measured 0.26 %; 6 steps of 40 x, the ROS2 test above allows 5 %). The benchmark
+    # of the same question at n = 64..512: benchmarks/ib_stability_map.py --semi-implicit.
+    sc = _flow_scene(0.004, Reversal(chi=20.0, t0=0.002))
+    dts = _dt_stable(sc)
+    bad = simulate(sc, **SMALL, dt=40 * dts, save_every=10)
+    assert bad.status == 1 and "stable dt" in bad.message
+    assert np.all(np.isfinite(bad.X))
+    ref = simulate(sc, **SMALL, dt=0.4 * dts, save_every=100)
+    tr = simulate(sc, **SMALL, scheme="trap", dt=40 * dts, save_every=1, time_tol=1.0)
+    assert ref.ok and tr.ok, (ref.message, tr.message)
+    assert tr.info["steps_done"] == tr.info["nsteps"]
+    before = tr.tension[tr.t < 0.002 - 1e-12]
+    after = tr.tension[tr.t > 0.002 + 1e-12]
+    assert before[-1] > 0 and np.min(after) < 0, (before, after)
+    a, b = abs(tr.modes[-1, 0]), abs(ref.modes[-1, 0])
+    assert abs(a / b - 1) < 0.02, (a, b)
 
 
 def test_both_schemes_converge_to_the_same_solution() -> None:
