@@ -25,6 +25,7 @@ from ibcheck.bench import (
 )
 
 RES = Path(__file__).parent / "results"
+RELAXED_MOVE = 4.0  # h: the support of the 4-point kernel (docs/ibcheck.md 2)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -54,10 +55,11 @@ def semi(a: argparse.Namespace) -> None:
     ns = tuple(a.n) if a.n else ((64, 128) if a.quick else (64, 128, 256, 512))
     name = "ib_stability_map_si" + ("_quick" if a.quick else "")
     keys = ("n", "scheme", "factor", "status", "steps_before", "steps_after", "steps_done",
-            "tension_at_reversal", "tension_min_after", "stage_iterations", "wall_s")  # fmt: skip
+            "tension_at_reversal", "tension_min_after", "stage_iterations", "guard",
+            "wall_s")  # fmt: skip
 
     def log(row: dict) -> None:
-        print(json.dumps({k: row[k] for k in keys}), flush=True)
+        print(json.dumps({k: row.get(k) for k in keys}), flush=True)
 
     w0 = time.perf_counter()
     data: dict = {}
@@ -68,6 +70,21 @@ def semi(a: argparse.Namespace) -> None:
             data.update(load_avg_end=part["load_avg_end"], machine=part["machine"])
         else:
             data = part
+            data.update(relaxed_max_step_move=RELAXED_MOVE, lines_relaxed_move=[])
+        # the same ladder with the node-move guard relaxed to RELAXED_MOVE h (the stretch and
+        # non-finite guards kept), from the default guard's first unstable factor on: is the
+        # stop a blow-up of the scheme or the guard against moving a node > h / 2 per step?
+        for ln in part["lines"]:
+            hi = ln["factor_unstable"]
+            if hi is None:
+                continue
+            rel = semi_implicit_stability(
+                ns=(n,), schemes=(ln["scheme"],), log=log, max_step_move=RELAXED_MOVE,
+                factors=(hi, *(f for f in data["factors"] if f > hi)),
+                known_stable=ln["factor_max"],
+            )  # fmt: skip
+            data["lines_relaxed_move"] += rel["lines"]
+            data.update(load_avg_end=rel["load_avg_end"])
         data["ns_done"] = sorted({ln["n"] for ln in data["lines"]})
         data["wall_s"] = time.perf_counter() - w0
         data["command"] = (
@@ -77,10 +94,12 @@ def semi(a: argparse.Namespace) -> None:
         )
         (RES / f"{name}.json").write_text(json.dumps(data, indent=1))
         plot_semi_implicit_stability(data, str(RES / f"{name}.png"))
-    for ln in data["lines"]:
-        print(ln["scheme"], f"n={ln['n']} dt_stable={ln['dt_stable_explicit']:.4g}",
-              f"largest stable factor={ln['factor_max']} first unstable={ln['factor_unstable']}",
-              f"runs={len(ln['runs'])} wall={ln['wall_s']:.1f}s")  # fmt: skip
+    for key in ("lines", "lines_relaxed_move"):
+        for ln in data[key]:
+            print(key, ln["scheme"], f"n={ln['n']} dt_stable={ln['dt_stable_explicit']:.4g}",
+                  f"largest stable factor={ln['factor_max']} first unstable="
+                  f"{ln['factor_unstable']} runs={len(ln['runs'])}",
+                  f"wall={ln['wall_s']:.1f}s")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import time
 from collections.abc import Callable
 from typing import Any
@@ -247,6 +248,26 @@ def _si_short_scene(scene: Scene, dt: float, k: int) -> tuple[Scene, int, int]:
     return scene.replace(flow=Reversal(chi=chi, t0=kb * dt), t_end=(kb + ka) * dt), kb, ka
 
 
+_GUARD_RE = re.compile(r"moved ([^ ]+) \(limit ([^ ]+) .*max stretch ([^ ]+) \(guard ([^ ]+) ")
+
+
+def _which_guard(message: str) -> dict[str, Any]:
+    """The stop of a status 1 run from the stepping loop's message (ibcheck.solve.run_loop):
+    node move and stretch against their limits and which was exceeded ("move": a node moved
+    more than max_step_move h; "stretch": the local stretch above the stretch guard, a
+    blow-up; "nonfinite")."""
+    m = _GUARD_RE.search(message)
+    if m is None:
+        return {"guard": "unknown"}
+    move, lim, strain, guard = (float(x) for x in m.groups())
+    if not (math.isfinite(move) and math.isfinite(strain)):
+        kind = "nonfinite"
+    else:
+        kind = "stretch" if strain >= guard else "move"
+    return {"guard": kind, "move": move, "move_limit": lim, "stretch": strain,
+            "stretch_guard": guard}  # fmt: skip
+
+
 def _si_run(sc0: Scene, s: IBSettings, f: float, dts: float, steps: int) -> dict[str, Any]:
     """One run of `semi_implicit_stability`: dt = f dts on `_si_short_scene`."""
     dt = f * dts
@@ -270,6 +291,7 @@ def _si_run(sc0: Scene, s: IBSettings, f: float, dts: float, steps: int) -> dict
     if r.status == STATUS_UNSTABLE:
         row["stopped_after_reversal"] = r.info["steps_done"] >= kb
         row["stop_time_after_reversal"] = (r.info["steps_done"] + 1 - kb) * dt
+        row.update(_which_guard(r.message))
     return row
 
 
@@ -282,6 +304,8 @@ def semi_implicit_stability(
     bisect: int = 2,
     scene: Scene | None = None,
     log: Callable[[dict[str, Any]], None] | None = None,
+    max_step_move: float = 0.5,
+    known_stable: float | None = None,
 ) -> dict[str, Any]:
     """Largest stable dt / info["dt_stable"] (the explicit estimate, docs/ibcheck.md 3) of
     the semi-implicit schemes (docs/ibcheck.md 3b, 3c) on the thesis quasi-circular scene
@@ -290,20 +314,24 @@ def semi_implicit_stability(
     max(steps, SI_T_PAST / dt) steps). Each scheme climbs `factors` until the first status
     other than 0 / 4 (0 ok, 4 completed with the local error estimate above time_tol; 1 the
     stepping loop's guard), then bisects geometrically `bisect` times between the last stable
-    and the first unstable factor. A run is recorded with its status, steps, the mean spring
-    tension at the reversal and its minimum after, the message (status 1: the node move and
-    stretch against the guards, and whether the stop came after the reversal), the PCG
-    iterations and the wall time."""
+    and the first unstable factor (if a factor of the ladder was stable). A run is recorded
+    with its status, steps, the mean spring tension at the reversal and its minimum after,
+    the message (status 1: the node move and stretch against the guards, and whether the stop
+    came after the reversal), the PCG iterations and the wall time. max_step_move: the
+    node-move guard in h (IBSettings; 0.5 the default); known_stable: a factor known to be
+    stable, the result if the ladder's first factor is unstable (with a relaxed guard: the
+    default guard's result, since a run that trips no guard is the same run)."""
     sc0 = scene if scene is not None else thesis_scene(noise=False, M=32)
     load0 = os.getloadavg()
     out: dict[str, Any] = {"scene": sc0.name, "box": box, "steps": steps, "bisect": bisect,
                            "factors": list(factors), "t_build": SI_T_BUILD,
-                           "t_past": SI_T_PAST, "lines": []}  # fmt: skip
+                           "t_past": SI_T_PAST, "max_step_move": max_step_move,
+                           "lines": []}  # fmt: skip
     for n in ns:
         est = estimated_dt(sc0, IBSettings(n=n, N=2 * n, box=box))
         dts = est["dt_stable"]
         for scheme in schemes:
-            s = IBSettings(n=n, N=2 * n, box=box, scheme=scheme,
+            s = IBSettings(n=n, N=2 * n, box=box, scheme=scheme, max_step_move=max_step_move,
                            scheme_options={"accuracy_bound": float("inf")})  # fmt: skip
             runs: list[dict[str, Any]] = []
 
@@ -314,14 +342,14 @@ def semi_implicit_stability(
                     log(row)
                 return row["stable"]
 
-            lo, hi = None, None
+            lo, hi, climbed = known_stable, None, False
             for f in factors:
                 if run(f):
-                    lo = f
+                    lo, climbed = f, True
                 else:
                     hi = f
                     break
-            if lo is not None and hi is not None:
+            if climbed and hi is not None:
                 for _ in range(bisect):
                     mid = math.sqrt(lo * hi)
                     lo, hi = (mid, hi) if run(mid) else (lo, mid)
@@ -458,6 +486,11 @@ def plot_semi_implicit_stability(data: dict[str, Any], path: str) -> None:
             a1.loglog(*zip(*fu, strict=True), "x", color=c, label=f"{sch}: first unstable")
         a2.loglog([ln["h"] for ln in lines], [ln["dt_max"] for ln in lines], "o-", color=c,
                   label=f"{sch}: largest stable dt")  # fmt: skip
+        rel = [ln for ln in data.get("lines_relaxed_move", []) if ln["scheme"] == sch]
+        if rel:
+            mv = data.get("relaxed_max_step_move")
+            a1.loglog([ln["n"] for ln in rel], [ln["factor_max"] for ln in rel], "s--",
+                      color=c, mfc="none", label=f"{sch}: node-move guard {mv:g} h")  # fmt: skip
     first = [ln for ln in data["lines"] if ln["scheme"] == schemes[0]]
     a2.loglog([ln["h"] for ln in first], [ln["dt_stable_explicit"] for ln in first], "k--",
               label="explicit estimate dt_stable = 2 / lam_max")  # fmt: skip
