@@ -232,8 +232,9 @@ def stability_map(
 # semi-implicit panel: the thesis scene's tension must build up before the reversal, and the
 # run must cover the negative-tension phase after it (measured with ros2 at n = 64, 128, box 6,
 # factors 2, 10, 30: the mean spring tension reaches 90 % of its pre-reversal ~5300 at
-# t ~ 1e-4 tau, 120 dt_stable at n = 64 and 200 at n = 128; after the reversal it is most
-# negative, ~ -4300, about 2e-4 tau later and positive again about 8e-4 tau later)
+# t = 0.7-1.0e-4 tau, 80-110 dt_stable at n = 64 and 150-170 at n = 128; after the reversal it
+# is most negative, ~ -4300, about 2e-4 tau later and positive again ~7.5e-4 tau later;
+# docs/ibcheck.md 3c, "Stability map of the semi-implicit schemes")
 SI_T_BUILD = 1.5e-4
 SI_T_PAST = 1.0e-3
 
