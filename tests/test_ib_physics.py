@@ -70,7 +70,13 @@ def test_relaxation_rate_m2_within_2_percent_large_box() -> None:
     assert abs(k / linear_rate(2, 2.0) - 1) < 0.02
 
 
-def test_inclined_vesicle_turns_toward_axis() -> None:
+def _dt_stable_of(sc: Scene, **grid: float) -> float:
+    g = {"n": 128, "N": 128, "box": 16.0, "stretch_tol": 1e-4, **grid}
+    return simulate(sc.replace(t_end=1e-9), **g, dt=1e-9).info["dt_stable"]
+
+
+@pytest.mark.parametrize("scheme", ["midpoint", "ros2"])
+def test_inclined_vesicle_turns_toward_axis(scheme: str) -> None:
     # p_2 = |p_2| e^{-2 i theta}, theta = 45 deg: Re p_2 = 0 so sigma_hat = -5/2, E_2 = 0 and
     # dp_2/dt = chi (docs/model.md "Applied flow"): d arg(p_2)/dt = chi / |p_2| (arg p_2 goes
     # from -pi/2 toward 0, i.e. the long axis turns toward x at chi / (2 |p_2|)).
@@ -79,8 +85,14 @@ def test_inclined_vesicle_turns_toward_axis() -> None:
     sc = Scene(
         shape=ExcessInP2(delta=0.0587, angle=math.pi / 4), flow=Steady(chi=chi), t_end=0.004, M=8
     )
-    r = simulate(sc, n=256, N=128, box=32.0, save_every=2)
-    assert r.ok
+    # ros2 (docs/ibcheck.md 3b) at 20 x the explicit stable step, same tolerance
+    kw = (
+        {}
+        if scheme == "midpoint"
+        else {"scheme": scheme, "dt": 20 * _dt_stable_of(sc, n=256, box=32.0, stretch_tol=None)}
+    )
+    r = simulate(sc, n=256, N=128, box=32.0, save_every=2 if scheme == "midpoint" else 1, **kw)
+    assert r.ok, r.message
     ph = np.unwrap(np.angle(r.modes[:, 0]))
     assert abs(ph[0] + math.pi / 2) < 1e-3
     rate = np.polyfit(r.t, ph, 2)[1]
@@ -102,7 +114,8 @@ def test_aligned_vesicle_tension_within_3_percent() -> None:
         assert abs(np.mean(r.tension[sel]) / pred - 1) < 0.03
 
 
-def test_aligned_vesicle_tension_coarse() -> None:
+@pytest.mark.parametrize("scheme", ["midpoint", "ros2", "trap"])
+def test_aligned_vesicle_tension_coarse(scheme: str) -> None:
     # aligned p_2 (Re p_2 > 0): the shape holds and sigma_hat = (1 + lambda) chi / |p_2| - 5/2
     # (docs/model.md "Tension"). Stiff springs (stretch_tol 1e-4) so the length constraint
     # settles fast. Measured at n = 128, box 16, t in (0.002, 0.004]: +4.8 %, t in (0.004, 0.006]:
@@ -110,8 +123,12 @@ def test_aligned_vesicle_tension_coarse() -> None:
     # Tolerance 8 % here; the 3 % grid is documented in docs/ibcheck.md (benchmarks/ib_flow.py).
     chi = 1.0
     sc = Scene(shape=ExcessInP2(delta=0.0587), flow=Steady(chi=chi), t_end=0.006, M=8)
-    r = simulate(sc, n=128, N=128, box=16.0, save_every=5, stretch_tol=1e-4)
-    assert r.ok
+    # ros2 and trap (docs/ibcheck.md 3b, 3c) at 20 x the explicit stable step: the same
+    # tolerances
+    kw = {} if scheme == "midpoint" else {"scheme": scheme, "dt": 20 * _dt_stable_of(sc)}
+    r = simulate(sc, n=128, N=128, box=16.0, save_every=5 if scheme == "midpoint" else 1,
+                 stretch_tol=1e-4, **kw)  # fmt: skip
+    assert r.ok, r.message
     sel = r.t > 0.002
     p2 = np.abs(r.modes[sel, 0])
     pred = np.mean(2 * chi / p2 - 2.5)
