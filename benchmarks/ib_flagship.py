@@ -196,7 +196,7 @@ def report() -> dict:
         if len(b):
             b = b.iloc[0]
             out["halving"][f"{h.case}/n{h.n}/{h.kind}{h.realization}"] = {
-                "dt": float(b.dt), "dt_half": float(h.dt),
+                "dt": float(b["dt"]), "dt_half": float(h["dt"]),
                 **{f"{c}_rel_change": float(abs(h[c] - b[c]) / abs(b[c]))
                    for c in ("t_star_prime", "m_star", "min_sigma")},
             }  # fmt: skip
