@@ -183,12 +183,15 @@ def report() -> dict:
         }
     for case in CASES:
         for kind in ("det", "sto"):
-            a, b = (out["groups"].get(f"{case}/n{n}/{kind}") for n in (256, 512))
-            if a and b:
-                out["convergence"][f"{case}/{kind}"] = {
-                    f"{c}_rel_diff": abs(a[f"{c}_mean"] - b[f"{c}_mean"]) / abs(b[f"{c}_mean"])
-                    for c in ("t_star_prime", "m_star", "min_sigma")
-                }
+            # (256, 512) under the plain key; finer pairs named by their grids
+            for lo, hi in ((256, 512), (512, 1024)):
+                a, b = (out["groups"].get(f"{case}/n{n}/{kind}") for n in (lo, hi))
+                key = f"{case}/{kind}" if lo == 256 else f"{case}/{kind}/n{lo}_vs_n{hi}"
+                if a and b:
+                    out["convergence"][key] = {
+                        f"{c}_rel_diff": abs(a[f"{c}_mean"] - b[f"{c}_mean"]) / abs(b[f"{c}_mean"])
+                        for c in ("t_star_prime", "m_star", "min_sigma")
+                    }
     out["halving"] = {}
     for _, h in half.iterrows():
         b = df[(df.case == h.case) & (df.n == h.n) & (df.kind == h.kind)
@@ -232,7 +235,7 @@ def report() -> dict:
 def _plot(df: pd.DataFrame) -> None:
     plt = _plt()
     fig, ax = plt.subplots(2, 3, figsize=(15, 7.5))
-    col = {256: "C0", 512: "C3"}
+    col = {256: "C0", 512: "C3", 1024: "C4"}
     for row, case in enumerate(CASES):
         for p in sorted(RUNS.glob(f"{case}_n*.csv")):
             if "_dt" in p.stem:
