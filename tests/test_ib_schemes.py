@@ -174,7 +174,8 @@ def test_trap_keeps_the_stiff_modes_equipartition_at_10x() -> None:
     # its frame mean, a node-scale (stiff) quantity, against equipartition of one spring,
     # sqrt(kT / k_s) / dL (thesis eq. A.7; docs/ibcheck.md 3c). At 10 x the explicit stable step
     # the linearly implicit trapezoid ("trap", Crank-Nicolson stationary covariance) keeps it
-    # within 7 % (measured 3 % low at t_end = 4, the explicit midpoint 1 % low); ROS2's
+    # within 7 % (measured 3 % low at t_end = 4, the explicit midpoint 1 % low:
+    # benchmarks/results/ib_stiff_equipartition.json); ROS2's
     # L-stable damping suppresses it (measured 25 % low), which this test also asserts (> 12 %
     # low), so the check can tell the two apart. Samples: 64 springs x ~100 frames after
     # t = 0.5 (node-scale modes decorrelate within a few steps); the frame-to-frame scatter
