@@ -220,7 +220,7 @@ def test_two_modes_exchange_excess_length(scheme: str) -> None:
     # (-6.5 at t = 0), p_3 decays and hands its excess length to p_2, which grows. The spring
     # tension must follow the constraint value of the measured modes; measured at
     # n = 64, N = 128, box 8: within 1 % for t > 0.02 (ib_exchange_n64_N128_L8.json: mean
-    # -5.53 vs -5.52 over t in (0.02, 0.3]). Tolerance 3 %. The modes exchange at the IB's own
+    # -5.532 vs -5.527 over t in (0.02, 0.3]). Tolerance 3 %. The modes exchange at the IB's own
     # (10-15 % slower at h = R/8) rates, see docs/ibcheck.md.
     v = np.zeros(5, complex)
     v[0] = v[1] = 0.03
