@@ -59,45 +59,30 @@ def test_deterministic_order(scheme: str) -> None:
         assert abs(slope - order) < 0.3, (scheme, e, slope)
 
 
-def test_semi_implicit_is_stable_where_explicit_blows_up() -> None:
-    # The explicit midpoint rule at 2.5 x its estimated stable step stops (status 1, message
-    # naming the estimate, finite arrays); ROS2 at 40 x runs through a flow reversal (the
-    # tension going from +290 to about -290) and ends within 5 % of |p_2| of the explicit run
-    # at 0.4 x (measured 3.9 %: the time error of ROS2 at 40 x, not stiffness, sets it).
-    sc = _flow_scene(0.004, Reversal(chi=20.0, t0=0.002))
-    dts = _dt_stable(sc)
-    bad = simulate(sc, **SMALL, dt=2.5 * dts, save_every=10)
-    assert bad.status == 1 and "stable dt" in bad.message
-    assert np.all(np.isfinite(bad.X))
-    ref = simulate(sc, **SMALL, dt=0.4 * dts, save_every=100)
-    si = simulate(sc, **SMALL, scheme="ros2", dt=40 * dts, save_every=1, time_tol=1.0)
-    assert ref.ok and si.ok, (ref.message, si.message)
-    assert si.info["steps_done"] == si.info["nsteps"]
-    a, b = abs(si.modes[-1, 0]), abs(ref.modes[-1, 0])
-    assert abs(a / b - 1) < 0.05, (a, b)
-
-
-def test_trap_is_stable_through_a_reversal_where_explicit_blows_up() -> None:
-    # The trapezoid of docs/ibcheck.md 3c at 40 x the explicit estimate (where the explicit
-    # midpoint rule, stable only for dt lam_max <= 2, stops with status 1 at once) completes the
-    # reversal with status 0, its spring tension going from > 0 to < 0 (the compressed phase,
-    # which A = C H_+ leaves explicit), and ends within 2 % of |p_2| of the explicit run at
-    # 0.4 x (measured 0.26 %; 6 steps of 40 x, the ROS2 test above allows 5 %). The benchmark
+@pytest.mark.parametrize("scheme,tol", [("ros2", 0.05), ("trap", 0.02)])
+def test_semi_implicit_is_stable_where_explicit_blows_up(scheme: str, tol: float) -> None:
+    # The explicit midpoint rule (stable only for dt lam_max <= 2) at 2.5 x and at 40 x its
+    # estimated stable step stops (status 1, message naming the estimate, finite arrays); the
+    # semi-implicit schemes at 40 x run through a flow reversal with status 0, the spring
+    # tension going from > 0 (+290) to < 0 (about -290: the compressed phase, which A = C H_+
+    # leaves explicit), and end within tol of |p_2| of the explicit run at 0.4 x (measured:
+    # ros2 3.9 %, its time error at 40 x; trap 0.26 %, docs/ibcheck.md 3b, 3c). The benchmark
     # of the same question at n = 64..512: benchmarks/ib_stability_map.py --semi-implicit.
     sc = _flow_scene(0.004, Reversal(chi=20.0, t0=0.002))
     dts = _dt_stable(sc)
-    bad = simulate(sc, **SMALL, dt=40 * dts, save_every=10)
-    assert bad.status == 1 and "stable dt" in bad.message
-    assert np.all(np.isfinite(bad.X))
+    for f in (2.5, 40.0):
+        bad = simulate(sc, **SMALL, dt=f * dts, save_every=10)
+        assert bad.status == 1 and "stable dt" in bad.message
+        assert np.all(np.isfinite(bad.X))
     ref = simulate(sc, **SMALL, dt=0.4 * dts, save_every=100)
-    tr = simulate(sc, **SMALL, scheme="trap", dt=40 * dts, save_every=1, time_tol=1.0)
-    assert ref.ok and tr.ok, (ref.message, tr.message)
-    assert tr.info["steps_done"] == tr.info["nsteps"]
-    before = tr.tension[tr.t < 0.002 - 1e-12]
-    after = tr.tension[tr.t > 0.002 + 1e-12]
+    si = simulate(sc, **SMALL, scheme=scheme, dt=40 * dts, save_every=1, time_tol=1.0)
+    assert ref.ok and si.ok, (ref.message, si.message)
+    assert si.info["steps_done"] == si.info["nsteps"]
+    before = si.tension[si.t < 0.002 - 1e-12]
+    after = si.tension[si.t > 0.002 + 1e-12]
     assert before[-1] > 0 and np.min(after) < 0, (before, after)
-    a, b = abs(tr.modes[-1, 0]), abs(ref.modes[-1, 0])
-    assert abs(a / b - 1) < 0.02, (a, b)
+    a, b = abs(si.modes[-1, 0]), abs(ref.modes[-1, 0])
+    assert abs(a / b - 1) < tol, (a, b)
 
 
 def test_both_schemes_converge_to_the_same_solution() -> None:
