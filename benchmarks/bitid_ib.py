@@ -7,8 +7,10 @@ Run once with the code before a refactor and once after, then compare bit patter
     python benchmarks/bitid_ib.py --out after.npz
     python benchmarks/bitid_ib.py --compare before.npz after.npz
 
-The comparison views every float array as int64 and requires equality; it writes
-benchmarks/results/bitid_ib.json."""
+--scheme ros2|trap runs the same matrix with a semi-implicit scheme (at its default step;
+the scenes without the fluid are skipped, those schemes need it). The comparison views every
+float array as int64 and requires equality; it writes benchmarks/results/bitid_ib.json
+(bitid_ib_<scheme>.json with --scheme)."""
 
 from __future__ import annotations
 
@@ -63,15 +65,18 @@ def matrix() -> dict[str, tuple[Scene, dict]]:
     return out
 
 
-def run_all() -> dict[str, np.ndarray]:
+def run_all(scheme: str = "midpoint") -> dict[str, np.ndarray]:
     arrays: dict[str, np.ndarray] = {}
+    st = ibcheck.IBSettings(**SMALL, scheme=scheme)
     for name, (scene, kw) in matrix().items():
+        if scheme != "midpoint" and kw.get("fluid", True) is False:
+            continue
         if kw or scene.params.psi > 0:
             from ibcheck.permeable import simulate_permeable
 
-            res = simulate_permeable(scene, ibcheck.IBSettings(**SMALL), **kw)
+            res = simulate_permeable(scene, st, **kw)
         else:
-            res = ibcheck.simulate(scene, ibcheck.IBSettings(**SMALL))
+            res = ibcheck.simulate(scene, st)
         for k in ("t", "X", "Y", "modes", "area", "length", "tension", "stretch", "angle", "chi"):
             arrays[f"{name}/{k}"] = np.asarray(getattr(res, k))
         arrays[f"{name}/status"] = np.array(res.status)
@@ -104,14 +109,17 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default=None)
     ap.add_argument("--compare", nargs=2, default=None)
+    ap.add_argument("--scheme", default="midpoint", help="midpoint (default), ros2 or trap")
     a = ap.parse_args(argv)
     if a.compare:
         rep = compare(*a.compare)
         RES.mkdir(exist_ok=True)
-        (RES / "bitid_ib.json").write_text(json.dumps(rep, indent=1))
+        name = "bitid_ib.json" if a.scheme == "midpoint" else f"bitid_ib_{a.scheme}.json"
+        rep["scheme"] = a.scheme
+        (RES / name).write_text(json.dumps(rep, indent=1))
         print(json.dumps(rep, indent=1))
         raise SystemExit(0 if not rep["not_identical"] else 1)
-    arrays = run_all()
+    arrays = run_all(a.scheme)
     np.savez(a.out or "bitid_ib.npz", **arrays)
 
 

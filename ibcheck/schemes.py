@@ -33,13 +33,16 @@ from ibcheck.implicit import StageSolver, measure_mobility_symbol
 @dataclass(frozen=True)
 class SchemeInfo:
     """name; order (deterministic, measured in tests/test_ib_schemes.py); implicit: whether the
-    step is free of the membrane-stiffness limit; stochastic: how the noise enters."""
+    step is free of the membrane-stiffness limit; stochastic: how the noise enters;
+    thermal_dt_limit: the largest dt / (explicit stable step) at which its stochastic form keeps
+    equipartition (a thermal run beyond it ends with status 4, ibcheck/solve.py)."""
 
     name: str
     order: int
     implicit: bool
     stochastic: str
     description: str
+    thermal_dt_limit: float = math.inf
 
 
 def midpoint_step(
@@ -111,6 +114,11 @@ class ROS2:
         implicit=True,
         stochastic="whole-step increment in both stages (stochastic Heun when W = I)",
         description="Rosenbrock-W ROS2, linearly implicit in the spring + bending stiffness",
+        # the scalar model of this stochastic form (rate lam, both stages fed the step's
+        # increment) samples the stationary variance x 0.87 at lam dt = 0.5, 0.54 at 2, 0.09 at
+        # 20; the stiffest mode has lam dt = 2 dt / dt_stable, so 0.1 keeps it within 5 %
+        # (docs/ibcheck.md 3b-3c)
+        thermal_dt_limit=0.1,
     )
 
     def __init__(
@@ -185,21 +193,24 @@ class ROS2:
         self.last_error = err
         return X, Y
 
-    def _substep(self, X, Y, t, h, chi_fn, w, z, dt):  # noqa: ANN001, ANN202
+    def _force(self, X, Y, t, chi_fn, w, z, dt):  # noqa: ANN001, ANN202
+        """The stage velocity: drift with the step's thermal velocity w, plus the permeation
+        displacement z of the whole step spread over it (dt)."""
         dyn = self.dyn
-        self.solver.prepare(X, Y, self.gamma * h)
-        f1x, f1y = dyn.drift(X, Y, t, chi_fn(t), w)
+        fx, fy = dyn.drift(X, Y, t, chi_fn(t), w)
         if z is not None:
             DX, DY = dyn.perm_displacement(X, Y, z)
-            f1x, f1y = f1x + DX / dt, f1y + DY / dt
+            fx, fy = fx + DX / dt, fy + DY / dt
+        return fx, fy
+
+    def _substep(self, X, Y, t, h, chi_fn, w, z, dt):  # noqa: ANN001, ANN202
+        self.solver.prepare(X, Y, self.gamma * h)
+        f1x, f1y = self._force(X, Y, t, chi_fn, w, z, dt)
         k1x, k1y = self.solver.solve(f1x, f1y)
         X2, Y2 = X + h * k1x, Y + h * k1y
         # stage 2 at the end of the (sub-)step; just before a break: its left limit
         t2 = t + h * (1.0 - 1e-12)
-        f2x, f2y = dyn.drift(X2, Y2, t2, chi_fn(t2), w)
-        if z is not None:
-            DX, DY = dyn.perm_displacement(X2, Y2, z)
-            f2x, f2y = f2x + DX / dt, f2y + DY / dt
+        f2x, f2y = self._force(X2, Y2, t2, chi_fn, w, z, dt)
         k2x, k2y = self.solver.solve(f2x - 2.0 * k1x, f2y - 2.0 * k1y)
         # embedded first-order solution X + h k1: raw local error estimate h/2 (k1 + k2),
         # filtered by W^{-1} (Hairer & Wanner IV.8, Shampine): the stiff components of the raw
@@ -250,14 +261,6 @@ class Trapezoid(ROS2):
 
     def setup_info(self) -> dict[str, Any]:
         return {"stage_rtol": self.solver.rtol}
-
-    def _force(self, X, Y, t, chi_fn, w, z, dt):  # noqa: ANN001, ANN202
-        dyn = self.dyn
-        fx, fy = dyn.drift(X, Y, t, chi_fn(t), w)
-        if z is not None:
-            DX, DY = dyn.perm_displacement(X, Y, z)
-            fx, fy = fx + DX / dt, fy + DY / dt
-        return fx, fy
 
     def _substep(self, X, Y, t, h, chi_fn, w, z, dt):  # noqa: ANN001, ANN202
         self.solver.prepare(X, Y, 0.5 * h)

@@ -60,11 +60,6 @@ __all__ = [
     "validate",
 ]
 
-# largest dt / dt_stable of a thermal ros2 run called accurate: the scalar model of ROS2's
-# stochastic form (rate lam, both stages fed the step's increment) samples the stationary
-# variance x 0.87 at lam dt = 0.5, 0.54 at 2, 0.09 at 20; the stiffest mode has
-# lam dt = 2 dt / dt_stable, so 0.1 keeps it within 5 % (docs/ibcheck.md 3c)
-ROS2_THERMAL_FACTOR = 0.1
 DEFAULT_TIME_TOL = 1e-4
 ROS2_RATE_DT = 0.15
 
@@ -286,18 +281,17 @@ def simulate(
         info.update(scheme.stats())
     if status == STATUS_OK and not (dyn.kT > 0.0):
         status, message = _accuracy_verdict(s, info, dt)
-    elif status == STATUS_OK and s.scheme == "ros2" and dt > ROS2_THERMAL_FACTOR * dt_stable:
-        # ROS2's stochastic form under-samples the stiff (node-scale) thermal modes: at 10 x
-        # the explicit step the rms spring stretch is 25 % below equipartition, the membrane
-        # slack
-        # (docs/ibcheck.md 3c; tests/test_ib_schemes.py::
-        # test_trap_keeps_the_stiff_modes_equipartition_at_10x)
+    elif status == STATUS_OK and dt > scheme.info.thermal_dt_limit * dt_stable:
+        # a scheme whose stochastic form under-samples the stiff (node-scale) thermal modes
+        # beyond thermal_dt_limit x the explicit step (ROS2: at 10 x the rms spring stretch is
+        # 25 % below equipartition, the membrane slack; docs/ibcheck.md 3c;
+        # tests/test_ib_schemes.py::test_trap_keeps_the_stiff_modes_equipartition_at_10x)
+        lim = scheme.info.thermal_dt_limit
         status = STATUS_INACCURATE
         message = (
-            f"thermal run with scheme ros2 at dt = {dt:.4g} = {dt / dt_stable:.3g} x the explicit "
-            f"stable step: ROS2 damps the stiff thermal modes (equipartition not kept beyond "
-            f"{ROS2_THERMAL_FACTOR:g} x); use scheme='trap' or dt <= "
-            f"{ROS2_THERMAL_FACTOR * dt_stable:.4g}"
+            f"thermal run with scheme {s.scheme} at dt = {dt:.4g} = {dt / dt_stable:.3g} x the "
+            f"explicit stable step: {s.scheme} damps the stiff thermal modes (equipartition not "
+            f"kept beyond {lim:g} x); use scheme='trap' or dt <= {lim * dt_stable:.4g}"
         )
     if permeable:
         info["Pi"] = [float(p) for p in Pi[: len(rec.cols["t"])]]

@@ -60,7 +60,7 @@ def test_ctrl_c_with_noise_resumes_bit_identically(tmp_path, psi, scheme, at) ->
     rest = simulate(sc, s, resume_from=str(ck))
     full = simulate(sc, s)
     # ros2 with noise beyond 0.1 x the explicit step ends with status 4 (its stochastic form
-    # under-samples stiff modes, ibcheck/solve.py ROS2_THERMAL_FACTOR): same verdict both ways
+    # under-samples stiff modes, SchemeInfo.thermal_dt_limit): same verdict both ways
     assert full.status == (4 if scheme == "ros2" else 0), full.message
     assert rest.status == full.status and rest.message == full.message
     for k in FIELDS:
