@@ -34,6 +34,7 @@ import pandas as pd
 sys.path.insert(0, str(Path(__file__).parent))
 from _studies_common import THESIS, Series, _plt, elong, quasi, star  # noqa: E402
 
+import ibcheck  # noqa: E402
 import modes  # noqa: E402
 from modes import diagnostics as D  # noqa: E402
 from modes.bench import machine_info  # noqa: E402
@@ -62,22 +63,12 @@ def _scene(case_name: str, noise: bool, tp_end: float | None) -> modes.Scene:
     return case.scene(flow, M_CASE[case_name], case.that(tp_end), noise)
 
 
-def _settings(n: int, kind: str, k: int, save_every: int = 10) -> dict:
-    import ibcheck
-
-    return {
-        # accuracy_bound inf: the step is set by the modes m <= DT_M (above), not by the
-        # recorded m <= 64 that the scheme's default bound would use
-        "settings": ibcheck.IBSettings(
-            n=n,
-            N=2 * n,
-            box=BOX,
-            scheme=SCHEME[kind],
-            seed=1000 + k,
-            save_every=save_every,
-            scheme_options={"accuracy_bound": math.inf},
-        ),
-    }
+def _settings(n: int, kind: str, k: int, save_every: int = 10) -> ibcheck.IBSettings:
+    # accuracy_bound inf: the step is set by the modes m <= DT_M (above), not by the
+    # recorded m <= 64 that the scheme's default bound would use
+    return ibcheck.IBSettings(n=n, N=2 * n, box=BOX, scheme=SCHEME[kind], seed=1000 + k,
+                              save_every=save_every,
+                              scheme_options={"accuracy_bound": math.inf})  # fmt: skip
 
 
 def _name(case: str, n: int, kind: str, k: int) -> str:
@@ -85,16 +76,12 @@ def _name(case: str, n: int, kind: str, k: int) -> str:
 
 
 def _plan_one(case: str, n: int, kind: str, tp_end: float | None) -> dict:
-    import ibcheck
-
-    sc = _scene(case, kind == "sto", tp_end)
-    st = _settings(n, kind, 0)["settings"]
-    r = ibcheck.simulate(sc.replace(t_end=1e-9), st, dt=1e-9)
-    from ibcheck.setup import make_dynamics
     from ibcheck.solve import default_dt
 
-    dyn, X, Y, (k_s, tol, tscale), _ = make_dynamics(sc, st)
-    dt = default_dt(sc.replace(M=DT_M[case]), st, dyn, r.info["dt_stable"], tscale)
+    sc = _scene(case, kind == "sto", tp_end)
+    st = _settings(n, kind, 0)
+    r = ibcheck.simulate(sc.replace(t_end=1e-9), st, dt=1e-9)
+    dt = default_dt(sc.replace(M=DT_M[case]), st, r.info["dt_stable"], r.info["tension_scale"])
     return {"case": case, "n": n, "kind": kind, "dt": dt, "dt_stable_explicit":
             r.info["dt_stable"], "factor": dt / r.info["dt_stable"],
             "nsteps": int(math.ceil(sc.t_end / dt))}  # fmt: skip
@@ -104,15 +91,12 @@ def run_one(
     case_name: str, n: int, kind: str, k: int, tp_end: float | None, dt_scale: float = 1.0
 ) -> dict:
     """One IB run; writes its JSON and CSV under RUNS and returns the row."""
-    import ibcheck
-
-    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     case = CASES[case_name]()
     sc = _scene(case_name, kind == "sto", tp_end)
     # about 600 saved states over the run
     plan = _plan_one(case_name, n, kind, tp_end)
     se = max(1, int(plan["nsteps"] / dt_scale) // 600)
-    st = _settings(n, kind, k, save_every=se)["settings"]
+    st = _settings(n, kind, k, save_every=se)
     t1 = time.perf_counter()
     r = ibcheck.simulate(sc, st, dt=plan["dt"] * dt_scale)
     wall = time.perf_counter() - t1

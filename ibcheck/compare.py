@@ -300,8 +300,8 @@ def default_steps(scene: Scene, n: int, N: int, box: float) -> tuple[float, floa
     dyn, X, Y, (_, _, tscale), _ = make_dynamics(scene, s)
     dt_stable, _ = dyn.stable_dt(X, Y)
     return (
-        default_dt(scene, s, dyn, dt_stable, tscale),
-        default_dt(scene, replace(s, scheme="ros2"), dyn, dt_stable, tscale),
+        default_dt(scene, s, dt_stable, tscale),
+        default_dt(scene, replace(s, scheme="ros2"), dt_stable, tscale),
     )
 
 

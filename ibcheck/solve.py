@@ -222,7 +222,7 @@ def simulate(
                 Pi.append(dyn.pressure(step0 * dt, X, Y))
     else:
         dt_stable, dt_formula = dyn.stable_dt(X, Y)
-        dt = s.dt if s.dt is not None else default_dt(scene, s, dyn, dt_stable, tscale)
+        dt = s.dt if s.dt is not None else default_dt(scene, s, dt_stable, tscale)
         if s.dt is not None and scheme.info.implicit:
             check_semi_implicit_dt(scene, s, dt, tscale, scheme.accuracy_bound)
         nsteps = max(1, int(math.ceil(t_end / dt - 1e-9)))
@@ -318,9 +318,7 @@ def simulate_permeable(
     )
 
 
-def default_dt(
-    scene: Scene, s: IBSettings, dyn: Dynamics, dt_stable: float, tension_scale: float
-) -> float:
+def default_dt(scene: Scene, s: IBSettings, dt_stable: float, tension_scale: float) -> float:
     """Default time step (docs/ibcheck.md 3b). midpoint: dt_safety x the estimated stable
     step. ros2: from an accuracy criterion, dt = ROS2_RATE_DT / rate_max with rate_max the
     fastest physical linear rate |beta_m E_m(sigma)| (docs/model.md 3) over the modes the run
