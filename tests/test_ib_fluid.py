@@ -34,6 +34,20 @@ def test_gradient_force_gives_no_flow_and_mean_is_removed() -> None:
     assert np.max(np.abs(s.solve(np.ones((2, n, n))))) < 1e-14
 
 
+def _three_node_mobility(s: PeriodicStokes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Three nodes and their 6 x 6 mobility M = J G S from deterministic unit-force solves
+    (spread / solve / interpolate): the reference of the thermal-velocity covariance tests."""
+    X = np.array([2.0, 2.13, 2.6])
+    Y = np.array([2.0, 2.05, 1.7])
+    M = np.zeros((6, 6))
+    for j in range(6):
+        F = np.zeros(6)
+        F[j] = 1.0
+        ux, uy = interpolate(s.solve(spread(X, Y, F[:3], F[3:], s.n, s.h)), X, Y, s.h)
+        M[:, j] = np.r_[ux, uy]
+    return X, Y, M
+
+
 def test_thermal_velocity_covariance_is_fdt() -> None:
     """<U_a U_b> of the interpolated thermal velocity u_th = sqrt(2 kT / (h^2 dt)) G^{1/2} xi
     must equal (2 kT / dt) M_ab, M = J G S from *deterministic* solves with unit forces.
@@ -41,14 +55,7 @@ def test_thermal_velocity_covariance_is_fdt() -> None:
     tolerance 12 % of the largest entry (about 4.6 sigma)."""
     n, L, kT, dt = 32, 4.0, 0.3, 1e-3
     s = PeriodicStokes(n, L)
-    X = np.array([2.0, 2.13, 2.6])
-    Y = np.array([2.0, 2.05, 1.7])
-    M = np.zeros((6, 6))
-    for j in range(6):
-        F = np.zeros(6)
-        F[j] = 1.0
-        ux, uy = interpolate(s.solve(spread(X, Y, F[:3], F[3:], n, s.h)), X, Y, s.h)
-        M[:, j] = np.r_[ux, uy]
+    X, Y, M = _three_node_mobility(s)
     rng = np.random.default_rng(5)
     S = 3000
     U = np.empty((S, 6))
@@ -261,3 +268,31 @@ def test_thermal_increments_state_round_trip() -> None:
     b = s.thermal_increments(rng2, 0.5, 1e-3)
     assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
     assert not np.allclose(first[0], a[0])
+
+
+def test_fourier_thermal_increments_fdt() -> None:
+    """PeriodicStokes.thermal_increments (drawn in Fourier space) interpolated at 3 nodes by
+    PeriodicStokes.velocity (noise only): the midpoint rule's first-half velocity
+    U1 = J w1 (increment B1 over dt/2) and whole-step U2 = J w2 (B1 + B2 over dt) must have the
+    joint covariance (2 kT / dt) [[2 M, M], [M, M]] (docs/ibcheck.md 4: Cov U2 = (2 kT / dt) M,
+    U1 twice the variance, Cov(U1, U2) = Cov(U2)), M = J G S from deterministic unit-force
+    solves (spread / solve / interpolate). S = 4000 samples: relative std of a variance
+    estimate sqrt(2 / 4000) = 2.2 %; tolerance 12 % of the largest entry of each block."""
+    n, L, kT, dt = 32, 4.0, 0.3, 1e-3
+    s = PeriodicStokes(n, L)
+    X, Y, M = _three_node_mobility(s)
+    rng = np.random.default_rng(8)
+    S = 4000
+    U = np.empty((S, 12))
+    for k in range(S):
+        w1, w2 = s.thermal_increments(rng, kT, dt)
+        U[k, :6] = np.r_[s.velocity(X, Y, None, None, w1)]
+        U[k, 6:] = np.r_[s.velocity(X, Y, None, None, w2)]
+    C = U.T @ U / S
+    c = 2 * kT / dt
+    for blk, target in (
+        ((slice(0, 6), slice(0, 6)), 2 * c * M),
+        ((slice(0, 6), slice(6, 12)), c * M),
+        ((slice(6, 12), slice(6, 12)), c * M),
+    ):
+        assert np.max(np.abs(C[blk] - target)) < 0.12 * np.abs(target).max(), blk
