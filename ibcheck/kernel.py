@@ -43,59 +43,21 @@ def _weights(xh: float, w: np.ndarray) -> int:
 def spread(
     X: np.ndarray, Y: np.ndarray, FX: np.ndarray, FY: np.ndarray, n: int, h: float
 ) -> np.ndarray:
-    """Force density f[c, i, j] on the n x n grid from nodal forces (thesis eq. 2.19)."""
-    f = np.zeros((2, n, n))
-    wx = np.empty(4)
-    wy = np.empty(4)
-    inv_h2 = 1.0 / (h * h)
-    for k in range(X.shape[0]):
-        i0 = _weights(X[k] / h, wx)
-        j0 = _weights(Y[k] / h, wy)
-        for a in range(4):
-            i = (i0 + a) % n
-            for b in range(4):
-                j = (j0 + b) % n
-                wgt = wx[a] * wy[b] * inv_h2
-                f[0, i, j] += FX[k] * wgt
-                f[1, i, j] += FY[k] * wgt
-    return f
+    """Force density f[c, i, j] on the n x n grid from nodal forces (thesis eq. 2.19): the
+    row-compact spread with every row kept (identity row map)."""
+    return _spread_rows(X, Y, FX, FY, n, h, np.arange(n), n)
 
 
 @njit(cache=True)
 def interpolate(
     u: np.ndarray, X: np.ndarray, Y: np.ndarray, h: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Node velocities U_j = sum_m u(x_m) delta_h(x_m - X_j) h^2 (thesis eq. 2.20)."""
+    """Node velocities U_j = sum_m u(x_m) delta_h(x_m - X_j) h^2 (thesis eq. 2.20): the
+    row-compact interpolation with every row kept (identity row map)."""
     n = u.shape[1]
-    N = X.shape[0]
-    UX = np.zeros(N)
-    UY = np.zeros(N)
-    wx = np.empty(4)
-    wy = np.empty(4)
-    for k in range(N):
-        i0 = _weights(X[k] / h, wx)
-        j0 = _weights(Y[k] / h, wy)
-        sx = 0.0
-        sy = 0.0
-        for a in range(4):
-            i = (i0 + a) % n
-            for b in range(4):
-                j = (j0 + b) % n
-                wgt = wx[a] * wy[b]
-                sx += u[0, i, j] * wgt
-                sy += u[1, i, j] * wgt
-        UX[k] = sx
-        UY[k] = sy
-    return UX, UY
+    return _interpolate_rows(u, X, Y, n, h, np.arange(n))
 
 
-# ---------------------------------------------------------------------------------------------
-# Row-compact spreading and interpolation for the fused velocity (PeriodicStokes.velocity).
-# Same loops, same weights, same summation order as `spread` / `interpolate` (so the values on
-# the touched grid points are bit-identical), but the grid holds only the x-rows i that some
-# node touches: f_c[c, rowmap[i], j] = f[c, i, j]. Rows no node touches are zero in f (spread)
-# and unused (interpolate), so the FFT along y can skip them (docs/performance.md IB 1).
-# ---------------------------------------------------------------------------------------------
 @njit(cache=True)
 def _touched_rows(X: np.ndarray, n: int, h: float) -> tuple[np.ndarray, np.ndarray]:
     """(rows, rowmap): the sorted x-indices touched by the 4-point stencils of the nodes X, and
