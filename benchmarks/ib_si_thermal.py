@@ -26,6 +26,18 @@ from modes.scene import ExcessInP2, ModelParams, Scene
 RES = Path(__file__).parent / "results"
 
 
+THETA, M_THERMAL = 0.01, 12
+
+
+def thermal_case(t_end: float, seed: int) -> tuple[Scene, dict]:
+    """The thermal scene of tests/test_ib_thermal.py::test_equipartition_m3_to_8 (Theta = 0.01,
+    Delta = 0.006 in p_2, M = 12) and its grid (n = 32, N = 64, box 4), shared with
+    benchmarks/ib_stiff_equipartition.py."""
+    sc = Scene(params=ModelParams(theta=THETA), shape=ExcessInP2(delta=0.006), noise=True,
+               t_end=t_end, M=M_THERMAL)  # fmt: skip
+    return sc, dict(n=32, N=64, box=4.0, seed=seed, M=M_THERMAL)
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--t-end", type=float, default=40.0)
@@ -33,10 +45,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--scheme", default="ros2", help="ros2 or trap (semi-implicit schemes)")
     a = ap.parse_args(argv)
-    th, M = 0.01, 12
-    sc = Scene(params=ModelParams(theta=th), shape=ExcessInP2(delta=0.006), noise=True,
-               t_end=a.t_end, M=M)  # fmt: skip
-    base = dict(n=32, N=64, box=4.0, seed=a.seed, M=M)
+    th, M = THETA, M_THERMAL
+    sc, base = thermal_case(a.t_end, a.seed)
     dts = ibcheck.simulate(sc.replace(t_end=1e-9), **base, dt=1e-9).info["dt_stable"]
     m = np.arange(2, M + 1)
     rows = []

@@ -18,10 +18,10 @@ import time
 from pathlib import Path
 
 import numpy as np
+from ib_si_thermal import THETA, thermal_case
 
 import ibcheck
 from modes.bench import machine_info
-from modes.scene import ExcessInP2, ModelParams, Scene
 
 RES = Path(__file__).parent / "results"
 RUNS = (("midpoint", 0.5), ("trap", 10.0), ("ros2", 10.0), ("trap", 30.0), ("ros2", 30.0))
@@ -32,10 +32,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--t-end", type=float, default=4.0)
     ap.add_argument("--seed", type=int, default=3)
     a = ap.parse_args(argv)
-    th = 0.01
-    sc = Scene(params=ModelParams(theta=th), shape=ExcessInP2(delta=0.006), noise=True,
-               t_end=a.t_end, M=12)  # fmt: skip
-    base = dict(n=32, N=64, box=4.0, seed=a.seed, M=12)
+    th = THETA
+    sc, base = thermal_case(a.t_end, a.seed)
     r0 = ibcheck.simulate(sc.replace(t_end=1e-9), **base, dt=1e-9)
     dts, k_s, dL = r0.info["dt_stable"], r0.info["k_spring"], r0.info["dL"]
     theory = math.sqrt(th / k_s) / dL
