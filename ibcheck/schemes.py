@@ -115,9 +115,9 @@ class ROS2:
         stochastic="whole-step increment in both stages (stochastic Heun when W = I)",
         description="Rosenbrock-W ROS2, linearly implicit in the spring + bending stiffness",
         # the scalar model of this stochastic form (rate lam, both stages fed the step's
-        # increment) samples the stationary variance x 0.87 at lam dt = 0.5, 0.54 at 2, 0.09 at
-        # 20; the stiffest mode has lam dt = 2 dt / dt_stable, so 0.1 keeps it within 5 %
-        # (docs/ibcheck.md 3b-3c)
+        # increment) samples the stationary variance x 0.964 at lam dt = 0.2, 0.871 at 0.5,
+        # 0.540 at 2, 0.092 at 20 (benchmarks/scalar_stationary_variance.py); the stiffest
+        # mode has lam dt = 2 dt / dt_stable, so 0.1 keeps it within 5 % (docs/ibcheck.md 3b)
         thermal_dt_limit=0.1,
     )
 
