@@ -21,6 +21,7 @@ import modes
 from modes import diagnostics as D
 from modes.geometry import excess_length
 from modes.result import Result
+from modes.status import Status
 
 HERE = Path(__file__).resolve().parent  # benchmarks/
 OUT = HERE / "results" / "studies"
@@ -161,7 +162,7 @@ def _run(scene: modes.Scene, method: str, dt: float, **kw: Any) -> Result:
     """simulate, halving dt (up to 4 times) if an explicit scheme reports a blow-up."""
     for _ in range(5):
         r = modes.simulate(scene, method, dt, progress=False, **kw)
-        if r.status == 0:
+        if r.status is Status.OK:
             return r
         dt /= 2
     raise RuntimeError(f"{scene.name} [{method}]: {r.message}")

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from modes.status import Status
+
 HERE = Path(__file__).resolve().parent
 _spec = importlib.util.spec_from_file_location("bench_stochastic", HERE / "bench_stochastic.py")
 assert _spec is not None and _spec.loader is not None
@@ -34,7 +36,7 @@ def per_step(M: int, fixman: bool, xi: np.ndarray) -> float:
     sc = bench_scene(M, t_end=n * dt)
     with Clock() as c:
         r = modes.simulate(sc, "heun", dt, save_every=n, xi=xi, progress=False, fixman=fixman)
-    if r.status != 0 or r.info["fixman"] is not fixman:
+    if r.status is not Status.OK or r.info["fixman"] is not fixman:
         raise RuntimeError(f"M={M} fixman={fixman}: {r.message}")
     return c.cpu / n
 

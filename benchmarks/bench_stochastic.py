@@ -47,6 +47,7 @@ sys.path.insert(0, os.environ.get("MODES_TREE", str(ROOT)))  # --ab workers: the
 import modes  # noqa: E402
 from modes import noise  # noqa: E402
 from modes.solve import sdeint_functions  # noqa: E402
+from modes.status import Status  # noqa: E402
 
 THETA, DELTA = 1.81e-3, 0.0587  # the thesis's Theta and quasi-circular Delta
 METHODS = ("em", "heun", "expou")
@@ -123,7 +124,7 @@ def time_sim(M: int, method: str, seed: int) -> tuple[float, float]:
     sc = bench_scene(M, t_end=n * dt)
     with Clock() as c:
         r = modes.simulate(sc, method, dt, save_every=n, seed=seed, progress=False, **FX)
-    if r.status != 0:
+    if r.status is not Status.OK:
         raise RuntimeError(f"{method} M={M}: {r.message}")
     return c.cpu / n, c.wall / n
 
@@ -242,7 +243,7 @@ def table31(Ms: list[int], seeds: list[int]) -> list[dict[str, Any]]:
             for k, x in zip((1, 2, 4, 8), lev, strict=True):
                 r = modes.simulate(scene, "heun", scene.t_end / (n0 * k), xi=x, progress=False,
                                    **FX)  # fmt: skip
-                errs.append(r.delta_drift if r.status == 0 else float("nan"))
+                errs.append(r.delta_drift if r.status is Status.OK else float("nan"))
             e = np.array(errs)
             loc = np.log2(e[:-1] / e[1:])
             fit = float(np.polyfit(np.log([1, 0.5, 0.25, 0.125]), np.log(e), 1)[0])

@@ -28,6 +28,7 @@ import numpy as np
 import ibcheck
 import modes
 from modes.bench import machine_info
+from modes.status import Status
 
 RES = Path(__file__).parent / "results"
 BOX = 6.0
@@ -118,7 +119,7 @@ def stability(ns: list[int], factors: list[float]) -> dict:
             r = ibcheck.simulate(sc, _settings(n, save_every=10**9, scheme="ros2", dt=f * dts))
             row = {"n": n, "N": 2 * n, "factor": f, "dt": r.info["dt"], "dt_stable_explicit": dts,
                    "status": r.status, "steps_done": r.info["steps_done"],
-                   "nsteps": r.info["nsteps"], "stable": r.status in (0, 4),
+                   "nsteps": r.info["nsteps"], "stable": r.status in (Status.OK, Status.INACCURATE),
                    "local_error_max": r.info["local_error_max"],
                    "stage_iterations": r.info["mean_stage_iterations"],
                    "wall_s": time.perf_counter() - t0, "message": r.message}  # fmt: skip

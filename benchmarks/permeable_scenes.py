@@ -39,6 +39,7 @@ from modes import diagnostics as D  # noqa: E402
 from modes.geometry import shape_from_modes  # noqa: E402
 from modes.osmosis import ExponentialDecay, PermeableSI, VantHoff  # noqa: E402
 from modes.permeable import length_ratio  # noqa: E402
+from modes.status import Status  # noqa: E402
 
 RES = ROOT / "benchmarks" / "results"
 SI = modes.SIParameters()  # the thesis's quasi-circular scene (docs/model.md 1)
@@ -300,7 +301,7 @@ def scene_c(quick: bool) -> dict[str, Any]:
                                    save_every=5, fixman=False)  # fmt: skip
                 row = dict(sweep=sweep, S=S, psi_si=p_si, psi_hat=psi, Pi0_hat=Pi0,
                            noise=noise, realization=real, status=r.status, dt=dt)  # fmt: skip
-                if r.status == 0:
+                if r.status is Status.OK:
                     ts, i = D.t_star(r.t, r.p, sc.flow.t0)
                     row.update(t_star=ts, m_star=float(D.dominant_mode(r.p[i])),
                                sigma_min=float(r.sigma.min()), R_end=float(r.R[-1]),
@@ -337,12 +338,12 @@ def scene_c(quick: bool) -> dict[str, Any]:
     fig.tight_layout()
     fig.savefig(RES / "permeable_c.png", dpi=110)
     plt.close(fig)
-    agg = (df[df.status == 0].groupby(["sweep", "S", "psi_si", "Pi0_hat", "noise"]).m_star
+    agg = (df[df.status == Status.OK].groupby(["sweep", "S", "psi_si", "Pi0_hat", "noise"]).m_star
            .agg(["mean", "std", "count"]).reset_index())  # fmt: skip
     wall = time.perf_counter() - t_wall
     return {
         "table": agg.to_dict(orient="records"),
-        "n_failed": int((df.status != 0).sum()),
+        "n_failed": int((df.status != Status.OK).sum()),
         "params": dict(M=M, n_real=n_real, k0_hat=k0, wall_s=wall),
     }
 

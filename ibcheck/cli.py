@@ -16,7 +16,6 @@ import zipfile
 from pathlib import Path
 from typing import NoReturn
 
-from ibcheck.result import STATUS_INTERRUPTED
 from ibcheck.solve import IBSettings, simulate
 from modes.scene import Scene
 
@@ -163,11 +162,10 @@ def _run(args: argparse.Namespace) -> int:
     res.save(args.out)
     keys = ("scheme", "dt", "dt_stable", "k_spring", "steps_done", "wall_time", "local_error_max")
     summary = {k: res.info.get(k) for k in keys}
-    summary.update(status=res.status, message=res.message, out=args.out)
+    summary.update(status=int(res.status), status_name=res.status.name, message=res.message,
+                   out=args.out)  # fmt: skip
     print(json.dumps(summary, indent=1))
-    if res.status == STATUS_INTERRUPTED:
-        return 130  # not 2, which means bad input
-    return res.status
+    return res.status.exit_code  # modes.status.Status: 0 ok, 130 interrupted, 1 otherwise
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -31,6 +31,7 @@ from modes.diagnostics import dominant_mode, t_star, t_star_warning, tension_pea
 from modes.result import Result
 from modes.scene import Scene
 from modes.solve import simulate, suggest_dt
+from modes.status import Status
 
 
 @dataclass(frozen=True, eq=False)
@@ -546,7 +547,7 @@ def run_comparison(
     """What `modes compare` runs (docs/ibcheck.md 11). The grid: `grid`, else
     `plan_comparison_grid(scene, rate_tol, seeds=..., n=..., N=..., box=..., scheme=...)`. A
     deterministic scene: one `Comparison` (run vs run; `realizations` is not used); with
-    refine_dt, an IB run that ends with status 4 (its local time-step error estimate above
+    refine_dt, an IB run that ends INACCURATE (its local time-step error estimate above
     time_tol, docs/ibcheck.md 3b) is run once more at the step that status names,
     0.5 dt time_tol / max error (info["ib_dt_first"], info["ib_first_message"] keep the first
     run's). A noisy scene: an `EnsembleComparison` of `realizations` >= 2 pairs on seeds seed,
@@ -572,7 +573,8 @@ def run_comparison(
     if not scene.noise:
         c = runs[0]
         ii = c.ib_result.info
-        if refine_dt and c.info["ib_status"] == 4 and math.isfinite(ii.get("local_error_max", 0)):
+        if (refine_dt and c.info["ib_status"] == Status.INACCURATE
+                and math.isfinite(ii.get("local_error_max", 0))):  # fmt: skip
             new = 0.5 * ii["dt"] * ii["time_tol"] / ii["local_error_max"]
             if on_refine is not None:
                 on_refine(ii["dt"], new)

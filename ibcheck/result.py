@@ -10,12 +10,14 @@ import numpy as np
 import pandas as pd
 
 from modes.scene import Scene
+from modes.status import Status
 
-STATUS_OK = 0
-STATUS_UNSTABLE = 1
-STATUS_INTERRUPTED = 2
-STATUS_GEOMETRY = 3
-STATUS_INACCURATE = 4
+# ibcheck's names for the shared statuses (modes.status.Status; docs/architecture.md)
+STATUS_OK = Status.OK
+STATUS_UNSTABLE = Status.UNSTABLE
+STATUS_INTERRUPTED = Status.INTERRUPTED
+STATUS_GEOMETRY = Status.SHAPE_LOST
+STATUS_INACCURATE = Status.INACCURATE
 
 _ARRAYS = (
     "t",
@@ -42,10 +44,12 @@ class IBResult:
     area, length, R (equal-area radius), cx, cy (area centroid), tension (mean spring tension,
     thesis eq. A.12, kappa / R0^2), stretch (max local |ds/dL - 1|), angle (inclination, rad),
     chi (flow strength in force at that time, sign included).
-    status: 0 ok, 1 unstable (stopped), 2 interrupted (checkpoint written), 3 shape lost
-    (not star-shaped about its centroid), 4 a deterministic run whose local time-step error
-    estimate exceeded settings.time_tol (docs/ibcheck.md 3b). info: dt, dt_stable, k_spring,
-    dL, steps, wall time.
+    status (modes.status.Status): OK, UNSTABLE (stopped), INTERRUPTED (checkpoint written),
+    SHAPE_LOST (not star-shaped about its centroid), INACCURATE (a deterministic run whose
+    local time-step error estimate exceeded settings.time_tol, docs/ibcheck.md 3b; a thermal
+    run past its scheme's thermal step limit). Files written before the shared enum stored
+    ibcheck's old codes (2 interrupted, 3 shape lost, 4 inaccurate): `load` reads them.
+    info: dt, dt_stable, k_spring, dL, steps, wall time.
     """
 
     t: np.ndarray
@@ -61,15 +65,18 @@ class IBResult:
     stretch: np.ndarray
     angle: np.ndarray
     chi: np.ndarray
-    status: int
+    status: Status
     message: str
     scene: Scene | None
     settings: Any
     info: dict[str, Any] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "status", Status.coerce(self.status))
+
     @property
     def ok(self) -> bool:
-        return self.status == STATUS_OK
+        return self.status is Status.OK
 
     @property
     def m(self) -> np.ndarray:
@@ -104,7 +111,7 @@ class IBResult:
         name = "no scene" if self.scene is None else repr(self.scene.name)
         n = len(self.t)
         span = f"t = {self.t[0]:.4g}..{self.t[-1]:.4g}" if n else "no saves"
-        return (f"<ibcheck.IBResult {name}: status {self.status} ({self.message}), {n} saves, "
+        return (f"<ibcheck.IBResult {name}: status {self.status.name} ({self.message}), {n} saves, "
                 f"{span}, N = {self.X.shape[-1] if self.X.ndim == 2 else '?'} nodes>")  # fmt: skip
 
     def to_frame(self, kind: str = "scalars") -> pd.DataFrame:
@@ -144,7 +151,8 @@ class IBResult:
     # ---- storage -----------------------------------------------------------------------------
     def _meta(self) -> dict[str, Any]:
         return {
-            "status": self.status,
+            "status": int(self.status),
+            "status_name": self.status.name,
             "message": self.message,
             "scene": None if self.scene is None else self.scene.to_dict(),
             "settings": asdict(self.settings),
@@ -175,7 +183,11 @@ class IBResult:
         settings = IBSettings(**{k: v for k, v in meta["settings"].items() if k in names})
         return cls(
             **arrays,
-            status=int(meta["status"]),
+            status=(
+                Status.coerce(meta["status_name"])
+                if "status_name" in meta
+                else Status.from_legacy_ib(meta["status"])
+            ),
             message=meta["message"],
             scene=scene,
             settings=settings,

@@ -35,7 +35,7 @@ class SchemeInfo:
     """name; order (deterministic, measured in tests/test_ib_schemes.py); implicit: whether the
     step is free of the membrane-stiffness limit; stochastic: how the noise enters;
     thermal_dt_limit: the largest dt / (explicit stable step) at which its stochastic form keeps
-    equipartition (a thermal run beyond it ends with status 4, ibcheck/solve.py)."""
+    equipartition (a thermal run beyond it ends INACCURATE, ibcheck/solve.py)."""
 
     name: str
     order: int

@@ -182,10 +182,11 @@ def simulate(
     (default) or "full" (the whole force vector, thesis eq. 5.4); fluid=False drops the fluid
     (permeation + applied flow only). resume_from: a checkpoint written by an earlier run of
     the same scene and settings; the run continues from it and gives the same numbers as an
-    uninterrupted run (noise included). Returns an IBResult: status 0 ok; 1 an unstable step
-    (stopped, message naming the estimated stable dt; never NaN arrays); 2 interrupted
-    (checkpoint written); 3 the shape was lost; 4 a deterministic run whose local time-step
-    error estimate exceeded time_tol (message naming a dt that would meet it).
+    uninterrupted run (noise included). Returns an IBResult whose status
+    (modes.status.Status) is OK; UNSTABLE (stopped, message naming the estimated stable dt;
+    never NaN arrays); INTERRUPTED (checkpoint written); SHAPE_LOST; INACCURATE (a
+    deterministic run whose local time-step error estimate exceeded time_tol, message naming
+    a dt that would meet it).
     """
     settings = replace(settings or IBSettings(), **overrides)
     s = settings

@@ -54,7 +54,7 @@ def resolve(table: Mapping[str, Any]) -> dict[str, Any]:
 
 def run(scene: dict[str, Any], settings: dict[str, Any]) -> tuple[Result, IBResult]:
     """One point: ibcheck.simulate(Scene.from_dict(scene), IBSettings(**settings)). Returns
-    (as_modes_result of it, the IBResult). A run interrupted by Ctrl-C (status 2) raises
+    (as_modes_result of it, the IBResult). A run interrupted by Ctrl-C (INTERRUPTED) raises
     KeyboardInterrupt, so the point is not recorded and a rerun computes it; the checkpoint
     ibcheck writes on Ctrl-C goes to a temporary folder, removed at once (not into the current
     folder: a sweep resumes by points)."""

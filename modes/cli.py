@@ -18,6 +18,8 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
+from modes.status import Status
+
 if TYPE_CHECKING:  # the heavy modules are imported by the commands that need them
     from modes.result import Result
     from modes.scene import Scene
@@ -29,9 +31,6 @@ SCHEME_NAMES = ("bdf", "em", "etd2", "euler", "expou", "heun", "radau", "rk2", "
 FLOW_KINDS = ("periodic", "reversal", "steady", "threshold")
 T_END_ENV = "MODES_T_END_FACTOR"
 CSV_TIMES = 200  # modes.csv keeps about this many saved times unless --full
-
-STATUS_NAMES = {0: "success", 1: "unstable", 2: "solver failure", 3: "drift above tolerance",
-                4: "interrupted"}  # fmt: skip
 
 
 def t_end_factor() -> float:
@@ -138,7 +137,7 @@ def write_outputs(
     with _Interrupt() as intr:  # a Ctrl-C during the writing is acted on after it
         (out / "summary.json").unlink(missing_ok=True)
         summary = result.summary().to_dict()
-        summary["status_name"] = STATUS_NAMES.get(result.status, str(result.status))
+        summary["status_name"] = Status.coerce(result.status).label
         from modes.diagnostics import summary_warnings  # numbers that mean nothing (t* w/o a dip)
 
         summary["warnings"] = summary_warnings(result)
@@ -330,7 +329,7 @@ def _run(a: argparse.Namespace) -> int:
     summary = write_outputs(res, a.out, csv_every=a.csv_every, full=a.full)
     print(f"  written in {time.perf_counter() - t_out:.1f} s")
     kept, nt = len(csv_rows(res, a.csv_every, a.full)), len(res.t)
-    print(f"status {res.status}: {res.message}")
+    print(f"status {int(res.status)} ({res.status.name}): {res.message}")
     for k in ("t_star", "m_star_at_t_star", "min_sigma", "delta_drift", "wall_time_s"):
         v = summary[k]
         print(f"  {k:18s} {v:.4g}" if isinstance(v, float) else f"  {k:18s} {v}")
@@ -341,9 +340,9 @@ def _run(a: argparse.Namespace) -> int:
         "series.csv result.npz/json (all saved times) modes.png spectrum.png tension.png "
         "shapes.png"
     )
-    if res.status == 4 and ck is not None:
+    if res.status is Status.INTERRUPTED and ck is not None:
         print(f"checkpoint {ck}: continue with the same command plus --resume {ck}")
-    return 0 if res.status == 0 else (130 if res.status == 4 else 1)
+    return res.status.exit_code
 
 
 def _table31(a: argparse.Namespace) -> int:
@@ -452,7 +451,7 @@ def _compare(a: argparse.Namespace) -> int:
             print(f"realization {k + 1}/{K} (seed {sd}): modes and IB", flush=True)
 
     def on_refine(dt: float, new: float) -> None:
-        print(f"IB status 4 at dt = {dt:.4g} (local time-step error above its tolerance): "
+        print(f"IB status INACCURATE at dt = {dt:.4g} (local time-step error above its tolerance): "
               f"rerun at dt = {new:.4g}, the step it names (--no-refine-dt: keep the first run)",
               flush=True)  # fmt: skip
 
@@ -479,13 +478,14 @@ def _compare(a: argparse.Namespace) -> int:
     msgs = c.info["ib_messages"] if "ib_messages" in c.info else [c.info["ib_message"]]
     sts = c.info["ib_statuses"] if "ib_statuses" in c.info else [c.info["ib_status"]]
     for st_, msg in zip(sts, msgs, strict=True):
-        if st_ != 0:
-            print(f"warning: IB status {st_}: {msg}")
+        if st_ != Status.OK:
+            print(f"warning: IB status {Status.coerce(st_).name}: {msg}")
     for w in c.warnings():
         print(f"warning: {w}")
     extra = " ensemble.npz" if summ["comparison"] == "ensemble" else ""
     print(f"wrote {a.out}/compare_*.png summary.csv summary.json modes.csv info.json{extra}")
-    return 0 if c.info["ib_status"] == 0 and c.info["modes_status"] == 0 else 1
+    ok = c.info["ib_status"] == Status.OK and c.info["modes_status"] == Status.OK
+    return Status.OK.exit_code if ok else Status.INACCURATE.exit_code
 
 
 def parse_vary(item: str) -> tuple[str, Any]:
@@ -752,8 +752,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--realizations", type=int, default=4,
                    help="noisy scene: runs per solver, seeds SEED..SEED+K-1 (4)")  # fmt: skip
     c.add_argument("--refine-dt", dest="refine_dt", action=argparse.BooleanOptionalAction,
-                   default=True, help="deterministic scene: rerun an IB run of status 4 (step "
-                   "too coarse) at the step it names (default on)")  # fmt: skip
+                   default=True, help="deterministic scene: rerun an IB run of status INACCURATE "
+                   "(step too coarse) at the step it names (default on)")  # fmt: skip
     c.add_argument("--scheme", choices=("auto", "midpoint", "ros2", "trap"), default="auto",
                    help="IB time stepper (auto: the semi-implicit one where it is the cheaper "
                         "per tau: ros2 deterministic, trap noisy)")  # fmt: skip

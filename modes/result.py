@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from modes.scene import Scene
+from modes.status import Status
 
 _ARRAYS = ("t", "m", "p", "sigma", "sigma_avg", "chi", "delta", "reversal_times")
 _OPTIONAL = ("R", "area", "Pi")  # permeable runs only (modes/permeable.py)
@@ -31,10 +32,11 @@ class Result:
     applied, averaged over the steps since the previous save (with noise this includes the
     noisy part; its mean is the effective tension). chi: forcing at t. delta: quadratic excess
     length sum (m^2 - 1)|p_m|^2. reversal_times: when the flow changed sign.
-    status: 0 success (finished, and the conserved length within drift_tol), 1 numerical
-    blow-up detected (arrays stop at the last good save), 2 solver failure, 3 finished but the
-    length drifted by more than drift_tol (message: the drift and a step predicted to meet it),
-    4 interrupted by Ctrl-C (arrays stop at the last save before it). message says which, with
+    status (modes.status.Status): OK (finished, and the conserved length within drift_tol),
+    UNSTABLE (numerical blow-up detected; arrays stop at the last good save), FAILED (a scipy
+    solver failure), INACCURATE (finished but the length drifted by more than drift_tol;
+    message: the drift and a step predicted to meet it), INTERRUPTED (Ctrl-C; arrays stop at
+    the last save before it). message says which, with
     the predicted stable step for explicit schemes. drift_tol: the tolerance the run was
     judged against (None: not checked; see modes.simulate).
     R, area, Pi: permeable runs only (None otherwise; docs/permeable.md): R / R0, area / R0^2
@@ -50,7 +52,7 @@ class Result:
     chi: np.ndarray
     delta: np.ndarray
     reversal_times: np.ndarray
-    status: int
+    status: Status
     message: str
     scene: Scene
     method: str
@@ -63,9 +65,12 @@ class Result:
     Pi: np.ndarray | None = None
     drift_tol: float | None = None
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "status", Status.coerce(self.status))
+
     @property
     def success(self) -> bool:
-        return self.status == 0
+        return self.status is Status.OK
 
     @property
     def delta_drift(self) -> float:
@@ -104,7 +109,7 @@ class Result:
         n = len(self.t)
         span = f"t = {self.t[0]:.4g}..{self.t[-1]:.4g}" if n else "no saves"
         dt = "adaptive" if self.dt is None else f"{self.dt:.3g}"
-        return (f"<modes.Result {self.scene.name!r}: status {self.status} ({self.message}), "
+        return (f"<modes.Result {self.scene.name!r}: status {self.status.name} ({self.message}), "
                 f"{self.method} dt = {dt}, {n} saves, {span}, M = {int(self.m[-1])}>")  # fmt: skip
 
     def mode(self, m: int) -> np.ndarray:
@@ -162,7 +167,8 @@ class Result:
     def metadata(self) -> dict[str, Any]:
         return {
             "format": "vesicle-modes result v1",
-            "status": self.status,
+            "status": int(self.status),
+            "status_name": self.status.name,
             "message": self.message,
             "method": self.method,
             "dt": self.dt,
@@ -223,8 +229,8 @@ class Ensemble:
         if not self.results:
             return "<modes.Ensemble: empty>"
         r0 = self.results[0]
-        ok = int(np.sum(self.status == 0))
-        return (f"<modes.Ensemble {r0.scene.name!r}: {len(self)} realizations ({ok} status 0), "
+        ok = int(np.sum(self.status == Status.OK))
+        return (f"<modes.Ensemble {r0.scene.name!r}: {len(self)} realizations ({ok} OK), "
                 f"{r0.method}, {len(r0.t)} saves each>")  # fmt: skip
 
     def __getitem__(self, i: int) -> Result:

@@ -27,12 +27,20 @@ from modes.integrators import Scheme, get_scheme
 from modes.model import Coefficients, rates, steady_tension
 from modes.result import Ensemble, Result
 from modes.scene import Scene
+from modes.status import Status
 
 _SCIPY = {"bdf": "BDF", "radau": "Radau"}
 _CHUNK_VALUES = 1 << 21  # complex values per chunk of noise (32 MiB of normals)
 
 #: Result.status codes (modes.result.Result)
-STATUS_OK, STATUS_BLOWUP, STATUS_SOLVER, STATUS_DRIFT, STATUS_INTERRUPTED = 0, 1, 2, 3, 4
+# modes' names for the shared statuses (modes.status.Status)
+STATUS_OK, STATUS_BLOWUP, STATUS_SOLVER, STATUS_DRIFT, STATUS_INTERRUPTED = (
+    Status.OK,
+    Status.UNSTABLE,
+    Status.FAILED,
+    Status.INACCURATE,
+    Status.INTERRUPTED,
+)
 #: default tolerance on the relative drift of the conserved length (Result.delta_drift)
 DRIFT_TOL = 0.01
 #: default bound on the memory a run may allocate for its saved arrays (bytes)
@@ -564,7 +572,7 @@ def _simulate(
         info["resumed_from"] = str(resume_from)
     if checkpoint is not None:
         info["checkpoint"] = str(checkpoint)
-    if status == 0:
+    if status == STATUS_OK:
         message = "success"
     elif status == STATUS_INTERRUPTED:
         message = "interrupted"
@@ -685,7 +693,7 @@ def run_chunks(
     show = progress if progress is not None else n_steps * nm > 3e7
     bar = _progress(n_steps, show, desc)
     n0, isave, nrev = start
-    status = 0
+    status = STATUS_OK
     stop = _Interrupt.active
     if bar is not None and n0:
         bar.update(n0)
@@ -700,7 +708,7 @@ def run_chunks(
         n0 += ns
         if bar is not None:
             bar.update(ns)
-        if status != 0:
+        if status != STATUS_OK:  # the kernel's code: 0 ok, 1 blow-up (modes/_kernels.py)
             break
         if stop is not None and stop.requested and n0 < n_steps:
             status = STATUS_INTERRUPTED
@@ -956,7 +964,7 @@ def _simulate_scipy(
                     rev.append(t0)
                     state = RuleState(False, t0)
                     if len(rev) > 50 and rev[-1] - rev[-51] < 1e-9 * scene.t_end:
-                        status = 2
+                        status = STATUS_SOLVER
                         message = (
                             f"threshold rule {rule.rule!r} chatters at t = {t0:.6g} (50 "  # type: ignore[union-attr]
                             "reversals within 1e-9 t_end); use dwell > 0"
@@ -973,7 +981,7 @@ def _simulate_scipy(
                             rtol=rtol, atol=atol, jac=jac, events=events or None)  # fmt: skip
             nfev += sol.nfev
             if sol.status < 0:
-                status, message = 2, f"scipy {scheme.name}: {sol.message}"
+                status, message = STATUS_SOLVER, f"scipy {scheme.name}: {sol.message}"
                 break
             if len(sol.t):
                 ts.append(sol.t)
@@ -1119,7 +1127,8 @@ def _simulate_sdeint(
     ok = bool(np.all(np.isfinite(p))) and bool(np.all(np.isfinite(Y[idx])))
     return Result(
         t=t, m=scene.m, p=p, sigma=sig, sigma_avg=sig.copy(), chi=chi, delta=excess_length(p),
-        reversal_times=np.array(scene.flow.known_reversals(scene.t_end)), status=0 if ok else 1,
+        reversal_times=np.array(scene.flow.known_reversals(scene.t_end)),
+        status=STATUS_OK if ok else STATUS_BLOWUP,
         message="success" if ok else "sdeint run produced non-finite values", scene=scene,
         method=scheme.name, dt=dt, save_every=save_every, seed=seed_int,
         info={"n_steps": n_steps, "wall_time_s": wall, "fixman": bool(fixman),

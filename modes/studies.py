@@ -9,6 +9,7 @@ import pandas as pd
 
 from modes.scene import SIParameters, thesis_scene
 from modes.solve import simulate
+from modes.status import Status
 
 THESIS_H_SECONDS = 1e-5  # the thesis's Table 3.1 step h
 
@@ -36,7 +37,7 @@ def table31(
             # fixman=False: Table 3.1 is the plain schemes (on this deterministic scene the
             # metric drift does not apply anyway; pinned so that a noisy method stays plain)
             r = simulate(sc, meth, dt, save_every=8, progress=False, fixman=False)
-            if r.status != 0:
+            if r.status is not Status.OK:
                 raise RuntimeError(r.message)
             err = r.delta_drift
             rate = math.log2(prev / err) if prev is not None else np.nan

@@ -62,7 +62,7 @@ def test_autogrid_choice_is_printed_stored_and_autogrids(tmp_path, capsys):
     rc = main(["compare", str(f), "--rate-tol", "0.4", "--no-refine-dt", "--out", str(out)])
     text = capsys.readouterr().out
     assert rc in (0, 1)  # 1: the coarse ROS2 step's accuracy status (4; --no-refine-dt keeps it)
-    assert rc == 0 or "warning: IB status 4: time step too coarse" in text
+    assert rc == 0 or "warning: IB status INACCURATE: time step too coarse" in text
     # m* of the linear run at t*, computed here: sum m |p_m|^2 / sum |p_m|^2 at min |p_2| after t0
     sc = Scene.from_toml(f)
     r = simulate(sc, "rk4", suggest_dt(sc, "rk4"))

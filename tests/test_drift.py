@@ -89,7 +89,7 @@ def test_cli_writes_drift_status_to_summary(tmp_path) -> None:
                "--out", str(out)])  # fmt: skip
     assert rc == 1
     s = json.loads((out / "summary.json").read_text())
-    assert s["status"] == STATUS_DRIFT and s["status_name"] == "drift above tolerance"
+    assert s["status"] == STATUS_DRIFT and s["status_name"] == "inaccurate"
     assert s["drift_tol"] == 0.01 and s["delta_drift"] > 0.2
 
 

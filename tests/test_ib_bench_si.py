@@ -10,6 +10,7 @@ import math
 from ibcheck import simulate
 from ibcheck.bench import SI_T_BUILD, SI_T_PAST, _si_short_scene, _which_guard
 from modes.scene import Ellipse, Reversal, Scene, thesis_scene
+from modes.status import Status
 
 
 def test_short_scene_steps() -> None:
@@ -30,7 +31,7 @@ def test_status_one_message_is_classified() -> None:
     kw = dict(n=32, N=64, box=4.0)
     dts = simulate(sc.replace(t_end=1e-9), **kw, dt=1e-9).info["dt_stable"]
     bad = simulate(sc, **kw, dt=40 * dts, save_every=10)
-    assert bad.status == 1
+    assert bad.status is Status.UNSTABLE
     g = _which_guard(bad.message)
     assert g["guard"] in ("move", "stretch"), (g, bad.message)
     assert g["move"] > g["move_limit"] or g["stretch"] >= g["stretch_guard"]

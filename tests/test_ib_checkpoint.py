@@ -11,6 +11,7 @@ import pytest
 from ibcheck import IBSettings, resume, simulate
 from modes.osmosis import ExponentialDecay
 from modes.scene import Custom, Ellipse, ModelParams, Scene
+from modes.status import Status
 
 FIELDS = ("t", "X", "Y", "modes", "area", "tension", "chi")
 
@@ -55,13 +56,13 @@ def test_ctrl_c_with_noise_resumes_bit_identically(tmp_path, psi, scheme, at) ->
     s = IBSettings(n=32, N=64, box=4.0, save_every=4, dt=1e-4, seed=3, scheme=scheme,
                    checkpoint_path=str(ck))  # fmt: skip
     r = simulate(sc, s)
-    assert r.status == 2 and ck.exists(), r.message
+    assert r.status is Status.INTERRUPTED and ck.exists(), r.message
     calls["at"] = -1  # never again
     rest = simulate(sc, s, resume_from=str(ck))
     full = simulate(sc, s)
     # ros2 with noise beyond 0.1 x the explicit step ends with status 4 (its stochastic form
     # under-samples stiff modes, SchemeInfo.thermal_dt_limit): same verdict both ways
-    assert full.status == (4 if scheme == "ros2" else 0), full.message
+    assert full.status is (Status.INACCURATE if scheme == "ros2" else Status.OK), full.message
     assert rest.status == full.status and rest.message == full.message
     for k in FIELDS:
         assert np.array_equal(getattr(rest, k), getattr(full, k)), k
@@ -88,7 +89,7 @@ def test_interrupt_path_and_bad_checkpoint(tmp_path) -> None:  # noqa: ANN001
     sc = _scene(chi)
     dest = tmp_path / "sub.npz"
     r = simulate(sc, n=32, N=64, box=4.0, dt=1e-4, interrupt_path=str(dest))
-    assert r.status == 2 and dest.exists() and str(dest) in r.message
+    assert r.status is Status.INTERRUPTED and dest.exists() and str(dest) in r.message
     toml = tmp_path / "scene.toml"
     toml.write_text("t_end = 0.1\n")
     with pytest.raises(ValueError, match="not an ibcheck checkpoint"):

@@ -15,6 +15,7 @@ import pytest
 
 from ibcheck import SCHEMES, IBSettings, simulate
 from modes.scene import Ellipse, Reversal, Scene, Steady
+from modes.status import Status
 
 SMALL = dict(n=32, N=64, box=4.0)
 
@@ -72,7 +73,7 @@ def test_semi_implicit_is_stable_where_explicit_blows_up(scheme: str, tol: float
     dts = _dt_stable(sc)
     for f in (2.5, 40.0):
         bad = simulate(sc, **SMALL, dt=f * dts, save_every=10)
-        assert bad.status == 1 and "stable dt" in bad.message
+        assert bad.status is Status.UNSTABLE and "stable dt" in bad.message
         assert np.all(np.isfinite(bad.X))
     ref = simulate(sc, **SMALL, dt=0.4 * dts, save_every=100)
     si = simulate(sc, **SMALL, scheme=scheme, dt=40 * dts, save_every=1, time_tol=1.0)
@@ -109,7 +110,7 @@ def test_accuracy_status_names_a_step_that_meets_it() -> None:
     dts = _dt_stable(sc)
     tol = 1e-5
     r = simulate(sc, **SMALL, scheme="ros2", dt=20 * dts, time_tol=tol)
-    assert r.status == 4 and "use dt <=" in r.message, r.message
+    assert r.status is Status.INACCURATE and "use dt <=" in r.message, r.message
     assert r.info["local_error_max"] > tol
     dt_new = float(r.message.split("use dt <=")[1].split()[0])
     again = simulate(sc, **SMALL, scheme="ros2", dt=dt_new, time_tol=tol)
@@ -178,7 +179,7 @@ def test_trap_keeps_the_stiff_modes_equipartition_at_10x() -> None:
     for scheme in ("trap", "ros2"):
         r = simulate(sc, **base, scheme=scheme, dt=10 * dts, save_every=2)
         # a thermal ros2 run this far beyond the explicit step says it is inaccurate
-        assert r.status == (0 if scheme == "trap" else 4), r.message
+        assert r.status is (Status.OK if scheme == "trap" else Status.INACCURATE), r.message
         sel = r.t >= 0.5
         X, Y = r.X[sel], r.Y[sel]
         s = np.hypot(np.roll(X, -1, 1) - X, np.roll(Y, -1, 1) - Y) / dL - 1.0
@@ -204,7 +205,7 @@ def test_semi_implicit_dt_above_its_accuracy_bound_is_refused(scheme: str) -> No
     bound = float(str(e.value).split("dt <= ")[1].split()[0])
     assert abs(bound * rate - 1.0) < 1e-3, (bound, 1.0 / rate)  # message rounds to 4 digits
     r = simulate(sc.replace(t_end=2.0 * bound), **SMALL, scheme=scheme, dt=0.99 * bound)
-    assert r.status in (0, 4), r.message
+    assert r.status in (Status.OK, Status.INACCURATE), r.message
     r = simulate(sc.replace(t_end=4.0 * bound), **SMALL, scheme=scheme, dt=2.0 * bound,
                  scheme_options={"accuracy_bound": math.inf}, time_tol=1.0)  # fmt: skip
-    assert r.status in (0, 4), r.message
+    assert r.status in (Status.OK, Status.INACCURATE), r.message

@@ -8,6 +8,7 @@ import pytest
 from ibcheck import IBResult, IBSettings, resume, simulate
 from ibcheck.solve import initial_nodes
 from modes.scene import Custom, Ellipse, ModelParams, Scene, Steady, ThresholdReversal
+from modes.status import Status
 
 CIRCLE = Scene(shape=Ellipse(axis_ratio=1.0), t_end=0.02, M=8, name="circle")
 
@@ -68,7 +69,7 @@ def test_unstable_step_stops_with_message() -> None:
     good = simulate(sc, n=32, N=64, box=4.0, save_every=10)
     dt_est = good.info["dt_stable"]
     bad = simulate(sc, n=32, N=64, box=4.0, dt=3 * dt_est, save_every=10)
-    assert bad.status == 1
+    assert bad.status is Status.UNSTABLE
     assert "stable dt" in bad.message and f"{dt_est:.4g}" in bad.message
     assert np.all(np.isfinite(bad.X)) and np.all(np.isfinite(bad.area))
     assert good.ok and good.info["dt"] <= 0.5 * dt_est * (1 + 1e-12)
@@ -120,7 +121,7 @@ def test_ctrl_c_writes_checkpoint_and_resume_matches(tmp_path) -> None:
     ck = tmp_path / "int.npz"
     s = IBSettings(n=32, N=64, box=4.0, save_every=4, dt=1e-4, checkpoint_path=str(ck))
     r = simulate(sc, s)
-    assert r.status == 2 and ck.exists()
+    assert r.status is Status.INTERRUPTED and ck.exists()
     rest = simulate(sc, s, resume_from=str(ck))
     calls["n"] = -(10**9)  # never interrupt again
     full = simulate(sc, s)

@@ -33,7 +33,7 @@ def test_modes_result_names(res):
 
 def test_short_reprs(res):
     r = repr(res)
-    assert r.startswith("<modes.Result 'vocab': status 0") and len(r) < 250 and "array" not in r
+    assert r.startswith("<modes.Result 'vocab': status OK") and len(r) < 250 and "array" not in r
     ens = modes.simulate_ensemble(
         modes.Scene(params=modes.ModelParams(theta=1e-3), M=6, t_end=1e-3, noise=True), 3,
         "heun", 1e-5, seed=1)  # fmt: skip
@@ -56,7 +56,7 @@ def test_ibresult_answers_to_both_vocabularies():
     assert ib.wall_time_s == 1.5 and ib.n_steps == 40
     assert ib.info["wall_time"] == 1.5 and ib.info["nsteps"] == 40  # old names kept
     r = repr(ib)
-    assert r.startswith("<ibcheck.IBResult no scene: status 0") and "array" not in r
+    assert r.startswith("<ibcheck.IBResult no scene: status OK") and "array" not in r
     assert "N = 8 nodes" in r and len(r) < 250
 
 
@@ -77,7 +77,7 @@ def test_summary_is_what_summary_json_holds(tmp_path, monkeypatch):
     extra = {k: saved.pop(k) for k in ("status_name", "warnings")}
     assert "threshold_rule" not in saved  # a reversal scene: no threshold reading
     assert loaded.summary().to_dict() == saved
-    assert extra["status_name"] == "success" and isinstance(extra["warnings"], list)
+    assert extra["status_name"] == "ok" and isinstance(extra["warnings"], list)
     for k in ("t_star", "m_star_at_t_star", "min_sigma", "delta_drift", "wall_time_s"):
         assert k in saved
 
