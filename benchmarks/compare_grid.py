@@ -1,7 +1,7 @@
 """The IB grid `modes compare` picks for the thesis scene (docs/ibcheck.md 11).
 
 `python benchmarks/compare_grid.py [--tol 0.1 0.2] [--seeds 4]` runs
-`ibcheck.compare.plan_comparison_grid` on examples/thesis_quasicircular.toml (the linear model's
+`ibcheck.plan.plan_comparison_grid` on examples/thesis_quasicircular.toml (the linear model's
 m* at t* over the seeds 0..K-1, autogrid's grid for ceil(max m*), the auto scheme rule) and
 writes benchmarks/results/compare_grid_thesis.json (machine, date, one row per tolerance).
 No IB run: the plan only (about 15 s per tolerance, most of it the midpoint stable-step power
@@ -12,7 +12,7 @@ step in midpoint steps at small grids, by the protocol of docs/ibcheck.md 3b "Co
 (`benchmarks/ib_semi_implicit.py`'s `cost`: thesis scene, M = 32, N = 2n, box 6, midpoint at
 0.5 x and ROS2 at 30 x the explicit limit), written to benchmarks/results/compare_step_cost.json
 (the n = 256, 512 rows of 3b stay in ib_semi_implicit_cost.json); repeat an n to get its
-fastest step per scheme over the repeats (key min_over_repeats); ibcheck.compare's
+fastest step per scheme over the repeats (key min_over_repeats); ibcheck.plan.s
 ROS2_STEP_COST quotes both files.
 """
 
@@ -24,7 +24,7 @@ import json
 import time
 from pathlib import Path
 
-from ibcheck.compare import plan_comparison_grid, ros2_step_cost
+from ibcheck.plan import plan_comparison_grid, ros2_step_cost
 from modes.bench import machine_info
 from modes.scene import Scene
 

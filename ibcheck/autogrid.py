@@ -232,7 +232,7 @@ def grid_for_mode(
     """(n, N, box, h): steps 3-4 of the module docstring for a given highest mode m_top (and
     m = 2 with its image error if needs_m2), without the pilot run of `needed_modes`: the
     coarsest grid whose predicted relaxation-rate error of m_top is <= margin * tol. `plan_grid`
-    calls it with the pilot's m_top; `ibcheck.compare` with the linear model's m* at t*.
+    calls it with the pilot's m_top; `ibcheck.plan` with the linear model's m* at t*.
     Raises ValueError if no n <= n_max is enough."""
     if not (isinstance(tol, int | float) and math.isfinite(tol) and 0 < tol < 0.5):
         raise ValueError(f"tol must be in (0, 0.5), got {tol!r}")

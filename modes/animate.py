@@ -5,8 +5,10 @@ arrows (u_inf = gamma_dot (x, -y) for chi > 0, docs/model.md section 3: x stretc
 y for chi < 0), the time in tau and in t' = gamma_dot t (docs/model.md section 1: gamma_dot tau
 = (1 + lambda) chi / sqrt(2 pi)), and the spectrum |p_m| beside it. Sources: a `modes run`
 output folder (result.npz/.json), a saved modes result, an `ibcheck run` result (.npz), or two
-of them side by side (linear model vs immersed boundary). GIF through pillow; MP4 through
-ffmpeg when it is on the PATH.
+of them side by side (linear model vs immersed boundary), or a stored result of any
+registered solver (`modes.solvers.SolverResult`, e.g. a sweep's OUT/results/KEY.npz; in Python
+any SolverResult, a plugin's included). GIF through pillow; MP4 through ffmpeg when it is on
+the PATH.
 """
 
 from __future__ import annotations
@@ -63,12 +65,33 @@ def _ib_track(ib) -> Track:  # noqa: ANN001  (ibcheck.IBResult)
                  label=f"ibcheck (n = {ib.settings.n}, N = {ib.settings.N})")  # fmt: skip
 
 
+def solver_track(res, n_phi: int = 256) -> Track:  # noqa: ANN001  (modes.solvers.SolverResult)
+    """The Track of any solver's shared result: its own membrane curve where it stored one
+    (x, y about the centroid), else the shape of its modes (scaled by R where it shrinks)."""
+    if res.x is not None and res.y is not None:
+        x, y = np.asarray(res.x), np.asarray(res.y)
+    else:
+        xs, ys = [], []
+        for j in range(len(res.t)):
+            R = 1.0 if res.R is None else float(res.R[j])
+            a, b = shape_from_modes(res.p[j], n_phi, R=R)
+            xs.append(a)
+            ys.append(b)
+        x, y = np.array(xs), np.array(ys)
+    return Track(t=np.asarray(res.t), p=np.asarray(res.p), chi=np.asarray(res.chi), x=x, y=y,
+                 lam=float(res.scene.params.lam), label=res.label(),
+                 time_unit="tau0" if res.R is not None else "tau")  # fmt: skip
+
+
 def load_track(source: object) -> Track:
-    """A Track from a modes.Result, an ibcheck.IBResult, a `modes run` output folder (its
-    result.npz/.json), a modes result path (.npz with a .json beside it) or an ibcheck result
-    (.npz holding meta_json)."""
+    """A Track from a SolverResult (any registered solver), a modes.Result, an
+    ibcheck.IBResult, a `modes run` output folder (its result.npz/.json), a stored result path
+    (.npz with a .json beside it: a SolverResult or a modes result) or an ibcheck result (.npz
+    holding meta_json)."""
     if isinstance(source, Track):
         return source
+    if hasattr(source, "solver") and hasattr(source, "extras"):
+        return solver_track(source)
     if hasattr(source, "modes") and hasattr(source, "X"):
         return _ib_track(source)
     if hasattr(source, "p") and hasattr(source, "scene"):
@@ -96,6 +119,12 @@ def load_track(source: object) -> Track:
             return Track(t=z["t"], p=z["modes"], chi=z["chi"], x=z["X"] - z["cx"][:, None],
                          y=z["Y"] - z["cy"][:, None], lam=lam,
                          label=f"ibcheck (n = {st.get('n')}, N = {st.get('N')})")  # fmt: skip
+    meta_path = path.with_suffix(".json")
+    if meta_path.exists():
+        from modes.solvers.result import FORMAT, SolverResult
+
+        if json.loads(meta_path.read_text()).get("format") == FORMAT:
+            return solver_track(SolverResult.load(path))
     from modes.result import Result
 
     return _modes_track(Result.load(path))

@@ -386,83 +386,104 @@ def _bench(a: argparse.Namespace) -> int:
 
 
 def _compare(a: argparse.Namespace) -> int:
-    """Run one scene through modes and ibcheck; figures + summary into --out. The comparison
-    lives in the layer above both packages (ibcheck/compare.py) and is imported here, inside
-    the command, so that no module of `modes` imports `ibcheck`. Without --n/--N/--box the IB
-    grid is chosen by ibcheck.autogrid for the linear model's m* and --rate-tol; a noisy scene
-    is compared by ensemble statistics over --realizations runs (docs/ibcheck.md 11)."""
+    """One scene through two registered solvers (modes/compare.py, docs/architecture.md
+    "Solvers"): --solver (default: the best registered nonlinear solver that accepts the
+    scene) against --against (default: the linear model). The plans (settings, predicted cost
+    and accuracy) are printed first; a comparison predicted to take more than a minute asks
+    for --yes (or fits a --max-minutes budget) when not on a terminal, and asks on one. A
+    noisy scene is compared by ensemble statistics over --realizations runs per solver. Every
+    run is stored under OUT/runs; Ctrl-C stops the whole command (outputs marked INTERRUPTED,
+    checkpoints kept) and `modes compare --resume OUT` continues it."""
     import numpy as np
 
-    from ibcheck.compare import (
-        check_comparison_args,
-        plan_comparison_grid,
-        run_comparison,
-        write_figures,
-    )
+    from modes import compare as cmp
     from modes.scene import Scene, default_scene
-    from modes.warmup import warm_up
 
-    try:
-        check_comparison_args(a.rate_tol, a.realizations)
-    except ValueError as e:  # name the options as the user typed them
-        msg = str(e).replace("rate_tol", "--rate-tol").replace("realizations", "--realizations")
-        raise ValueError(msg) from None
-    sc = Scene.from_toml(a.scene) if a.scene else default_scene()
-    if a.t_end is not None:
-        sc = sc.replace(t_end=a.t_end)
-    sc = _shorten(sc)
-    if sc.noise and a.realizations < 2:
-        raise ValueError(f"--realizations must be >= 2 for a noisy scene (an ensemble spread "
-                         f"needs two), got {a.realizations}")  # fmt: skip
-    K = a.realizations if sc.noise else 1
-    seeds = tuple(a.seed + k for k in range(K))
-    print(f"scene: {sc.name}")
-    if sc.noise:
-        print(f"  noisy scene: ensemble comparison, {K} realizations per solver, seeds "
-              f"{list(seeds)} (mean and spread of |p_m|; z = difference of the means in "
-              "standard errors)")  # fmt: skip
+    out = Path(a.resume) if a.resume else Path(a.out)
+    if a.tolerance is not None and a.rate_tol is not None:
+        raise ValueError("give --tolerance or its older name --rate-tol, not both")
+    tol = a.tolerance if a.tolerance is not None else a.rate_tol
+    if tol is not None and not (math.isfinite(tol) and tol > 0):
+        raise ValueError(f"--tolerance must be a finite number > 0, got {tol}")
+    if isinstance(a.realizations, int) and a.realizations < 1:
+        raise ValueError(f"--realizations must be an integer >= 1, got {a.realizations}")
+    if a.seed < 0:
+        raise ValueError(f"--seed must be an integer >= 0, got {a.seed}")
+    settings = parse_set(a.setting)
+    for k in ("n", "N", "box", "scheme", "save_every"):  # shorthands of --setting KEY=VALUE
+        v = getattr(a, k)
+        if v is not None:
+            if k in settings:
+                raise ValueError(f"--{k.replace('_', '-')} and --setting {k}=... both given")
+            settings[k] = v
+    against_settings = parse_set(a.against_setting)
+    record = out / "compare.json"
+    if a.resume:
+        if not record.exists():
+            raise ValueError(f"--resume {a.resume}: no compare.json there (not a `modes "
+                             "compare` output folder)")  # fmt: skip
+        saved = json.loads(record.read_text())
+        sc = Scene.from_dict(saved["scene"])
+        if a.scene and Scene.from_toml(a.scene).to_dict() != saved["scene"]:
+            raise ValueError(f"--resume {a.resume}: the scene differs from the one that "
+                             "comparison ran; drop the scene argument to continue it")  # fmt: skip
+        args = saved["args"]
     else:
-        print("  deterministic scene: one run per solver, compared run vs run (per-mode "
-              "relative difference)" + (f"; --realizations {a.realizations} not used"
-                                         if a.realizations > 1 else ""))  # fmt: skip
-    warm_up(sc, "heun" if sc.noise else "rk2", min(1e-6, sc.t_end / 4))
-    print("  linear model first: its m* at t* is the mode the IB grid must resolve ...",
+        sc = Scene.from_toml(a.scene) if a.scene else default_scene()
+        if a.t_end is not None:
+            sc = sc.replace(t_end=a.t_end)
+        sc = _shorten(sc)
+        args = {"solver": a.solver, "against": a.against, "tolerance": tol,
+                "settings": settings, "against_settings": against_settings,
+                "realizations": a.realizations, "seed": a.seed}  # fmt: skip
+    ref, other = cmp.resolve_pair(sc, args["solver"], args["against"])
+    print(f"scene: {sc.name}")
+    print(f"solvers: {other.name} ({other.description}) against {ref.name}")
+    if sc.noise:
+        K = args["realizations"]
+        print(f"  noisy scene: ensemble comparison, {K} realizations per solver (mean and "
+              "spread of |p_m|; z = difference of the means in standard errors)")  # fmt: skip
+    else:
+        print("  deterministic scene: one run per solver, compared run vs run")
+    if sc.noise and args["realizations"] < 2:
+        raise ValueError(f"--realizations must be >= 2 for a noisy scene (an ensemble spread "
+                         f"needs two), got {args['realizations']}")  # fmt: skip
+    print("planning (a plan may run the linear model first: its m* sizes a grid) ...",
           flush=True)  # fmt: skip
-    g = plan_comparison_grid(sc, a.rate_tol, seeds=seeds, n=a.n, N=a.N, box=a.box,
-                             scheme=a.scheme)  # fmt: skip
-    print(g.line())
-    print(f"  scheme: {g.scheme_reason}")
-    if not g.within_tol:
-        print(f"warning: the predicted rate error at m = {g.m_resolve} on this grid, "
-              f"{g.predicted_error:.3g}, exceeds --rate-tol {a.rate_tol:g}"
-              + ("; drop --n/--N/--box to let autogrid choose"
-                 if g.source == "user" else ""))  # fmt: skip
-    import ibcheck
+    plan = cmp.plan_pair(sc, args["solver"], args["against"], tolerance=args["tolerance"],
+                         settings=args["settings"], against_settings=args["against_settings"],
+                         realizations=args["realizations"], seed=args["seed"])  # fmt: skip
+    for line in plan.lines():
+        print(line)
+    for p in (plan.other, plan.ref):
+        if p.within_tolerance is False:
+            print(f"warning: {p.solver}: predicted error {p.predicted_error:.3g} exceeds its "
+                  f"tolerance {p.tolerance:g} ({p.accuracy})")  # fmt: skip
+    _confirm_cost(plan.wall_s, a.yes, a.max_minutes)
+    check_out_dir(out)
+    for s in (ref, other):
+        warm = getattr(s, "warm_up", None)
+        if warm is not None:
+            warm(sc)
+    out.mkdir(parents=True, exist_ok=True)
+    from modes.solvers.result import jsonable
 
-    print("preparing the IB solver (numba compiles its kernels on the first run only) ...",
-          flush=True)  # fmt: skip
-    t_ib = time.perf_counter()
-    ibcheck.simulate(sc, None, n=g.n, N=g.N, box=g.box, scheme=g.scheme,
-                     t_end=min(1e-7, sc.t_end / 100))  # fmt: skip
-    print(f"  ready in {time.perf_counter() - t_ib:.1f} s")
-
-    def on_run(k: int, sd: int) -> None:
-        if sc.noise:
-            print(f"realization {k + 1}/{K} (seed {sd}): modes and IB", flush=True)
-
-    def on_refine(dt: float, new: float) -> None:
-        print(f"IB status INACCURATE at dt = {dt:.4g} (local time-step error above its tolerance): "
-              f"rerun at dt = {new:.4g}, the step it names (--no-refine-dt: keep the first run)",
-              flush=True)  # fmt: skip
-
-    c = run_comparison(sc, grid=g, rate_tol=a.rate_tol, realizations=K, seed=a.seed,
-                       save_every=a.save_every, progress=True, refine_dt=a.refine_dt,
-                       on_run=on_run, on_refine=on_refine)  # fmt: skip
-    write_figures(c, a.out)
-    summ = c.info["summary"]
-    print(f"comparison: {summ['description']}")
-    print(c.summary().to_string(index=False))
-    if summ["comparison"] == "ensemble":
+    record.write_text(json.dumps(jsonable({"scene": sc.to_dict(), "args": args}), indent=1))
+    try:
+        c = cmp.run_pair(plan, out=out, resume=bool(a.resume), progress=True,
+                         refine=a.refine_dt, log=lambda m: print(m, flush=True))  # fmt: skip
+    except KeyboardInterrupt:
+        print(f"interrupted before a pair of runs finished; the runs and checkpoints are under "
+              f"{out / cmp.RUNS_DIR}: continue with `modes compare --resume {out}`",
+              file=sys.stderr)  # fmt: skip
+        return Status.INTERRUPTED.exit_code
+    cmp.write_outputs(c, out)
+    status = Status.coerce(c.info.get("status", c.status.name))
+    summ = c.info.get("summary") or {}
+    if summ:
+        print(f"comparison: {summ['description']}")
+        print(c.summary().to_string(index=False))
+    if summ.get("comparison") == "ensemble":
         st = summ["modes"]
 
         def fmt(v: list[float]) -> str:
@@ -470,22 +491,45 @@ def _compare(a: argparse.Namespace) -> int:
 
         print(f"max |z| over t > 0 per mode m = 2..{st['m'][-1]}: {fmt(st['max_abs_z'])}")
         print(f"median |z| over t > 0 per mode: {fmt(st['median_abs_z'])}")
-        print(f"gap of the ensemble means, max_t |<|p_m|>_IB - <|p_m|>_modes| / max_t "
-              f"<|p_m|>_modes, per mode: {fmt(st['max_mean_gap'])}")  # fmt: skip
+        print(f"gap of the ensemble means per mode: {fmt(st['max_mean_gap'])}")
         print(f"z of t*: {summ['t_star_z']:.3g}, z of m*: {summ['m_star_z']:.3g}")
-    else:
+    elif summ:
         print("max relative difference per mode:", np.round(summ["modes"]["max_rel_diff"], 4))
-    msgs = c.info["ib_messages"] if "ib_messages" in c.info else [c.info["ib_message"]]
-    sts = c.info["ib_statuses"] if "ib_statuses" in c.info else [c.info["ib_status"]]
-    for st_, msg in zip(sts, msgs, strict=True):
-        if st_ != Status.OK:
-            print(f"warning: IB status {Status.coerce(st_).name}: {msg}")
     for w in c.warnings():
         print(f"warning: {w}")
-    extra = " ensemble.npz" if summ["comparison"] == "ensemble" else ""
-    print(f"wrote {a.out}/compare_*.png summary.csv summary.json modes.csv info.json{extra}")
-    ok = c.info["ib_status"] == Status.OK and c.info["modes_status"] == Status.OK
-    return Status.OK.exit_code if ok else Status.INACCURATE.exit_code
+    if status is Status.INTERRUPTED:
+        print(f"interrupted: outputs of the runs that finished are marked INTERRUPTED; "
+              f"continue with `modes compare --resume {out}`")  # fmt: skip
+    print(f"wrote {out}/compare_*.png summary.csv summary.json modes.csv info.json runs/")
+    return status.exit_code
+
+
+#: a comparison predicted to take longer than this asks for --yes (docs/choosing.md)
+CONFIRM_SECONDS = 60.0
+
+
+def _confirm_cost(wall_s: float | None, yes: bool, max_minutes: float | None) -> None:
+    """Go on, or raise ValueError (exit 2) naming --yes / --max-minutes: a predicted wall time
+    above a minute needs --yes, a budget --max-minutes that covers it, or a yes typed at the
+    terminal's prompt."""
+    if max_minutes is not None:
+        if not (math.isfinite(max_minutes) and max_minutes > 0):
+            raise ValueError(f"--max-minutes must be a finite number > 0, got {max_minutes}")
+        if wall_s is not None and wall_s > 60.0 * max_minutes:
+            raise ValueError(
+                f"the plan predicts {wall_s / 60:.3g} min > --max-minutes "
+                f"{max_minutes:g}; coarsen the settings or raise the budget"
+            )
+        return
+    if yes or wall_s is None or wall_s <= CONFIRM_SECONDS:
+        return
+    if sys.stdin is not None and sys.stdin.isatty():
+        ans = input(f"the plan predicts {wall_s / 60:.3g} min; run it? [y/N] ")
+        if ans.strip().lower() in ("y", "yes"):
+            return
+        raise ValueError("not run (answered no)")
+    raise ValueError(f"the plan predicts {wall_s / 60:.3g} min (> {CONFIRM_SECONDS:.0f} s): "
+                     "rerun with --yes, or with --max-minutes M for a budget")  # fmt: skip
 
 
 def parse_vary(item: str) -> tuple[str, Any]:
@@ -740,26 +784,49 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
     s.set_defaults(func=_sweep)
-    c = sub.add_parser("compare", help="one scene through modes and ibcheck, side by side")
+    c = sub.add_parser("compare", help="one scene through two solvers, side by side")
     c.add_argument("scene", nargs="?", help="scene TOML (default: the demo scene)")
-    c.add_argument("--n", type=int, help="IB grid points per side (default: ibcheck.autogrid "
-                   "for the linear model's m* and --rate-tol; any of --n/--N/--box: the given "
-                   "grid, the others 64, 128, 8)")  # fmt: skip
-    c.add_argument("--N", type=int, help="IB membrane nodes (default: autogrid's, >= 4 M)")
-    c.add_argument("--box", type=float, help="IB box side L_C / R (default: autogrid's)")
-    c.add_argument("--rate-tol", dest="rate_tol", type=float, default=0.1,
-                   help="target relative error of the IB rate of m* (0.1)")  # fmt: skip
+    c.add_argument(
+        "--solver",
+        help="the solver to check (a registered name: linear, ib, bi, "
+        "...; default: the best registered nonlinear solver that accepts the scene)",
+    )
+    c.add_argument("--against", default="linear", help="the reference solver (linear)")
+    c.add_argument("--setting", action="append", metavar="KEY=VALUE",
+                   help="a setting of --solver, e.g. --setting n=64 (repeat)")  # fmt: skip
+    c.add_argument("--against-setting", dest="against_setting", action="append",
+                   metavar="KEY=VALUE", help="a setting of --against (repeat)")  # fmt: skip
+    c.add_argument(
+        "--tolerance",
+        type=float,
+        help="the accuracy asked of --solver, in its own "
+        "measure (ib: relative error of the rate of the mode to resolve, 0.1)",
+    )
+    c.add_argument("--rate-tol", dest="rate_tol", type=float, help=argparse.SUPPRESS)
+    c.add_argument("--n", type=int, help="shorthand for --setting n=N (ib: grid points per "
+                   "side; without n/N/box the plan picks the grid)")  # fmt: skip
+    c.add_argument("--N", type=int, help="shorthand for --setting N=N (membrane nodes)")
+    c.add_argument("--box", type=float, help="shorthand for --setting box=L (ib: L_C / R)")
+    c.add_argument("--scheme", help="shorthand for --setting scheme=NAME (ib: midpoint, ros2, "
+                   "trap; default auto)")  # fmt: skip
+    c.add_argument(
+        "--save-every",
+        dest="save_every",
+        type=int,
+        help="shorthand for --setting save_every=K (steps between snapshots)",
+    )
     c.add_argument("--realizations", type=int, default=4,
                    help="noisy scene: runs per solver, seeds SEED..SEED+K-1 (4)")  # fmt: skip
     c.add_argument("--refine-dt", dest="refine_dt", action=argparse.BooleanOptionalAction,
-                   default=True, help="deterministic scene: rerun an IB run of status INACCURATE "
-                   "(step too coarse) at the step it names (default on)")  # fmt: skip
-    c.add_argument("--scheme", choices=("auto", "midpoint", "ros2", "trap"), default="auto",
-                   help="IB time stepper (auto: the semi-implicit one where it is the cheaper "
-                        "per tau: ros2 deterministic, trap noisy)")  # fmt: skip
-    c.add_argument("--save-every", type=int, default=20, help="IB steps between snapshots")
+                   default=True, help="deterministic scene: rerun a run of status INACCURATE "
+                   "(step too coarse) at the settings its solver names (default on)")  # fmt: skip
     c.add_argument("--t-end", dest="t_end", type=float, help="override the scene's t_end")
     c.add_argument("--seed", type=int, default=0, help="first seed (realization k: SEED + k)")
+    c.add_argument("--yes", action="store_true", help="run even if the plan predicts > 1 min")
+    c.add_argument("--max-minutes", dest="max_minutes", type=float,
+                   help="run only if the plan predicts at most this many minutes")  # fmt: skip
+    c.add_argument("--resume", metavar="DIR", help="continue the comparison stored in DIR "
+                   "(its finished runs are loaded, interrupted ones resumed)")  # fmt: skip
     c.add_argument("--out", default="compare-out")
     c.set_defaults(func=_compare)
     b = sub.add_parser("bench", help="work-precision chart or stability map (JSON + PNG)")

@@ -43,6 +43,8 @@ STATUS_OK, STATUS_BLOWUP, STATUS_SOLVER, STATUS_DRIFT, STATUS_INTERRUPTED = (
 )
 #: default tolerance on the relative drift of the conserved length (Result.delta_drift)
 DRIFT_TOL = 0.01
+# scipy.integrate.solve_ivp's status codes (not ours): 0 reached the end, 1 a terminal event
+_IVP_SUCCESS, _IVP_EVENT = 0, 1
 #: default bound on the memory a run may allocate for its saved arrays (bytes)
 MAX_MEMORY = 4 * 2**30
 #: a run whose flow reverses more often than this is refused (the list of reversal times)
@@ -980,13 +982,13 @@ def _simulate_scipy(
             sol = solve_ivp(rhs, (t0, t_stop), y, method=_SCIPY[scheme.name], t_eval=te,
                             rtol=rtol, atol=atol, jac=jac, events=events or None)  # fmt: skip
             nfev += sol.nfev
-            if sol.status < 0:
+            if sol.status < _IVP_SUCCESS:  # scipy's solve_ivp codes: < 0 failed
                 status, message = STATUS_SOLVER, f"scipy {scheme.name}: {sol.message}"
                 break
             if len(sol.t):
                 ts.append(sol.t)
                 ys.append(np.asarray(sol.y).reshape(y.size, -1).T)
-            if sol.status == 1:  # a terminal event
+            if sol.status == _IVP_EVENT:
                 k = next(i for i, te_ in enumerate(sol.t_events) if len(te_))
                 te_ = float(sol.t_events[k][0])
                 y = sol.y_events[k][0].copy()

@@ -17,12 +17,15 @@ Resumable: with `out`, each finished point is appended as one JSON line to OUT/p
 keyed by a stable hash of the point (the resolved scene dict, the numerical settings and the
 seed); a rerun skips the keys already there. A point that raises (e.g. an invalid parameter)
 is recorded with its error and the sweep goes on; an explicit scheme blowing up is a result
-(status 1), not an error.
+(status UNSTABLE), not an error.
 
-Solvers: `solver = "modes"` (the default) runs modes.simulate; another solver is a plugin
-(SweepSolver) that the engine finds by name in SOLVER_PLUGINS and imports on first use, so that
-no module of modes imports it (the arrows of docs/architecture.md): `solver = "ibcheck"` runs
-ibcheck.simulate with the settings of an [ibcheck] table (ibcheck/sweep.py; docs/sweeps.md 7).
+Solvers: every point runs a solver of the registry (modes.solvers.registry, found by entry
+points; docs/architecture.md "Solvers"): `solver = "modes"` (the default; also "linear") runs the
+linear model with the settings of [run]; any other registered solver (`solver = "ib"` or
+"ibcheck", a third-party plugin) runs with the settings of a table named like the `solver`
+value ([ibcheck]), whose keys are the solver's `settings_keys()` (docs/sweeps.md 7). Every
+point's result is the shared `modes.solvers.SolverResult` (stored as OUT/results/KEY.npz/.json
+with save_results), its row the same diagnostics (modes.diagnostics.summarize).
 """
 
 from __future__ import annotations
@@ -30,14 +33,13 @@ from __future__ import annotations
 import copy
 import dataclasses
 import hashlib
-import importlib
 import itertools
 import json
 import math
 import os
 import time
 import traceback
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -47,9 +49,10 @@ import pandas as pd
 
 from modes.diagnostics import Summary
 from modes.scene import PATH_ALIASES
+from modes.status import Status
 
 POINTS_FILE = "points.jsonl"
-RECORD_VERSION = 1
+RECORD_VERSION = 2  # 2: status stored by name (1: integer codes)
 
 #: numerical settings a point may set (arguments of modes.simulate)
 RUN_KEYS = ("method", "dt", "seed", "save_every", "project", "fixman")
@@ -66,48 +69,33 @@ _SUMMARY_FIELDS = [f.name for f in dataclasses.fields(Summary)]
 #: with fewer than two peaks)
 EXTRA_FIELDS = ("sigma_period",)
 _WALL_COLUMNS = ("wall_time_s", "point_wall_s")
-#: solvers besides "modes": name -> the module whose SWEEP_SOLVER (a SweepSolver) runs its
-#: points; imported by name (importlib) in the process that needs it, a pool or dask worker
-#: included, so modes has no import of it (tests/test_import_graph.py)
-SOLVER_PLUGINS = {"ibcheck": "ibcheck.sweep"}
-_LOADED: dict[str, SweepSolver] = {}
-
-
-@dataclass(frozen=True)
-class SweepSolver:
-    """A solver other than modes.simulate that a sweep can run at each point (a plugin named in
-    SOLVER_PLUGINS; ibcheck/sweep.py is one). Its numerical settings are the SWEEP.toml table
-    named like the solver (`[ibcheck]`), and an axis `NAME.KEY` sweeps one of them.
-
-    keys: the keys that table accepts. resolve(table) -> the settings of every point, defaults
-    filled in (ValueError naming an unknown key with the list of `keys`, or a bad value).
-    run(scene_dict, settings) -> (a modes.Result for modes.diagnostics, the result to store);
-    it raises for the point's own errors and KeyboardInterrupt when the run was interrupted
-    (the point is then not recorded). save(result, stem) -> the file written (stem + suffix).
-    label(settings) -> what the CLI says it runs."""
-
-    name: str
-    keys: tuple[str, ...]
-    resolve: Callable[[Mapping[str, Any]], dict[str, Any]]
-    run: Callable[[dict[str, Any], dict[str, Any]], tuple[Any, Any]]
-    save: Callable[[Any, Path], Path]
-    label: Callable[[Mapping[str, Any]], str]
 
 
 def solver_names() -> list[str]:
-    """The values `solver = ...` accepts."""
-    return ["modes", *sorted(SOLVER_PLUGINS)]
+    """The values `solver = ...` accepts: "modes" (the linear model, settings in [run]) and
+    every registered solver with its aliases (modes.solvers.registry)."""
+    from modes.solvers import registry
+
+    names = set(registry.names()) | {a for a, c in registry.ALIASES.items()
+                                     if c in registry.names()}  # fmt: skip
+    return ["modes", *sorted(names - {"modes"})]
 
 
-def get_solver(name: str) -> SweepSolver:
-    """The plugin of solver `name` (ValueError for a name that is none of solver_names())."""
-    if name in _LOADED:
-        return _LOADED[name]
-    if not isinstance(name, str) or name not in SOLVER_PLUGINS:
+def is_linear(name: str) -> bool:
+    """Whether `solver = name` is the linear model (its settings are the [run] table)."""
+    from modes.solvers import registry
+
+    return isinstance(name, str) and registry.canonical(name) == "linear"
+
+
+def get_solver(name: str) -> Any:
+    """The registered solver (modes.solvers.Solver) of `solver = name` (ValueError listing
+    solver_names() for an unknown one)."""
+    from modes.solvers import registry
+
+    if not isinstance(name, str) or name not in solver_names():
         raise ValueError(f"unknown solver {name!r}; choose from {solver_names()}")
-    solver = importlib.import_module(SOLVER_PLUGINS[name]).SWEEP_SOLVER
-    _LOADED[name] = solver
-    return solver
+    return registry.get(name)
 
 
 # --------------------------------------------------------------------------------------------
@@ -132,7 +120,7 @@ class SweepSpec:
     (`run`: method, dt, seed, save_every, project, fixman), the swept axes (column name -> list of
     values, in the order given) and how they combine (`mode`: grid or zip); `seeds` (optional)
     replicates every point with each seed. `save_results` writes OUT/results/KEY.* (default:
-    off for modes, on for a plugin solver). `solver`: "modes" or a name of SOLVER_PLUGINS,
+    off for modes, on for another solver). `solver`: "modes" or a name of `solver_names()`,
     whose numerical settings are `settings` (the [ibcheck] table; then `run` must be empty)."""
 
     base: dict[str, Any]
@@ -148,7 +136,7 @@ class SweepSpec:
     def __post_init__(self) -> None:
         if self.mode not in ("grid", "zip"):
             raise ValueError(f"sweep mode must be 'grid' or 'zip', got {self.mode!r}")
-        plugin = None if self.solver == "modes" else get_solver(self.solver)
+        plugin = None if is_linear(self.solver) else get_solver(self.solver)
         if self.save_results is None:
             object.__setattr__(self, "save_results", plugin is not None)
         unknown = set(self.run) - set(RUN_KEYS)
@@ -162,7 +150,7 @@ class SweepSpec:
                 raise ValueError(
                     f"[run] keys {sorted(self.run)} are settings of solver 'modes'; solver "
                     f"{self.solver!r} takes its settings from [{self.solver}] (keys: "
-                    f"{list(plugin.keys)})"
+                    f"{list(plugin.settings_keys())})"
                 )
             plugin.resolve(self.settings)  # unknown keys and bad values fail fast
         paths = {}
@@ -174,7 +162,7 @@ class SweepSpec:
             if not isinstance(values, list) or not values:
                 raise ValueError(f"sweep key {col!r} must map to a non-empty list of values")
         if plugin is not None:
-            paths = _check_solver_paths(plugin, paths)
+            paths = _check_solver_paths(self.solver, plugin, paths)
         if self.seeds is not None:
             if "seed" in paths.values():
                 raise ValueError("give seeds either as [sweep] seeds = ... or as a seed axis")
@@ -198,10 +186,12 @@ class SweepSpec:
         if not isinstance(sweep, dict) or not sweep:
             raise ValueError("a sweep needs a [sweep] table of parameter lists")
         solver = d.pop("solver", "modes")
-        if solver != "modes":
+        if not is_linear(solver):
             get_solver(solver)  # an unknown name fails here, before its table is looked at
         settings = {}
-        for other in SOLVER_PLUGINS:
+        for other in solver_names():
+            if is_linear(other):
+                continue
             if other in d:
                 table = d.pop(other)
                 if other != solver:
@@ -247,7 +237,7 @@ class SweepSpec:
         seeds: list[int | None] = list(self.seeds) if self.seeds is not None else [None]
         out: list[Point] = []
         seen: dict[str, int] = {}
-        plugin = None if self.solver == "modes" else get_solver(self.solver)
+        plugin = None if is_linear(self.solver) else get_solver(self.solver)
         prefix = f"{self.solver}."
         for combo in combos:
             for seed in seeds:
@@ -262,7 +252,7 @@ class SweepSpec:
                            "project": None, "fixman": None}  # fmt: skip
                     run.update(self.run)
                 else:  # the solver's name is part of the key: never the key of a modes point
-                    run = {"solver": self.solver, **plugin.resolve(self.settings)}
+                    run = {"solver": plugin.name, "seed": 0, **plugin.resolve(self.settings)}
                 for col, v in values.items():
                     path = canonical_path(col)
                     if plugin is not None and path.startswith(prefix):
@@ -290,9 +280,9 @@ class SweepSpec:
         """What each point runs, for the CLI: "modes.simulate (heun)", "ibcheck.simulate
         (midpoint, n = 32, ...)"."""
         p = self.points()[0]
-        if self.solver == "modes":
+        if is_linear(self.solver):
             return f"modes.simulate ({p.run['method']})"
-        return get_solver(self.solver).label(p.run)
+        return get_solver(self.solver).describe(p.run)
 
     def to_dict(self) -> dict[str, Any]:
         d = {
@@ -305,7 +295,7 @@ class SweepSpec:
             "save_results": self.save_results,
             "solver": self.solver,
         }
-        if self.solver != "modes":
+        if not is_linear(self.solver):
             d[self.solver] = self.settings
         return d
 
@@ -328,10 +318,11 @@ def point_key(scene: Mapping[str, Any], run: Mapping[str, Any]) -> str:
 # running one point (in a worker)
 # --------------------------------------------------------------------------------------------
 def _run_point(point: Point, keep_result: bool = False) -> tuple[dict[str, Any], Any]:
-    """Run one point; never raises for the point's own errors (they go in the record).
-    Returns (record, the result to store or None). The diagnostics are the same functions
-    for every solver: modes.diagnostics.summarize and tension_peak_periods of a modes.Result
-    (a plugin's run returns its result as one, e.g. ibcheck.sweep.as_modes_result)."""
+    """Run one point; never raises for the point's own errors (they go in the record), but
+    KeyboardInterrupt when its run was interrupted (status INTERRUPTED: the point is not
+    recorded, a rerun computes it). Returns (record, the SolverResult to store or None). The
+    diagnostics are the same functions for every solver: modes.diagnostics.summarize and
+    tension_peak_periods of the shared result."""
     from modes.diagnostics import summarize, tension_peak_periods
 
     t0 = time.perf_counter()
@@ -340,22 +331,18 @@ def _run_point(point: Point, keep_result: bool = False) -> tuple[dict[str, Any],
         "key": point.key,
         "values": point.values,
         "seed": point.run["seed"],
-        "status": -1,
+        "status": None,
         "summary": None,
         "error": None,
         "traceback": None,
     }
     stored = None
     try:
-        if point.solver == "modes":
-            res = stored = _run_modes(point)
-        else:
-            run = {k: v for k, v in point.run.items() if k != "solver"}
-            res, stored = get_solver(point.solver).run(copy.deepcopy(point.scene), run)
+        res = stored = _run_solver(point)
         rec["summary"] = summarize(res).to_dict()
         periods = tension_peak_periods(res.t, res.sigma)
         rec["summary"]["sigma_period"] = float(np.median(periods)) if len(periods) else None
-        rec["status"] = int(res.status)
+        rec["status"] = res.status.name
     except Exception as e:  # a failing point is a recorded result of the sweep
         rec["error"] = f"{type(e).__name__}: {e}"
         rec["traceback"] = traceback.format_exc()
@@ -364,14 +351,18 @@ def _run_point(point: Point, keep_result: bool = False) -> tuple[dict[str, Any],
     return rec, (stored if keep_result else None)
 
 
-def _run_modes(point: Point) -> Any:
+def _run_solver(point: Point) -> Any:
+    """The point's run: its solver's `run(scene, settings, seed=...)` (the linear model's
+    settings are the [run] keys but seed)."""
     from modes.scene import Scene
-    from modes.solve import simulate
 
     scene = Scene.from_dict(copy.deepcopy(point.scene))
-    r = point.run
-    return simulate(scene, r["method"], r["dt"], save_every=r["save_every"], seed=r["seed"],
-                    project=r["project"], progress=False, fixman=r.get("fixman"))  # fmt: skip
+    solver = get_solver(point.solver)
+    settings = {k: v for k, v in point.run.items() if k not in ("solver", "seed")}
+    res = solver.run(scene, settings, seed=point.run["seed"])
+    if res.status is Status.INTERRUPTED:
+        raise KeyboardInterrupt(res.message)
+    return res
 
 
 # --------------------------------------------------------------------------------------------
@@ -383,7 +374,7 @@ def _not_run(point: Point, err: BaseException) -> dict[str, Any]:
         "key": point.key,
         "values": point.values,
         "seed": point.run["seed"],
-        "status": -1,
+        "status": None,
         "summary": None,
         "error": f"not run: {type(err).__name__}: {err}",
         "traceback": None,
@@ -488,9 +479,9 @@ def run_sweep(
     many new points in this call (the rest stay missing for a later call). retry_failed: rerun
     the points recorded with an error. save_results: default from the spec's [run] table.
 
-    Columns: point, key, solver, the swept values (named as in [sweep]), seed, status (0
-    success, 1 numerical blow-up, 2 solver failure as in modes.Result, or the status of the
-    plugin's result, e.g. ibcheck.IBResult; -1 the point raised), error,
+    Columns: point, key, solver, the swept values (named as in [sweep]), seed, status (the
+    name of the run's modes.status.Status, "OK", "UNSTABLE", ...; empty where the point
+    raised), error,
     the fields of modes.diagnostics.Summary (dt as dt_used: the step the run used), and
     point_wall_s. df.attrs holds the counts n_points, computed, reused, failed, missing.
     """
@@ -544,12 +535,8 @@ def run_sweep(
     try:
         for p, rec, res, persist in it:
             if res is not None and outdir is not None:
-                if p.solver == "modes":
-                    res.save(outdir / "results" / p.key)
-                    rec["result_file"] = f"results/{p.key}"
-                else:
-                    f = get_solver(p.solver).save(res, outdir / "results" / p.key)
-                    rec["result_file"] = f"results/{Path(f).name}"
+                res.save(outdir / "results" / p.key)  # SolverResult: KEY.npz + KEY.json
+                rec["result_file"] = f"results/{p.key}.npz"
             if persist:
                 computed += 1
                 if fh is not None:
@@ -613,7 +600,7 @@ def plottable_columns(spec: SweepSpec) -> list[str]:
 
 def aggregate(df: pd.DataFrame, x: str, y: str) -> pd.DataFrame:
     """Statistics over seeds of diagnostic `y` at each value of the swept `x` (and of the other
-    swept columns, if any): mean, std (ddof = 1), n (runs with status 0 and a finite y), sem =
+    swept columns, if any): mean, std (ddof = 1), n (runs with status OK and a finite y), sem =
     std / sqrt(n), and n_dropped (runs at that point without a usable y: failed, blown up, or
     the diagnostic undefined, e.g. no reversal)."""
     if x not in df.columns or y not in df.columns:
@@ -624,7 +611,7 @@ def aggregate(df: pd.DataFrame, x: str, y: str) -> pd.DataFrame:
     others = [c for c in df.columns[: list(df.columns).index("status")] if c not in fixed]
     keys = [*others, x]
     vals = pd.to_numeric(df[y], errors="coerce")
-    good = (df["status"] == 0) & np.isfinite(vals)
+    good = (df["status"] == Status.OK.name) & np.isfinite(vals)
     d = df.assign(_y=vals.where(good))
     g = d.groupby(keys, sort=True)["_y"]
     out = pd.DataFrame({"mean": g.mean(), "std": g.std(ddof=1), "n": g.count()})
@@ -694,7 +681,7 @@ def _frame(
         row: dict[str, Any] = {"point": p.index, "key": p.key, "solver": p.solver}
         for c in value_cols:
             row[c] = p.values[c] if c in p.values else p.run["seed"]
-        row["status"] = rec["status"]
+        row["status"] = _status_name(rec, p.solver)
         row["error"] = rec["error"]
         s = rec.get("summary") or {}
         for c in summary_cols:
@@ -725,6 +712,18 @@ def _frame(
         if c in df.columns:
             df[c] = pd.to_numeric(df[c], errors="coerce").astype(float)
     return df
+
+
+def _status_name(rec: Mapping[str, Any], solver: str) -> str | None:
+    """The status name of a record; records of version 1 stored integers: modes' codes for
+    the linear model, ibcheck's old codes for "ibcheck" (modes.status.Status.from_legacy_ib)."""
+    st = rec.get("status")
+    if st is None or (isinstance(st, int) and st < 0):
+        return None
+    if isinstance(st, str):
+        return Status.coerce(st).name
+    legacy_ib = rec.get("version", 1) < 2 and not is_linear(solver)
+    return (Status.from_legacy_ib(st) if legacy_ib else Status.coerce(st)).name
 
 
 def _open_append(path: Path):  # noqa: ANN202
@@ -783,21 +782,22 @@ def _init_fields(cls: type) -> set[str]:
     return {f.name for f in dataclasses.fields(cls) if f.init}
 
 
-def _check_solver_paths(plugin: SweepSolver, paths: dict[str, str]) -> dict[str, str]:
-    """The axes of a plugin solver: NAME.KEY for KEY in plugin.keys (checked here), seed, and
-    the scene's paths (returned, for _check_paths); the settings of modes.simulate are not."""
-    prefix = f"{plugin.name}."
-    known = list(plugin.keys)
+def _check_solver_paths(name: str, plugin: Any, paths: dict[str, str]) -> dict[str, str]:
+    """The axes of a solver other than the linear model: NAME.KEY for KEY in its
+    settings_keys() (checked here), seed, and the scene's paths (returned, for _check_paths);
+    the settings of modes.simulate are not. NAME: the `solver` value as written."""
+    prefix = f"{name}."
+    known = list(plugin.settings_keys())
     scene_paths = {}
     for col, path in paths.items():
         if path.startswith(prefix):
             key = path[len(prefix) :]
-            if key not in plugin.keys:
-                raise ValueError(f"sweep key {col!r}: [{plugin.name}] has no setting {key!r} "
+            if key not in known:
+                raise ValueError(f"sweep key {col!r}: [{name}] has no setting {key!r} "
                                  f"(settings: {known})")  # fmt: skip
         elif path in RUN_KEYS and path != "seed":
             raise ValueError(f"sweep key {col!r} is a setting of solver 'modes'; solver "
-                             f"{plugin.name!r} sweeps {prefix}KEY, KEY in {known}")  # fmt: skip
+                             f"{name!r} sweeps {prefix}KEY, KEY in {known}")  # fmt: skip
         else:
             scene_paths[col] = path
     return scene_paths
@@ -856,13 +856,12 @@ def _json_default(x: Any) -> Any:
 
 __all__ = [
     "ALIASES",
-    "SOLVER_PLUGINS",
     "Point",
-    "SweepSolver",
     "SweepSpec",
     "aggregate",
     "canonical_path",
     "get_solver",
+    "is_linear",
     "numeric_columns",
     "plot_sweep",
     "plottable_columns",

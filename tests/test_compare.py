@@ -1,5 +1,6 @@
-"""Linear vs nonlinear side by side (ibcheck.compare, the layer above both packages):
-alignment, the small-amplitude limit, and that no module of `modes` imports `ibcheck`."""
+"""Linear vs nonlinear side by side (modes.compare, solver-neutral: the solvers come from the
+registry): alignment, the small-amplitude limit, and that no module of `modes` imports
+`ibcheck`."""
 
 import ast
 from pathlib import Path
@@ -7,7 +8,8 @@ from pathlib import Path
 import numpy as np
 
 import modes
-from ibcheck.compare import compare, write_figures
+from modes.compare import compare, write_outputs
+from modes.status import Status
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -28,25 +30,26 @@ def test_relative_difference_shrinks_with_amplitude(tmp_path):
     eps = np.array([0.1, 0.05, 0.025, 0.0125])
     d = []
     for e in eps:
-        c = compare(_scene(e), n=64, N=128, box=8.0, save_every=10)
-        assert c.info["ib_status"] == 0 and c.info["modes_status"] == 0
-        assert np.allclose(c.t, c.modes_result.t[np.searchsorted(c.modes_result.t, c.t - 1e-12)])
+        c = compare(_scene(e), "ib", n=64, N=128, box=8.0, save_every=10)
+        assert c.ref.status is Status.OK and c.other.status is Status.OK
+        assert c.info["alignment"] == "exact" and c.info["max_time_offset"] < 1e-12
+        assert np.allclose(c.t, c.ref.t[np.searchsorted(c.ref.t, c.t - 1e-12)])
         d.append(c.relative_difference()[:, 1].max())
     d = np.array(d)
     assert np.all(np.diff(d) < 0)
     slope = np.polyfit(np.log(eps), np.log(d), 1)[0]
     assert 0.6 < slope < 1.5, slope
     assert d[-1] < 0.06
-    paths = write_figures(c, tmp_path)
+    paths = write_outputs(c, tmp_path)
     assert all(p.exists() for p in paths)
     s = c.summary()
-    assert list(s.solver) == ["modes", "ibcheck"]
+    assert list(s.solver) == ["linear", "ib"]
 
 
 def test_modes_never_imports_ibcheck():
-    """Arrows one way (issue 12 section 3): parse every module of modes/ (ast, so lazy imports
-    inside functions count too) and list its imports of ibcheck. The only one allowed is the
-    `modes compare` command function in modes/cli.py, which imports ibcheck.compare when run."""
+    """Arrows one way: parse every module of modes/ (ast, so lazy imports inside functions
+    count too) and list its imports of ibcheck: none (the comparison, the sweeps and the
+    command line reach the IB only through the solver registry, by entry point)."""
     found = []
     for path in sorted((ROOT / "modes").rglob("*.py")):
         tree = ast.parse(path.read_text())
@@ -63,7 +66,7 @@ def test_modes_never_imports_ibcheck():
                 names = [node.module]
             if any(n == "ibcheck" or n.startswith("ibcheck.") for n in names):
                 found.append((path.relative_to(ROOT).as_posix(), funcs.get(id(node))))
-    assert set(found) == {("modes/cli.py", "_compare")}, found
+    assert found == [], found
 
 
 def test_startup_time_and_the_transient_warning():
@@ -72,34 +75,34 @@ def test_startup_time_and_the_transient_warning():
     the transient and is flagged; an IB tension that matches from the start is not."""
     import dataclasses
 
-    from ibcheck.compare import startup_time
+    from modes.compare import startup_time
 
     t = np.linspace(0.0, 1.0, 11)
     ref = np.full(t.size, 2.0)
     ib = np.where(t < 0.3, -5.0 + 20.0 * t, 2.05)
     assert startup_time(t, ib, ref, 0.1) == t[3]
     assert startup_time(t, np.full(t.size, 9.0), ref, 0.1) == t[-1]  # never catches up
-    c = compare(_scene(0.05), n=32, N=64, box=8.0, save_every=10)
+    c = compare(_scene(0.05), "ib", n=32, N=64, box=8.0, save_every=10)
     n = len(c.t)
     tt = np.linspace(0.0, float(c.t[-1]), n)
     ramp = dataclasses.replace(
         c,
-        sigma_modes=np.full(n, 2.0),
-        sigma_ib=np.where(tt < 0.3 * tt[-1], -5 + 7 * tt / tt[-1], 2.0),
+        sigma_ref=np.full(n, 2.0),
+        sigma_other=np.where(tt < 0.3 * tt[-1], -5 + 7 * tt / tt[-1], 2.0),
     )
     w = ramp.warnings()
     assert len(w) == 1 and "start-up transient" in w[0] and "-5" in w[0]
     assert ramp.summary().min_sigma_after_startup.iloc[1] == 2.0
-    flat = dataclasses.replace(ramp, sigma_ib=np.full(n, 2.0))
+    flat = dataclasses.replace(ramp, sigma_other=np.full(n, 2.0))
     assert flat.warnings() == []
 
 
 def test_figures_keep_legends_off_the_data_and_ticks_apart():
     """Every legend of the comparison's figures hides no plotted point (no line vertex inside
     the legend's box, display coordinates), and the time-axis tick labels do not overlap."""
-    from ibcheck.compare import make_figures
+    from modes.compare import make_figures
 
-    c = compare(_scene(0.05), n=32, N=64, box=8.0, save_every=10)
+    c = compare(_scene(0.05), "ib", n=32, N=64, box=8.0, save_every=10)
     figs = make_figures(c)
     for name, fig in figs.items():
         fig.canvas.draw()

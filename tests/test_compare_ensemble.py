@@ -1,5 +1,6 @@
 """`modes compare` with a chosen grid and the right statistics (issue 9, section 4; docs/ibcheck.md
-11): the IB grid comes from ibcheck.autogrid for the linear model's m* (printed and stored), a
+11): the IB solver's plan takes its grid from ibcheck.autogrid for the linear model's m*
+(printed and stored in summary.json's plan), a
 deterministic scene is compared run vs run, a noisy one by ensemble statistics over K
 realizations with distinct seeds (never the difference of two single noisy runs), and bad
 options are one line and exit status 2. Tiny scenes (M = 6, t_end <= 8e-3, coarse grids): these
@@ -54,15 +55,16 @@ def test_autogrid_choice_is_printed_stored_and_autogrids(tmp_path, capsys):
     follows the stated rule; the comparison says it is deterministic and gives a per-mode
     relative difference (m = 2..6), the max of modes.csv's rel_diff."""
     from ibcheck import autogrid
-    from ibcheck.compare import ros2_step_cost
+    from ibcheck.plan import ros2_step_cost
     from modes.solve import simulate, suggest_dt
 
     f = _scene_file(tmp_path, noise=False)
     out = tmp_path / "out"
-    rc = main(["compare", str(f), "--rate-tol", "0.4", "--no-refine-dt", "--out", str(out)])
+    rc = main(["compare", str(f), "--solver", "ib", "--tolerance", "0.4", "--no-refine-dt",
+               "--out", str(out)])  # fmt: skip
     text = capsys.readouterr().out
-    assert rc in (0, 1)  # 1: the coarse ROS2 step's accuracy status (4; --no-refine-dt keeps it)
-    assert rc == 0 or "warning: IB status INACCURATE: time step too coarse" in text
+    assert rc in (0, 1)  # 1: the coarse ROS2 step's accuracy status (--no-refine-dt keeps it)
+    assert rc == 0 or "warning: ib status INACCURATE: time step too coarse" in text
     # m* of the linear run at t*, computed here: sum m |p_m|^2 / sum |p_m|^2 at min |p_2| after t0
     sc = Scene.from_toml(f)
     r = simulate(sc, "rk4", suggest_dt(sc, "rk4"))
@@ -76,7 +78,8 @@ def test_autogrid_choice_is_printed_stored_and_autogrids(tmp_path, capsys):
     n, N, box, h = autogrid.grid_for_mode(sc, m_res, 0.4)
     N = max(N, 24)
     summ = json.loads((out / "summary.json").read_text())
-    g = summ["grid"]
+    g = summ["plan"]["other"]["extras"]["grid"]
+    assert summ["plan"]["other"]["solver"] == "ib" and summ["solvers"] == ["linear", "ib"]
     assert g["source"] == "autogrid" and g["m_resolve"] == m_res
     assert g["m_star_linear"][0] == pytest.approx(m_star, rel=1e-9)
     assert (g["n"], g["N"]) == (n, N) and g["box"] == pytest.approx(box, rel=1e-12)
@@ -85,7 +88,7 @@ def test_autogrid_choice_is_printed_stored_and_autogrids(tmp_path, capsys):
     ratio = g["dt_ros2"] / g["dt_midpoint"]
     semi = "trap" if sc.noise else "ros2"  # noisy scenes: trap (docs/ibcheck.md 3c)
     assert g["scheme"] == (semi if ratio >= ros2_step_cost(n) else "midpoint")
-    line = [ln for ln in text.splitlines() if ln.startswith("IB grid (autogrid")]
+    line = [ln for ln in text.splitlines() if ln.strip().startswith("IB grid (autogrid")]
     assert len(line) == 1, text
     assert f"n = {n}, N = {N}, box = {box:.4g} R" in line[0]
     assert f"scheme {g['scheme']}" in line[0] and f"{err:.3g}" in line[0]
@@ -108,21 +111,23 @@ def test_noisy_compare_is_an_ensemble_with_distinct_seeds(tmp_path, capsys):
     f = _scene_file(tmp_path, noise=True)
     out = tmp_path / "out"
     rc = main(["compare", str(f), "--n", "32", "--N", "64", "--box", "8", "--realizations", "2",
-               "--seed", "5", "--rate-tol", "0.1", "--out", str(out)])  # fmt: skip
+               "--seed", "5", "--tolerance", "0.1", "--out", str(out)])  # fmt: skip
     text = capsys.readouterr().out
     assert rc in (0, 1)
     summ = json.loads((out / "summary.json").read_text())
     assert summ["comparison"] == "ensemble" and summ["realizations"] == 2
-    assert summ["seeds"] == [5, 6] and summ["grid"]["seeds"] == [5, 6]
-    g = summ["grid"]
+    g = summ["plan"]["other"]["extras"]["grid"]
+    assert summ["seeds"] == [5, 6] and g["seeds"] == [5, 6]
     assert g["source"] == "user" and (g["n"], g["N"], g["box"]) == (32, 64, 8.0)
     assert g["predicted_error"] > 0.1 and not g["within_tol"]
-    assert re.search(r"warning: the predicted rate error at m = \d+ on this grid", text)
-    assert "ensemble comparison, 2 realizations per solver, seeds [5, 6]" in text
+    assert re.search(r"warning: ib: predicted error \S+ exceeds its tolerance 0.1", text)
+    assert "ensemble comparison, 2 realizations per solver" in text
+    assert "seeds [5, 6]" in text
     assert "rel_diff" not in json.dumps(summ) and "relative difference" not in text
     e = np.load(out / "ensemble.npz")
     assert list(e["seeds"]) == [5, 6]
-    A, B = e["abs_modes"], e["abs_ib"]
+    A, B = e["abs_ref"], e["abs_other"]
+    assert list(e["solvers"]) == ["linear", "ib"]
     assert A.shape[0] == B.shape[0] == 2
     assert not np.allclose(B[0], B[1]) and not np.allclose(A[0], A[1])  # distinct noise
     df = pd.read_csv(out / "modes.csv")
@@ -132,8 +137,8 @@ def test_noisy_compare_is_an_ensemble_with_distinct_seeds(tmp_path, capsys):
     sd_m, sd_i = np.abs(A[0] - A[1]) / np.sqrt(2), np.abs(B[0] - B[1]) / np.sqrt(2)  # ddof 1, K 2
     with np.errstate(divide="ignore", invalid="ignore"):  # t = 0: both spreads vanish
         z = (mean_i - mean_m) / np.sqrt((sd_m**2 + sd_i**2) / 2)
-    for col, ref in (("mean_modes", mean_m), ("std_modes", sd_m), ("mean_ib", mean_i),
-                     ("std_ib", sd_i), ("z", z)):  # fmt: skip
+    for col, ref in (("mean_ref", mean_m), ("std_ref", sd_m), ("mean_other", mean_i),
+                     ("std_other", sd_i), ("z", z)):  # fmt: skip
         got = df[col].to_numpy().reshape(nt, nm)
         ok = np.isfinite(ref)
         assert np.allclose(got[ok], ref[ok], rtol=1e-9, atol=1e-300), col
@@ -147,9 +152,13 @@ def test_noisy_compare_is_an_ensemble_with_distinct_seeds(tmp_path, capsys):
     ("args", "word"),
     [
         (["--realizations", "0"], "--realizations"),
-        (["--rate-tol", "-0.1"], "--rate-tol"),
-        (["--rate-tol", "0.6"], "--rate-tol"),
+        (["--tolerance", "-0.1"], "--tolerance"),
+        (["--rate-tol", "-0.1"], "--tolerance"),  # the older name of --tolerance
+        (["--tolerance", "0.6"], "tolerance of solver 'ib'"),
         (["--realizations", "1"], "--realizations"),  # a noisy scene needs two for a spread
+        (["--solver", "nosuch"], "unknown solver 'nosuch'"),
+        (["--solver", "ib", "--against", "ib"], "the same solver"),
+        (["--setting", "nn=3"], "unknown ib settings ['nn']"),
     ],
 )
 def test_bad_options_are_one_line_exit_2(tmp_path, capsys, args, word):
@@ -162,22 +171,22 @@ def test_bad_options_are_one_line_exit_2(tmp_path, capsys, args, word):
 
 
 def test_ensemble_figures_mean_and_spread_side_by_side(tmp_path):
-    """The API (ibcheck.compare.run_comparison) on the noisy scene, K = 2, n = 32: the figures
+    """The API (modes.compare.compare) on the noisy scene, K = 2, n = 32: the figures
     of an ensemble are the mean +- spread of the linear model next to the IB's (two panels, one
     band per shown mode in each) and the z score in place of the relative difference; legends
     hide no plotted point (as tests/test_compare.py checks for a single pair)."""
-    from ibcheck.compare import EnsembleComparison, make_figures, run_comparison
+    from modes.compare import EnsembleComparison, compare, make_figures
 
     sc = Scene.from_toml(_scene_file(tmp_path, noise=True))
-    e = run_comparison(sc, n=32, N=64, box=8.0, realizations=2, seed=3, scheme="midpoint")
+    e = compare(sc, "ib", n=32, N=64, box=8.0, realizations=2, seed=3, scheme="midpoint")
     assert isinstance(e, EnsembleComparison) and e.seeds == (3, 4)
     assert "2 realizations (seeds [3, 4])" in repr(e) and len(repr(e)) < 200
-    assert [c.ib_result.settings.seed for c in e.runs] == [3, 4]
-    assert [c.ib_result.settings.scheme for c in e.runs] == ["midpoint", "midpoint"]
+    assert [c.other.seed for c in e.runs] == [3, 4] and [c.ref.seed for c in e.runs] == [3, 4]
+    assert [c.other.settings["scheme"] for c in e.runs] == ["midpoint", "midpoint"]
     figs = make_figures(e)
     assert "compare_zscore.png" in figs and "compare_reldiff.png" not in figs
     ax_l, ax_r = figs["compare_modes.png"].axes[:2]
-    assert "linear" in ax_l.get_title() and "immersed" in ax_r.get_title()
+    assert "linear" in ax_l.get_title() and "ib" in ax_r.get_title()
     assert len(ax_l.collections) == len(ax_r.collections) >= 3  # one +-std band per mode
     for name, fig in figs.items():
         fig.canvas.draw()
@@ -202,7 +211,7 @@ def test_without_a_t_star_the_grid_is_plan_grids():
     excess length), N
     raised to 4 M, and the line says there is no t*. (Plan only, no IB run.)"""
     from ibcheck import autogrid
-    from ibcheck.compare import plan_comparison_grid
+    from ibcheck.plan import plan_comparison_grid
     from modes.scene import Ellipse, Steady
 
     sc = Scene(shape=Ellipse(axis_ratio=0.9), flow=Steady(chi=5.0), M=6, t_end=0.02)
@@ -214,23 +223,25 @@ def test_without_a_t_star_the_grid_is_plan_grids():
     assert "no t* in the linear run" in g.line()
 
 
-def test_deterministic_status_4_is_rerun_at_the_step_it_names():
-    """A deterministic ROS2 comparison whose IB run ends with status 4 (the coarse default step
+def test_deterministic_inaccurate_run_is_rerun_at_the_step_it_names():
+    """A deterministic ROS2 comparison whose IB run ends INACCURATE (the coarse default step
     through the flow reversal: local error estimate above time_tol) is rerun once at the step
     that status message names ("use dt <= X", the solver's words): the kept run's dt is <= X
-    (t_end / nsteps rounds it down) and within 10 % of it, and its status is 0; the first run's
-    dt and message are kept in info. n = 32, t_end = 1e-3, about 12 s."""
-    from ibcheck.compare import run_comparison
+    (t_end / nsteps rounds it down) and within 10 % of it, and its status is OK; the first run's
+    message is kept in info, the rerun said. n = 32, t_end = 1e-3, about 12 s."""
+    from modes.compare import plan_pair, run_pair
     from modes.scene import Ellipse, Reversal
+    from modes.status import Status
 
     sc = Scene(shape=Ellipse(axis_ratio=0.9, seed_amplitude=1e-3),
                flow=Reversal(chi=100.0, t0=5e-4), M=6, t_end=1e-3)  # fmt: skip
-    seen = []
-    c = run_comparison(sc, n=32, N=64, box=8.0, scheme="ros2",
-                       on_refine=lambda dt, new: seen.append((dt, new)))  # fmt: skip
-    first = c.info["ib_first_message"]
-    assert "time step too coarse" in first and len(seen) == 1
+    said = []
+    plan = plan_pair(sc, "ib", settings={"n": 32, "N": 64, "box": 8.0, "scheme": "ros2"})
+    c = run_pair(plan, log=said.append)
+    first = c.info["other_first_message"]
+    assert "time step too coarse" in first
+    assert sum("rerun at dt" in m for m in said) == 1
     named = float(re.search(r"use dt <= ([0-9.eE+-]+)", first).group(1))
-    dt = c.ib_result.info["dt"]
+    dt = c.other.dt
     assert 0.9 * named <= dt <= named * (1 + 1e-3)  # the message rounds X to 4 digits
-    assert c.info["ib_status"] == 0 and c.info["ib_dt_first"] == seen[0][0] > dt
+    assert c.other.status is Status.OK and plan.other.extras["dt"] > dt

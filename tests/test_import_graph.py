@@ -1,4 +1,5 @@
-"""The import graph of the packages `modes` and `ibcheck` (issue 12, "Arrows one way").
+"""The import graph of the packages `modes`, `ibcheck` and `bicheck` (issue 12, "Arrows one
+way"; issue 17: run-time imports too).
 
 How the check works: every module file under modes/ and ibcheck/ is parsed with `ast` (nothing
 is imported or executed). Every `import` / `from ... import` statement anywhere in the file
@@ -8,7 +9,13 @@ to the submodule pkg.name when that file exists, else to pkg itself (its __init_
 a.b.c` is an edge to a.b.c. Edges to modules outside the two packages are dropped. The test
 then finds the strongly connected components of this directed graph (Tarjan); a component of
 more than one module, or a module importing itself, is a cycle and fails the test with the
-cycle's members. Package-level arrow: no module of `modes` may import a module of `ibcheck`.
+cycle's members. Package-level arrow: no module of `modes` may import a module of `ibcheck`
+(or `bicheck`): `modes` reaches the solvers only through its registry, at run time.
+
+Run-time edges (issue 17): a call `importlib.import_module("a.b")` with a literal name, and an
+entry-point target "a.b:OBJ" (the solver registry's BUILTIN table and the entry points that
+pyproject.toml declares, from the module that loads them, modes.solvers.registry) are edges
+too, in `runtime_graph`; it must have no cycle either.
 The two assertions that the tree does not meet yet are strict xfails (they turn into failures
 the moment the tree meets them, so the marks get removed); any cycle beyond the known ones
 fails now (test_no_new_cycle).
@@ -20,7 +27,7 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("modes", "ibcheck")
+PACKAGES = tuple(p for p in ("modes", "ibcheck", "bicheck") if (ROOT / p).is_dir())
 
 
 def module_files() -> dict[str, Path]:
@@ -84,6 +91,45 @@ def import_graph() -> dict[str, set[str]]:
                 if t and t.split(".")[0] in PACKAGES:
                     graph[mod].add(t)
     return graph
+
+
+def _runtime_targets(tree: ast.AST) -> list[str]:
+    """Module names a module imports at run time by name: importlib.import_module("x.y")
+    literals and entry-point target strings "x.y:OBJ"."""
+    out = []
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Call) and getattr(node.func, "attr", None) == "import_module"
+                and node.args and isinstance(node.args[0], ast.Constant)
+                and isinstance(node.args[0].value, str)):  # fmt: skip
+            out.append(node.args[0].value)
+        if isinstance(node, ast.Constant) and isinstance(node.value, str):
+            head, colon, obj = node.value.partition(":")
+            if colon and obj.isidentifier() and head.replace(".", "").replace("_", "").isalnum():
+                out.append(head)
+    return out
+
+
+def entry_point_targets() -> list[str]:
+    """The modules of the solver entry points pyproject.toml declares."""
+    import tomllib
+
+    meta = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    eps = meta["project"].get("entry-points", {}).get("vesicle_modes.solvers", {})
+    return [v.partition(":")[0] for v in eps.values()]
+
+
+def runtime_graph() -> dict[str, set[str]]:
+    """import_graph plus the run-time edges (module docstring)."""
+    files = module_files()
+    g = {m: set(ts) for m, ts in import_graph().items()}
+    for mod, f in files.items():
+        for t in _runtime_targets(ast.parse(f.read_text(), filename=str(f))):
+            if t in files:
+                g[mod].add(t)
+    for t in entry_point_targets():
+        if t in files:
+            g["modes.solvers.registry"].add(t)
+    return g
 
 
 def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
@@ -174,9 +220,19 @@ def test_no_module_level_cycle() -> None:
 
 
 def test_modes_never_imports_ibcheck() -> None:
-    # the comparison lives in ibcheck/compare.py; only the CLI (the layer above both) reaches
-    # it, from inside its compare command
+    # no module of modes imports a solver package, not even the CLI: the comparison
+    # (modes/compare.py), the sweeps and the command line take solvers from the registry
     g = import_graph()
     bad = sorted(f"{m} -> {t}" for m, ts in g.items() if m.split(".")[0] == "modes"
-                 and m != "modes.cli" for t in ts if t.split(".")[0] == "ibcheck")  # fmt: skip
+                 for t in ts if t.split(".")[0] in ("ibcheck", "bicheck"))  # fmt: skip
     assert not bad, bad
+
+
+def test_runtime_edges_are_seen_and_close_no_cycle() -> None:
+    src = 'import importlib\nimportlib.import_module("ibcheck.solver")\nX = "bicheck.solver:S"\n'
+    assert _runtime_targets(ast.parse(src)) == ["ibcheck.solver", "bicheck.solver"]
+    g = runtime_graph()
+    assert "ibcheck.solver" in g["modes.solvers.registry"]  # the registry loads the plugins
+    assert set(entry_point_targets()) >= {"modes.solvers.linear", "ibcheck.solver"}
+    found = cycles(g)
+    assert not found, "run-time import cycles: " + "; ".join(" <-> ".join(c) for c in found)

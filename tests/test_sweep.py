@@ -17,7 +17,8 @@ import pytest
 
 from modes import sweep
 from modes.cli import main
-from modes.result import Result
+from modes.solvers import SolverResult
+from modes.status import Status
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -172,7 +173,7 @@ def test_serial_frame_is_tidy(serial_frame):
     assert len(df) == 4 and list(df["point"]) == [0, 1, 2, 3]
     assert list(df["flow.chi"]) == [150.0, 150.0, 287.0, 287.0]
     assert list(df["seed"]) == [1, 2, 1, 2]
-    assert (df["status"] == 0).all() and df["error"].isna().all()
+    assert (df["status"] == "OK").all() and df["error"].isna().all()
     assert (df["chi"] == df["flow.chi"]).all()
     for c in ("t_star", "m_star_at_t_star", "min_sigma", "delta_drift", "dt_used"):
         assert np.isfinite(df[c]).all(), c
@@ -255,7 +256,7 @@ def test_killed_sweep_resumes_with_only_the_missing_points(tmp_path, monkeypatch
     assert df.attrs["computed"] == 10 - k and df.attrs["reused"] == k
     done_before = set(sweep.read_points(jsonl)) - {p.key for p in calls}
     assert len(done_before) == k
-    assert len(df) == 10 and (df["status"] == 0).all()
+    assert len(df) == 10 and (df["status"] == "OK").all()
     # a third run computes nothing
     calls.clear()
     again = sweep.run_sweep(spec, out=out, progress=False)
@@ -306,7 +307,7 @@ def test_a_failing_point_is_recorded_and_the_rest_completes(tmp_path, monkeypatc
     spec = _spec(tmp_path, FAILING)
     out = tmp_path / "out"
     df = sweep.run_sweep(spec, out=out, progress=False)
-    assert list(df["status"]) == [0, 1, -1, -1]
+    assert list(df["status"][:2]) == ["OK", "UNSTABLE"] and df["status"][2:].isna().all()
     # an explicit scheme past its stability limit is a result, with its message
     assert pd.isna(df["error"].iloc[1]) and "numerical instability" in df["message"].iloc[1]
     assert df["error"].iloc[2].startswith("ValueError: unknown method 'nosuch'")
@@ -333,6 +334,7 @@ def test_cli_sweep_and_saved_results(tmp_path, serial_frame):
     df = pd.read_csv(out / "sweep.csv")
     assert len(df) == 4 and list(df["seed"]) == [1, 2, 1, 2]
     np.testing.assert_array_equal(df["min_sigma"], serial_frame["min_sigma"])
-    r = Result.load(out / df["result_file"].iloc[2])
-    assert r.seed == 1 and r.scene.flow.chi == 287.0 and r.status == 0
+    r = SolverResult.load(out / df["result_file"].iloc[2])
+    assert r.seed == 1 and r.scene.flow.chi == 287.0 and r.status is Status.OK
+    assert r.solver == "linear"
     assert float(np.min(r.sigma)) == serial_frame["min_sigma"].iloc[2]

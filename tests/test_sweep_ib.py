@@ -1,6 +1,6 @@
 """IB ensembles on the sweep engine (issue 9 section 5; docs/sweeps.md 7): `solver = "ibcheck"`
 with an [ibcheck] table. Serially, through a process pool and through a dask LocalCluster the
-table and the stored IBResult arrays are the same (bit for bit); the table's t* and m* agree with
+table and the stored results' arrays are the same (bit for bit); the table's t* and m* agree with
 a formula written here (thesis eq. 3.2) on the stored arrays; a killed IB sweep resumes with
 only the missing points; bad input fails with one line (CLI, exit 2) or a ValueError (API).
 
@@ -23,10 +23,11 @@ import pandas as pd
 import pytest
 
 import ibcheck
-from ibcheck.result import IBResult
+from ibcheck.solver import from_ib_result
 from modes import sweep
 from modes.cli import main
 from modes.scene import Scene
+from modes.solvers import SolverResult
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -84,8 +85,8 @@ def _bits(a: np.ndarray) -> np.ndarray:
 
 
 def _same_stored(out1: Path, out2: Path, keys: list[str]) -> None:
-    """The stored npz of each point: every array bit-identical, and the metadata identical but
-    for the wall time."""
+    """The stored result of each point (KEY.npz, KEY.json): every array bit-identical, and the
+    metadata identical but for the wall times."""
     for k in keys:
         with (
             np.load(out1 / "results" / f"{k}.npz") as a,
@@ -93,13 +94,12 @@ def _same_stored(out1: Path, out2: Path, keys: list[str]) -> None:
         ):
             assert sorted(a.files) == sorted(b.files)
             for name in a.files:
-                if name == "meta_json":
-                    ma, mb = json.loads(str(a[name])), json.loads(str(b[name]))
-                    for m in (ma, mb):
-                        m["info"].pop("wall_time")
-                    assert ma == mb
-                else:
-                    np.testing.assert_array_equal(_bits(a[name]), _bits(b[name]), err_msg=name)
+                np.testing.assert_array_equal(_bits(a[name]), _bits(b[name]), err_msg=name)
+        ma, mb = (json.loads((o / "results" / f"{k}.json").read_text()) for o in (out1, out2))
+        for m in (ma, mb):
+            m.pop("wall_time_s")
+            m["extras"].pop("wall_time")
+        assert ma == mb
 
 
 @pytest.fixture(scope="module")
@@ -120,7 +120,7 @@ def test_ib_points_carry_the_ib_settings_and_the_point_seed():
     pts = spec.points()
     assert [p.run["seed"] for p in pts] == [1, 2] and {p.solver for p in pts} == {"ibcheck"}
     r = pts[0].run
-    assert r["solver"] == "ibcheck" and (r["n"], r["N"], r["box"], r["save_every"]) == (
+    assert r["solver"] == "ib" and (r["n"], r["N"], r["box"], r["save_every"]) == (
         20,
         40,
         4.0,
@@ -149,34 +149,34 @@ def test_ib_points_carry_the_ib_settings_and_the_point_seed():
 def test_serial_ib_table(serial):
     df, out = serial
     assert list(df["solver"]) == ["ibcheck", "ibcheck"] and list(df["seed"]) == [1, 2]
-    assert (df["status"] == 0).all() and df["error"].isna().all()
+    assert (df["status"] == "OK").all() and df["error"].isna().all()
     assert list(df["method"]) == ["midpoint", "midpoint"]
     assert list(df["t_reversal"]) == [0.001, 0.001]
     # the seeds matter, so equality across executors says something
     assert df["m_star_at_t_star"].iloc[0] != df["m_star_at_t_star"].iloc[1]
     for _, row in df.iterrows():
-        ib = IBResult.load(str(out / row["result_file"]))
-        assert ib.settings.seed == row["seed"] and ib.settings.n == 20
+        ib = SolverResult.load(out / row["result_file"])
+        assert ib.solver == "ib" and ib.seed == row["seed"] and ib.settings["n"] == 20
         # t*, m* and min sigma from the stored arrays, written here (thesis section 3.2.1,
         # eq. 3.2: m* = sum m |p_m|^2 / sum |p_m|^2 over m <= N0, N0 the largest m with
         # |p_m| > 1e-5), not by modes.diagnostics
         after = np.nonzero(ib.t >= 0.001)[0]
-        j = after[np.argmin(np.abs(ib.modes[after, 0]))]
-        a = np.abs(ib.modes[j])
+        j = after[np.argmin(np.abs(ib.p[after, 0]))]
+        a = np.abs(ib.p[j])
         m = np.arange(2, a.size + 2)
         n0 = m[a > 1e-5].max()
         keep = m <= n0
         m_star = np.sum(m[keep] * a[keep] ** 2) / np.sum(a[keep] ** 2)
         assert row["t_star"] == ib.t[j]
         assert row["m_star_at_t_star"] == pytest.approx(m_star, rel=1e-12)
-        assert row["min_sigma"] == np.min(ib.tension)
-        assert row["dt_used"] == ib.info["dt"]
+        assert row["min_sigma"] == np.min(ib.sigma)
+        assert row["dt_used"] == ib.dt
         assert 4 < m_star < 8, m_star  # the dominant mode of this tiny grid, not a trivial 2
     # the point's run is exactly ibcheck.simulate of its scene, settings and seed
     sc = Scene.from_dict(tomllib.loads(SCENE))
-    direct = ibcheck.simulate(sc, n=20, N=40, box=4.0, save_every=4, seed=2)
-    stored = IBResult.load(str(out / df["result_file"].iloc[1]))
-    for k in ("t", "X", "Y", "modes", "tension"):
+    direct = from_ib_result(ibcheck.simulate(sc, n=20, N=40, box=4.0, save_every=4, seed=2))
+    stored = SolverResult.load(out / df["result_file"].iloc[1])
+    for k in ("t", "x", "y", "p", "sigma", "chi", "delta"):
         np.testing.assert_array_equal(_bits(getattr(direct, k)), _bits(getattr(stored, k)))
 
 
@@ -260,7 +260,7 @@ def test_killed_ib_sweep_resumes_with_only_the_missing_points(tmp_path, monkeypa
     df = sweep.run_sweep(spec, out=out, progress=False)
     assert len(calls) == 4 - k and {p.solver for p in calls} == {"ibcheck"}
     assert df.attrs["computed"] == 4 - k and df.attrs["reused"] == k
-    assert len(df) == 4 and (df["status"] == 0).all() and list(df["seed"]) == [1, 2, 3, 4]
+    assert len(df) == 4 and (df["status"] == "OK").all() and list(df["seed"]) == [1, 2, 3, 4]
     assert all((out / f).exists() for f in df["result_file"])
     calls.clear()
     again = sweep.run_sweep(spec, out=out, progress=False)
@@ -303,17 +303,18 @@ def test_ctrl_c_leaves_the_running_ib_point_unrecorded(tmp_path, monkeypatch):
     assert not list(work.iterdir())
     monkeypatch.setattr(ibcheck.solve, "make_scheme", real)
     df = sweep.run_sweep(spec, out=out, progress=False)
-    assert df.attrs["computed"] == 1 and (df["status"] == 0).all()
+    assert df.attrs["computed"] == 1 and (df["status"] == "OK").all()
 
 
 def test_the_plugin_table_and_the_one_way_arrow():
-    """Every name of SOLVER_PLUGINS resolves to a SweepSolver of that name; a modes sweep does
-    not import ibcheck at all (the plugin is loaded only when a spec asks for it)."""
-    import importlib
+    """Every solver name a sweep accepts resolves to a registered Solver (an alias to the
+    solver it names); a modes sweep does not import ibcheck at all (a solver is loaded only
+    when a spec asks for it)."""
+    from modes.solvers import Solver, registry
 
-    for name, module in sweep.SOLVER_PLUGINS.items():
-        solver = importlib.import_module(module).SWEEP_SOLVER
-        assert isinstance(solver, sweep.SweepSolver) and solver.name == name
+    for name in sweep.solver_names():
+        solver = sweep.get_solver(name)
+        assert isinstance(solver, Solver) and solver.name == registry.canonical(name)
     code = (
         "import sys; from modes import sweep; "
         "sweep.run_sweep({'M': 8, 't_end': 0.01, 'sweep': {'chi': [1.0]}}, progress=False); "
@@ -330,9 +331,9 @@ def test_the_plugin_table_and_the_one_way_arrow():
 @pytest.mark.parametrize(
     "text, match",
     [
-        (IB.replace("n = 20", "nn = 20"), r"unknown [ibcheck] keys ['nn']; known: ['n', 'N', "),
+        (IB.replace("n = 20", "nn = 20"), r"unknown ib settings ['nn']; known: ['n', 'N', "),
         (IB.replace('solver = "ibcheck"', 'solver = "ibchek"'),
-         "unknown solver 'ibchek'; choose from ['modes', 'ibcheck']"),
+         "unknown solver 'ibchek'; choose from ['modes', 'ib', 'ibcheck', 'linear'"),
         (IB.replace('solver = "ibcheck"', ""), "an [ibcheck] table needs solver = 'ibcheck'"),
         (IB.replace("n = 20", "n = 3"), "n (grid points per side) must be >= 8, got 3"),
         (IB + '[run]\nmethod = "heun"\n', "[run] keys ['method'] are settings of solver 'modes'"),
@@ -353,7 +354,8 @@ def test_bad_ib_specs_fail_fast(tmp_path, capsys, text, match):
 def test_a_bad_ib_value_on_an_axis_fails_only_its_point(tmp_path):
     text = IB.replace("seeds = [1, 2]", '"ibcheck.box" = [4.0, 3.0]')
     df = sweep.run_sweep(_spec(tmp_path, text), progress=False)
-    assert list(df["status"]) == [0, -1] and pd.isna(df["error"].iloc[0])
+    assert df["status"].iloc[0] == "OK" and pd.isna(df["status"].iloc[1])
+    assert pd.isna(df["error"].iloc[0])
     assert df["error"].iloc[1].startswith("ValueError: box = 3.0 must exceed the vesicle extent")
 
 

@@ -51,7 +51,8 @@ def test_aggregate_by_hand():
     df = pd.DataFrame({
         "point": range(7), "key": list("abcdefg"),
         "flow.chi": [1.0, 1.0, 1.0, 2.0, 2.0, 2.0, 3.0], "seed": [0, 1, 2, 0, 1, 2, 0],
-        "status": [0, 0, 0, 0, 1, 0, -1], "error": [None] * 6 + ["ValueError: x"],
+        "status": ["OK", "OK", "OK", "OK", "UNSTABLE", "OK", None],
+        "error": [None] * 6 + ["ValueError: x"],
         "m_star_at_t_star": [10.0, 12.0, 14.0, 5.0, 99.0, np.nan, np.nan],
     })  # fmt: skip
     st = aggregate(df, "flow.chi", "m_star_at_t_star")
@@ -78,7 +79,7 @@ def test_cli_vary_sweep_and_figure(tmp_path, monkeypatch, capsys):
     assert "flow.chi (3 values) x 3 seeds = 9 runs" in printed
     df = pd.read_csv(out / "sweep.csv")
     assert len(df) == 9 and sorted(set(df["flow.chi"])) == [150.0, 275.0, 400.0]
-    assert sorted(set(df["seed"])) == [0, 1, 2] and (df["status"] == 0).all()
+    assert sorted(set(df["seed"])) == [0, 1, 2] and (df["status"] == "OK").all()
     assert (out / "sweep_m_star_at_t_star.png").stat().st_size > 5000
     st = pd.read_csv(out / "sweep_m_star_at_t_star.csv")
     for chi, g in df.groupby("flow.chi"):  # independent mean / s.e.m. over the 3 seeds
@@ -112,7 +113,7 @@ def test_sigma_period_of_a_square_wave(tmp_path):
             "flow": {"kind": "periodic", "chi": 20.0, "period": P}}  # fmt: skip
     df = run_sweep({**base, "run": {"method": "rk2", "dt": 1e-5, "save_every": 10},
                     "sweep": {"flow.chi": [20.0]}}, progress=False)  # fmt: skip
-    assert df["status"].iloc[0] == 0
+    assert df["status"].iloc[0] == "OK"
     assert df["sigma_period"].iloc[0] == pytest.approx(P, abs=1e-4)
 
 
@@ -127,7 +128,7 @@ def test_vary_errors(tmp_path, capsys):
 
 def test_plot_sweep_writes_png_and_csv(tmp_path):
     df = pd.DataFrame({"point": range(4), "key": list("abcd"), "x": [1.0, 1.0, 2.0, 2.0],
-                       "seed": [0, 1, 0, 1], "status": [0] * 4, "error": [None] * 4,
+                       "seed": [0, 1, 0, 1], "status": ["OK"] * 4, "error": [None] * 4,
                        "t_star": [1.0, 3.0, 2.0, 2.0]})  # fmt: skip
     png = plot_sweep(df, "x", "t_star", tmp_path / "f.png")
     assert png.exists() and png.with_suffix(".csv").exists()
