@@ -72,7 +72,7 @@ def run_all(scheme: str = "midpoint") -> dict[str, np.ndarray]:
         if scheme != "midpoint" and kw.get("fluid", True) is False:
             continue
         if kw or scene.params.psi > 0:
-            from ibcheck.permeable import simulate_permeable
+            from ibcheck.solve import simulate_permeable
 
             res = simulate_permeable(scene, st, **kw)
         else:

@@ -33,8 +33,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import modes  # noqa: E402
-from ibcheck.permeable import simulate_permeable  # noqa: E402
 from ibcheck.result import IBResult  # noqa: E402
+from ibcheck.solve import simulate_permeable  # noqa: E402
 from modes import diagnostics as D  # noqa: E402
 from modes.geometry import shape_from_modes  # noqa: E402
 from modes.osmosis import ExponentialDecay, VantHoff  # noqa: E402

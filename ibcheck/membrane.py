@@ -117,13 +117,3 @@ def edge_lengths(X: np.ndarray, Y: np.ndarray, closed: bool = True) -> np.ndarra
     if closed:
         return np.hypot(np.roll(X, -1) - X, np.roll(Y, -1) - Y)
     return np.hypot(np.diff(X), np.diff(Y))
-
-
-def resample_equal_arclength(x: np.ndarray, y: np.ndarray, N: int) -> tuple[np.ndarray, np.ndarray]:
-    """N nodes equally spaced in arclength along the closed polyline (x, y) (thesis A.2.1:
-    nodes equally distributed along the membrane), starting at the first point."""
-    xc = np.append(x, x[0])
-    yc = np.append(y, y[0])
-    s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(xc), np.diff(yc)))])
-    st = np.linspace(0.0, s[-1], N, endpoint=False)
-    return np.interp(st, s, xc), np.interp(st, s, yc)

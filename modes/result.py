@@ -130,11 +130,6 @@ class Result:
             }
         )
 
-    @property
-    def theta_effective(self) -> float:
-        """The temperature the run sampled: params.theta with noise on, 0 without."""
-        return float(self.scene.params.theta) if self.scene.noise else 0.0
-
     def chi_at_saved(self) -> np.ndarray:
         """chi at each saved time itself (the right limit: the value in force from t on). The
         array `chi` holds the value applied over the step that ended at t (the left limit);

@@ -12,15 +12,10 @@ import pytest
 
 import ibcheck
 import modes
-from ibcheck.permeable import (
-    PERMEATION,
-    chord_frame,
-    make_stepper,
-    permeation_velocity,
-    polygon_area,
-    simulate_permeable,
-)
-from ibcheck.solve import IBSettings
+from ibcheck.permeation import PERMEATION, chord_frame, permeation_velocity, polygon_area
+from ibcheck.schemes import midpoint_step
+from ibcheck.setup import make_dynamics
+from ibcheck.solve import IBSettings, simulate_permeable
 from modes import geometry
 from modes.osmosis import ExponentialDecay, VantHoff
 from modes.scene import Ellipse, ExcessInP2, ModelParams, Scene, Steady
@@ -127,7 +122,7 @@ def test_normal_vs_full_permeation() -> None:
     # full version are more uniform (tangential slip relaxes tension gradients).
     sc = _scene(0.002, ExponentialDecay(Pi0=100.0, k=10.0), t_end=0.05)
     s = IBSettings(**SMALL)
-    st, X, Y, _, _ = make_stepper(sc, s)
+    st, X, Y, _, _ = make_dynamics(sc, s)
     FX, FY = st.forces(X, Y)
     Pi = 100.0
     vn = permeation_velocity(X, Y, FX, FY, 0.002, Pi, False)
@@ -176,15 +171,15 @@ def test_permeation_noise_increment(permeation: str) -> None:
     sc = _scene(psi, VantHoff(c_out=1000.0, c_in0=1000.0), shape=Ellipse(axis_ratio=1.0),
                 theta=th, noise=True, M=M)  # fmt: skip
     s = IBSettings(**SMALL)
-    st, X, Y, _, _ = make_stepper(sc, s, permeation, fluid=False)
-    det = make_stepper(sc.replace(noise=False), s, permeation, fluid=False)[0]
+    st, X, Y, _, _ = make_dynamics(sc, s, permeation, fluid=False)
+    det = make_dynamics(sc.replace(noise=False), s, permeation, fluid=False)[0]
     dt = 0.05 * st.stable_dt(X, Y)[0]
     rng = np.random.default_rng(2)
-    p_det = geometry.modes_from_curve(*det.step(X, Y, 0.0, dt, lambda t: 0.0, rng), M)[0]
+    p_det = geometry.modes_from_curve(*midpoint_step(det, X, Y, 0.0, dt, lambda t: 0.0, rng), M)[0]
     acc = np.zeros(M - 1)
     n = 3000
     for _ in range(n):
-        Xn, Yn = st.step(X, Y, 0.0, dt, lambda t: 0.0, rng)
+        Xn, Yn = midpoint_step(st, X, Y, 0.0, dt, lambda t: 0.0, rng)
         acc += np.abs(geometry.modes_from_curve(Xn, Yn, M)[0] - p_det) ** 2
     ratio = acc / n / (2.0 * psi * th * dt)
     assert abs(ratio.mean() - 1.0) < 0.03, ratio
