@@ -535,32 +535,16 @@ def run_pair(
         if scene.noise:
             say(f"realization {k + 1}/{len(plan.seeds)} (seed {sd}): {other.name} and "
                 f"{ref.name}")  # fmt: skip
-        o = _run_one(other, scene, plan.other.settings, sd, base, resume, progress, say)
-        if o.status is Status.INTERRUPTED:
+        try:  # a Ctrl-C between two runs' own handlers stops the comparison here too
+            pair = _run_realization(plan, ref, other, sd, base, resume, progress, refine, say)
+        except KeyboardInterrupt:
+            pair = None
+        if pair is None:
             interrupted = True
             break
-        rerun = getattr(other, "refined", None)
-        new = rerun(o) if (refine and not scene.noise and rerun is not None) else None
-        if new is not None:
-            say(
-                f"{other.name} status {o.status.name} at dt = {o.dt:.4g} (time-step error "
-                f"above its tolerance): rerun at dt = {new['dt']:.4g}, the step it names "
-                "(--no-refine-dt: keep the first run)"
-            )
-            first_msg = o.message
-            if base is not None:
-                _run_file(base, other.name, sd).with_suffix(".json").unlink(missing_ok=True)
-            o = _run_one(other, scene, new, sd, base, False, progress, say)
-            if o.status is Status.INTERRUPTED:
-                interrupted = True
-                break
-        sc_ref = scene.replace(t_end=float(o.t[-1]), M=max(min(scene.M, o.M), 3))
-        rs = _aligned_settings(plan.ref.settings, o)
-        r = _run_one(ref, sc_ref, rs, sd, base, resume, progress, say)
-        if r.status is Status.INTERRUPTED:
-            interrupted = True
-            break
-        runs.append(align(r, o, scene))
+        c, msg = pair
+        first_msg = msg if msg is not None else first_msg
+        runs.append(c)
     info: dict[str, Any] = {"plan": plan.to_dict(), "seeds": list(plan.seeds),
                             "solvers": [ref.name, other.name]}  # fmt: skip
     if first_msg is not None:
@@ -582,6 +566,46 @@ def run_pair(
         e.info["interrupted_after"] = len(runs)
     e.info["summary"] = e.summary_dict() if len(runs) > 1 else {}
     return e
+
+
+def _run_realization(
+    plan: PairPlan,
+    ref: Solver,
+    other: Solver,
+    sd: int,
+    base: Path | None,
+    resume: bool,
+    progress: bool,
+    refine: bool,
+    say: Callable[[str], None],
+) -> tuple[Comparison, str | None] | None:
+    """One realization of `run_pair`: (the aligned pair, the first message of a refined run
+    or None), or None when a run of it ended INTERRUPTED."""
+    scene = plan.scene
+    o = _run_one(other, scene, plan.other.settings, sd, base, resume, progress, say)
+    if o.status is Status.INTERRUPTED:
+        return None
+    first_msg = None
+    rerun = getattr(other, "refined", None)
+    new = rerun(o) if (refine and not scene.noise and rerun is not None) else None
+    if new is not None:
+        say(
+            f"{other.name} status {o.status.name} at dt = {o.dt:.4g} (time-step error "
+            f"above its tolerance): rerun at dt = {new['dt']:.4g}, the step it names "
+            "(--no-refine-dt: keep the first run)"
+        )
+        first_msg = o.message
+        if base is not None:
+            _run_file(base, other.name, sd).with_suffix(".json").unlink(missing_ok=True)
+        o = _run_one(other, scene, new, sd, base, False, progress, say)
+        if o.status is Status.INTERRUPTED:
+            return None
+    sc_ref = scene.replace(t_end=float(o.t[-1]), M=max(min(scene.M, o.M), 3))
+    rs = _aligned_settings(plan.ref.settings, o)
+    r = _run_one(ref, sc_ref, rs, sd, base, resume, progress, say)
+    if r.status is Status.INTERRUPTED:
+        return None
+    return align(r, o, scene), first_msg
 
 
 def _worst(statuses: list[Status]) -> Status:
