@@ -525,10 +525,16 @@ def _simulate(
     settings = {"method": method, "dt": dt_used, "n_steps": n_steps, "save_every": int(save_every),
                 "project": bool(project), "blowup": float(blowup), "noise": has_noise,
                 "xi_given": xi is not None, "fixman": fixman,
+                "seed": _seed_record(ss) if rng is not None else None,
                 "scene": scene.to_dict()}  # fmt: skip
     saves = {"p": save_p, "t": save_t, "sigma": save_sigma, "sigma_avg": save_savg,
              "chi": save_chi, "delta": save_delta}  # fmt: skip
     if resume_from is not None:
+        if seed is None and rng is not None:  # no seed given: continue the checkpoint's
+            theirs = read_checkpoint_meta(resume_from)["settings"].get("seed")
+            if isinstance(theirs, dict):
+                settings["seed"] = theirs
+                seed_int = theirs["entropy"] if not theirs.get("spawn_key") else None
         start = _read_checkpoint(resume_from, settings, p, st, rev, saves, rng)
     on_chunk = None
     if checkpoint is not None:
@@ -781,9 +787,13 @@ def _read_checkpoint(
     meta = read_checkpoint_meta(path)
     mine = json.loads(json.dumps(settings, default=_json_num))
     theirs = meta["settings"]
-    diff = sorted(k for k in set(mine) | set(theirs) if mine.get(k) != theirs.get(k))
+    diff = checkpoint_differences(theirs, mine)
     if diff:
-        raise ValueError(f"resume_from: the checkpoint was written with different {diff}")
+        raise ValueError(
+            "resume_from: the checkpoint was written with other settings: "
+            + "; ".join(diff)
+            + " (resume with the checkpoint's values)"
+        )
     with np.load(path, allow_pickle=False) as z:
         p[:] = z["p"]
         st[:] = z["st"]
@@ -795,6 +805,37 @@ def _read_checkpoint(
     if rng is not None:
         rng.bit_generator.state = meta["rng_state"]
     return int(meta["n_done"]), int(meta["isave"]), int(meta["nrev"])
+
+
+def _seed_record(ss: np.random.SeedSequence) -> dict[str, Any]:
+    """What a checkpoint stores of the noise seed (an int seed is its entropy)."""
+    return {"entropy": ss.entropy, "spawn_key": [int(k) for k in ss.spawn_key]}
+
+
+def _flat(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and k != "seed":
+            out.update(_flat(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def _show(key: str, v: Any) -> str:
+    if key == "seed" and isinstance(v, dict):
+        return str(v["entropy"]) if not v.get("spawn_key") else f"{v['entropy']}/{v['spawn_key']}"
+    return "not recorded" if v is None and key == "seed" else repr(v)
+
+
+def checkpoint_differences(theirs: dict[str, Any], mine: dict[str, Any]) -> list[str]:
+    """Each setting (dotted key: seed, dt, method, scene.M, scene.flow.chi, ...) whose value
+    differs between a checkpoint's settings and a run's, as "key = checkpoint's (not this
+    run's)"."""
+    a, b = _flat(theirs), _flat(mine)
+    return [f"{k} = {_show(k, a.get(k))} (this run: {_show(k, b.get(k))})"
+            for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]  # fmt: skip
 
 
 def _progress(total: int, show: bool, desc: str) -> Any:
