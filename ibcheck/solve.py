@@ -44,6 +44,7 @@ from ibcheck.setup import (
     validate,
 )
 from modes import geometry
+from modes.resume_check import checkpoint_differences
 from modes.scene import Scene, ThresholdReversal
 
 __all__ = [
@@ -551,13 +552,17 @@ def _load_checkpoint(
         arrays = {k: z[k] for k in _ARRAYS}
         X, Y = z["X_now"].copy(), z["Y_now"].copy()
     skip = ("checkpoint_path", "checkpoint_every", "interrupt_path")
-    mine = {k: v for k, v in asdict(s).items() if k not in skip}
+    mine = json.loads(json.dumps({k: v for k, v in asdict(s).items() if k not in skip}))
     theirs = {k: v for k, v in meta["settings"].items() if k in mine}
-    if mine != theirs:
-        diff = sorted(k for k in mine if mine[k] != theirs.get(k))
-        raise ValueError(f"resume_from: checkpoint settings differ in {diff}")
-    if meta["scene"] is not None and meta["scene"] != json.loads(json.dumps(scene.to_dict())):
-        raise ValueError("resume_from: checkpoint was written for a different scene")
+    if meta["scene"] is not None:
+        mine["scene"], theirs["scene"] = json.loads(json.dumps(scene.to_dict())), meta["scene"]
+    diff = checkpoint_differences(theirs, mine)  # each field with both values, one line
+    if diff:
+        raise ValueError(
+            "resume_from: the checkpoint was written with other settings: "
+            + "; ".join(diff)
+            + " (resume with the checkpoint's values)"
+        )
     if state.get("permeation", "normal") != permeation or state.get("fluid", True) != fluid:
         raise ValueError("resume_from: checkpoint was written with other permeation/fluid")
     state.update(X_now=X, Y_now=Y, arrays=arrays)

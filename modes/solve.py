@@ -26,6 +26,7 @@ from modes.geometry import excess_length
 from modes.integrators import Scheme, get_scheme
 from modes.model import Coefficients, rates, steady_tension
 from modes.result import Ensemble, Result
+from modes.resume_check import checkpoint_differences
 from modes.scene import Scene
 
 _SCIPY = {"bdf": "BDF", "radau": "Radau"}
@@ -787,7 +788,7 @@ def _read_checkpoint(
     meta = read_checkpoint_meta(path)
     mine = json.loads(json.dumps(settings, default=_json_num))
     theirs = meta["settings"]
-    diff = checkpoint_differences(theirs, mine)
+    diff = checkpoint_differences(theirs, mine)  # modes/resume_check.py
     if diff:
         raise ValueError(
             "resume_from: the checkpoint was written with other settings: "
@@ -810,32 +811,6 @@ def _read_checkpoint(
 def _seed_record(ss: np.random.SeedSequence) -> dict[str, Any]:
     """What a checkpoint stores of the noise seed (an int seed is its entropy)."""
     return {"entropy": ss.entropy, "spawn_key": [int(k) for k in ss.spawn_key]}
-
-
-def _flat(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict) and k != "seed":
-            out.update(_flat(v, key + "."))
-        else:
-            out[key] = v
-    return out
-
-
-def _show(key: str, v: Any) -> str:
-    if key == "seed" and isinstance(v, dict):
-        return str(v["entropy"]) if not v.get("spawn_key") else f"{v['entropy']}/{v['spawn_key']}"
-    return "not recorded" if v is None and key == "seed" else repr(v)
-
-
-def checkpoint_differences(theirs: dict[str, Any], mine: dict[str, Any]) -> list[str]:
-    """Each setting (dotted key: seed, dt, method, scene.M, scene.flow.chi, ...) whose value
-    differs between a checkpoint's settings and a run's, as "key = checkpoint's (not this
-    run's)"."""
-    a, b = _flat(theirs), _flat(mine)
-    return [f"{k} = {_show(k, a.get(k))} (this run: {_show(k, b.get(k))})"
-            for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]  # fmt: skip
 
 
 def _progress(total: int, show: bool, desc: str) -> Any:

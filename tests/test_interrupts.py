@@ -138,7 +138,7 @@ def test_ctrl_c_keeps_what_was_computed_and_resume_is_bit_identical(tmp_path: Pa
     assert res.status == 0
     _same_bits(res, full)
     # a checkpoint of another run is refused with the settings that differ
-    with pytest.raises(ValueError, match="different"):
+    with pytest.raises(ValueError, match=r"save_every = 5000 \(this run: 2500\)"):
         modes.simulate(_ctrl_c_scene(1e9), "heun", dt, resume_from=ck, save_every=2500, seed=7)
 
 

@@ -83,3 +83,23 @@ def test_cli_resume_with_another_seed_exits_2_naming_seed(tmp_path, capsys, monk
     assert cli.main([*base, "--seed", "7", "--resume", str(ck), "--out", str(tmp_path / "c")]) == 0
     meta = json.loads((tmp_path / "c" / "result.json").read_text())
     assert meta["seed"] == 7
+
+
+def test_ibcheck_resume_names_each_differing_field_with_both_values(tmp_path: Path):
+    """ibcheck already refused a differing seed, but as "checkpoint settings differ in
+    ['seed']" (no values) and a differing scene as "written for a different scene" (no key);
+    now both in one line with the key and both values, as modes. Failed on main: no values."""
+    from ibcheck import IBSettings, simulate
+    from modes.scene import Ellipse, ModelParams, Scene, Steady
+
+    sc = Scene(params=ModelParams(theta=0.01), shape=Ellipse(axis_ratio=0.9), noise=True,
+               flow=Steady(chi=2.0), t_end=4e-4, M=8)  # fmt: skip
+    ck = tmp_path / "ck.npz"
+    s = IBSettings(n=32, N=64, box=4.0, save_every=2, dt=1e-4, seed=7, checkpoint_every=2,
+                   checkpoint_path=str(ck))  # fmt: skip
+    simulate(sc, s)
+    with pytest.raises(ValueError, match=r"seed = 7 \(this run: 8\)") as e:
+        simulate(sc, s, seed=8, resume_from=str(ck))
+    assert "\n" not in str(e.value)
+    with pytest.raises(ValueError, match=r"scene\.M = 8 \(this run: 6\)"):
+        simulate(sc.replace(M=6), s, resume_from=str(ck))
