@@ -53,6 +53,14 @@ def _parser() -> argparse.ArgumentParser:
                         "thermal runs, 3c)")  # fmt: skip
     r.add_argument("--images", default=d.images,
                    help="periodic (default), corrected or free (docs/ibcheck.md 10)")  # fmt: skip
+    r.add_argument("--max-memory", type=float, default=d.max_memory_gib,
+                   help="refuse runs estimated to need more GiB (default 16)")  # fmt: skip
+    r.add_argument(
+        "--max-hours",
+        type=float,
+        default=d.max_hours,
+        help="refuse runs estimated to take longer (a lower bound; default 48)",
+    )
     r.add_argument("--time-tol", type=float, default=None,
                    help="local time-error bound per step, R0 (default 1e-4)")  # fmt: skip
     return p
@@ -144,6 +152,8 @@ def _run(args: argparse.Namespace) -> int:
         scheme=args.scheme,
         images=args.images,
         time_tol=args.time_tol,
+        max_memory_gib=args.max_memory,
+        max_hours=args.max_hours,
     )
     _check_writable_file(args.out, "--out")
     if args.checkpoint:

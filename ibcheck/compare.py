@@ -342,7 +342,12 @@ def plan_comparison_grid(
     finite = [m for m in ms if math.isfinite(m)]
     if n is not None or N is not None or box is not None:
         source = "user"
-        n_, N_, box_ = int(n or 64), int(N or 128), float(box or 8.0)
+        n_ = int(n) if n is not None else 64
+        N_ = int(N) if N is not None else 128
+        box_ = float(box) if box is not None else 8.0
+        for name, v in (("n", n_), ("N", N_), ("box", box_)):  # 0 is not "unset"
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be > 0, got {v!r}")
         if finite:
             m_res = max(2, math.ceil(max(finite) - 1e-9))
         else:  # as plan_grid would: the highest mode carrying the excess length

@@ -50,6 +50,8 @@ class IBSettings:
     field removed by ibcheck.images.correction, docs/ibcheck.md 10) or "free" (the Hockney
     free-space solve of ibcheck.images.FreeSpaceStokes, ~4-14x the FFT cost, a reference);
     deterministic runs only.
+    max_memory_gib / max_hours: a run whose estimated memory or time (`check_size`) exceeds
+    them is refused before any set-up (not compared on resume).
     """
 
     n: int = 64
@@ -76,9 +78,12 @@ class IBSettings:
     time_tol: float | None = None
     interrupt_path: str | None = None
     images: str = "periodic"
+    max_memory_gib: float = 16.0
+    max_hours: float = 48.0
 
     def __post_init__(self) -> None:
-        for name in ("box", "dt_safety", "pretension", "max_step_move", "stretch_guard"):
+        for name in ("box", "dt_safety", "pretension", "max_step_move", "stretch_guard",
+                     "max_memory_gib", "max_hours"):  # fmt: skip
             _finite(name, getattr(self, name))
         for name in ("dt", "t_end", "k_spring", "stretch_tol", "tension_scale", "time_tol"):
             v = getattr(self, name)
@@ -92,6 +97,9 @@ class IBSettings:
             raise ValueError(f"N (number of membrane nodes) must be >= 16, got {self.N}")
         if self.n < 8:
             raise ValueError(f"n (grid points per side) must be >= 8, got {self.n}")
+        if not (self.max_memory_gib > 0 and self.max_hours > 0):
+            raise ValueError(f"max_memory_gib and max_hours must be > 0, got "
+                             f"{self.max_memory_gib!r}, {self.max_hours!r}")  # fmt: skip
         if self.box <= 0:
             raise ValueError(f"box (L_C / R) must be > 0, got {self.box}")
         if not 0 < self.dt_safety <= 1:
@@ -207,6 +215,41 @@ def validate(scene: Scene, settings: IBSettings) -> None:
         )
 
 
+#: peak memory of a run per grid point n^2 (numpy's allocations, set-up and steps), bytes:
+#: measured up to 71 deterministic and 171 thermal (midpoint; ros2/trap 84) over the three
+#: schemes at n = 128..512 (benchmarks/ib_size_costs.py, results/ib_size_costs.json)
+BYTES_PER_POINT = {False: 75.0, True: 175.0}
+#: the free-space solve (images="free") works on the doubled grid
+FREE_GRID_FACTOR = 4.0
+#: bytes per membrane node (the arclength resampling of `initial_nodes`: 32 N samples)
+BYTES_PER_NODE = 3000.0
+#: floor of one step's time per n^2 log2(n^2): 5.0e-8 s is the smallest measured
+#: (results/ib_size_costs.json); the estimate is a lower bound
+S_PER_STEP_POINT_LOG = 5.0e-8
+
+
+def check_size(scene: Scene, s: IBSettings) -> dict[str, float]:
+    """Refuse, before any set-up or allocation, a run whose memory (BYTES_PER_POINT n^2 +
+    BYTES_PER_NODE N) exceeds s.max_memory_gib, or whose time (at least S_PER_STEP_POINT_LOG
+    n^2 log2(n^2) per step, times t_end / dt when dt is given) exceeds s.max_hours: ValueError,
+    one line with both estimates (issue 21: n = 100000 died with a MemoryError traceback)."""
+    pts = float(s.n) ** 2 * (FREE_GRID_FACTOR if s.images == "free" else 1.0)
+    mem = BYTES_PER_POINT[bool(scene.noise)] * pts + BYTES_PER_NODE * s.N
+    per_step = S_PER_STEP_POINT_LOG * pts * math.log2(pts)
+    t_end = s.t_end if s.t_end is not None else scene.t_end
+    steps = math.ceil(t_end / s.dt) if s.dt is not None else None
+    total = per_step * steps if steps is not None else per_step
+    gib = mem / 2.0**30
+    if gib > s.max_memory_gib or total / 3600.0 > s.max_hours:
+        when = f", {steps:.3g} steps: at least {total / 3600:.3g} h" if steps else ""
+        raise ValueError(
+            f"n = {s.n}, N = {s.N}: the run would need about {gib:.3g} GiB and at least "
+            f"{per_step:.3g} s per step{when} (limits: max_memory_gib = {s.max_memory_gib:g}, "
+            f"max_hours = {s.max_hours:g}); lower n or N, or raise the limits"
+        )
+    return {"memory_bytes": mem, "seconds_per_step": per_step}
+
+
 def make_dynamics(
     scene: Scene, s: IBSettings, permeation: str = "normal", fluid: bool = True
 ) -> tuple[Dynamics, np.ndarray, np.ndarray, tuple[float, float, float], float]:
@@ -214,6 +257,7 @@ def make_dynamics(
     state, with the input checks (ValueError naming the argument). With permeation and an
     osmotic law, and tension_scale None, the springs are sized for the default tension plus
     the osmotic one (`ibcheck.permeation.osmotic_tension_scale`)."""
+    check_size(scene, s)  # before anything is allocated
     check_permeation(scene, permeation)
     validate(scene, s)
     X, Y, ds = checked_initial_nodes(scene, s)

@@ -551,7 +551,13 @@ def _load_checkpoint(
         state = json.loads(str(z["state_json"]))
         arrays = {k: z[k] for k in _ARRAYS}
         X, Y = z["X_now"].copy(), z["Y_now"].copy()
-    skip = ("checkpoint_path", "checkpoint_every", "interrupt_path")
+    skip = (
+        "checkpoint_path",
+        "checkpoint_every",
+        "interrupt_path",
+        "max_memory_gib",
+        "max_hours",
+    )  # where and when to checkpoint, size limits: not the run's physics
     mine = json.loads(json.dumps({k: v for k, v in asdict(s).items() if k not in skip}))
     theirs = {k: v for k, v in meta["settings"].items() if k in mine}
     if meta["scene"] is not None:

@@ -270,6 +270,7 @@ def _run(a: argparse.Namespace) -> int:
         _validate,
         check_resources,
         default_fixman,
+        preflight,
         read_checkpoint_meta,
         simulate,
         suggest_dt,
@@ -277,7 +278,16 @@ def _run(a: argparse.Namespace) -> int:
     from modes.warmup import warm_up
 
     csv_indices(1, a.csv_every)  # a bad --csv-every fails before the run, not after
+    if a.seed < 0:  # numpy's SeedSequence would refuse it only after the warm-up
+        raise ValueError(f"--seed must be an integer >= 0, got {a.seed}")
     sc = _scene_from_flags(a)
+    t0 = getattr(sc.flow, "t0", None)
+    if type(sc.flow).__name__ == "Reversal" and t0 is not None and t0 >= sc.t_end:
+        raise ValueError(
+            f"t_end = {sc.t_end:.4g} ends before the flow's reversal at t0 = {t0:.4g}: the run "
+            "would never reverse, so t* and m* would be undefined; raise --t-end above t0 or "
+            "use --flow steady"
+        )
     method = a.method or ("heun" if sc.noise else "rk2")
     scheme = get_scheme(method)
     if a.dt is not None and not (np.isfinite(a.dt) and a.dt > 0):
@@ -287,16 +297,18 @@ def _run(a: argparse.Namespace) -> int:
         if v is not None and v < (1 if name == "save_every" else 0):
             raise ValueError(f"--{name.replace('_', '-')} must be >= "
                              f"{1 if name == 'save_every' else 0}, got {v}")  # fmt: skip
-    for name in ("drift_tol", "max_memory", "max_output"):
+    for name in ("drift_tol", "max_memory", "max_output", "max_hours"):
         v = getattr(a, name)
         if v is not None and not v > 0:
             raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {v!r}")
+    gib = 2.0**30
+    # sizes from M, t_end, dt alone, before the shape or any array is made
+    preflight(sc, method, a.dt, a.save_every, a.max_memory * gib, a.max_hours)
     if not sc.permeable:
         _validate(sc, scheme, a.dt, a.save_every)
     if a.fixman and not default_fixman(sc, method):  # refused before any work
         raise ValueError("--fixman needs method heun or sdeint_strat on an impermeable scene "
                          f"with noise and the length constraint (got {method!r})")  # fmt: skip
-    gib = 2.0**30
     out = check_out_dir(a.out)
     ck = None
     if scheme.code is not None and not sc.permeable:
@@ -323,6 +335,7 @@ def _run(a: argparse.Namespace) -> int:
               "(docs/stochastic.md 1; --no-fixman for the uncorrected scheme)")  # fmt: skip
     res = simulate(sc, method, dt, save_every=a.save_every, seed=a.seed, project=a.project,
                    progress=True, drift_tol=a.drift_tol, max_memory=a.max_memory * gib,
+                   max_hours=a.max_hours,
                    checkpoint=ck, checkpoint_every=a.checkpoint_every,
                    resume_from=a.resume, fixman=a.fixman)  # fmt: skip
     print("writing outputs and figures ...", flush=True)
@@ -349,6 +362,10 @@ def _run(a: argparse.Namespace) -> int:
 def _table31(a: argparse.Namespace) -> int:
     from modes.studies import table31
 
+    if not (math.isfinite(a.h_factor) and a.h_factor > 0):
+        raise ValueError(f"--h-factor must be a finite number > 0, got {a.h_factor!r}")
+    if a.M < 3:
+        raise ValueError(f"--M must be an integer >= 3, got {a.M}")
     h = a.h_factor * 1.746953e-7  # the thesis's h = 1e-5 s in tau (docs/model.md 1)
     df = table31(M=a.M, h=h)
     print(f"Table 3.1: M = {a.M}, h = {a.h_factor:g} x 1e-5 s = {h:.4g} tau")
@@ -408,6 +425,12 @@ def _compare(a: argparse.Namespace) -> int:
     except ValueError as e:  # name the options as the user typed them
         msg = str(e).replace("rate_tol", "--rate-tol").replace("realizations", "--realizations")
         raise ValueError(msg) from None
+    for name in ("n", "N", "box"):  # 0 is a value, not "pick one" (that is leaving it out)
+        v = getattr(a, name)
+        if v is not None and not (math.isfinite(v) and v > 0):
+            raise ValueError(f"--{name} must be > 0 (leave it out to pick the grid), got {v!r}")
+    if a.seed < 0:
+        raise ValueError(f"--seed must be an integer >= 0, got {a.seed}")
     sc = Scene.from_toml(a.scene) if a.scene else default_scene()
     if a.t_end is not None:
         sc = sc.replace(t_end=a.t_end)
@@ -680,6 +703,12 @@ def _add_run_options(r: argparse.ArgumentParser, name: str) -> None:
                    help="tolerance on the relative drift of Delta (default 0.01)")  # fmt: skip
     n.add_argument("--max-memory", type=float, default=4.0,
                    help="refuse runs whose saved arrays exceed this many GiB")  # fmt: skip
+    n.add_argument(
+        "--max-hours",
+        type=float,
+        default=48.0,
+        help="refuse runs estimated to take longer (a lower bound; default 48)",
+    )
     n.add_argument("--max-output", type=float, default=4.0,
                    help="refuse runs whose CSV output exceeds this many GiB")  # fmt: skip
     n.add_argument("--checkpoint-every", type=int, default=0,

@@ -81,6 +81,32 @@ def ellipse_modes(axis_ratio: float, M: int, n_phi: int = 4096) -> np.ndarray:
     return p.real.astype(np.complex128)
 
 
+#: the quasi-circular model keeps Delta to second order in p (docs/model.md 2); a shape whose
+#: quadratic Delta differs from its curve's exact excess length by more than this fraction is
+#: outside the model (the thesis ellipse b/a = 0.8: 2.3 %; b/a = 0.6: 12.6 %; p_3 = 0.6 alone:
+#: 24 %; measured by `quasi_circular_error`)
+QUASI_CIRCULAR_TOL = 0.2
+
+
+def quasi_circular_error(p: np.ndarray) -> tuple[float, float, float]:
+    """(min r/R, Delta quadratic, Delta of the curve) of the shape r = R(1 + p(phi)) (p_0 from
+    the area), on max(4096, 8 M) angles by one inverse FFT (no (angles x modes) matrix, so any
+    M is cheap): min r/R <= 0 means the polar curve is not star-shaped (not a shape); the
+    relative difference of the two Delta is the model's neglected higher orders."""
+    p = np.asarray(p, dtype=np.complex128)
+    M = p.shape[-1] + 1
+    n = max(4096, 8 * M)
+    c = np.zeros(n // 2 + 1, dtype=np.complex128)
+    c[2 : M + 1] = p
+    val = np.fft.irfft(c, n) * n + float(p0_from_area(p))  # p0 + 2 Re sum p_m e^{i m phi}
+    r = 1.0 + val / SQRT2PI
+    phi = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    x, y = r * np.cos(phi), r * np.sin(phi)
+    area = 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+    d_curve = polygon_length(x, y) / math.sqrt(max(area, 1e-300) / math.pi) - 2.0 * math.pi
+    return float(r.min()), float(excess_length(p)), float(d_curve)
+
+
 def polygon_area_centroid(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
     """Signed area (positive counter-clockwise) and area centroid of a closed polygon."""
     xs, ys = np.roll(x, -1), np.roll(y, -1)

@@ -498,6 +498,8 @@ class Scene:
 
         d = read_toml(path, "scene file")
         d = d.get("scene", d)
+        if not d:  # an empty file is a mistake, not a request for the default scene
+            raise ValueError(f"scene file {str(path)!r} is empty (no keys; docs/scene_file.md)")
         return cls.from_dict(resolve_si(dict(d)))
 
 

@@ -22,7 +22,7 @@ import numpy as np
 from modes import _kernels as K
 from modes import permeable
 from modes.flows import Custom, ThresholdReversal
-from modes.geometry import excess_length
+from modes.geometry import QUASI_CIRCULAR_TOL, excess_length, quasi_circular_error
 from modes.integrators import Scheme, get_scheme
 from modes.model import Coefficients, rates, steady_tension
 from modes.result import Ensemble, Result
@@ -177,6 +177,75 @@ def check_resources(
     return est
 
 
+#: floors of a run's cost, for `preflight` (docs/performance.md, results/bench_stochastic.json
+#: at M = 512: em's kernel alone 7.1 ns per mode and step, the normal draws 22 ns per mode and
+#: step): its time estimate is a lower bound of what the kernels take
+NS_PER_MODE_STEP = 5.0
+NS_PER_MODE_DRAW = 20.0
+#: runs estimated longer than this are refused unless max_hours is raised
+MAX_HOURS = 48.0
+
+
+def preflight(
+    scene: Scene,
+    method: str,
+    dt: float | None,
+    save_every: int = 1,
+    max_memory: float = MAX_MEMORY,
+    max_hours: float = MAX_HOURS,
+) -> dict[str, float]:
+    """The size check of a run from M, t_end, dt and the method alone, before the initial
+    shape, the coefficients or any array is made (issue 21: an M of 1e7 hung in the ellipse's
+    set-up). dt None: the default step resolves the largest linear rate, at least
+    Gamma_M / 2 = M (M^2 - 3/2) / (4 (1 + lambda)) for any tension above -(M^2 - 3/2) / 2
+    (docs/model.md 3), so n_steps >= t_end Gamma_M / 2 / stability (explicit schemes: half the
+    limit) or t_end Gamma_M / 2 (exponential ones). Memory: the saved arrays, the set-up's
+    arrays (8 M angles, coefficients), the sdeint peers' whole path and G matrix, the scipy
+    methods' dense Jacobian and its LU (3 (2(M - 1))^2 doubles). Time: NS_PER_MODE_STEP (+
+    NS_PER_MODE_DRAW with noise) per mode and step; the peers' (2(M - 1))^2 G products; for
+    bdf/radau one LU of the Jacobian, (2(M - 1))^3 / 3 flops at 10 GFLOP/s. ValueError, one
+    line with both estimates and what to change, when either exceeds its limit."""
+    s = get_scheme(method)
+    M, nm = int(scene.M), int(scene.M) - 1
+    gamma_half = M * (M * M - 1.5) / (4.0 * (1.0 + scene.params.lam))  # Gamma_M / 2 (model 3)
+    scipy_ode = s.code is None and s.kind == "deterministic"
+    if dt is not None:
+        n_steps = max(1.0, scene.t_end / dt)
+    elif scipy_ode:
+        n_steps = 1.0  # adaptive steps: no count known in advance
+    else:
+        per = 2.0 / s.stability if s.stability is not None else 1.0
+        n_steps = max(10.0, min(scene.t_end * gamma_half * per, 1e300))
+    n_save = 1001.0 if scipy_ode and dt is None else n_steps / save_every + 2
+    mem = n_save * (nm * 16.0 + 48.0) + 8.0 * max(4096, 8 * M) * 8.0 + 12.0 * M * 8.0
+    ns = n_steps * nm * (NS_PER_MODE_STEP + (NS_PER_MODE_DRAW if scene.noise else 0.0))
+    if s.code is None and not scipy_ode:  # sdeint: the path and dW kept, G (2nm x 2nm)
+        mem += 2.0 * n_steps * 2 * nm * 8.0 + 3.0 * (2 * nm) ** 2 * 8.0
+        ns = n_steps * (2.0 * nm) ** 2
+    if scipy_ode:
+        mem += 3.0 * (2 * nm) ** 2 * 8.0
+        ns = (2.0 * nm) ** 3 / 3.0 / 10.0
+    est = {"n_steps": float(n_steps), "memory_bytes": float(mem), "seconds": ns * 1e-9}
+    if mem > max_memory or ns * 1e-9 / 3600.0 > max_hours:
+        steps = (f"{n_steps:.3g} steps of dt = {scene.t_end / n_steps:.3g}" if not scipy_ode
+                 else "adaptive steps")  # fmt: skip
+        raise ValueError(
+            f"M = {M}, t_end = {scene.t_end:.4g}, method {method}: {steps} would need about "
+            f"{mem / 2.0**30:.3g} GiB and at least {_duration(ns * 1e-9)} (limits: max_memory = "
+            f"{max_memory / 2.0**30:.3g} GiB, max_hours = {max_hours:g} h); lower M or t_end, "
+            "raise dt or save_every, or raise the limits"
+        )
+    return est
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 3600:
+        return f"{seconds:.3g} s"
+    if seconds < 86400 * 365:
+        return f"{seconds / 3600:.3g} h"
+    return f"{seconds / (86400 * 365.25):.3g} years"
+
+
 def _initial_tension(scene: Scene, p0: np.ndarray) -> float:
     if scene.params.tension is not None:
         return float(scene.params.tension)
@@ -201,6 +270,19 @@ def _validate(scene: Scene, scheme: Scheme, dt: float | None, save_every: int) -
         )
     p0 = scene.initial_modes()
     d0 = float(excess_length(p0))
+    r_min, d_quad, d_curve = quasi_circular_error(p0)
+    if not r_min > 0:
+        raise ValueError(
+            f"the initial shape is not star-shaped: r/R = 1 + p(phi) reaches {r_min:.3g} <= 0, "
+            "so its modes p_m describe no curve; lower the initial amplitudes"
+        )
+    if abs(d_quad - d_curve) > QUASI_CIRCULAR_TOL * abs(d_curve):
+        raise ValueError(
+            f"the initial shape is outside the quasi-circular model: its quadratic excess length "
+            f"Delta = {d_quad:.3g} differs from the curve's {d_curve:.3g} by "
+            f"{abs(d_quad - d_curve) / abs(d_curve):.0%} (> {QUASI_CIRCULAR_TOL:.0%}, "
+            "docs/model.md 2); lower the initial amplitudes (or use ibcheck, which is nonlinear)"
+        )
     if scene.params.tension is None and not d0 > MIN_DELTA:
         raise ValueError(
             f"Delta (excess length) of the initial shape must be > {MIN_DELTA:g}, got {d0:.3g}: "
@@ -264,6 +346,7 @@ def simulate(
     checkpoint_every: int = 0,
     resume_from: str | Path | None = None,
     fixman: bool | None = None,
+    max_hours: float = MAX_HOURS,
 ) -> Result:
     """Integrate `scene` with `method` (see modes.integrators.SCHEMES).
 
@@ -287,7 +370,9 @@ def simulate(
     checkpoint_every steps (rounded up to the kernel's chunks) and on Ctrl-C; resume_from: a
     checkpoint of the same scene and settings, continued bit-identically (kernel schemes only).
     Ctrl-C stops the run at the end of the current chunk with status 4 ("interrupted") and the
-    states saved so far (a second Ctrl-C aborts at once). fixman: add the metric (Fixman)
+    states saved so far (a second Ctrl-C aborts at once). max_hours: a run whose estimated
+    time (`preflight`, a lower bound) exceeds it is refused before any set-up, as is one
+    above max_memory. fixman: add the metric (Fixman)
     drift -(Theta/2) A_m^2 p_m / sum w A |p|^2 so that the constrained noisy dynamics of heun
     and sdeint_strat sample the plain constrained Boltzmann law instead of the
     sqrt(sum w A |p|^2)-weighted one (docs/stochastic.md 1). None (default): on wherever it
@@ -302,6 +387,9 @@ def simulate(
     R, area and Pi (modes/permeable.py).
     """
     scheme = _check_args(scene, method, dt, save_every, drift_tol, max_memory, checkpoint_every)
+    if isinstance(max_hours, bool) or not isinstance(max_hours, int | float) or not max_hours > 0:
+        raise ValueError(f"max_hours must be a number > 0, got {max_hours!r}")
+    preflight(scene, method, dt, save_every, max_memory, max_hours)  # before any set-up
     if fixman is not None and not isinstance(fixman, bool | np.bool_):
         raise TypeError(f"fixman must be True, False or None (on where it applies), got "
                         f"{fixman!r}")  # fmt: skip

@@ -66,7 +66,8 @@ def _no_simulation(monkeypatch: pytest.MonkeyPatch) -> None:
 def _modes_cases() -> list[tuple[str, object, str]]:
     S = SCENE
     return [
-        ("circle", lambda t: ["run", "--axis-ratio", "1", "--t-end", "0.001"], "Delta"),
+        ("circle", lambda t: ["run", "--axis-ratio", "1", "--t-end", "0.001", "--flow",
+                              "steady"], "Delta"),
         ("noise-string", lambda t: ["run", _scene_file(t, _replace(S, "noise = false",
                                                                     'noise = "false"'))],
          "noise must be true or false"),  # fmt: skip
@@ -94,8 +95,8 @@ def _modes_cases() -> list[tuple[str, object, str]]:
         ("out-not-writable", lambda t: ["run", _scene_file(t), "--out", "/proc/modes-out"],
          "not writable"),
         ("huge-M", lambda t: ["run", "--M", "1000000", "--dt", "1e-4", "--t-end", "1"],
-         "GiB > the limit max_memory"),
-        ("tiny-dt", lambda t: ["run", "--dt", "1e-12"], "GiB > the limit max_memory"),
+         "max_memory"),
+        ("tiny-dt", lambda t: ["run", "--dt", "1e-12"], "max_memory"),
         ("tiny-period", lambda t: ["run", "--flow", "periodic", "--period", "1e-12", "--dt",
                                    "1e-4", "--save-every", "1000"], "the flow would reverse"),
         ("seed-nan", lambda t: ["run", _scene_file(t, _replace(S, "axis_ratio = 0.8",
