@@ -62,6 +62,9 @@ __all__ = [
 ]
 
 DEFAULT_TIME_TOL = 1e-4
+#: a deterministic semi-implicit run at the default dt whose local error estimate exceeds
+#: time_tol is run again at the step the estimate names, at most this many times (issue 21)
+MAX_DT_REFINEMENTS = 3
 ROS2_RATE_DT = 0.15
 
 
@@ -188,6 +191,7 @@ def simulate(
     (checkpoint written); 3 the shape was lost; 4 a deterministic run whose local time-step
     error estimate exceeded time_tol (message naming a dt that would meet it).
     """
+    refined_from = list(overrides.pop("_dt_refined_from", []))
     settings = replace(settings or IBSettings(), **overrides)
     s = settings
     dyn, X, Y, (k_s, tol, tscale), delta0 = make_dynamics(scene, s, permeation, fluid)
@@ -298,6 +302,21 @@ def simulate(
         info["Pi"] = [float(p) for p in Pi[: len(rec.cols["t"])]]
     info["steps_done"] = step
     info["wall_time"] = time.perf_counter() - t0
+    err_now = info.get("local_error_max", math.nan)
+    if (status == STATUS_INACCURATE and (s.dt is None or refined_from) and resume_from is None
+            and not (dyn.kT > 0.0) and len(refined_from) < MAX_DT_REFINEMENTS
+            and (not refined_from or err_now < 0.5 * refined_from[-1][1])):  # fmt: skip
+        # the default step must meet the scheme's own accuracy test (issue 21): run again at
+        # the step _accuracy_verdict names (0.5 dt time_tol / err), while the estimate keeps
+        # falling with dt; the steps tried are recorded in the result
+        sug = 0.5 * dt * info["time_tol"] / err_now
+        return simulate(scene, replace(s, dt=sug), progress=progress, permeation=permeation,
+                        fluid=fluid, _dt_refined_from=[*refined_from, (dt, err_now)])  # fmt: skip
+    if refined_from:
+        info["dt_default_refined_from"] = [d for d, _ in refined_from]
+        info["local_error_of_refined_from"] = [e for _, e in refined_from]
+        message += (f" (the default dt {refined_from[0][0]:.4g} had a local error estimate "
+                    f"{refined_from[0][1]:.3g} > time_tol; refined to dt = {dt:.4g})")  # fmt: skip
     return IBResult(
         **rec.arrays(s.N), status=status, message=message, scene=scene, settings=s, info=info
     )
