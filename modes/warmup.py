@@ -37,6 +37,22 @@ def kernels_cached(permeable: bool = False) -> bool:
     return True
 
 
+def _compilations(module: Any = None) -> int:
+    """Signatures numba has compiled in this process for the dispatchers of `module` (default
+    modes._kernels): its cache misses (a load from the on-disk cache is a hit). -1: unknown
+    (numba's counters moved), so the message says "compiled or loaded"."""
+    if module is None:
+        from modes import _kernels as module
+    K = module
+    try:
+        from numba.core.dispatcher import Dispatcher
+
+        return sum(sum(v.stats.cache_misses.values())
+                   for v in vars(K).values() if isinstance(v, Dispatcher))  # fmt: skip
+    except Exception:
+        return -1
+
+
 def warm_up(
     scene: Any,
     method: str,
@@ -55,11 +71,20 @@ def warm_up(
     cached = kernels_cached(scene.permeable)
     if echo is not None and not cached:
         echo("compiling kernels (first run only) ...")
+    before = _compilations()
     t0 = time.perf_counter()
     short = scene.replace(t_end=2 * dt, name=scene.name + " (warm-up)")
     simulate(short, method, dt, save_every=1, seed=0, progress=False, fixman=fixman)
     seconds = time.perf_counter() - t0
+    after = _compilations()
+    # what happened, not what was predicted: numba counts a compilation as a cache miss (a
+    # specialization this scene needs may be missing from a cache that holds others)
+    compiled = (after > before) if before >= 0 and after >= 0 else not cached
     if echo is not None:
-        echo(f"  compiled in {seconds:.1f} s (cached for later runs)" if not cached
-             else f"kernels loaded from numba's cache in {seconds:.1f} s")  # fmt: skip
-    return {"compiled": not cached, "seconds": seconds}
+        if compiled:
+            echo(f"  compiled in {seconds:.1f} s (cached for later runs)")
+        elif before >= 0 and after >= 0:
+            echo(f"kernels loaded from numba's cache in {seconds:.1f} s")
+        else:
+            echo(f"kernels compiled or loaded in {seconds:.1f} s")
+    return {"compiled": compiled, "seconds": seconds}
