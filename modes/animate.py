@@ -152,11 +152,14 @@ def animate(
     n_frames: int = 60,
     fps: int = 12,
     dpi: int = 80,
+    info: dict | None = None,
 ) -> Path:
     """Write a movie of one run, or of several side by side (e.g. modes and ibcheck of one
     scene), to `out` (.gif through pillow, .mp4 through ffmpeg). Each frame: the shape(s) with
     the flow's extensional axis, t in tau and t', and |p_m| of every run at that time. Returns
-    the path written."""
+    the path written. info: a dict to fill with what was written: "frames" (drawn: n_frames,
+    or fewer when a run has fewer saves), "saves" (of each run) and, for a GIF, "frames_written"
+    (counted in the file: pillow merges a frame identical to the one before)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -238,6 +241,13 @@ def animate(
     else:
         _save_gif_blitted(fig, draw, len(times), out, fps, dpi)
     plt.close(fig)
+    if info is not None:
+        info.update(frames=len(times), saves=[len(tr.t) for tr in tracks])
+        if suffix == ".gif":
+            from PIL import Image
+
+            with Image.open(out) as im:
+                info["frames_written"] = int(im.n_frames)
     return out
 
 

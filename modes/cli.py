@@ -619,9 +619,16 @@ def _animate(a: argparse.Namespace) -> int:
 
     out = a.out or default_movie_path(a.run)
     srcs = [a.run, *([a.other] if a.other else [])]
-    print(f"animating {' vs '.join(map(str, srcs))} ({a.frames} frames)")
-    path = animate(srcs, out, n_frames=a.frames, fps=a.fps, dpi=a.dpi)
-    print(f"wrote {path}")
+    print(f"animating {' vs '.join(map(str, srcs))} (--frames {a.frames})")
+    info: dict = {}
+    path = animate(srcs, out, n_frames=a.frames, fps=a.fps, dpi=a.dpi, info=info)
+    n = info.get("frames_written", info["frames"])
+    why = ""
+    if info["frames"] < a.frames:
+        why = f"; the run{'s have' if len(srcs) > 1 else ' has'} {min(info['saves'])} saves"
+    if n < info["frames"]:
+        why += f"; {info['frames'] - n} identical consecutive frames merged by the GIF writer"
+    print(f"wrote {path}: {n} frames ({a.frames} asked for{why})")
     return 0
 
 

@@ -109,3 +109,15 @@ def test_mp4_without_ffmpeg_is_a_clear_error(tmp_path):
     res = _tiny_run(tmp_path)
     with pytest.raises(ValueError, match="ffmpeg"):
         animate(res, tmp_path / "m.mp4")
+
+
+def test_cli_animate_says_how_many_frames_it_wrote(tmp_path, capsys):
+    """--frames 60 from a run with 31 saves: the message names the 31 frames written (counted
+    by pillow here) and why. Failed on main: it said "(60 frames)" and wrote fewer (issue 21)."""
+    _tiny_run(tmp_path)
+    assert main(["animate", str(tmp_path / "run"), "--frames", "60", "--dpi", "20",
+                 "--out", str(tmp_path / "c.gif")]) == 0  # fmt: skip
+    out = capsys.readouterr().out
+    with PIL.open(tmp_path / "c.gif") as im:
+        n = im.n_frames
+    assert n == 31 and f": {n} frames (60 asked for; the run has 31 saves)" in out, out
