@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import re
 import sys
 import tempfile
@@ -132,6 +133,20 @@ def _interrupt_path(out: str) -> str:
     return str(p.with_name(p.stem + "_interrupted.npz"))
 
 
+def _json_safe(v: object) -> object:
+    """NaN and inf as null (JSON has no NaN: `python -m json.tool`, jq and JavaScript reject
+    it), numpy scalars as Python numbers."""
+    if isinstance(v, dict):
+        return {k: _json_safe(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_json_safe(x) for x in v]
+    if hasattr(v, "item") and not isinstance(v, str | bytes):
+        v = v.item()  # type: ignore[union-attr]
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
 def _run(args: argparse.Namespace) -> int:
     scene = Scene.from_toml(args.scene)
     if args.dt is not None and not (args.dt == args.dt and abs(args.dt) != float("inf")):
@@ -174,7 +189,7 @@ def _run(args: argparse.Namespace) -> int:
     keys = ("scheme", "dt", "dt_stable", "k_spring", "steps_done", "wall_time", "local_error_max")
     summary = {k: res.info.get(k) for k in keys}
     summary.update(status=res.status, message=res.message, out=args.out)
-    print(json.dumps(summary, indent=1))
+    print(json.dumps(_json_safe(summary), indent=1, allow_nan=False))
     if res.status == STATUS_INTERRUPTED:
         return 130  # not 2, which means bad input
     return res.status

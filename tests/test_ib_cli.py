@@ -49,3 +49,20 @@ def test_cli_scheme_and_images(tmp_path, capsys) -> None:  # noqa: ANN001
     rc = main(["run", str(f), "--out", str(out), "--scheme", "rk4"])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "scheme must be one of" in err[0]
+
+
+def test_cli_summary_is_strict_json(tmp_path, capsys) -> None:  # noqa: ANN001
+    """The midpoint scheme has no local error estimate (NaN): the printed summary says null.
+    Failed on main: it printed `"local_error_max": NaN`, which is not JSON (issue 21)."""
+    import json
+
+    def no_constants(name: str) -> None:
+        raise AssertionError(f"not JSON: {name}")
+
+    f = tmp_path / "s.toml"
+    f.write_text(TOML)
+    rc = main(["run", str(f), "--n", "32", "--N", "64", "--box", "4", "--quiet",
+               "--out", str(tmp_path / "r.npz")])  # fmt: skip
+    assert rc == 0
+    summary = json.loads(capsys.readouterr().out, parse_constant=no_constants)
+    assert summary["scheme"] == "midpoint" and summary["local_error_max"] is None
