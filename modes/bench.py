@@ -133,6 +133,7 @@ def work_precision_stochastic(
     names = ["em", "heun", "expou", "sdeint_ito", "sdeint_strat"]
     acc: dict[str, list[list[float]]] = {n: [[] for _ in range(n_levels)] for n in names}
     walls: dict[str, list[float]] = {n: [0.0] * n_levels for n in names}
+    stats: dict[str, list[list[int]]] = {n: [[] for _ in range(n_levels)] for n in names}
     for ip in range(n_paths):
         xi = rng.standard_normal((nf, M - 1, 2))
         # fixman=False in the strong-error runs: every scheme and the reference solve the same
@@ -153,11 +154,13 @@ def work_precision_stochastic(
                     1 if name.startswith("sdeint") else repeat)  # fmt: skip
                 if res.success:
                     acc[name][k].append(_err(res.p, ref.p))
+                stats[name][k].append(int(res.status))
                 walls[name][k] = wall
     for name in names:
         out["strong"][name] = [
             {"dt": sc.t_end / (base * 2**k), "wall_s": walls[name][k],
-             "error": float(np.mean(acc[name][k])) if acc[name][k] else None}
+             "error": float(np.mean(acc[name][k])) if acc[name][k] else None,
+             "status": max(stats[name][k])}
             for k in range(n_levels) if walls[name][k] > 0
         ]  # fmt: skip
     # (b) weak error of the stationary variance, fixed tension: max over m >= M/2 of
@@ -252,6 +255,29 @@ def _stamp(fig, data: dict[str, Any]) -> None:  # noqa: ANN001
              color="0.4")  # fmt: skip
 
 
+def not_shown(det: dict[str, Any], sto: dict[str, Any] | None = None) -> list[str]:
+    """One line per scheme that has no point on a work-precision panel, saying why: the
+    statuses its runs ended with (modes.status.Status; e.g. euler unstable at every step the
+    chart tries, a peer drifting off the constraint), so that a chart never drops a scheme
+    silently (issue 21)."""
+    from modes.status import Status
+
+    panels = [("deterministic", det["schemes"])]
+    if sto is not None:
+        panels += [("strong", sto["strong"]), ("weak", sto["weak"])]
+    out = []
+    for panel, schemes in panels:
+        for name, rows in schemes.items():
+            if any(r.get("error") is not None for r in rows):
+                continue
+            st = sorted({int(r["status"]) for r in rows if r.get("status") is not None})
+            why = ", ".join(f"{Status(v).label} (status {v})" for v in st) or "no run"
+            step = [r.get("dt") for r in rows if r.get("dt") is not None]
+            at = f" at dt = {min(step):.3g}..{max(step):.3g}" if step else ""
+            out.append(f"{panel}: {name} not shown: every run{at} ended {why}")
+    return out
+
+
 def plot_work_precision(det: dict[str, Any], sto: dict[str, Any] | None, path: str) -> None:
     import matplotlib
 
@@ -286,8 +312,11 @@ def plot_work_precision(det: dict[str, Any], sto: dict[str, Any] | None, path: s
             ax.set_xlabel("wall time [s]")
             ax.set_ylabel("relative error")
             ax.legend(fontsize=8)
+    missing = not_shown(det, sto)
+    if missing:  # on the chart too, not only in the terminal
+        fig.text(0.01, 0.995, "; ".join(missing), fontsize=6, va="top", color="C3")
     _stamp(fig, det)
-    fig.tight_layout(rect=(0, 0.03, 1, 1))
+    fig.tight_layout(rect=(0, 0.03, 1, 0.97 if missing else 1))
     fig.savefig(path, dpi=120)
     plt.close(fig)
 

@@ -393,6 +393,8 @@ def _bench(a: argparse.Namespace) -> int:
         data = {"deterministic": det, "stochastic": sto}
         (out / "work_precision.json").write_text(json.dumps(data, indent=1))
         bench.plot_work_precision(det, sto, str(out / "work_precision.png"))
+        for line in bench.not_shown(det, sto):
+            print(f"  {line}")
     else:
         print("stability map: largest stable dt of the explicit schemes (bisection) against the "
               "predicted limit, for M = 8..256 and tension 0..1e4 ...", flush=True)  # fmt: skip
