@@ -369,7 +369,17 @@ def _table31(a: argparse.Namespace) -> int:
     h = a.h_factor * 1.746953e-7  # the thesis's h = 1e-5 s in tau (docs/model.md 1)
     df = table31(M=a.M, h=h)
     print(f"Table 3.1: M = {a.M}, h = {a.h_factor:g} x 1e-5 s = {h:.4g} tau")
-    print(df.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    show = df.drop(columns=["at_floor"])
+    print(show.to_string(index=False, float_format=lambda v: f"{v:.4g}", na_rep="-"))
+    low = df[df.at_floor]
+    if len(low):
+        meths = ", ".join(sorted(set(low.method)))
+        print(
+            f"r_C '-' for {meths} at {', '.join(low['dt/h'])}: Err is within 10x of its "
+            "round-off floor (floor = n_steps x 2.2e-16), so a ratio there measures "
+            "rounding, not the scheme's order; a larger --h-factor (e.g. 64) lifts it above "
+            "the floor (docs/numerics.md)"
+        )
     return 0
 
 

@@ -50,3 +50,19 @@ def test_table31_orders():
         order = fitted_order(d.dt_tau.to_numpy(), d.Err.to_numpy())
         assert abs(order - expected) < 0.1, (meth, order)
         assert np.all(d.Err.to_numpy() > 1e-11)  # above round-off
+
+
+def test_table31_marks_orders_at_the_round_off_floor(capsys):
+    """At the thesis's h rk2's Err (1.5e-12) is below its round-off floor n_steps x eps
+    (1.1e-11): no order is printed for it, and the note says why. Failed on main: rk2's
+    "orders" 2.42, -1.00, -1 were printed without a word (issue 21). Euler's Err is 1e6 x its
+    floor: its order is printed (1 within 0.01)."""
+    df = table31(M=32, levels=3)
+    rk2, eu = df[df.method == "rk2"], df[df.method == "euler"]
+    n_steps = np.round(8.367e-3 / df.dt_tau.to_numpy())  # the thesis scene's t_end / dt
+    assert np.allclose(df.floor, n_steps * np.finfo(float).eps, rtol=1e-3)
+    assert rk2.at_floor.all() and rk2.r_C.isna().all()
+    assert not eu.at_floor.any() and np.allclose(eu.r_C.to_numpy()[1:], 1.0, atol=0.01)
+    assert main(["table31", "--M", "8"]) == 0
+    out = capsys.readouterr().out
+    assert "r_C '-' for rk2" in out and "round-off floor" in out
