@@ -17,9 +17,11 @@ import zipfile
 from pathlib import Path
 from typing import NoReturn
 
-from ibcheck.result import STATUS_INTERRUPTED
-from ibcheck.solve import IBSettings, simulate
-from modes.scene import Scene
+#: IBSettings' defaults and ibcheck.schemes.SCHEMES, spelled out so that building the parser
+#: imports neither numpy nor numba (tests/test_cli_fast.py checks they match)
+DEFAULTS = {"n": 64, "N": 128, "box": 8.0, "save_every": 10, "seed": 0, "scheme": "midpoint",
+            "images": "periodic", "max_memory_gib": 16.0, "max_hours": 48.0}  # fmt: skip
+SCHEME_NAMES = ("midpoint", "ros2", "trap")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -30,11 +32,14 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _parser() -> argparse.ArgumentParser:
+    from ibcheck import __version__
+
     p = _Parser(prog="ibcheck", description="Immersed-boundary vesicle solver")
+    p.add_argument("--version", action="version", version=f"ibcheck (vesicle-modes) {__version__}")
     sub = p.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="run a scene (modes.scene.Scene.from_toml format)")
     r.add_argument("scene", help="scene TOML file")
-    d = IBSettings()
+    d = argparse.Namespace(**DEFAULTS)
     r.add_argument("--n", type=int, default=d.n, help="grid points per side")
     r.add_argument("--N", type=int, default=d.N, help="membrane nodes")
     r.add_argument("--box", type=float, default=d.box, help="box side L_C / R")
@@ -148,6 +153,10 @@ def _json_safe(v: object) -> object:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from ibcheck.result import STATUS_INTERRUPTED
+    from ibcheck.solve import IBSettings, simulate
+    from modes.scene import Scene
+
     scene = Scene.from_toml(args.scene)
     if args.dt is not None and not (args.dt == args.dt and abs(args.dt) != float("inf")):
         raise ValueError(f"--dt must be a finite number > 0, got {args.dt!r}")

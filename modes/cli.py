@@ -281,13 +281,6 @@ def _run(a: argparse.Namespace) -> int:
     if a.seed < 0:  # numpy's SeedSequence would refuse it only after the warm-up
         raise ValueError(f"--seed must be an integer >= 0, got {a.seed}")
     sc = _scene_from_flags(a)
-    t0 = getattr(sc.flow, "t0", None)
-    if type(sc.flow).__name__ == "Reversal" and t0 is not None and t0 >= sc.t_end:
-        raise ValueError(
-            f"t_end = {sc.t_end:.4g} ends before the flow's reversal at t0 = {t0:.4g}: the run "
-            "would never reverse, so t* and m* would be undefined; raise --t-end above t0 or "
-            "use --flow steady"
-        )
     method = a.method or ("heun" if sc.noise else "rk2")
     scheme = get_scheme(method)
     if a.dt is not None and not (np.isfinite(a.dt) and a.dt > 0):
@@ -301,14 +294,21 @@ def _run(a: argparse.Namespace) -> int:
         v = getattr(a, name)
         if v is not None and not v > 0:
             raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {v!r}")
+    if a.fixman and not default_fixman(sc, method):  # refused before any work
+        raise ValueError("--fixman needs method heun or sdeint_strat on an impermeable scene "
+                         f"with noise and the length constraint (got {method!r})")  # fmt: skip
+    t0 = getattr(sc.flow, "t0", None)
+    if type(sc.flow).__name__ == "Reversal" and t0 is not None and t0 >= sc.t_end:
+        raise ValueError(
+            f"t_end = {sc.t_end:.4g} ends before the flow's reversal at t0 = {t0:.4g}: the run "
+            "would never reverse, so t* and m* would be undefined; raise --t-end above t0 or "
+            "use --flow steady"
+        )
     gib = 2.0**30
     # sizes from M, t_end, dt alone, before the shape or any array is made
     preflight(sc, method, a.dt, a.save_every, a.max_memory * gib, a.max_hours)
     if not sc.permeable:
         _validate(sc, scheme, a.dt, a.save_every)
-    if a.fixman and not default_fixman(sc, method):  # refused before any work
-        raise ValueError("--fixman needs method heun or sdeint_strat on an impermeable scene "
-                         f"with noise and the length constraint (got {method!r})")  # fmt: skip
     out = check_out_dir(a.out)
     ck = None
     if scheme.code is not None and not sc.permeable:

@@ -172,7 +172,18 @@ def test_kernels_cached_says_no_for_an_empty_cache(tmp_path):
 
 def test_warm_run_does_not_claim_to_compile(tmp_path, capsys, monkeypatch):
     monkeypatch.delenv(cli.T_END_ENV, raising=False)
-    argv = ["run", "--M", "12", "--no-noise", "--t-end", "0.001", "--out", str(tmp_path)]
+    argv = [
+        "run",
+        "--M",
+        "12",
+        "--no-noise",
+        "--t-end",
+        "0.001",
+        "--flow",
+        "steady",
+        "--out",
+        str(tmp_path),
+    ]
     assert cli.main(argv) == 0  # compiles or loads
     capsys.readouterr()
     assert cli.main(argv) == 0
@@ -191,3 +202,47 @@ def test_set_refines_what_named_flags_built(monkeypatch):
 def test_bad_csv_every_fails_before_the_run(capsys):
     assert cli.main(["run", "--csv-every", "0", "--out", "nowhere"]) == 2
     assert "--csv-every must be an integer >= 1" in capsys.readouterr().err
+
+
+def test_ibcheck_help_and_version_import_nothing_heavy():
+    """`ibcheck --help`, `--version` and `run --help` import none of numpy, numba, scipy,
+    pandas, matplotlib (issue 21: on main `ibcheck --help` imported the whole solver, 2.5 s,
+    and `--version` did not exist)."""
+    code = (
+        "import sys, contextlib, io\n"
+        "import ibcheck.cli as c\n"
+        "out = io.StringIO()\n"
+        "for argv in (['--help'], ['--version'], ['run', '--help']):\n"
+        "    with contextlib.redirect_stdout(out):\n"
+        "        try:\n"
+        "            c.main(argv)\n"
+        "        except SystemExit:\n"
+        "            pass\n"
+        f"print(sorted(m for m in {HEAVY!r} if m in sys.modules))\n"
+        "print(out.getvalue().count('ibcheck (vesicle-modes)'))\n"
+    )
+    p = _py(code)
+    assert p.returncode == 0, p.stderr
+    heavy, n_version = p.stdout.strip().splitlines()
+    assert heavy == "[]" and n_version == "1", p.stdout
+
+
+def test_ibcheck_version_lazy_import_and_parser_defaults_match_the_package():
+    import dataclasses
+    import importlib
+
+    import ibcheck
+    import ibcheck.cli as ic
+    from ibcheck.schemes import SCHEMES
+    from ibcheck.setup import IBSettings
+
+    version = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+    assert ibcheck.__version__ == version
+    d = {f.name: f.default for f in dataclasses.fields(IBSettings)}
+    assert {k: d[k] for k in ic.DEFAULTS} == ic.DEFAULTS
+    assert sorted(ic.SCHEME_NAMES) == sorted(SCHEMES)
+    for name in ibcheck.__all__:
+        assert getattr(ibcheck, name) is getattr(importlib.import_module(ibcheck._EXPORTS[name]),
+                                                 name)  # fmt: skip
+    p = _py(f"import sys, ibcheck; print(sorted(m for m in {HEAVY!r} if m in sys.modules))")
+    assert p.stdout.strip() == "[]", (p.stdout, p.stderr)
