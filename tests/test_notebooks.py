@@ -1,9 +1,10 @@
 """The teaching notebooks in notebooks/ are stored clean and run top to bottom (nbclient,
 kernel python3, cwd notebooks/), so a change that breaks one fails the suite. Each has two or
 three exercises: an exercise cell (tag "exercise", its variable set to `...`, the reference
-solution in the cell's metadata) followed by a hidden answer-check cell (metadata
-jupyter.source_hidden). The suite runs every notebook with the reference solutions put into
-the exercise cells, so each hidden check must print "correct"."""
+solution in the cell's metadata, encoded by modes.exercises.encode_solution so that reading
+the .ipynb does not show it) followed by a hidden answer-check cell (metadata
+jupyter.source_hidden). The suite runs every notebook with the decoded reference solutions put
+into the exercise cells, so each hidden check must print "correct"."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from modes.exercises import check
+from modes.exercises import SOLUTION_KEY, check, decode_solution
 
 nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
@@ -60,7 +61,7 @@ def test_exercises_have_hidden_answer_checks(path):
     assert 2 <= len(ex) <= 3, len(ex)
     for i, cell in ex:
         meta = cell.metadata["exercise"]
-        assert "= ..." in cell.source and meta["solution"].strip()
+        assert "= ..." in cell.source and decode_solution(meta[SOLUTION_KEY]).strip()
         nxt = nb.cells[i + 1]
         assert nxt.cell_type == "code" and nxt.metadata["jupyter"]["source_hidden"] is True
         assert f'check("{meta["id"]}"' in nxt.source
@@ -71,7 +72,7 @@ def test_notebook_runs_and_the_solutions_pass_the_checks(path):
     nb = nbformat.read(path, as_version=4)
     ids = []
     for _, cell in _exercises(nb):
-        cell.source = cell.metadata["exercise"]["solution"]
+        cell.source = decode_solution(cell.metadata["exercise"][SOLUTION_KEY])
         ids.append(cell.metadata["exercise"]["id"])
     client = nbclient.NotebookClient(
         nb, timeout=120, kernel_name="python3", resources={"metadata": {"path": str(NOTEBOOKS)}}
@@ -106,3 +107,20 @@ def test_check_helper(capsys):
         check("x", 1.02, 1.0, rtol=0.005)
     with pytest.raises(AssertionError, match="shape"):
         check("x", [1.0], [1.0, 2.0])
+
+
+@pytest.mark.parametrize("path", PATHS, ids=lambda p: p.stem)
+def test_solutions_are_not_readable_in_the_notebook_file(path):
+    """No solution appears as text anywhere in the .ipynb: not in the metadata (as on main,
+    `"exercise": {"solution": "sigma_50 = (1 + lam) * 50.0 / ..."}`: readable by the students
+    the exercise tests, issue 21), not in a cell; the hidden checks show no literal answer
+    (on main 6.2's check compared with `2.785293563405282 / 2`)."""
+    raw = path.read_text()
+    nb = nbformat.read(path, as_version=4)
+    for _, cell in _exercises(nb):
+        meta = cell.metadata["exercise"]
+        assert "solution" not in meta, "a plain-text solution in the metadata"
+        sol = decode_solution(meta[SOLUTION_KEY])
+        rhs = sol.split("=", 1)[1].strip()
+        assert sol not in raw and rhs not in raw, sol
+    assert "2.785293563405282" not in raw and "2.7852" not in raw
