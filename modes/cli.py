@@ -270,6 +270,7 @@ def _run(a: argparse.Namespace) -> int:
         _validate,
         check_resources,
         default_fixman,
+        outside_model,
         preflight,
         read_checkpoint_meta,
         simulate,
@@ -309,6 +310,9 @@ def _run(a: argparse.Namespace) -> int:
     preflight(sc, method, a.dt, a.save_every, a.max_memory * gib, a.max_hours)
     if not sc.permeable:
         _validate(sc, scheme, a.dt, a.save_every)
+    why = outside_model(sc)
+    if why is not None and not a.allow_outside_model:
+        raise ValueError(f"{why} (--allow-outside-model runs it anyway)")
     out = check_out_dir(a.out)
     ck = None
     if scheme.code is not None and not sc.permeable:
@@ -722,6 +726,9 @@ def _add_run_options(r: argparse.ArgumentParser, name: str) -> None:
                    help="tolerance on the relative drift of Delta (default 0.01)")  # fmt: skip
     n.add_argument("--max-memory", type=float, default=4.0,
                    help="refuse runs whose saved arrays exceed this many GiB")  # fmt: skip
+    n.add_argument("--allow-outside-model", action="store_true",
+                   help="run an initial shape outside the quasi-circular model (its quadratic "
+                        "Delta off the curve's by > 20 %%), with a warning")  # fmt: skip
     n.add_argument(
         "--max-hours",
         type=float,

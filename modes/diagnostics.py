@@ -170,6 +170,8 @@ def t_star_warning(
 def summary_warnings(result) -> list[str]:  # noqa: ANN001  (modes.Result)
     """Warnings for the numbers of `summarize(result)` that mean nothing (t* without a dip)."""
     out = []
+    if result.info.get("outside_model"):
+        out.append(result.info["outside_model"])
     rev = result.reversal_times
     if len(rev) and result.t[-1] >= rev[0]:
         w = t_star_warning(result.t, result.p, float(rev[0]))

@@ -7,6 +7,7 @@ modes/_kernels.py. The scipy (BDF/Radau) and sdeint peers run the same equations
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -276,13 +277,6 @@ def _validate(scene: Scene, scheme: Scheme, dt: float | None, save_every: int) -
             f"the initial shape is not star-shaped: r/R = 1 + p(phi) reaches {r_min:.3g} <= 0, "
             "so its modes p_m describe no curve; lower the initial amplitudes"
         )
-    if abs(d_quad - d_curve) > QUASI_CIRCULAR_TOL * abs(d_curve):
-        raise ValueError(
-            f"the initial shape is outside the quasi-circular model: its quadratic excess length "
-            f"Delta = {d_quad:.3g} differs from the curve's {d_curve:.3g} by "
-            f"{abs(d_quad - d_curve) / abs(d_curve):.0%} (> {QUASI_CIRCULAR_TOL:.0%}, "
-            "docs/model.md 2); lower the initial amplitudes (or use ibcheck, which is nonlinear)"
-        )
     if scene.params.tension is None and not d0 > MIN_DELTA:
         raise ValueError(
             f"Delta (excess length) of the initial shape must be > {MIN_DELTA:g}, got {d0:.3g}: "
@@ -290,6 +284,24 @@ def _validate(scene: Scene, scheme: Scheme, dt: float | None, save_every: int) -
             "the tension only for a non-circular vesicle"
         )
     return p0
+
+
+def outside_model(scene: Scene) -> str | None:
+    """Why the initial shape is outside the quasi-circular model, or None: its quadratic excess
+    length (what the model conserves) differs from the curve's own by more than
+    QUASI_CIRCULAR_TOL (docs/model.md 2). `modes run` refuses such a shape unless
+    --allow-outside-model; `simulate` runs it (the thesis's elongated b/a = 0.4 study is one,
+    docs/studies.md) and records this in Result.info["outside_model"], the message and a
+    warning."""
+    _, d_quad, d_curve = quasi_circular_error(scene.initial_modes())
+    if abs(d_quad - d_curve) <= QUASI_CIRCULAR_TOL * abs(d_curve):
+        return None
+    return (
+        f"the initial shape is outside the quasi-circular model: its quadratic excess length "
+        f"Delta = {d_quad:.3g} differs from the curve's {d_curve:.3g} by "
+        f"{abs(d_quad - d_curve) / abs(d_curve):.0%} (> {QUASI_CIRCULAR_TOL:.0%}, docs/model.md "
+        "2); lower the initial amplitudes, or use ibcheck, which is nonlinear"
+    )
 
 
 def _check_args(
@@ -408,7 +420,13 @@ def simulate(
                     project=project, xi=xi, rtol=rtol, atol=atol, progress=progress,
                     blowup=blowup, fixman=fixman, checkpoint=checkpoint,
                     checkpoint_every=checkpoint_every, resume_from=resume_from)  # fmt: skip
-    return _judge(res, scheme, drift_tol, rtol)
+    res = _judge(res, scheme, drift_tol, rtol)
+    why = outside_model(scene)
+    if why is not None:  # run, but never silently (issue 21)
+        warnings.warn(why, stacklevel=2)
+        res.info["outside_model"] = why
+        res = dataclasses.replace(res, message=f"{res.message}; warning: {why}")
+    return res
 
 
 def _judge(res: Result, scheme: Scheme, drift_tol: float | None, rtol: float) -> Result:

@@ -215,11 +215,14 @@ def test_without_a_t_star_the_grid_is_plan_grids():
 
 
 def test_deterministic_status_4_is_rerun_at_the_step_it_names():
-    """A deterministic ROS2 comparison whose IB run ends with status 4 (the coarse default step
-    through the flow reversal: local error estimate above time_tol) is rerun once at the step
-    that status message names ("use dt <= X", the solver's words): the kept run's dt is <= X
-    (t_end / nsteps rounds it down) and within 10 % of it, and its status is 0; the first run's
-    dt and message are kept in info. n = 32, t_end = 1e-3, about 12 s."""
+    """A deterministic ROS2 comparison whose IB run at the default step ends with status 4 (the
+    coarse default step through the flow reversal: local error estimate above time_tol) is
+    rerun at the step that estimate names. Since issue 21 the IB solver does this itself at
+    its default step (ibcheck.solve.simulate, docs/ibcheck.md 3b): the comparison's IB result
+    records the refined steps and has status 0, so the comparison's own rerun (kept for a run
+    whose estimate stopped falling) is not needed: on_refine is not called. Before issue 21
+    this test asserted the comparison's rerun (info["ib_first_message"]). n = 32,
+    t_end = 1e-3."""
     from ibcheck.compare import run_comparison
     from modes.scene import Ellipse, Reversal
 
@@ -228,9 +231,7 @@ def test_deterministic_status_4_is_rerun_at_the_step_it_names():
     seen = []
     c = run_comparison(sc, n=32, N=64, box=8.0, scheme="ros2",
                        on_refine=lambda dt, new: seen.append((dt, new)))  # fmt: skip
-    first = c.info["ib_first_message"]
-    assert "time step too coarse" in first and len(seen) == 1
-    named = float(re.search(r"use dt <= ([0-9.eE+-]+)", first).group(1))
-    dt = c.ib_result.info["dt"]
-    assert 0.9 * named <= dt <= named * (1 + 1e-3)  # the message rounds X to 4 digits
-    assert c.info["ib_status"] == 0 and c.info["ib_dt_first"] == seen[0][0] > dt
+    ii = c.ib_result.info
+    assert c.info["ib_status"] == 0 and seen == [] and "ib_first_message" not in c.info
+    assert ii["dt_default_refined_from"] and ii["dt"] < min(ii["dt_default_refined_from"])
+    assert ii["local_error_max"] <= ii["time_tol"] < min(ii["local_error_of_refined_from"])

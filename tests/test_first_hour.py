@@ -111,12 +111,26 @@ def _array_scene(tmp_path: Path, values: list[float]) -> str:
 def test_a_shape_outside_the_quasi_circular_model_is_refused(tmp_path, capsys, monkeypatch, dt):
     """p_3 = 0.6 (Delta_0 = 2.88): on main `--dt 1e-7` reported status 0 "success" with
     Delta_0 = 2.88, and without --dt it was refused with a misleading "would store 1e+10
-    states". Now both: the quadratic Delta 2.88 vs the curve's own excess length 2.33 (24 %,
-    above the 20 % of modes.geometry.QUASI_CIRCULAR_TOL), named."""
+    states". Now `modes run` refuses both, naming the reason: the quadratic Delta 2.88 vs the
+    curve's own excess length 2.33 (24 %, above the 20 % of modes.geometry.QUASI_CIRCULAR_TOL).
+    (The shape is star-shaped, r/R >= 0.46 throughout: the issue's "non-star-shaped" is the
+    model's range, not the curve's; a shape that is not star-shaped is refused below.)"""
     monkeypatch.delenv(cli.T_END_ENV, raising=False)
     f = _array_scene(tmp_path, [0.0, 0.6, 0.0, 0.0, 0.0, 0.0, 0.0])
     rc = cli.main(["run", f, *(["--dt", dt] if dt else []), "--out", str(tmp_path / "o")])
-    _one_line(capsys, rc, "outside the quasi-circular model", "2.88", "2.33")
+    _one_line(capsys, rc, "outside the quasi-circular model", "2.88", "2.33",
+              "--allow-outside-model")  # fmt: skip
+
+
+def test_the_api_runs_a_shape_outside_the_model_but_says_so(tmp_path):
+    """simulate() runs it (the thesis's elongated b/a = 0.4 study is outside the model too,
+    docs/studies.md), with a warning, Result.info["outside_model"], the message and the
+    summary's warnings saying so. On main: "success" and nothing else."""
+    sc = Scene.from_toml(_array_scene(tmp_path, [0.0, 0.6, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    with pytest.warns(UserWarning, match="outside the quasi-circular model"):
+        r = modes.simulate(sc.replace(t_end=1e-4), "rk2", 1e-7, save_every=100)
+    assert "outside the quasi-circular model" in r.message and r.info["outside_model"]
+    assert any("outside" in w for w in modes.diagnostics.summary_warnings(r))
 
 
 def test_the_quasi_circular_check_against_an_independent_arclength():
