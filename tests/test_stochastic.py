@@ -329,8 +329,11 @@ def _mf_tension_of(delta: np.ndarray) -> np.ndarray:
     return np.interp(delta, grid, sg)
 
 
-def equipartition_numbers(dt: float = EQ_DT, t_end: float = EQ_T) -> dict[str, Any]:
-    """The measurement of test_equipartition_stochastic_heun (its docstring says what)."""
+def equipartition_numbers(
+    dt: float = EQ_DT, t_end: float = EQ_T, n_real: int = EQ_R
+) -> dict[str, Any]:
+    """The measurement of test_equipartition_stochastic_heun (its docstring says what), with
+    n_real independent realizations (EQ_R = 160 there, EQ_R_SMALL in its sibling)."""
     M, theta, delta = EQ_M, EQ_THETA, EQ_DELTA
     rng = np.random.default_rng(2024)
     a2 = sample_constrained_boltzmann(M, delta, theta, EQ_N_CB, rng)
@@ -342,11 +345,11 @@ def equipartition_numbers(dt: float = EQ_DT, t_end: float = EQ_T) -> dict[str, A
     ref_surf = (cb * wn[:, None]).mean(0)
     se_cb = cb.std(0) / math.sqrt(EQ_N_CB)
     se_surf = (cb * wn[:, None]).std(0) / math.sqrt(EQ_N_CB)
-    ph = rng.uniform(0, 2 * np.pi, (EQ_R, M - 1))
-    p0 = np.sqrt(a2[-EQ_R:]) * np.exp(1j * ph)
+    ph = rng.uniform(0, 2 * np.pi, (n_real, M - 1))
+    p0 = np.sqrt(a2[-n_real:]) * np.exp(1j * ph)
     p0 *= np.sqrt(delta / (np.abs(p0) ** 2 @ w_m(M)))[:, None]
     ratios, drift = [], []
-    for i in range(EQ_R):
+    for i in range(n_real):
         scene = modes.Scene(
             params=modes.ModelParams(lam=LAM, theta=theta),
             shape=modes.FromArray(values=tuple(p0[i])),
@@ -371,7 +374,7 @@ def equipartition_numbers(dt: float = EQ_DT, t_end: float = EQ_T) -> dict[str, A
     return {
         "sbar": sbar,
         "heun": ratios_arr.mean(0),
-        "se": ratios_arr.std(0, ddof=1) / math.sqrt(EQ_R),
+        "se": ratios_arr.std(0, ddof=1) / math.sqrt(n_real),
         "cb": ref_cb,
         "se_cb": se_cb,
         "surf": ref_surf,
@@ -383,6 +386,33 @@ def equipartition_numbers(dt: float = EQ_DT, t_end: float = EQ_T) -> dict[str, A
     }
 
 
+def _assert_equipartition(n: dict[str, Any], n_real: int) -> None:
+    """Assertions (a)-(e) of test_equipartition_stochastic_heun on its measurement."""
+    heun, se = n["heun"], n["se"]
+    assert float(np.max(np.abs(n["drift"]))) < 0.05
+    z_surf = (heun - n["surf"]) / np.hypot(se, n["se_surf"])
+    assert np.all(np.abs(z_surf) < 4), np.round(z_surf, 2)
+    assert np.all(np.abs(heun[1:] - 1) < 0.05 + 4 * se[1:]), np.round(heun, 3)
+    assert abs(heun[0] - n["cb"][0]) < 4 * math.hypot(se[0], n["se_cb"][0]), heun[0]
+    pooled = n["ratios"][:, 8:].mean(1)
+    ref = (n["cb_draws"][:, 8:].mean(1)) * n["weights"]
+    se_pool = math.hypot(pooled.std(ddof=1) / math.sqrt(n_real), ref.std() / math.sqrt(ref.size))
+    assert abs(pooled.mean() - ref.mean()) < 4 * se_pool, (pooled.mean(), ref.mean())
+
+
+EQ_R_SMALL = 40
+
+
+def test_equipartition_stochastic_heun_small() -> None:
+    """The default-suite sibling of test_equipartition_stochastic_heun (slow): the same scene,
+    protocol, references and assertions (a)-(e), each at 4 combined standard errors, on 40
+    independent realizations instead of 160 (a quarter of the cost; every SE twice as large,
+    so the same false-alarm rate and half the resolving power: the 4-SE gap between the plain
+    and the metric-weighted law that the 160 runs resolve is the slow test's)."""
+    _assert_equipartition(equipartition_numbers(n_real=EQ_R_SMALL), EQ_R_SMALL)
+
+
+@pytest.mark.slow
 def test_equipartition_stochastic_heun() -> None:
     """Equipartition under the length constraint (docs/stochastic.md section 1).
 
@@ -409,18 +439,10 @@ def test_equipartition_stochastic_heun() -> None:
     (d) the Delta drift over a run is below 5 %; (e) pooled over m = 10..20 (the mean of the
     11 ratios per realization, independent across realizations), |heun - surface| < 4 SE.
     Measured (docs/stochastic.md): pooled heun 1.0411 +- 0.0041, surface 1.0388 +- 0.0018,
-    CB 1.0235 +- 0.0015: the plain constrained law is 4 SE away, the metric-weighted one 0.5."""
-    n = equipartition_numbers()
-    heun, se = n["heun"], n["se"]
-    assert float(np.max(np.abs(n["drift"]))) < 0.05
-    z_surf = (heun - n["surf"]) / np.hypot(se, n["se_surf"])
-    assert np.all(np.abs(z_surf) < 4), np.round(z_surf, 2)
-    assert np.all(np.abs(heun[1:] - 1) < 0.05 + 4 * se[1:]), np.round(heun, 3)
-    assert abs(heun[0] - n["cb"][0]) < 4 * math.hypot(se[0], n["se_cb"][0]), heun[0]
-    pooled = n["ratios"][:, 8:].mean(1)
-    ref = (n["cb_draws"][:, 8:].mean(1)) * n["weights"]
-    se_pool = math.hypot(pooled.std(ddof=1) / math.sqrt(EQ_R), ref.std() / math.sqrt(ref.size))
-    assert abs(pooled.mean() - ref.mean()) < 4 * se_pool, (pooled.mean(), ref.mean())
+    CB 1.0235 +- 0.0015: the plain constrained law is 4 SE away, the metric-weighted one 0.5.
+    Slow (27 s on an idle box, issue 21): its default-suite sibling is
+    test_equipartition_stochastic_heun_small (the same assertions on 40 realizations)."""
+    _assert_equipartition(equipartition_numbers(), EQ_R)
 
 
 # --------------------------------------------------------------------------------------------
