@@ -269,6 +269,8 @@ def _run(a: argparse.Namespace) -> int:
         _validate,
         check_resources,
         default_fixman,
+        outside_model,
+        preflight,
         read_checkpoint_meta,
         simulate,
         suggest_dt,
@@ -276,6 +278,8 @@ def _run(a: argparse.Namespace) -> int:
     from modes.warmup import warm_up
 
     csv_indices(1, a.csv_every)  # a bad --csv-every fails before the run, not after
+    if a.seed < 0:  # numpy's SeedSequence would refuse it only after the warm-up
+        raise ValueError(f"--seed must be an integer >= 0, got {a.seed}")
     sc = _scene_from_flags(a)
     method = a.method or ("heun" if sc.noise else "rk2")
     scheme = get_scheme(method)
@@ -286,16 +290,28 @@ def _run(a: argparse.Namespace) -> int:
         if v is not None and v < (1 if name == "save_every" else 0):
             raise ValueError(f"--{name.replace('_', '-')} must be >= "
                              f"{1 if name == 'save_every' else 0}, got {v}")  # fmt: skip
-    for name in ("drift_tol", "max_memory", "max_output"):
+    for name in ("drift_tol", "max_memory", "max_output", "max_hours"):
         v = getattr(a, name)
         if v is not None and not v > 0:
             raise ValueError(f"--{name.replace('_', '-')} must be > 0, got {v!r}")
-    if not sc.permeable:
-        _validate(sc, scheme, a.dt, a.save_every)
     if a.fixman and not default_fixman(sc, method):  # refused before any work
         raise ValueError("--fixman needs method heun or sdeint_strat on an impermeable scene "
                          f"with noise and the length constraint (got {method!r})")  # fmt: skip
+    t0 = getattr(sc.flow, "t0", None)
+    if type(sc.flow).__name__ == "Reversal" and t0 is not None and t0 >= sc.t_end:
+        raise ValueError(
+            f"t_end = {sc.t_end:.4g} ends before the flow's reversal at t0 = {t0:.4g}: the run "
+            "would never reverse, so t* and m* would be undefined; raise --t-end above t0 or "
+            "use --flow steady"
+        )
     gib = 2.0**30
+    # sizes from M, t_end, dt alone, before the shape or any array is made
+    preflight(sc, method, a.dt, a.save_every, a.max_memory * gib, a.max_hours)
+    if not sc.permeable:
+        _validate(sc, scheme, a.dt, a.save_every)
+    why = outside_model(sc)
+    if why is not None and not a.allow_outside_model:
+        raise ValueError(f"{why} (--allow-outside-model runs it anyway)")
     out = check_out_dir(a.out)
     ck = None
     if scheme.code is not None and not sc.permeable:
@@ -322,6 +338,7 @@ def _run(a: argparse.Namespace) -> int:
               "(docs/stochastic.md 1; --no-fixman for the uncorrected scheme)")  # fmt: skip
     res = simulate(sc, method, dt, save_every=a.save_every, seed=a.seed, project=a.project,
                    progress=True, drift_tol=a.drift_tol, max_memory=a.max_memory * gib,
+                   max_hours=a.max_hours,
                    checkpoint=ck, checkpoint_every=a.checkpoint_every,
                    resume_from=a.resume, fixman=a.fixman)  # fmt: skip
     print("writing outputs and figures ...", flush=True)
@@ -348,10 +365,24 @@ def _run(a: argparse.Namespace) -> int:
 def _table31(a: argparse.Namespace) -> int:
     from modes.studies import table31
 
+    if not (math.isfinite(a.h_factor) and a.h_factor > 0):
+        raise ValueError(f"--h-factor must be a finite number > 0, got {a.h_factor!r}")
+    if a.M < 3:
+        raise ValueError(f"--M must be an integer >= 3, got {a.M}")
     h = a.h_factor * 1.746953e-7  # the thesis's h = 1e-5 s in tau (docs/model.md 1)
     df = table31(M=a.M, h=h)
     print(f"Table 3.1: M = {a.M}, h = {a.h_factor:g} x 1e-5 s = {h:.4g} tau")
-    print(df.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    show = df.drop(columns=["at_floor"])
+    print(show.to_string(index=False, float_format=lambda v: f"{v:.4g}", na_rep="-"))
+    low = df[df.at_floor]
+    if len(low):
+        meths = ", ".join(sorted(set(low.method)))
+        print(
+            f"r_C '-' for {meths} at {', '.join(low['dt/h'])}: Err is within 10x of its "
+            "round-off floor (floor = n_steps x 2.2e-16), so a ratio there measures "
+            "rounding, not the scheme's order; a larger --h-factor (e.g. 64) lifts it above "
+            "the floor (docs/numerics.md)"
+        )
     return 0
 
 
@@ -375,6 +406,8 @@ def _bench(a: argparse.Namespace) -> int:
         data = {"deterministic": det, "stochastic": sto}
         (out / "work_precision.json").write_text(json.dumps(data, indent=1))
         bench.plot_work_precision(det, sto, str(out / "work_precision.png"))
+        for line in bench.not_shown(det, sto):
+            print(f"  {line}")
     else:
         print("stability map: largest stable dt of the explicit schemes (bisection) against the "
               "predicted limit, for M = 8..256 and tension 0..1e4 ...", flush=True)  # fmt: skip
@@ -409,6 +442,10 @@ def _compare(a: argparse.Namespace) -> int:
         raise ValueError(f"--realizations must be an integer >= 1, got {a.realizations}")
     if a.seed < 0:
         raise ValueError(f"--seed must be an integer >= 0, got {a.seed}")
+    for name in ("n", "N", "box"):  # 0 is a value, not "pick one" (that is leaving it out)
+        v = getattr(a, name)
+        if v is not None and not (math.isfinite(v) and v > 0):
+            raise ValueError(f"--{name} must be > 0 (leave it out to pick the grid), got {v!r}")
     settings = parse_set(a.setting)
     for k in ("n", "N", "box", "scheme", "save_every"):  # shorthands of --setting KEY=VALUE
         v = getattr(a, k)
@@ -640,9 +677,16 @@ def _animate(a: argparse.Namespace) -> int:
 
     out = a.out or default_movie_path(a.run)
     srcs = [a.run, *([a.other] if a.other else [])]
-    print(f"animating {' vs '.join(map(str, srcs))} ({a.frames} frames)")
-    path = animate(srcs, out, n_frames=a.frames, fps=a.fps, dpi=a.dpi)
-    print(f"wrote {path}")
+    print(f"animating {' vs '.join(map(str, srcs))} (--frames {a.frames})")
+    info: dict = {}
+    path = animate(srcs, out, n_frames=a.frames, fps=a.fps, dpi=a.dpi, info=info)
+    n = info.get("frames_written", info["frames"])
+    why = ""
+    if info["frames"] < a.frames:
+        why = f"; the run{'s have' if len(srcs) > 1 else ' has'} {min(info['saves'])} saves"
+    if n < info["frames"]:
+        why += f"; {info['frames'] - n} identical consecutive frames merged by the GIF writer"
+    print(f"wrote {path}: {n} frames ({a.frames} asked for{why})")
     return 0
 
 
@@ -724,6 +768,15 @@ def _add_run_options(r: argparse.ArgumentParser, name: str) -> None:
                    help="tolerance on the relative drift of Delta (default 0.01)")  # fmt: skip
     n.add_argument("--max-memory", type=float, default=4.0,
                    help="refuse runs whose saved arrays exceed this many GiB")  # fmt: skip
+    n.add_argument("--allow-outside-model", action="store_true",
+                   help="run an initial shape outside the quasi-circular model (its quadratic "
+                        "Delta off the curve's by > 20 %%), with a warning")  # fmt: skip
+    n.add_argument(
+        "--max-hours",
+        type=float,
+        default=48.0,
+        help="refuse runs estimated to take longer (a lower bound; default 48)",
+    )
     n.add_argument("--max-output", type=float, default=4.0,
                    help="refuse runs whose CSV output exceeds this many GiB")  # fmt: skip
     n.add_argument("--checkpoint-every", type=int, default=0,

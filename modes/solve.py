@@ -7,6 +7,7 @@ modes/_kernels.py. The scipy (BDF/Radau) and sdeint peers run the same equations
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -22,10 +23,11 @@ import numpy as np
 from modes import _kernels as K
 from modes import permeable
 from modes.flows import Custom, ThresholdReversal
-from modes.geometry import excess_length
+from modes.geometry import QUASI_CIRCULAR_TOL, excess_length, quasi_circular_error
 from modes.integrators import Scheme, get_scheme
 from modes.model import Coefficients, rates, steady_tension
 from modes.result import Ensemble, Result
+from modes.resume_check import checkpoint_differences
 from modes.scene import Scene
 from modes.status import Status
 
@@ -186,6 +188,75 @@ def check_resources(
     return est
 
 
+#: floors of a run's cost, for `preflight` (docs/performance.md, results/bench_stochastic.json
+#: at M = 512: em's kernel alone 7.1 ns per mode and step, the normal draws 22 ns per mode and
+#: step): its time estimate is a lower bound of what the kernels take
+NS_PER_MODE_STEP = 5.0
+NS_PER_MODE_DRAW = 20.0
+#: runs estimated longer than this are refused unless max_hours is raised
+MAX_HOURS = 48.0
+
+
+def preflight(
+    scene: Scene,
+    method: str,
+    dt: float | None,
+    save_every: int = 1,
+    max_memory: float = MAX_MEMORY,
+    max_hours: float = MAX_HOURS,
+) -> dict[str, float]:
+    """The size check of a run from M, t_end, dt and the method alone, before the initial
+    shape, the coefficients or any array is made (issue 21: an M of 1e7 hung in the ellipse's
+    set-up). dt None: the default step resolves the largest linear rate, at least
+    Gamma_M / 2 = M (M^2 - 3/2) / (4 (1 + lambda)) for any tension above -(M^2 - 3/2) / 2
+    (docs/model.md 3), so n_steps >= t_end Gamma_M / 2 / stability (explicit schemes: half the
+    limit) or t_end Gamma_M / 2 (exponential ones). Memory: the saved arrays, the set-up's
+    arrays (8 M angles, coefficients), the sdeint peers' whole path and G matrix, the scipy
+    methods' dense Jacobian and its LU (3 (2(M - 1))^2 doubles). Time: NS_PER_MODE_STEP (+
+    NS_PER_MODE_DRAW with noise) per mode and step; the peers' (2(M - 1))^2 G products; for
+    bdf/radau one LU of the Jacobian, (2(M - 1))^3 / 3 flops at 10 GFLOP/s. ValueError, one
+    line with both estimates and what to change, when either exceeds its limit."""
+    s = get_scheme(method)
+    M, nm = int(scene.M), int(scene.M) - 1
+    gamma_half = M * (M * M - 1.5) / (4.0 * (1.0 + scene.params.lam))  # Gamma_M / 2 (model 3)
+    scipy_ode = s.code is None and s.kind == "deterministic"
+    if dt is not None:
+        n_steps = max(1.0, scene.t_end / dt)
+    elif scipy_ode:
+        n_steps = 1.0  # adaptive steps: no count known in advance
+    else:
+        per = 2.0 / s.stability if s.stability is not None else 1.0
+        n_steps = max(10.0, min(scene.t_end * gamma_half * per, 1e300))
+    n_save = 1001.0 if scipy_ode and dt is None else n_steps / save_every + 2
+    mem = n_save * (nm * 16.0 + 48.0) + 8.0 * max(4096, 8 * M) * 8.0 + 12.0 * M * 8.0
+    ns = n_steps * nm * (NS_PER_MODE_STEP + (NS_PER_MODE_DRAW if scene.noise else 0.0))
+    if s.code is None and not scipy_ode:  # sdeint: the path and dW kept, G (2nm x 2nm)
+        mem += 2.0 * n_steps * 2 * nm * 8.0 + 3.0 * (2 * nm) ** 2 * 8.0
+        ns = n_steps * (2.0 * nm) ** 2
+    if scipy_ode:
+        mem += 3.0 * (2 * nm) ** 2 * 8.0
+        ns = (2.0 * nm) ** 3 / 3.0 / 10.0
+    est = {"n_steps": float(n_steps), "memory_bytes": float(mem), "seconds": ns * 1e-9}
+    if mem > max_memory or ns * 1e-9 / 3600.0 > max_hours:
+        steps = (f"{n_steps:.3g} steps of dt = {scene.t_end / n_steps:.3g}" if not scipy_ode
+                 else "adaptive steps")  # fmt: skip
+        raise ValueError(
+            f"M = {M}, t_end = {scene.t_end:.4g}, method {method}: {steps} would need about "
+            f"{mem / 2.0**30:.3g} GiB and at least {_duration(ns * 1e-9)} (limits: max_memory = "
+            f"{max_memory / 2.0**30:.3g} GiB, max_hours = {max_hours:g} h); lower M or t_end, "
+            "raise dt or save_every, or raise the limits"
+        )
+    return est
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 3600:
+        return f"{seconds:.3g} s"
+    if seconds < 86400 * 365:
+        return f"{seconds / 3600:.3g} h"
+    return f"{seconds / (86400 * 365.25):.3g} years"
+
+
 def _initial_tension(scene: Scene, p0: np.ndarray) -> float:
     if scene.params.tension is not None:
         return float(scene.params.tension)
@@ -210,6 +281,12 @@ def _validate(scene: Scene, scheme: Scheme, dt: float | None, save_every: int) -
         )
     p0 = scene.initial_modes()
     d0 = float(excess_length(p0))
+    r_min, d_quad, d_curve = quasi_circular_error(p0)
+    if not r_min > 0:
+        raise ValueError(
+            f"the initial shape is not star-shaped: r/R = 1 + p(phi) reaches {r_min:.3g} <= 0, "
+            "so its modes p_m describe no curve; lower the initial amplitudes"
+        )
     if scene.params.tension is None and not d0 > MIN_DELTA:
         raise ValueError(
             f"Delta (excess length) of the initial shape must be > {MIN_DELTA:g}, got {d0:.3g}: "
@@ -217,6 +294,24 @@ def _validate(scene: Scene, scheme: Scheme, dt: float | None, save_every: int) -
             "the tension only for a non-circular vesicle"
         )
     return p0
+
+
+def outside_model(scene: Scene) -> str | None:
+    """Why the initial shape is outside the quasi-circular model, or None: its quadratic excess
+    length (what the model conserves) differs from the curve's own by more than
+    QUASI_CIRCULAR_TOL (docs/model.md 2). `modes run` refuses such a shape unless
+    --allow-outside-model; `simulate` runs it (the thesis's elongated b/a = 0.4 study is one,
+    docs/studies.md) and records this in Result.info["outside_model"], the message and a
+    warning."""
+    _, d_quad, d_curve = quasi_circular_error(scene.initial_modes())
+    if abs(d_quad - d_curve) <= QUASI_CIRCULAR_TOL * abs(d_curve):
+        return None
+    return (
+        f"the initial shape is outside the quasi-circular model: its quadratic excess length "
+        f"Delta = {d_quad:.3g} differs from the curve's {d_curve:.3g} by "
+        f"{abs(d_quad - d_curve) / abs(d_curve):.0%} (> {QUASI_CIRCULAR_TOL:.0%}, docs/model.md "
+        "2); lower the initial amplitudes, or use ibcheck, which is nonlinear"
+    )
 
 
 def _check_args(
@@ -273,6 +368,7 @@ def simulate(
     checkpoint_every: int = 0,
     resume_from: str | Path | None = None,
     fixman: bool | None = None,
+    max_hours: float = MAX_HOURS,
 ) -> Result:
     """Integrate `scene` with `method` (see modes.integrators.SCHEMES).
 
@@ -296,7 +392,9 @@ def simulate(
     checkpoint_every steps (rounded up to the kernel's chunks) and on Ctrl-C; resume_from: a
     checkpoint of the same scene and settings, continued bit-identically (kernel schemes only).
     Ctrl-C stops the run at the end of the current chunk with status 4 ("interrupted") and the
-    states saved so far (a second Ctrl-C aborts at once). fixman: add the metric (Fixman)
+    states saved so far (a second Ctrl-C aborts at once). max_hours: a run whose estimated
+    time (`preflight`, a lower bound) exceeds it is refused before any set-up, as is one
+    above max_memory. fixman: add the metric (Fixman)
     drift -(Theta/2) A_m^2 p_m / sum w A |p|^2 so that the constrained noisy dynamics of heun
     and sdeint_strat sample the plain constrained Boltzmann law instead of the
     sqrt(sum w A |p|^2)-weighted one (docs/stochastic.md 1). None (default): on wherever it
@@ -311,6 +409,9 @@ def simulate(
     R, area and Pi (modes/permeable.py).
     """
     scheme = _check_args(scene, method, dt, save_every, drift_tol, max_memory, checkpoint_every)
+    if isinstance(max_hours, bool) or not isinstance(max_hours, int | float) or not max_hours > 0:
+        raise ValueError(f"max_hours must be a number > 0, got {max_hours!r}")
+    preflight(scene, method, dt, save_every, max_memory, max_hours)  # before any set-up
     if fixman is not None and not isinstance(fixman, bool | np.bool_):
         raise TypeError(f"fixman must be True, False or None (on where it applies), got "
                         f"{fixman!r}")  # fmt: skip
@@ -329,7 +430,13 @@ def simulate(
                     project=project, xi=xi, rtol=rtol, atol=atol, progress=progress,
                     blowup=blowup, fixman=fixman, checkpoint=checkpoint,
                     checkpoint_every=checkpoint_every, resume_from=resume_from)  # fmt: skip
-    return _judge(res, scheme, drift_tol, rtol)
+    res = _judge(res, scheme, drift_tol, rtol)
+    why = outside_model(scene)
+    if why is not None:  # run, but never silently (issue 21)
+        warnings.warn(why, stacklevel=2)
+        res.info["outside_model"] = why
+        res = dataclasses.replace(res, message=f"{res.message}; warning: {why}")
+    return res
 
 
 def _judge(res: Result, scheme: Scheme, drift_tol: float | None, rtol: float) -> Result:
@@ -535,10 +642,16 @@ def _simulate(
     settings = {"method": method, "dt": dt_used, "n_steps": n_steps, "save_every": int(save_every),
                 "project": bool(project), "blowup": float(blowup), "noise": has_noise,
                 "xi_given": xi is not None, "fixman": fixman,
+                "seed": _seed_record(ss) if rng is not None else None,
                 "scene": scene.to_dict()}  # fmt: skip
     saves = {"p": save_p, "t": save_t, "sigma": save_sigma, "sigma_avg": save_savg,
              "chi": save_chi, "delta": save_delta}  # fmt: skip
     if resume_from is not None:
+        if seed is None and rng is not None:  # no seed given: continue the checkpoint's
+            theirs = read_checkpoint_meta(resume_from)["settings"].get("seed")
+            if isinstance(theirs, dict):
+                settings["seed"] = theirs
+                seed_int = theirs["entropy"] if not theirs.get("spawn_key") else None
         start = _read_checkpoint(resume_from, settings, p, st, rev, saves, rng)
     on_chunk = None
     if checkpoint is not None:
@@ -791,9 +904,13 @@ def _read_checkpoint(
     meta = read_checkpoint_meta(path)
     mine = json.loads(json.dumps(settings, default=_json_num))
     theirs = meta["settings"]
-    diff = sorted(k for k in set(mine) | set(theirs) if mine.get(k) != theirs.get(k))
+    diff = checkpoint_differences(theirs, mine)  # modes/resume_check.py
     if diff:
-        raise ValueError(f"resume_from: the checkpoint was written with different {diff}")
+        raise ValueError(
+            "resume_from: the checkpoint was written with other settings: "
+            + "; ".join(diff)
+            + " (resume with the checkpoint's values)"
+        )
     with np.load(path, allow_pickle=False) as z:
         p[:] = z["p"]
         st[:] = z["st"]
@@ -805,6 +922,11 @@ def _read_checkpoint(
     if rng is not None:
         rng.bit_generator.state = meta["rng_state"]
     return int(meta["n_done"]), int(meta["isave"]), int(meta["nrev"])
+
+
+def _seed_record(ss: np.random.SeedSequence) -> dict[str, Any]:
+    """What a checkpoint stores of the noise seed (an int seed is its entropy)."""
+    return {"entropy": ss.entropy, "spawn_key": [int(k) for k in ss.spawn_key]}
 
 
 def _progress(total: int, show: bool, desc: str) -> Any:
