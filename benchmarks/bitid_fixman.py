@@ -1,6 +1,8 @@
 """Bit-identity of heun with the Fixman drift across a kernel change (the drift moved onto the
-fused path, modes/_kernels.py `_heun_fused`): 20 runs (M = 8, 20; flows steady, reversal,
-square, sine, threshold; project off/on; Theta = 0.25, Delta = 0.05, 500 steps, fixman=True),
+fused path, modes/_kernels.py `_heun_fused`; issue 22: the drift as a second impulse and the
+projection from moments, equal to round-off, the largest relative difference recorded):
+20 runs (M = 8, 20; flows steady, reversal, square, sine, threshold; project off/on;
+Theta = 0.25, Delta = 0.05, 500 steps, fixman=True: with project on, the default noisy heun),
 saved arrays compared as int64 bit patterns (docs/numerics.md 5).
 
     PYTHONPATH=<old tree> python benchmarks/bitid_fixman.py --out old.npz
@@ -61,12 +63,20 @@ def _same(old: np.lib.npyio.NpzFile, new: np.lib.npyio.NpzFile, k: str) -> bool:
     return bool(np.array_equal(old[k].view(np.int64), new[k].view(np.int64)))
 
 
+def _rel(a: np.ndarray, b: np.ndarray) -> float:
+    """max |a - b| / max |a| (-1 if the shapes differ)."""
+    if a.shape != b.shape:
+        return -1.0
+    return float(np.max(np.abs(a - b)) / max(float(np.max(np.abs(a))), 1e-300)) if a.size else 0.0
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out")
     ap.add_argument("--compare", nargs=2, metavar=("OLD", "NEW"))
     ap.add_argument("--json")
     ap.add_argument("--old", default="", help="what OLD is (recorded in the json)")
+    ap.add_argument("--new", default="", help="what NEW is (recorded in the json)")
     a = ap.parse_args()
     if a.out:
         np.savez(a.out, **run_matrix())
@@ -75,9 +85,14 @@ def main() -> None:
         old, new = (np.load(f) for f in a.compare)
         differ = sorted(k for k in old.files if not _same(old, new, k))
         runs = sorted({k.rsplit("|", 1)[0] for k in old.files})
+        rel = {k: _rel(old[k], new[k]) for k in differ}
         res = {"command": "python benchmarks/bitid_fixman.py --compare OLD NEW", "old": a.old,
-               "runs": len(runs), "arrays": len(old.files), "differ": differ,
-               "bit_identical": not differ and set(old.files) == set(new.files)}  # fmt: skip
+               "new": a.new, "runs": len(runs), "arrays": len(old.files), "differ": differ,
+               "bit_identical": not differ and set(old.files) == set(new.files),
+               "same_shapes": all(k in new.files and old[k].shape == new[k].shape
+                                  for k in old.files),
+               "max_rel_diff": max(rel.values(), default=0.0),
+               "max_rel_diff_per_array": rel}  # fmt: skip
         print(json.dumps(res, indent=1))
         if a.json:
             Path(a.json).write_text(json.dumps(res, indent=1) + "\n")

@@ -175,11 +175,18 @@ def compare(ref: dict[str, np.ndarray], new: dict[str, np.ndarray]) -> dict[str,
                 row["max_rel_diff"] = max(row["max_rel_diff"], d)
     imp = {k: v for k, v in rows.items() if not k.startswith("perm")}
     per = {k: v for k, v in rows.items() if k.startswith("perm")}
+    changed = [v for v in imp.values() if not v["identical"]]
     return {
         "n_cases": len(rows),
         "impermeable_cases": len(imp),
         "impermeable_all_bit_identical": all(v["identical"] for v in imp.values()),
         "impermeable_not_identical": sorted(k for k, v in imp.items() if not v["identical"]),
+        # since issue 22 the projected cases may change at round-off (the projection from
+        # moments, docs/stochastic.md 6); any other impermeable case must be bit-identical
+        "impermeable_not_identical_unprojected": sorted(
+            k for k, v in imp.items() if not v["identical"] and not k.endswith("|proj")
+        ),
+        "impermeable_max_rel_diff": max((v["max_rel_diff"] for v in changed), default=0.0),
         "permeable_cases": len(per),
         "permeable_bit_identical": sum(v["identical"] for v in per.values()),
         "permeable_not_identical": sorted(k for k, v in per.items() if not v["identical"]),

@@ -23,6 +23,15 @@ stage's rho, A_m -> q_m = rho^-3 A_m F_m, Gamma_m -> rho^-3 Gamma_m F_m, b_m -> 
 rho, the forcing is chi f_chi, the increment gains the dilation term -g p_m dt, rho gains
 rho g dt (g = tau0 rho'/rho, the m = 0 law), and the tension impulse solves the one linear
 equation d[rho (2 pi + Delta)] = 0 instead.
+
+The default noisy heun (the Fixman drift and the projection, docs/stochastic.md 1 and 6) costs
+about what the plain step costs (issue 22, docs/performance.md): the drift enters each stage
+as a second tension-like impulse whose sum rides in the stage's pass (`_fixman_impulse`), and
+the projection solves for its impulse from six moments of the state (one vectorized pass,
+`_moments`) and scales the modes by a Taylor polynomial of exp (`_solve_projection`,
+`_scale_modes`), with the Newton solve `_project` as the fallback. Both change the arithmetic
+of those paths at round-off (benchmarks/bitid_fixman.py, bitid_modes.py); the plain paths
+are operation for operation what they were.
 """
 
 from __future__ import annotations
@@ -169,23 +178,20 @@ def _increment(p, rho, t, chi, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, 
     Impermeable (pm None): real arithmetic, the first passes fused: the same operations per
     element in the same order as the complex form (a real times a complex compiles to a full
     complex multiplication), so the results are bit-identical and the step is ~1.2-1.5x
-    faster (docs/performance.md). Permeable: the tension impulse solves
+    faster (docs/performance.md). fx: the Fixman drift as `_heun_fused` applies it (the same
+    operations, so the general stage loop and the fused path agree bit for bit). Permeable:
+    the tension impulse solves
     (drho/rho)(2 pi - Delta) + 2 sum w Re(conj(p) r) - 2 (sigma dt) sum w q |p|^2 = 0 with
     drho/rho = (a0 - a1 sigma) dt (docs/permeable.md 2)."""
     n = p.shape[0]
     if pm is None:
         num = 0.0
         den = 0.0
-        fxg = 0.0
-        if fx is not None:
-            # Fixman drift -(Theta/2) A_m^2 p_m / sum w A |p|^2 (docs/stochastic.md 1)
-            fxg = fx[0] / _metric(p, A, w)
+        sa2 = 0.0
         for k in range(n):
             pr = p[k].real
             pi = p[k].imag
             g = -G[k]
-            if fx is not None:
-                g = g - fxg * A[k] * A[k]
             orr = g * pr * dt
             oi = g * pi * dt
             if k == 0:
@@ -194,9 +200,22 @@ def _increment(p, rho, t, chi, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, 
                 orr += bdw[k].real
                 oi += bdw[k].imag
             out[k] = complex(orr, oi)
-            if not fixed:
+            if fx is not None:
+                num += w[k] * (pr * orr + pi * oi)
+                t = w[k] * A[k] * (pr * pr + pi * pi)
+                den += t
+                sa2 += t * A[k]
+            elif not fixed:
                 num += w[k] * (pr * orr + pi * oi)
                 den += w[k] * A[k] * (pr * pr + pi * pi)
+        if fx is not None:
+            # the Fixman drift -(Theta/2) A_m^2 p_m / sum w A |p|^2 dt (docs/stochastic.md 1),
+            # applied after the pass (`_fixman_impulse`): fxe = (Theta/2) dt / sum w A |p|^2
+            fxe, sdt = _fixman_impulse(fx[0], dt, den, sa2, num, fixed, sigma_fixed)
+            for k in range(n):
+                cf = A[k] * (sdt + fxe * A[k])
+                out[k] = complex(out[k].real - cf * p[k].real, out[k].imag - cf * p[k].imag)
+            return sdt, 0.0
         if fixed:
             sdt = sigma_fixed * dt
         else:
@@ -237,16 +256,6 @@ def _increment(p, rho, t, chi, dt, A, G, w, bdw, has_noise, fixed, sigma_fixed, 
         for k in range(n):
             out[k] = complex(out[k].real - gdt * p[k].real, out[k].imag - gdt * p[k].imag)
     return sdt, rho * gdt
-
-
-@njit(cache=True)
-def _metric(p, A, w):
-    """sum w A |p|^2: the squared length of grad Delta in the mobility metric (up to a factor),
-    whose square root weights the law of the projected dynamics (docs/stochastic.md 1)."""
-    g = 0.0
-    for k in range(p.shape[0]):
-        g += w[k] * A[k] * (p[k].real * p[k].real + p[k].imag * p[k].imag)
-    return g
 
 
 @njit(cache=True)
@@ -325,6 +334,98 @@ def _project(p, A, w, delta0):
     for k in range(n):
         p[k] *= math.exp(-A[k] * s)
     return s
+
+
+# The projection from moments (issue 22; docs/stochastic.md 6). The impulse s of `_project`
+# solves F(s) = sum w |p|^2 exp(-2 A s) = delta0; with the moments mu_j = sum w A^j |p|^2,
+# j < _NMOM, of the state F(s) = sum_j mu_j (-2 s)^j / j! up to a tail that is bounded by the
+# last kept term: each term of mode k is the one before times 2 A_k |s| / (j + 1) <= y / (j + 1),
+# y = 2 |s| max A, so tail <= term_J (y / (J + 1)) / (1 - y / (J + 1)). The series is used
+# when that bound is below _PROJ_TOL delta0 and the modes are then scaled by the degree-5
+# Taylor polynomial of exp(-A_k s), whose error is below _PROJ_TOL for A_k |s| <= _PROJ_XMAX;
+# otherwise the exact Newton solve `_project` runs. Both errors are far below one rounding of
+# a double (2^-53), so the result equals `_project`'s to round-off without an exp per mode.
+_NMOM = 6
+_PROJ_TOL = 2.0**-57
+_PROJ_XMAX = (_PROJ_TOL * 720.0) ** (1.0 / 6.0)  # x^6 / 6! = _PROJ_TOL: 4.1e-3
+_EXPC = (1.0, -1.0, 0.5, -1.0 / 6.0, 1.0 / 24.0, -1.0 / 120.0)  # exp(-x) to degree 5
+
+
+@njit(cache=True, fastmath={"reassoc"})
+def _moments(p, A, w, mom):
+    """mom[j] = sum w A^j |p|^2, j < _NMOM. The one kernel allowed to reassociate its sums
+    (fastmath "reassoc" only: NaN and inf propagate as usual), so that LLVM vectorizes them:
+    4.5x faster at M = 256 than the ordered sums; the order is then LLVM's, fixed for a
+    compiled kernel (the same on the fused and the general path, both call this), and the
+    moments differ from ordered sums by round-off only."""
+    m0 = m1 = m2 = m3 = m4 = m5 = 0.0
+    for k in range(p.shape[0]):
+        pr = p[k].real
+        pi = p[k].imag
+        t = w[k] * (pr * pr + pi * pi)
+        m0 += t
+        a = A[k]
+        t = t * a
+        m1 += t
+        t = t * a
+        m2 += t
+        t = t * a
+        m3 += t
+        t = t * a
+        m4 += t
+        t = t * a
+        m5 += t
+    mom[0] = m0
+    mom[1] = m1
+    mom[2] = m2
+    mom[3] = m3
+    mom[4] = m4
+    mom[5] = m5
+
+
+@njit(cache=True)
+def _solve_projection(mom, delta0, amax):
+    """The impulse s with sum_j c_j s^j = delta0, c_j = mom[j] (-2)^j / j!.
+    Returns (s, Delta after the projection from the series, ok); ok False when the tail bound,
+    the Taylor factor's range or the residual does not hold (or the moments are not finite):
+    then the caller runs `_project`."""
+    c0 = mom[0]
+    c1 = -2.0 * mom[1]
+    c2 = 2.0 * mom[2]
+    c3 = (-4.0 / 3.0) * mom[3]
+    c4 = (2.0 / 3.0) * mom[4]
+    c5 = (-4.0 / 15.0) * mom[5]
+    e = c0 - delta0
+    # start: the series reversion of e + c1 s + c2 s^2 + c3 s^3 = 0 to third order in
+    # u = -e / c1, relative error O((A |s|)^3); then Newton steps, each of which raises the
+    # relative error to the power ~2 (times A |s|): two reach the 1e-16 of a double at
+    # A |s| <= _PROJ_XMAX; the residual check below decides
+    r = 1.0 / c1
+    u = -e * r
+    g2 = c2 * r
+    s = u * (1.0 + u * (-g2 + u * (2.0 * g2 * g2 - c3 * r)))
+    for _it in range(2):
+        f = e + s * (c1 + s * (c2 + s * (c3 + s * (c4 + s * c5))))
+        fp = c1 + s * (2.0 * c2 + s * (3.0 * c3 + s * (4.0 * c4 + s * 5.0 * c5)))
+        s -= f / fp
+    x = amax * abs(s)
+    y = 2.0 * x
+    tail = abs(c5) * abs(s) ** 5 * (y / 6.0) / (1.0 - y / 6.0) if y < 6.0 else math.inf
+    f = e + s * (c1 + s * (c2 + s * (c3 + s * (c4 + s * c5))))
+    ok = (math.isfinite(s) and math.isfinite(c5) and x <= _PROJ_XMAX and tail <= _PROJ_TOL * c0
+          and abs(f) <= _PROJ_TOL * c0)  # fmt: skip
+    return s, delta0 + f, ok
+
+
+@njit(cache=True)
+def _scale_modes(p, A, s):
+    """p_m <- p_m exp(-A_m s), exp by its degree-5 Taylor polynomial (A_m |s| <= _PROJ_XMAX)."""
+    for k in range(p.shape[0]):
+        x = A[k] * s
+        f = _EXPC[0] + x * (
+            _EXPC[1] + x * (_EXPC[2] + x * (_EXPC[3] + x * (_EXPC[4] + x * _EXPC[5])))
+        )
+        p[k] = complex(p[k].real * f, p[k].imag * f)
 
 
 @njit(cache=True)
@@ -516,44 +617,70 @@ def _one_step(scheme, p, t, dt, j, sign, code, fp, tab, A, G, w, bdw, has_noise,
 
 
 @njit(cache=True)
+def _fixman_impulse(fx0, dt, den, sa2, num, fixed, sigma_fixed):
+    """The Fixman drift of one stage, applied after the stage's pass (docs/stochastic.md 1):
+    with den = sum w A |x|^2 (the tension sum's own denominator) and sa2 = sum w A^2 |x|^2 at
+    the stage's base point x, the drift -(fx0 / den) A_m^2 x_m dt is the tension-like impulse
+    fxe A_m^2 x_m, fxe = fx0 dt / den, which lowers the tension sum's numerator by fxe sa2.
+    Returns (fxe, sigma dt = (num - fxe sa2) / den, or sigma_fixed dt). The stage's increment
+    is then r_m - A_m (sigma dt + fxe A_m) x_m: algebraically the drift added to r_m first, as
+    before issue 22, with the sum once instead of twice, no pass of its own and one division."""
+    rd = 1.0 / den
+    fxe = fx0 * dt * rd
+    if fixed:
+        return fxe, sigma_fixed * dt
+    return fxe, (num - fxe * sa2) * rd
+
+
+@njit(cache=True)
 def _heun_fused(p, prev, xi, j, bsq, c0, c1, dt, A, G, w, has_noise, fixed, sigma_fixed,
                 euler, r1r, r1i, r2r, r2i, qr, qi, fxon, fx0):  # fmt: skip
     """The hot path of euler/em and rk2/heun: the same operations in the same order as
     `_one_step` with `_increment` (docs/model.md 4-5), so bit-identical to it, fused into
-    three passes over real and imaginary parts (four per stage with the Fixman drift: fxon,
-    fx0 = Theta/2, docs/stochastic.md 1, whose factor fx0 / sum w A |p|^2 needs a pass over the
-    stage's base point first, as `_increment` computes it).
+    three passes over real and imaginary parts. The Fixman drift (fxon, fx0 = Theta/2,
+    docs/stochastic.md 1) adds one sum per stage to the stage's pass (`_fixman_impulse`).
     Copies p into prev; returns (sigma*dt applied, Delta of the new state)."""
     n = p.shape[0]
     num = 0.0
     den = 0.0
-    fxg = 0.0
-    if fxon:  # Fixman drift at p: -(fx0 / sum w A |p|^2) A_m^2 p_m (the order of `_metric`)
-        g0 = 0.0
+    sa2 = 0.0
+    if fxon:
         for k in range(n):
-            g0 += w[k] * A[k] * (p[k].real * p[k].real + p[k].imag * p[k].imag)
-        fxg = fx0 / g0
-    for k in range(n):
-        pr = p[k].real
-        pim = p[k].imag
-        prev[k] = p[k]
-        if fxon:
-            g = -G[k] - fxg * A[k] * A[k]
-            ar = g * pr * dt
-            ai = g * pim * dt
-        else:
+            pr = p[k].real
+            pim = p[k].imag
+            prev[k] = p[k]
             ar = -G[k] * pr * dt
             ai = -G[k] * pim * dt
-        if k == 0:
-            ar += c0 * dt
-        if has_noise:
-            ar += bsq[k] * xi[j, k, 0]
-            ai += bsq[k] * xi[j, k, 1]
-        r1r[k] = ar
-        r1i[k] = ai
-        num += w[k] * (pr * ar + pim * ai)
-        den += w[k] * A[k] * (pr * pr + pim * pim)
-    s1 = sigma_fixed * dt if fixed else num / den
+            if k == 0:
+                ar += c0 * dt
+            if has_noise:
+                ar += bsq[k] * xi[j, k, 0]
+                ai += bsq[k] * xi[j, k, 1]
+            r1r[k] = ar
+            r1i[k] = ai
+            num += w[k] * (pr * ar + pim * ai)
+            t = w[k] * A[k] * (pr * pr + pim * pim)
+            den += t
+            sa2 += t * A[k]
+        fxe1, s1 = _fixman_impulse(fx0, dt, den, sa2, num, fixed, sigma_fixed)
+    else:
+        fxe1 = 0.0
+        for k in range(n):
+            pr = p[k].real
+            pim = p[k].imag
+            prev[k] = p[k]
+            ar = -G[k] * pr * dt
+            ai = -G[k] * pim * dt
+            if k == 0:
+                ar += c0 * dt
+            if has_noise:
+                ar += bsq[k] * xi[j, k, 0]
+                ai += bsq[k] * xi[j, k, 1]
+            r1r[k] = ar
+            r1i[k] = ai
+            num += w[k] * (pr * ar + pim * ai)
+            den += w[k] * A[k] * (pr * pr + pim * pim)
+        s1 = sigma_fixed * dt if fixed else num / den
     dnow = 0.0
     if euler:
         for k in range(n):
@@ -570,27 +697,22 @@ def _heun_fused(p, prev, xi, j, bsq, c0, c1, dt, A, G, w, has_noise, fixed, sigm
         return s1, dnow
     num = 0.0
     den = 0.0
-    if fxon:  # the second stage's base point q = p + k1 first, then the drift at q
-        g0 = 0.0
+    sa2 = 0.0
+    if fxon:  # k1 = r1 - A (s1 + fxe1 A) p, the base point q = p + k1, the stage at q
         for k in range(n):
             pr = prev[k].real
             pim = prev[k].imag
-            k1r = r1r[k] - A[k] * pr * s1
-            k1i = r1i[k] - A[k] * pim * s1
+            cf = A[k] * (s1 + fxe1 * A[k])
+            k1r = r1r[k] - cf * pr
+            k1i = r1i[k] - cf * pim
             r1r[k] = k1r
             r1i[k] = k1i
             xr = pr + k1r
             xq = pim + k1i
             qr[k] = xr
             qi[k] = xq
-            g0 += w[k] * A[k] * (xr * xr + xq * xq)
-        fxg = fx0 / g0
-        for k in range(n):
-            xr = qr[k]
-            xq = qi[k]
-            g = -G[k] - fxg * A[k] * A[k]
-            br = g * xr * dt
-            bi = g * xq * dt
+            br = -G[k] * xr * dt
+            bi = -G[k] * xq * dt
             if k == 0:
                 br += c1 * dt
             if has_noise:
@@ -599,8 +721,12 @@ def _heun_fused(p, prev, xi, j, bsq, c0, c1, dt, A, G, w, has_noise, fixed, sigm
             r2r[k] = br
             r2i[k] = bi
             num += w[k] * (xr * br + xq * bi)
-            den += w[k] * A[k] * (xr * xr + xq * xq)
+            t = w[k] * A[k] * (xr * xr + xq * xq)
+            den += t
+            sa2 += t * A[k]
+        fxe2, s2 = _fixman_impulse(fx0, dt, den, sa2, num, fixed, sigma_fixed)
     else:
+        fxe2 = 0.0
         for k in range(n):
             pr = prev[k].real
             pim = prev[k].imag
@@ -623,7 +749,21 @@ def _heun_fused(p, prev, xi, j, bsq, c0, c1, dt, A, G, w, has_noise, fixed, sigm
             r2i[k] = bi
             num += w[k] * (xr * br + xq * bi)
             den += w[k] * A[k] * (xr * xr + xq * xq)
-    s2 = sigma_fixed * dt if fixed else num / den
+        s2 = sigma_fixed * dt if fixed else num / den
+    if fxon:
+        for k in range(n):
+            cf = A[k] * (s2 + fxe2 * A[k])
+            k2r = r2r[k] - cf * qr[k]
+            k2i = r2i[k] - cf * qi[k]
+            nr = prev[k].real + 0.5 * (r1r[k] + k2r)
+            ni = prev[k].imag + 0.5 * (r1i[k] + k2i)
+            if abs(nr) < _TINY:
+                nr = 0.0
+            if abs(ni) < _TINY:
+                ni = 0.0
+            p[k] = complex(nr, ni)
+            dnow += w[k] * (nr * nr + ni * ni)
+        return 0.5 * (s1 + s2), dnow
     for k in range(n):
         k2r = r2r[k] - A[k] * qr[k] * s2
         k2i = r2i[k] - A[k] * qi[k] * s2
@@ -686,7 +826,10 @@ def integrate_chunk(
     pm: None (impermeable; numba prunes every permeable branch of this specialization) or
     the permeable data of modes.permeable.kernel_data (module doc).
     fx: None, or [Theta/2] for the Fixman drift of stochastic Heun (docs/stochastic.md 1;
-    impermeable, constrained, noisy runs only; on the fused path too).
+    impermeable, constrained, noisy runs only; on the fused path too; ignored by euler/em).
+    project: after each step, restore Delta = delta0 by a tension impulse (expou always):
+    from the moments of the state (every scheme but expou, impermeable; module doc) or by
+    the Newton solve `_project` (expou, and where the series does not hold).
 
     Threshold reversals (docs/model.md 8): when |p_2| crosses C_h upward during a step, a
     deterministic run locates the crossing by linear interpolation of |p_2| in the step and
@@ -719,11 +862,19 @@ def integrate_chunk(
     if pm is not None:
         fused = False
         pm[0][PM_SQ] = sq
-    fxon = fx is not None  # the Fixman drift (heun only; fused as well, `_heun_fused`)
+    euler = scheme == EULER or scheme == EM
+    # the Fixman drift (heun only, as `_one_step`; fused as well, `_heun_fused`)
+    fxon = fx is not None and not euler
     fx0 = 0.0
     if fx is not None:
         fx0 = fx[0]
-    euler = scheme == EULER or scheme == EM
+    # the projection from moments (`_solve_projection`; every scheme but expou, which keeps
+    # the Newton solve `_project`)
+    mproj = project and not fixed and scheme != EXPOU and pm is None
+    mom = np.zeros(_NMOM)
+    amax = 0.0
+    for k in range(n):
+        amax = max(amax, A[k])
     status = 0
     for j in range(nsteps):
         gstep = n0 + j
@@ -795,8 +946,24 @@ def integrate_chunk(
                 rev[min(nrev, rev.shape[0] - 1)] = t_rev
                 nrev += 1
         # optional projection back onto the constraint (always for expou; docs/model.md 7;
-        # permeable: onto the length L0, docs/permeable.md 2)
-        if (project or scheme == EXPOU) and not fixed:
+        # permeable: onto the length L0, docs/permeable.md 2). From the moments of the new
+        # state (`_moments`, `_solve_projection`) where the series holds, by the Newton solve
+        # `_project` otherwise.
+        resum = False
+        if mproj:
+            _moments(p, A, w, mom)
+            s_p, d_p, ok = _solve_projection(mom, delta0, amax)
+            if ok:
+                _scale_modes(p, A, s_p)
+                sdt += s_p
+                dnow = d_p  # Delta of the projected state from the series: for the checks
+                resum = True  # a save sums it from the state (`_delta`), as before
+            elif math.isfinite(mom[0]):
+                sdt += _project(p, A, w, delta0)
+                dnow = -1.0
+            else:
+                dnow = mom[0]  # not finite: the health check below rolls the step back
+        elif (project or scheme == EXPOU) and not fixed:
             if pm is None:
                 sdt += _project(p, A, w, delta0)
             else:
@@ -839,6 +1006,8 @@ def integrate_chunk(
         elif sdt / dt > st[6]:
             st[6] = sdt / dt
         if (gstep + 1) % save_every == 0 or gstep + 1 == n_total:
+            if resum:
+                dnow = _delta(p, w)
             chi_now = _chi(code, fp, tn - _NUDGE * dt, st[0])
             if code == TABLE:
                 chi_now = tab[j, tab.shape[1] - 1]
