@@ -7,11 +7,14 @@
     python benchmarks/bench_stochastic.py --ab /work/main  # old tree vs this one, one run;
                                                     # writes results/bench_stochastic_ab.json
 
-Speed: the per-step cost of modes.simulate with "em", "heun", "expou" (noise on, length
-constraint, no flow, an equilibrium start, dt = 1/4 of the explicit limit, one save) against
-the cost of drawing the same normal numbers alone, rng.standard_normal((n_steps, M - 1, 2))
-with the same bit generator, in the same process; repetitions interleaved, medians reported.
-Against sdeint.stratHeun on the same SDE (modes.solve.sdeint_functions, dW given), per step.
+Speed: the per-step cost of modes.simulate with "em", "heun", "expou" as simulate runs them
+by default (em and heun projected, heun with the Fixman drift), and the plain heun
+(project=False, fixman=False) beside them (noise on, length constraint, no flow, an
+equilibrium start, dt = 1/4 of the explicit limit, one save) against the cost of drawing the
+same normal numbers alone, rng.standard_normal((n_steps, M - 1, 2)) with the same bit
+generator, in the same process; repetitions interleaved, medians reported. Against
+sdeint.stratHeun on the same SDE (modes.solve.sdeint_functions, dW given), per step: with the
+Fixman drift against the default heun, without it against the plain heun.
 Then the per-step cost against M = 16..512 with a log-log slope. Times are this thread's CPU
 time (time.thread_time; every timed piece is single-threaded), which a busy shared machine
 perturbs much less than wall time (also recorded). docs/performance.md quotes the results.
@@ -49,12 +52,19 @@ from modes import noise  # noqa: E402
 from modes.solve import sdeint_functions  # noqa: E402
 
 THETA, DELTA = 1.81e-3, 0.0587  # the thesis's Theta and quasi-circular Delta
-METHODS = ("em", "heun", "expou")
-#: fixman=False everywhere here: the timed and tabulated heun is the plain scheme (the fused
-#: kernel path, the same SDE as sdeint_functions(scene) for the sdeint comparison, and the
-#: runs behind results/bench_stochastic*.json and the Table 3.1 column). Since issue 10 the
-#: default adds the Fixman drift to noisy heun (docs/stochastic.md 1); its cost is measured by
-#: benchmarks/bench_fixman_cost.py. Empty for an older tree (--ab), which has no argument.
+#: the timed runs: em, heun and expou as `simulate(scene, method, dt)` runs them by default
+#: (em and heun projected onto the constraint, heun with the Fixman drift: docs/stochastic.md
+#: 1 and 7), and beside them the plain heun (project=False, fixman=False), the scheme the
+#: figures before issue 22 described. Their options are recorded in the result file
+#: (benchmarks/_options.py; tests/test_bench_options.py).
+RUNS: dict[str, tuple[str, dict[str, bool]]] = {
+    "em": ("em", {}), "heun": ("heun", {}), "expou": ("expou", {}),
+    "heun_plain": ("heun", {"project": False, "fixman": False}),
+}  # fmt: skip
+METHODS = tuple(RUNS)
+WHY = {"heun_plain": "the plain scheme beside the default (issue 22)"}
+#: fixman=False for the Table 3.1 column only (the plain heun of the thesis's table). Empty
+#: for an older tree without the argument.
 FX = {"fixman": False} if "fixman" in inspect.signature(modes.simulate).parameters else {}
 VALUES_PER_RUN = 1_500_000  # normals' complex values per timed run (one kernel chunk)
 
@@ -118,13 +128,23 @@ class Clock:
         self.wall = time.perf_counter() - self.w0
 
 
-def time_sim(M: int, method: str, seed: int) -> tuple[float, float]:
+def _sim(sc: modes.Scene, run: str, dt: float, **kw: Any) -> modes.Result:
+    method, opts = RUNS[run]
+    r = modes.simulate(sc, method, dt, progress=False, **opts, **kw)
+    # the unprojected plain heun drifts off the constraint over a run (status 3: finished,
+    # off its tolerance); that is the scheme, not the timing's concern
+    if r.status != 0 and not (r.status == 3 and not r.info.get("project")):
+        raise RuntimeError(f"{run} M={sc.M}: {r.message}")
+    return r
+
+
+def time_sim(M: int, run: str, seed: int, out: dict[str, Any] | None = None) -> tuple[float, float]:
     dt, n = step_for(M)
     sc = bench_scene(M, t_end=n * dt)
     with Clock() as c:
-        r = modes.simulate(sc, method, dt, save_every=n, seed=seed, progress=False, **FX)
-    if r.status != 0:
-        raise RuntimeError(f"{method} M={M}: {r.message}")
+        r = _sim(sc, run, dt, save_every=n, seed=seed)
+    if out is not None and run not in out:
+        out[run] = (sc, r)
     return c.cpu / n, c.wall / n
 
 
@@ -142,16 +162,18 @@ def time_kernel_only(M: int, method: str, xi: np.ndarray) -> tuple[float, float]
     dt, n = step_for(M)
     sc = bench_scene(M, t_end=n * dt)
     with Clock() as c:
-        modes.simulate(sc, method, dt, save_every=n, xi=xi, progress=False, **FX)
+        _sim(sc, method, dt, save_every=n, xi=xi)
     return c.cpu / n, c.wall / n
 
 
-def time_sdeint(M: int, n: int = 400) -> tuple[float, float]:
+def time_sdeint(M: int, n: int = 400, fixman: bool = True) -> tuple[float, float]:
+    """sdeint.stratHeun per step on the scene's SDE: with the Fixman drift (fixman=True, what
+    `simulate(scene, "sdeint_strat", dt)` runs by default) or without (the plain SDE)."""
     import sdeint
 
     dt, _ = step_for(M)
     sc = bench_scene(M, t_end=n * dt)
-    f, G = sdeint_functions(sc)
+    f, G = sdeint_functions(sc, fixman=fixman)
     p0 = sc.initial_modes()
     y0 = np.concatenate([p0.real, p0.imag])
     dW = np.random.default_rng(0).standard_normal((n, 2 * (M - 1))) * math.sqrt(dt)
@@ -162,11 +184,11 @@ def time_sdeint(M: int, n: int = 400) -> tuple[float, float]:
     return c.cpu / n, c.wall / n
 
 
-def run_speed(reps: int, Ms: list[int]) -> dict[str, Any]:
+def run_speed(reps: int, Ms: list[int], seen: dict[str, Any] | None = None) -> dict[str, Any]:
     for M in Ms:  # compile / warm caches
         for m in METHODS:
             dt, _ = step_for(M)
-            modes.simulate(bench_scene(M, 50 * dt), m, dt, seed=0, progress=False, **FX)
+            _sim(bench_scene(M, 50 * dt), m, dt, seed=0)
     out: dict[str, Any] = {"per_M": {}, "clock": "thread CPU time (time.thread_time)"}
     keys = [*METHODS, "draw"]
     for M in Ms:
@@ -178,13 +200,16 @@ def run_speed(reps: int, Ms: list[int]) -> dict[str, Any]:
         for rep in range(reps):
             for m in METHODS:
                 for k, (c, w) in (("draw", time_draw(M, 1000 + rep)),
-                                  (m, time_sim(M, m, 1000 + rep))):  # fmt: skip
+                                  (m, time_sim(M, m, 1000 + rep, seen))):  # fmt: skip
                     cpu[k].append(c)
                     wall[k].append(w)
                 kern[m].append(time_kernel_only(M, m, xi)[0])
         med = {k: float(np.median(v)) for k, v in cpu.items()}
-        ratio_cpu = {m: float(np.median(np.array(cpu[m]) / np.array(cpu["draw"][i::3])))
+        nm_ = len(METHODS)
+        ratio_cpu = {m: float(np.median(np.array(cpu[m]) / np.array(cpu["draw"][i::nm_])))
                      for i, m in enumerate(METHODS)}  # fmt: skip
+        plain = np.array(cpu["heun_plain"])
+        ratio_plain = {m: float(np.median(np.array(cpu[m]) / plain)) for m in METHODS}
         row: dict[str, Any] = {
             "n_steps_per_run": n,
             "dt": step_for(M)[0],
@@ -194,6 +219,7 @@ def run_speed(reps: int, Ms: list[int]) -> dict[str, Any]:
             "median_s_per_step_xi_given": {k: float(np.median(v)) for k, v in kern.items()},
             "ratio_to_draw": {m: med[m] / med["draw"] for m in METHODS},
             "median_paired_ratio_to_draw": ratio_cpu,
+            "median_paired_ratio_to_heun_plain": ratio_plain,
         }
         out["per_M"][str(M)] = row
         print(
@@ -214,12 +240,27 @@ def run_speed(reps: int, Ms: list[int]) -> dict[str, Any]:
 
 
 def run_sdeint(M: int, reps: int) -> dict[str, Any]:
-    t_sde = [time_sdeint(M)[0] for _ in range(reps)]
-    t_heun = [time_sim(M, "heun", 2000 + i)[0] for i in range(reps)]
-    a, b = float(np.median(t_sde)), float(np.median(t_heun))
-    print(f"M={M}: sdeint.stratHeun {a * 1e6:.1f} us/step, heun {b * 1e9:.0f} ns/step: "
-          f"{a / b:.0f}x faster")  # fmt: skip
-    return {"M": M, "sdeint_stratHeun_s_per_step": a, "heun_s_per_step": b, "speedup": a / b}
+    """Per step, interleaved: sdeint.stratHeun with the Fixman drift against our default heun
+    (the same SDE, both as simulate runs them by default), and the plain SDE against the
+    plain heun."""
+    t: dict[str, list[float]] = {"sde": [], "heun": [], "sde_plain": [], "heun_plain": []}
+    for i in range(reps):
+        t["sde"].append(time_sdeint(M, fixman=True)[0])
+        t["heun"].append(time_sim(M, "heun", 2000 + i)[0])
+        t["sde_plain"].append(time_sdeint(M, fixman=False)[0])
+        t["heun_plain"].append(time_sim(M, "heun_plain", 2000 + i)[0])
+    med = {k: float(np.median(v)) for k, v in t.items()}
+    print(f"M={M}: default: sdeint.stratHeun {med['sde'] * 1e6:.1f} us/step, heun "
+          f"{med['heun'] * 1e9:.0f} ns/step: {med['sde'] / med['heun']:.0f}x faster; plain: "
+          f"{med['sde_plain'] / med['heun_plain']:.0f}x")  # fmt: skip
+    return {"M": M, "steps_sdeint": 400, "sdeint_stratHeun_s_per_step": med["sde"],
+            "heun_s_per_step": med["heun"], "speedup": med["sde"] / med["heun"],
+            "plain_sdeint_stratHeun_s_per_step": med["sde_plain"],
+            "plain_heun_s_per_step": med["heun_plain"],
+            "plain_speedup": med["sde_plain"] / med["heun_plain"],
+            "note": "default: sdeint_functions(scene, fixman=True) vs heun as simulate runs it "
+                    "(projection + Fixman); plain: sdeint_functions(scene) vs heun "
+                    "project=False, fixman=False"}  # fmt: skip
 
 
 # --------------------------------------------------------------------------------------------
@@ -312,7 +353,7 @@ def ab_worker(Ms: list[int], reps: int) -> dict[str, Any]:
     for M in Ms:  # compile / warm caches
         for m in METHODS:
             dt, _ = step_for(M)
-            modes.simulate(bench_scene(M, 50 * dt), m, dt, seed=0, progress=False, **FX)
+            _sim(bench_scene(M, 50 * dt), m, dt, seed=0)
     out: dict[str, Any] = {"modes_file": modes.__file__}
     for M in Ms:
         _, n = step_for(M)
@@ -395,20 +436,37 @@ def main(argv: list[str] | None = None) -> None:
     reps = 3 if a.quick else 11
     info = machine()
     print(json.dumps(info))
-    speed = run_speed(reps, [16, 32, 64, 128, 256, 512])
+    load0 = os.getloadavg()
+    seen: dict[str, Any] = {}
+    speed = run_speed(reps, [16, 32, 64, 128, 256, 512], seen)
     sde = run_sdeint(64, 3 if a.quick else 5)
     m64 = speed["per_M"]["64"]
     summary = {
         "M64_ratio_to_draw": m64["ratio_to_draw"],
+        "M64_paired_ratio_to_heun_plain": m64["median_paired_ratio_to_heun_plain"],
         "target_ratio_to_draw": 1.2,
         "M64_meets_draw_target": {k: v <= 1.2 for k, v in m64["ratio_to_draw"].items()},
         "sdeint_speedup_M64": sde["speedup"],
+        "sdeint_speedup_M64_plain": sde["plain_speedup"],
         "target_sdeint_speedup": 15.0,
         "loglog_slope": speed["loglog_slope"],
     }
-    out = {"machine": info, "scene": {"theta": THETA, "delta": DELTA, "lam": 1.0, "chi": 0.0,
-           "dt": "1/4 of heun's explicit limit at the mean-field tension"},
-           "summary": summary, "speed": speed, "sdeint": sde}  # fmt: skip
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from _options import record
+
+    runs = [record(k, sc, RUNS[k][0], r, why=WHY.get(k, "")) for k, (sc, r) in seen.items()]
+    sc64 = bench_scene(64, t_end=400 * step_for(64)[0])
+    runs += [record("sdeint_strat (stratHeun, per step)", sc64, "sdeint_strat", project=False,
+                    fixman=True),
+             record("sdeint_strat plain (stratHeun, per step)", sc64, "sdeint_strat",
+                    project=False, fixman=False,
+                    why="the plain SDE, beside heun_plain")]  # fmt: skip
+    cmd = "python benchmarks/bench_stochastic.py" + (" --quick" if a.quick else "")
+    out = {"command": cmd, "machine": info, "load_average_start": load0,
+           "load_average_end": os.getloadavg(),
+           "scene": {"theta": THETA, "delta": DELTA, "lam": 1.0, "chi": 0.0,
+                     "dt": "1/4 of heun's explicit limit at the mean-field tension"},
+           "runs": runs, "summary": summary, "speed": speed, "sdeint": sde}  # fmt: skip
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(json.dumps(out, indent=2) + "\n")
     print(json.dumps(summary, indent=2))

@@ -182,7 +182,7 @@ def compare(ref: dict[str, np.ndarray], new: dict[str, np.ndarray]) -> dict[str,
         "impermeable_all_bit_identical": all(v["identical"] for v in imp.values()),
         "impermeable_not_identical": sorted(k for k, v in imp.items() if not v["identical"]),
         # since issue 22 the projected cases may change at round-off (the projection from
-        # moments, docs/stochastic.md 6); any other impermeable case must be bit-identical
+        # moments, docs/stochastic.md 7); any other impermeable case must be bit-identical
         "impermeable_not_identical_unprojected": sorted(
             k for k, v in imp.items() if not v["identical"] and not k.endswith("|proj")
         ),

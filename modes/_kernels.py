@@ -24,7 +24,7 @@ rho, the forcing is chi f_chi, the increment gains the dilation term -g p_m dt, 
 rho g dt (g = tau0 rho'/rho, the m = 0 law), and the tension impulse solves the one linear
 equation d[rho (2 pi + Delta)] = 0 instead.
 
-The default noisy heun (the Fixman drift and the projection, docs/stochastic.md 1 and 6) costs
+The default noisy heun (the Fixman drift and the projection, docs/stochastic.md 1 and 7) costs
 about what the plain step costs (issue 22, docs/performance.md): the drift enters each stage
 as a second tension-like impulse whose sum rides in the stage's pass (`_fixman_impulse`), and
 the projection solves for its impulse from six moments of the state (one vectorized pass,
@@ -336,7 +336,7 @@ def _project(p, A, w, delta0):
     return s
 
 
-# The projection from moments (issue 22; docs/stochastic.md 6). The impulse s of `_project`
+# The projection from moments (issue 22; docs/stochastic.md 7). The impulse s of `_project`
 # solves F(s) = sum w |p|^2 exp(-2 A s) = delta0; with the moments mu_j = sum w A^j |p|^2,
 # j < _NMOM, of the state F(s) = sum_j mu_j (-2 s)^j / j! up to a tail that is bounded by the
 # last kept term: each term of mode k is the one before times 2 A_k |s| / (j + 1) <= y / (j + 1),

@@ -18,7 +18,7 @@ fixman=False is exactly the scheme before the default changed.
 
 Since issue 22 the projection of every kernel scheme but expou (project=True: the rk2, heun
 and em cases marked "proj") is computed from the moments of the state (modes/_kernels.py
-`_solve_projection`, docs/stochastic.md 6) instead of by a Newton solve with an exp per mode
+`_solve_projection`, docs/stochastic.md 7) instead of by a Newton solve with an exp per mode
 and iteration: the same projection to round-off, not the same bits. Those cases must keep
 their status and array sizes and agree field by field to 1e-12 of the field's largest
 magnitude (measured on the full matrix: at most 8.8e-15,
