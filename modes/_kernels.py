@@ -386,9 +386,9 @@ def _moments(p, A, w, mom):
 @njit(cache=True)
 def _solve_projection(mom, delta0, amax):
     """The impulse s with sum_j c_j s^j = delta0, c_j = mom[j] (-2)^j / j!.
-    Returns (s, Delta after the projection from the series, ok); ok False when the tail bound,
-    the Taylor factor's range or the residual does not hold (or the moments are not finite):
-    then the caller runs `_project`."""
+    Returns (s, Delta after the projection (delta0 to round-off), ok); ok False when the tail
+    bound, the Taylor factor's range or the Newton convergence does not hold (or the moments
+    are not finite): then the caller runs `_project`."""
     c0 = mom[0]
     c1 = -2.0 * mom[1]
     c2 = 2.0 * mom[2]
@@ -397,9 +397,9 @@ def _solve_projection(mom, delta0, amax):
     c5 = (-4.0 / 15.0) * mom[5]
     e = c0 - delta0
     # start: the series reversion of e + c1 s + c2 s^2 + c3 s^3 = 0 to third order in
-    # u = -e / c1, relative error O((A |s|)^3); then Newton steps, each of which raises the
-    # relative error to the power ~2 (times A |s|): two reach the 1e-16 of a double at
-    # A |s| <= _PROJ_XMAX; the residual check below decides
+    # u = -e / c1, relative error ~(2 A |s|)^3; then Newton steps on the degree-5 series, each
+    # of which takes a relative error eps to ~2 A |s| eps^2: one step leaves below 1e-18 of s
+    # at A |s| <= 1e-3, and a second runs when the first moved s by more than 1e-7 of itself
     r = 1.0 / c1
     u = -e * r
     g2 = c2 * r
@@ -407,14 +407,17 @@ def _solve_projection(mom, delta0, amax):
     for _it in range(2):
         f = e + s * (c1 + s * (c2 + s * (c3 + s * (c4 + s * c5))))
         fp = c1 + s * (2.0 * c2 + s * (3.0 * c3 + s * (4.0 * c4 + s * 5.0 * c5)))
-        s -= f / fp
+        ds = f / fp
+        s -= ds
+        if not abs(ds) > 1e-7 * abs(s):  # (NaN: stops; rejected below)
+            break
     x = amax * abs(s)
     y = 2.0 * x
-    tail = abs(c5) * abs(s) ** 5 * (y / 6.0) / (1.0 - y / 6.0) if y < 6.0 else math.inf
-    f = e + s * (c1 + s * (c2 + s * (c3 + s * (c4 + s * c5))))
+    s2 = s * s
+    tail = abs(c5) * (s2 * s2 * abs(s)) * (y / 6.0) / (1.0 - y / 6.0)
     ok = (math.isfinite(s) and math.isfinite(c5) and x <= _PROJ_XMAX and tail <= _PROJ_TOL * c0
-          and abs(f) <= _PROJ_TOL * c0)  # fmt: skip
-    return s, delta0 + f, ok
+          and abs(ds) <= 1e-7 * abs(s))  # fmt: skip
+    return s, delta0, ok
 
 
 @njit(cache=True)
