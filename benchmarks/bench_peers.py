@@ -20,11 +20,13 @@ from pathlib import Path
 
 import numpy as np
 
-import modes
-from modes.bench import machine_info, reversal_scene, thermal_scene
-
-sys.path.insert(0, str(Path(__file__).parent))
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # this tree's modes, whatever is installed
+sys.path.insert(1, str(ROOT / "benchmarks"))
 from _options import record  # noqa: E402
+
+import modes  # noqa: E402
+from modes.bench import machine_info, reversal_scene, thermal_scene  # noqa: E402
 
 RES = Path(__file__).parent / "results"
 
@@ -154,6 +156,7 @@ def main() -> None:
     RES.mkdir(exist_ok=True)
     load0 = os.getloadavg()
     out = {"command": "python benchmarks/bench_peers.py", "machine": machine_info(),
+           "modes_file": modes.__file__,
            "load_average_start": load0, "m256_vs_sdeint": m256(), "bdf_vs_ours": bdf_vs_ours(),
            "cost_vs_M": cost_vs_M()}  # fmt: skip
     out["load_average_end"] = os.getloadavg()

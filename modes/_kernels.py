@@ -354,8 +354,8 @@ _EXPC = (1.0, -1.0, 0.5, -1.0 / 6.0, 1.0 / 24.0, -1.0 / 120.0)  # exp(-x) to deg
 @njit(cache=True, fastmath={"reassoc"})
 def _moments(p, A, w, mom):
     """mom[j] = sum w A^j |p|^2, j < _NMOM. The one kernel allowed to reassociate its sums
-    (fastmath "reassoc" only: NaN and inf propagate as usual), so that LLVM vectorizes them:
-    4.5x faster at M = 256 than the ordered sums; the order is then LLVM's, fixed for a
+    (fastmath "reassoc" only: NaN and inf propagate as usual), so that LLVM vectorizes them
+    (several times faster than ordered sums); the order is then LLVM's, fixed for a
     compiled kernel (the same on the fused and the general path, both call this), and the
     moments differ from ordered sums by round-off only."""
     m0 = m1 = m2 = m3 = m4 = m5 = 0.0

@@ -21,7 +21,7 @@ and em cases marked "proj") is computed from the moments of the state (modes/_ke
 `_solve_projection`, docs/stochastic.md 7) instead of by a Newton solve with an exp per mode
 and iteration: the same projection to round-off, not the same bits. Those cases must keep
 their status and array sizes and agree field by field to 1e-12 of the field's largest
-magnitude (measured on the full matrix: at most 8.8e-15,
+magnitude (measured on the full matrix: at most 9.0e-15,
 benchmarks/results/bitid_issue22_modes.json); every other case stays bit-identical.
 """
 
