@@ -63,9 +63,11 @@ RUNS: dict[str, tuple[str, dict[str, bool]]] = {
 }  # fmt: skip
 METHODS = tuple(RUNS)
 WHY = {"heun_plain": "the plain scheme beside the default (issue 22)"}
-#: fixman=False for the Table 3.1 column only (the plain heun of the thesis's table). Empty
-#: for an older tree without the argument.
-FX = {"fixman": False} if "fixman" in inspect.signature(modes.simulate).parameters else {}
+#: The Table 3.1 column only: the plain heun of the thesis's table, project=False (its Delta
+#: drift is what the table measures; the default projection would hold Delta to round-off)
+#: and fixman=False (empty for an older tree without the argument).
+FX = {"project": False, **({"fixman": False} if "fixman" in inspect.signature(modes.simulate)
+                          .parameters else {})}  # fmt: skip
 VALUES_PER_RUN = 1_500_000  # normals' complex values per timed run (one kernel chunk)
 
 
