@@ -34,6 +34,14 @@ CI runs this file under two OpenBLAS core types (.ci/run). Before issue 21 this 
 every case as bit patterns and failed under OPENBLAS_CORETYPE=SkylakeX (the kernels OpenBLAS picks
 on an AVX-512 machine) with differ = the 8 bdf/radau cases and noise|steady|sdeint_strat,
 noise|reversal|sdeint_strat.
+
+Since issue 22 the projection of every kernel scheme but expou (project=True: the rk2, heun
+and em cases marked "proj") is computed from the moments of the state (modes/_kernels.py
+`_solve_projection`, docs/stochastic.md 7) instead of by a Newton solve with an exp per mode
+and iteration: the same projection to round-off, not the same bits. Those cases must keep
+their status and array sizes and agree field by field to 1e-12 of the field's largest
+magnitude (measured on the full matrix: at most 9.0e-15,
+benchmarks/results/bitid_issue22_modes.json); every other case stays bit-identical.
 """
 
 from __future__ import annotations
@@ -77,6 +85,20 @@ def _bitid():
     return mod
 
 
+def _max_field_rel_diff(a: np.ndarray, b: np.ndarray, sizes: np.ndarray) -> float:
+    """Largest over the packed fields (`pack`: sizes[1:] per field, -1 absent) of
+    max |a - b| / max |a| of the field."""
+    worst, i = 0.0, 0
+    for size in sizes[1:]:
+        if size < 0:
+            continue
+        x, y = a[i : i + size], b[i : i + size]
+        i += size
+        if size:
+            worst = max(worst, float(np.max(np.abs(x - y)) / max(np.max(np.abs(x)), 1e-300)))
+    return worst
+
+
 @cache
 def _matrix() -> tuple[object, dict, dict]:
     """(the bitid module, the stored arrays, this machine's arrays), computed once."""
@@ -103,7 +125,7 @@ def test_matrix_is_complete():
 def test_numba_kernel_cases_bit_identical_to_the_code_before_the_refactor():
     """Every case that runs on the numba kernels: the saved arrays as int64 bit patterns."""
     B, ref, new = _matrix()
-    differ, grid_threshold = [], []
+    differ, grid_threshold, projected = [], [], []
     for k, a in new.items():
         sname, fname, meth, _ = k.split("|")
         if meth in LAPACK + PEERS:
@@ -113,6 +135,13 @@ def test_numba_kernel_cases_bit_identical_to_the_code_before_the_refactor():
         )
         if same:
             continue
+        if "proj" in k.split("|")[3] and not sname.startswith("perm"):
+            # the projection from moments (issue 22): status and sizes exact, 1e-12 relative
+            assert np.array_equal(a["sizes"], ref[f"{k}|sizes"]), k
+            worst = _max_field_rel_diff(ref[f"{k}|all"], a["all"], a["sizes"])
+            assert worst <= 1e-12, (k, worst)
+            projected.append(k)
+            continue
         if sname == "perm_det" and fname == "threshold":
             grid_threshold.append(k)
             n_t = int(ref[f"{k}|sizes"][1])
@@ -121,6 +150,7 @@ def test_numba_kernel_cases_bit_identical_to_the_code_before_the_refactor():
             continue
         differ.append(k)
     assert differ == [], differ
+    assert projected, "the projected cases were expected to change at round-off"
     # the permeable deterministic threshold runs are the only ones allowed to differ
     assert len(grid_threshold) <= len(B.PERM_DET), grid_threshold
 
