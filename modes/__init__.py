@@ -62,6 +62,8 @@ _SUBMODULES = (
     "result",
     "scene",
     "solve",
+    "solvers",
+    "status",
     "studies",
     "sweep",
     "warmup",
