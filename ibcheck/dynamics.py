@@ -55,6 +55,8 @@ class Dynamics:
         permeation: str = "normal",
         fluid: bool = True,
         images: str = "periodic",
+        noise_draw: str = "grid",
+        area_correction: str = "none",
     ) -> None:
         self.n, self.L = int(n), float(box)
         self.h = self.L / self.n
@@ -73,6 +75,20 @@ class Dynamics:
         self.images = images
         self.img = image_setup(self.L, ETA) if images == "corrected" else None
         self.free = FreeSpaceStokes(self.n, self.L, ETA) if images == "free" else None
+        # the explicit midpoint rule's noise draw (docs/ibcheck.md 4): "grid" (4 n^2 normals +
+        # 2 forward rfft2, the draw of every result before issue 20) or "fourier"
+        # (PeriodicStokes.increments_hat: the same distribution, half the normals, no FFT)
+        self.noise_draw = noise_draw
+        # the area projection of noisy runs (docs/ibcheck.md 4b): after each step the polygon is
+        # dilated about its area centroid, to its initial area `area_ref` ("area": the
+        # impermeable membrane's constraint; removes the stochastic schemes' time-step bias
+        # and the thermal random walk of the IB's spatial leakage) or so that its area changes
+        # by the step's quadrature of the continuous IB's area rate grad A(X) . U(X) ("flux":
+        # the time-step bias only). Off for permeable runs (their area changes through the
+        # membrane), without the fluid and without noise
+        on = self.kT > 0.0 and self.psi == 0.0 and self.with_fluid
+        self.area_fix = area_correction if on and area_correction != "none" else None
+        self.area_ref = math.nan
 
     # ---- forces and the fluid ---------------------------------------------------------------
     def forces(self, X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -140,6 +156,8 @@ class Dynamics:
         or without the fluid."""
         if self.kT <= 0.0 or not self.with_fluid:
             return None, None
+        if self.noise_draw == "fourier":
+            return self.fluid.increments_hat(rng, self.kT, dt, self.K)
         K, n = self.K, self.n
         xi = rng.standard_normal((2 * K, 2, n, n))
         sc = math.sqrt(0.5 * dt / K)

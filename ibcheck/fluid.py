@@ -331,6 +331,41 @@ class PeriodicStokes:
         out[0, k, m - 1] = c * (self.sxx[k, m - 1] * za[k] + self.sxy[k, m - 1] * zb[k])
         out[1, k, m - 1] = c * (self.sxy[k, m - 1] * za[k] + self.syy[k, m - 1] * zb[k])
 
+    def increments_hat(
+        self, rng: np.random.Generator, kT: float, dt: float, substeps: int = 1
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(w1, w2) with the distribution of `thermal_increments` (docs/ibcheck.md 4: w1 from
+        the first half step's Brownian increment B1, w2 from B1 + B2 over the whole step), each
+        half-step increment the sum of `substeps` finer ones (IBSettings.noise_substeps), drawn
+        only through `rng.standard_normal(shape)` calls: two blocks of unit series (n, n//2+1, 2)
+        per substep and, for even n, the second series of the ky = n/2 column (n, 2). So any
+        object with that method (a Brownian-path object) can stand in for the Generator. The
+        default draw of the explicit midpoint rule (IBSettings.noise_draw = "fourier",
+        docs/ibcheck.md 4): 2 n (n + 2) (+ 2 n) normals per step and no forward FFT, where the
+        grid draw needs 4 n^2 normals and two forward rfft2 of two components."""
+        n, m, K = self.n, self.m, int(substeps)
+        g = rng.standard_normal((2 * K, n, m, 2))
+        gb = rng.standard_normal((2 * K, n, 2)) if n % 2 == 0 else None
+        if K == 1:
+            a1, a2 = g[0], g[1]
+            b1, b2 = (None, None) if gb is None else (gb[0], gb[1])
+        else:  # the sum of K unit series, rescaled to a unit series
+            r = 1.0 / math.sqrt(K)
+            a1, a2 = g[:K].sum(axis=0) * r, g[K:].sum(axis=0) * r
+            b1, b2 = (
+                (None, None) if gb is None else (gb[:K].sum(axis=0) * r, gb[K:].sum(axis=0) * r)
+            )
+        z1, zb1 = self._unit_series(a1, b1)
+        z2, zb2 = self._unit_series(a2, b2)
+        c1 = math.sqrt(2.0 * kT) / self.h * math.sqrt(2.0 / dt) * n / SQRT2
+        w1 = np.empty((2, n, m), dtype=complex)
+        w2 = np.empty((2, n, m), dtype=complex)
+        _rank1_fill(self._tx, self._ty, z1, z2, c1, 0.5 * c1, w1, w2, True)
+        if zb1 is not None and zb2 is not None:
+            self._nyquist_column(w1, z1, zb1, c1)
+            self._nyquist_column(w2, z1[:, m - 1] + z2[:, m - 1], zb1 + zb2, 0.5 * c1)
+        return w1, w2
+
     def thermal_increments(
         self,
         rng: np.random.Generator,

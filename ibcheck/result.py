@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -162,7 +162,7 @@ class IBResult:
 
     @classmethod
     def load(cls, path: str) -> IBResult:
-        from ibcheck.setup import IBSettings
+        from ibcheck.setup import settings_from_dict
 
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in _ARRAYS}
@@ -171,8 +171,7 @@ class IBResult:
             scene = None if meta["scene"] is None else Scene.from_dict(meta["scene"])
         except (ValueError, TypeError):  # e.g. a Custom flow, stored by repr only
             scene = None
-        names = {f.name for f in fields(IBSettings)}
-        settings = IBSettings(**{k: v for k, v in meta["settings"].items() if k in names})
+        settings = settings_from_dict(meta["settings"])
         return cls(
             **arrays,
             status=int(meta["status"]),

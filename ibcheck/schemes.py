@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from ibcheck.area import area_rate, polygon_area, project_area
 from ibcheck.dynamics import KAPPA, Dynamics
 from ibcheck.implicit import StageSolver, measure_mobility_symbol
 
@@ -57,6 +58,12 @@ def midpoint_step(
     """Explicit midpoint step (module docstring; docs/ibcheck.md 3):
     X_mid = X + (dt/2) U(X, t; w1) [+ permeation noise of B1],
     X_new = X + dt U(X_mid, t + dt/2; w2) [+ permeation noise of B1 + B2 at X_mid]."""
+    return _midpoint(dyn, X, Y, t, dt, chi_fn, rng)[:2]
+
+
+def _midpoint(dyn, X, Y, t, dt, chi_fn, rng):  # noqa: ANN001, ANN202
+    """`midpoint_step` and the step's quadrature of the area rate, dt Phi(X_mid; U2)
+    (ibcheck/area.py; nan without noise)."""
     w1, w2 = dyn.grid_noise(rng, dt)
     z1, z2 = dyn.perm_increments(rng, dt, X.size)
     U1x, U1y = dyn.drift(X, Y, t, chi_fn(t), w1)
@@ -69,6 +76,24 @@ def midpoint_step(
     if z1 is not None:
         DX, DY = dyn.perm_displacement(Xm, Ym, z1 + z2)
         Xn, Yn = Xn + DX, Yn + DY
+    flux = dt * area_rate(Xm, Ym, U2x, U2y) if dyn.kT > 0.0 else math.nan
+    return Xn, Yn, flux
+
+
+def _area_step(scheme, dyn, X, Y, Xn, Yn, flux):  # noqa: ANN001, ANN202
+    """Record the step's area change and its quadrature `flux` of the area rate on the scheme
+    (last_area_change, last_area_flux) and, when the run projects (Dynamics.area_fix), dilate
+    the new polygon so that its area change is `flux` (docs/ibcheck.md 4b)."""
+    if not math.isfinite(flux):
+        scheme.last_area_change = scheme.last_area_flux = math.nan
+        return Xn, Yn
+    a0 = polygon_area(X, Y)
+    scheme.last_area_flux = flux
+    scheme.last_area_change = polygon_area(Xn, Yn) - a0
+    if dyn.area_fix == "flux":
+        Xn, Yn = project_area(Xn, Yn, a0 + flux)
+    elif dyn.area_fix == "area":
+        Xn, Yn = project_area(Xn, Yn, dyn.area_ref)
     return Xn, Yn
 
 
@@ -93,9 +118,9 @@ class Midpoint:
         return {}
 
     def step(self, X, Y, t, dt, chi_fn, rng):  # noqa: ANN001, ANN201
-        Xn, Yn = midpoint_step(self.dyn, X, Y, t, dt, chi_fn, rng)
+        Xn, Yn, flux = _midpoint(self.dyn, X, Y, t, dt, chi_fn, rng)
         self.last_error = math.nan
-        return Xn, Yn
+        return _area_step(self, self.dyn, X, Y, Xn, Yn, flux)
 
 
 class ROS2:
@@ -177,11 +202,14 @@ class ROS2:
             cuts += [float(x) for x in b[(b > t + eps) & (b < t + dt - eps)]]
         cuts.append(t + dt)
         err = 0.0
+        X0, Y0 = X, Y
+        self._flux = 0.0 if dyn.kT > 0.0 else math.nan
         for ta, tb in zip(cuts[:-1], cuts[1:], strict=True):
             # noise: the whole step's increments as constant velocities w, z / dt over
             # each sub-step (their sum is the step's increment)
             X, Y, e = self._substep(X, Y, ta, tb - ta, chi_fn, w, z, dt)
             err = max(err, e)
+        X, Y = _area_step(self, dyn, X0, Y0, X, Y, self._flux)
         if len(cuts) > 2:
             self.settle = self.SETTLE
         # the first steps of a run and after a flow jump carry the springs' stiff start-up
@@ -203,6 +231,12 @@ class ROS2:
             fx, fy = fx + DX / dt, fy + DY / dt
         return fx, fy
 
+    def _add_flux(self, X, Y, f1x, f1y, X2, Y2, f2x, f2y, h):  # noqa: ANN001, ANN202
+        """Accumulate the sub-step's trapezoidal quadrature of the area rate over its two stage
+        points (ibcheck/area.py; only with noise)."""
+        if math.isfinite(self._flux):
+            self._flux += 0.5 * h * (area_rate(X, Y, f1x, f1y) + area_rate(X2, Y2, f2x, f2y))
+
     def _substep(self, X, Y, t, h, chi_fn, w, z, dt):  # noqa: ANN001, ANN202
         self.solver.prepare(X, Y, self.gamma * h)
         f1x, f1y = self._force(X, Y, t, chi_fn, w, z, dt)
@@ -212,6 +246,7 @@ class ROS2:
         t2 = t + h * (1.0 - 1e-12)
         f2x, f2y = self._force(X2, Y2, t2, chi_fn, w, z, dt)
         k2x, k2y = self.solver.solve(f2x - 2.0 * k1x, f2y - 2.0 * k1y)
+        self._add_flux(X, Y, f1x, f1y, X2, Y2, f2x, f2y, h)
         # embedded first-order solution X + h k1: raw local error estimate h/2 (k1 + k2),
         # filtered by W^{-1} (Hairer & Wanner IV.8, Shampine): the stiff components of the raw
         # difference are the decaying spring transients the L-stable step damps, not error
@@ -270,6 +305,7 @@ class Trapezoid(ROS2):
         t2 = t + h * (1.0 - 1e-12)
         f2x, f2y = self._force(X + dx, Y + dy, t2, chi_fn, w, z, dt)
         kx, ky = self.solver.solve(0.5 * h * (f1x + f2x) - dx, 0.5 * h * (f1y + f2y) - dy)
+        self._add_flux(X, Y, f1x, f1y, X + dx, Y + dy, f2x, f2y, h)
         e = float(np.max(np.hypot(kx, ky)))
         return X + dx + kx, Y + dy + ky, e
 

@@ -22,6 +22,24 @@ from ibcheck.schemes import SCHEMES
 from modes import geometry
 from modes.scene import Scene
 
+NOISE_DRAWS = ("fourier", "grid")
+AREA_CORRECTIONS = ("area", "flux", "none")
+# the values that reproduce runs made before a field existed (a stored settings dict without it)
+LEGACY = {"noise_draw": "grid", "area_correction": "none"}
+
+
+def settings_from_dict(d: dict[str, Any]) -> IBSettings:
+    """IBSettings of a stored settings dict (result file, checkpoint): unknown keys dropped,
+    fields it lacks that changed a run's numbers when they were added take their LEGACY
+    values, the others their defaults."""
+    from dataclasses import fields
+
+    names = {f.name for f in fields(IBSettings)}
+    kw = {k: v for k, v in d.items() if k in names}
+    for k, v in LEGACY.items():
+        kw.setdefault(k, v)
+    return IBSettings(**kw)
+
 
 @dataclass(frozen=True)
 class IBSettings:
@@ -49,7 +67,18 @@ class IBSettings:
     images: "periodic" (the FFT solver's periodic array of vesicles), "corrected" (the image
     field removed by ibcheck.images.correction, docs/ibcheck.md 10) or "free" (the Hockney
     free-space solve of ibcheck.images.FreeSpaceStokes, ~4-14x the FFT cost, a reference);
-    deterministic runs only.
+    deterministic runs only;
+    noise_draw: how the explicit midpoint rule draws its two thermal increments
+    (docs/ibcheck.md 4): "fourier" (default: Fourier coefficients drawn directly,
+    PeriodicStokes.increments_hat) or "grid" (white noise on the grid and two forward FFTs, the
+    draw of every result made before issue 20; same distribution, other numbers);
+    area_correction: "area" (default: a noisy run's polygon is dilated about its centroid after
+    each step back to its initial area, the impermeable membrane's constraint, removing the
+    stochastic schemes' time-step drift of the area and the thermal random walk of the IB's
+    leakage, docs/ibcheck.md 4b), "flux" (dilated so that its area changes by the step's
+    quadrature of the continuous IB's area rate: the time-step drift only) or "none" (before
+    issue 20); no effect on deterministic, permeable or fluid-free runs.
+    Results and checkpoints written before these fields existed load with their LEGACY values.
     """
 
     n: int = 64
@@ -76,6 +105,8 @@ class IBSettings:
     time_tol: float | None = None
     interrupt_path: str | None = None
     images: str = "periodic"
+    noise_draw: str = "fourier"
+    area_correction: str = "area"
 
     def __post_init__(self) -> None:
         for name in ("box", "dt_safety", "pretension", "max_step_move", "stretch_guard"):
@@ -104,6 +135,12 @@ class IBSettings:
             raise ValueError(f"stretch_guard must be > 1 (x stretch_tol), got {self.stretch_guard}")
         if self.images not in IMAGE_MODES:
             raise ValueError(f"images must be one of {IMAGE_MODES}, got {self.images!r}")
+        if self.noise_draw not in NOISE_DRAWS:
+            raise ValueError(f"noise_draw must be one of {NOISE_DRAWS}, got {self.noise_draw!r}")
+        if self.area_correction not in AREA_CORRECTIONS:
+            raise ValueError(
+                f"area_correction must be one of {AREA_CORRECTIONS}, got {self.area_correction!r}"
+            )
         if self.scheme not in SCHEMES:
             raise ValueError(f"scheme must be one of {sorted(SCHEMES)}, got {self.scheme!r}")
         if self.scheme_options is not None and not isinstance(self.scheme_options, dict):
@@ -227,6 +264,18 @@ def make_dynamics(
         )
     dL = float(ds.mean()) - s.pretension / k_s
     dyn = Dynamics(
-        scene, s.n, s.box, dL, k_s, s.noise_substeps, s.fft_workers, permeation, fluid, s.images
+        scene,
+        s.n,
+        s.box,
+        dL,
+        k_s,
+        s.noise_substeps,
+        s.fft_workers,
+        permeation,
+        fluid,
+        s.images,
+        noise_draw=s.noise_draw,
+        area_correction=s.area_correction,
     )
+    dyn.area_ref = float(geometry.polygon_area_centroid(X, Y)[0])
     return dyn, X, Y, (k_s, tol, tscale), delta0

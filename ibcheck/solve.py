@@ -36,6 +36,7 @@ from ibcheck.result import (
 )
 from ibcheck.schemes import make_scheme
 from ibcheck.setup import (
+    LEGACY,
     IBSettings,
     checked_initial_nodes,
     initial_nodes,
@@ -552,7 +553,7 @@ def _load_checkpoint(
         X, Y = z["X_now"].copy(), z["Y_now"].copy()
     skip = ("checkpoint_path", "checkpoint_every", "interrupt_path")
     mine = {k: v for k, v in asdict(s).items() if k not in skip}
-    theirs = {k: v for k, v in meta["settings"].items() if k in mine}
+    theirs = {k: v for k, v in {**LEGACY, **meta["settings"]}.items() if k in mine}
     if mine != theirs:
         diff = sorted(k for k in mine if mine[k] != theirs.get(k))
         raise ValueError(f"resume_from: checkpoint settings differ in {diff}")

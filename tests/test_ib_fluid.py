@@ -239,6 +239,57 @@ def test_thermal_increments_sampled_joint_covariance_matches_todays(n: int) -> N
     assert _max_zscore(U, K) < 5.5
 
 
+@pytest.mark.parametrize(("n", "substeps"), [(6, 1), (7, 1), (6, 2)])
+def test_increments_hat_sampled_joint_covariance_matches_the_grid_draw(
+    n: int, substeps: int
+) -> None:
+    """increments_hat (the midpoint rule's default draw since issue 20, only rng.standard_normal
+    calls) against the grid draw of Dynamics.grid_noise written out here: w1 = amp G^{1/2}
+    fft(B1) / (dt/2), w2 = amp G^{1/2} fft(B1 + B2) / dt with B1, B2 = sqrt(dt/2) xi1, xi2, so
+    (irfft2 w1, irfft2 w2) / alpha has the joint covariance [[C, C/2], [C/2, C/2]], alpha =
+    amp sqrt(2 / dt), C = A A^T of the map xi -> irfft2(apply_sqrtG(rfft2(xi))); with substeps
+    the half-step increment is a sum of finer ones, the same distribution. S = 5000 samples,
+    every whitened entry within 5.5 sampling stds (as the thermal_increments test)."""
+    s = PeriodicStokes(n, 3.0, 0.7)
+    A = _today_map(s)
+    kT, dt = 0.3, 1e-2
+    alpha = math.sqrt(2 * kT) / s.h * math.sqrt(2 / dt)
+    K = np.kron(np.array([[1.0, 0.5], [0.5, 0.5]]), A @ A.T)
+    rng = np.random.default_rng(17)
+    S = 5000
+    U = np.empty((S, 4 * n * n))
+    for k in range(S):
+        w1, w2 = s.increments_hat(rng, kT, dt, substeps)
+        U[k] = np.r_[s.ifft(w1).ravel(), s.ifft(w2).ravel()] / alpha
+    assert _max_zscore(U, K) < 5.5
+    back = [s.fft(s.ifft(w)) for w in (w1, w2)]  # Hermitian-consistent: irfft2 round-trips
+    assert (
+        max(np.max(np.abs(b - w)) for b, w in zip(back, (w1, w2), strict=True))
+        < 1e-10 * abs(w1).max()
+    )
+
+
+def test_increments_hat_draws_only_through_standard_normal() -> None:
+    """A duck-typed source of normals with only `standard_normal(shape)` (the Brownian-path
+    object of the adaptive-step work) can stand in for the Generator."""
+
+    class Normals:
+        def __init__(self) -> None:
+            self.g = np.random.default_rng(4)
+            self.calls: list[tuple[int, ...]] = []
+
+        def standard_normal(self, shape: tuple[int, ...]) -> np.ndarray:
+            self.calls.append(tuple(shape))
+            return self.g.standard_normal(shape)
+
+    s = PeriodicStokes(8, 3.0)
+    src = Normals()
+    w1, w2 = s.increments_hat(src, 0.1, 1e-3)  # type: ignore[arg-type]
+    assert src.calls == [(2, 8, 5, 2), (2, 8, 2)]
+    w1b, w2b = s.increments_hat(np.random.default_rng(4), 0.1, 1e-3)
+    assert np.array_equal(w1, w1b) and np.array_equal(w2, w2b)
+
+
 @pytest.mark.parametrize("n", [8, 9, 32])
 def test_fourier_draws_are_hermitian_consistent(n: int) -> None:
     """irfft2 then rfft2 returns the draw (it is the transform of a real field): no part is lost

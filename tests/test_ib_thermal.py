@@ -124,3 +124,112 @@ def test_equipartition_high_modes_short_run() -> None:
     ratio = (P / (th / ((mh2 - 1) * (mh2 - 1.5 + s))))[4:]  # m = 6..12
     assert abs(float(np.mean(ratio)) - 1) < 0.20, ratio
     assert np.all(np.abs(ratio - 1) < 0.45), ratio
+
+
+# --------------------------------------------------------------------------------------------
+# The area under the stochastic step (issue 20; docs/ibcheck.md 4b)
+# --------------------------------------------------------------------------------------------
+def _phi4(r: np.ndarray) -> np.ndarray:
+    """Peskin's 4-point function (thesis eq. 2.22), written here."""
+    r = np.abs(r)
+    out = np.zeros_like(r)
+    a = r <= 1
+    b = (r > 1) & (r <= 2)
+    out[a] = (3 - 2 * r[a] + np.sqrt(np.maximum(1 + 4 * r[a] - 4 * r[a] ** 2, 0))) / 8
+    out[b] = (5 - 2 * r[b] - np.sqrt(np.maximum(-7 + 12 * r[b] - 4 * r[b] ** 2, 0))) / 8
+    return out
+
+
+def _ib_mobility(X: np.ndarray, Y: np.ndarray, n: int, L: float) -> np.ndarray:
+    """The IB mobility M = J G S (2N x 2N, unknowns (x_0..x_{N-1}, y_0..)) written here: the
+    4-point kernel on the periodic n x n grid and the spectral Stokes symbol P / k^2 (eta =
+    1, k = 0 dropped), column by column with numpy FFTs (docs/ibcheck.md 1-2)."""
+    h = L / n
+    g = np.arange(n) * h
+    N = X.size
+
+    def weights(P: np.ndarray) -> np.ndarray:  # (N, n): phi((g - P) / h) on the torus
+        d = (g[None, :] - P[:, None] + 0.5 * L) % L - 0.5 * L
+        return _phi4(d / h)
+
+    wx, wy = weights(X), weights(Y)
+    k = 2 * np.pi * np.fft.fftfreq(n, d=h)
+    KX, KY = np.meshgrid(k, k, indexing="ij")
+    k2 = KX**2 + KY**2
+    k2[0, 0] = 1.0
+    inv = 1.0 / k2
+    inv[0, 0] = 0.0
+    gxx, gxy, gyy = (1 - KX * KX / k2) * inv, -KX * KY / k2 * inv, (1 - KY * KY / k2) * inv
+    M = np.empty((2 * N, 2 * N))
+    for j in range(N):
+        f = np.einsum("i,j->ij", wx[j], wy[j]) / h**2  # spread of a unit force at node j
+        fh = np.fft.fft2(f)
+        for comp in range(2):
+            ux = np.fft.ifft2((gxx if comp == 0 else gxy) * fh).real
+            uy = np.fft.ifft2((gxy if comp == 0 else gyy) * fh).real
+            col = np.r_[np.einsum("ki,ij,kj->k", wx, ux, wy), np.einsum("ki,ij,kj->k", wx, uy, wy)]
+            M[:, comp * N + j] = col
+    return 0.5 * (M + M.T)
+
+
+def test_trap_area_drift_is_the_predicted_time_step_bias_and_is_removed() -> None:
+    """docs/ibcheck.md 4b. The polygon's area A is quadratic in the nodes, so a step changes it
+    by grad A(Xbar) . dX exactly (Xbar the step's midpoint), while the continuous IB changes it
+    only by its leakage (the flux of J u through the polygon, for every grid field u). The
+    implicit trapezoidal rule evaluates its velocities at X and X_new, not at Xbar, and with
+    noise that gives the per-tau bias b = (kT dt / 2) tr(H A (I + dt A / 2)^{-1} M) / A0
+    (H the area Hessian, M the mobility, A = M K, K the stiffness; derivation in 4b), computed
+    here from M, K, H written out in the test at the state of t = 0.3. Thermal scene
+    (Theta = 0.01, n = 32, N = 64, box 4), trap at 3x the explicit stable step (dt = 1.3e-3),
+    seed 2, t in [0.3, 1.0]. Measured (benchmarks/ib_area_drift.py): b = 7.6e-4 per tau
+    predicted, 6.1-6.4e-4 measured; the IB's leakage adds a random walk of rms
+    s = sqrt(2 kT grad A . M grad A T) / A0 = 1.2e-4 over 0.7 tau. Asserted: without the
+    correction (area_correction="none", the step before issue 20) the drift exceeds the bound
+    3 s and is within 3 s + 30 % of b T (the stage solves use the approximate stiffness C H_+,
+    not M K); with "flux" (the time-step bias projected out) it is within 3 s; with the default
+    "area" the area stays at A0 to 1e-12."""
+    th, M = 0.01, 12
+    sc = Scene(params=ModelParams(theta=th), shape=ExcessInP2(delta=0.006), noise=True,
+               t_end=1.0, M=M)  # fmt: skip
+    base = dict(n=32, N=64, box=4.0, seed=2, M=M, scheme="trap", save_every=1)
+    dts = simulate(sc.replace(t_end=1e-9), n=32, N=64, box=4.0, dt=1e-9).info["dt_stable"]
+    dt = 3.0 * dts
+    runs = {c: simulate(sc, **base, dt=dt, area_correction=c) for c in ("none", "flux", "area")}
+    r = runs["none"]
+    assert r.ok, r.message
+    i0 = int(np.argmin(np.abs(r.t - 0.3)))
+    X, Y = r.X[i0], r.Y[i0]
+    N = X.size
+    A0 = float(r.area[0])
+    # the stiffness K: central differences of the nodal forces of the run's springs + bending
+    from ibcheck.membrane import membrane_forces
+
+    dL, k_s = r.info["dL"], r.info["k_spring"]
+    K = np.empty((2 * N, 2 * N))
+    eps = 1e-7
+    for j in range(2 * N):
+        d = np.zeros(2 * N)
+        d[j] = eps
+        fp = np.r_[membrane_forces(X + d[:N], Y + d[N:], dL, k_s, 1.0, True)]
+        fm = np.r_[membrane_forces(X - d[:N], Y - d[N:], dL, k_s, 1.0, True)]
+        K[:, j] = -(fp - fm) / (2 * eps)
+    K = 0.5 * (K + K.T)
+    Mob = _ib_mobility(X, Y, 32, 4.0)
+    H = np.zeros((2 * N, 2 * N))
+    for i in range(N):
+        H[i, N + (i + 1) % N] += 0.5
+        H[i, N + (i - 1) % N] -= 0.5
+    H = H + H.T
+    A = Mob @ K
+    dt_run = r.info["dt"]
+    R = np.linalg.inv(np.eye(2 * N) + 0.5 * dt_run * A)
+    b = 0.5 * th * dt_run * float(np.trace(H @ A @ R @ Mob)) / A0
+    gA = H @ np.r_[X, Y]
+    T = float(r.t[-1] - r.t[i0])
+    s = math.sqrt(2 * th * float(gA @ Mob @ gA) * T) / A0
+    assert 5e-4 < b < 1.2e-3 and s < 2.5e-4, (b, s)
+    drift = {c: float(v.area[-1] - v.area[i0]) / A0 for c, v in runs.items()}
+    assert drift["none"] > 3 * s, (drift, b * T, s)
+    assert abs(drift["none"] - b * T) < 3 * s + 0.3 * b * T, (drift, b * T, s)
+    assert abs(drift["flux"]) < 3 * s, (drift, s)
+    assert np.max(np.abs(runs["area"].area / A0 - 1)) < 1e-12
