@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from ibcheck.fluid import PeriodicStokes
-from ibcheck.images import FreeSpaceStokes, correction, image_setup
+from ibcheck.images import FreeSpaceStokes, NoisyImageCorrection, correction, image_setup
 from ibcheck.kernel import interpolate, spread
 from ibcheck.membrane import edge_lengths, membrane_forces
 from ibcheck.permeation import (
@@ -89,6 +89,21 @@ class Dynamics:
         on = self.kT > 0.0 and self.psi == 0.0 and self.with_fluid
         self.area_fix = area_correction if on and area_correction != "none" else None
         self.area_ref = math.nan
+        # images="corrected" with noise: the FDT-consistent form (docs/ibcheck.md 10.8), built
+        # on the initial nodes by `setup_noisy_images`
+        self.nimg: NoisyImageCorrection | None = None
+
+    def setup_noisy_images(self, X: np.ndarray, Y: np.ndarray) -> None:
+        """With images="corrected" and noise: drift and noise through the same corrected
+        mobility (ibcheck.images.NoisyImageCorrection on the initial nodes X, Y)."""
+        if self.img is not None and self.kT > 0.0 and self.with_fluid:
+            self.nimg = NoisyImageCorrection(self.fluid, self.img, X, Y)
+
+    def begin_step(self, X: np.ndarray, Y: np.ndarray) -> None:
+        """Called by the schemes before a step's noise is drawn: re-centres the noisy image
+        correction's window when the vesicle has drifted (NoisyImageCorrection.check)."""
+        if self.nimg is not None:
+            self.nimg.check(X, Y)
 
     # ---- forces and the fluid ---------------------------------------------------------------
     def forces(self, X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -112,7 +127,10 @@ class Dynamics:
             UX, UY = interpolate(self.free.solve(f), X, Y, self.h)
         else:
             UX, UY = self.fluid.velocity(X, Y, FX, FY, wh)
-        if self.img is not None:  # remove the periodic images of F (deterministic only)
+        if self.nimg is not None:  # the images of F, FDT-consistent with the filtered noise
+            CX, CY = self.nimg.drift(X, Y, FX, FY)
+            UX, UY = UX + CX, UY + CY
+        elif self.img is not None:  # remove the periodic images of F
             CX, CY = correction(X, Y, FX, FY, self.img)
             UX, UY = UX + CX, UY + CY
         if chi != 0.0:
@@ -157,7 +175,10 @@ class Dynamics:
         if self.kT <= 0.0 or not self.with_fluid:
             return None, None
         if self.noise_draw == "fourier":
-            return self.fluid.increments_hat(rng, self.kT, dt, self.K)
+            w1, w2 = self.fluid.increments_hat(rng, self.kT, dt, self.K)
+            if self.nimg is not None:
+                w1, w2 = self.nimg.filter(w1), self.nimg.filter(w2)
+            return w1, w2
         K, n = self.K, self.n
         xi = rng.standard_normal((2 * K, 2, n, n))
         sc = math.sqrt(0.5 * dt / K)
@@ -166,6 +187,8 @@ class Dynamics:
         amp = math.sqrt(2.0 * self.kT) / self.h
         w1 = self.fluid.apply_sqrtG(b1) * (amp / (0.5 * dt))
         w2 = self.fluid.apply_sqrtG(b1 + b2) * (amp / dt)
+        if self.nimg is not None:
+            w1, w2 = self.nimg.filter(w1), self.nimg.filter(w2)
         return w1, w2
 
     def whole_step_noise(self, rng: np.random.Generator, dt: float) -> np.ndarray | None:
@@ -176,7 +199,8 @@ class Dynamics:
         without noise or without the fluid."""
         if self.kT <= 0.0 or not self.with_fluid:
             return None
-        return self.fluid.noise_hat(rng, math.sqrt(2.0 * self.kT) / (self.h * math.sqrt(dt)))
+        w = self.fluid.noise_hat(rng, math.sqrt(2.0 * self.kT) / (self.h * math.sqrt(dt)))
+        return w if self.nimg is None else self.nimg.filter(w)
 
     def perm_increments(
         self, rng: np.random.Generator, dt: float, N: int

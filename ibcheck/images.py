@@ -249,3 +249,236 @@ class FreeSpaceStokes:
         uh = np.stack([gx * fh[0] + gxy * fh[1], gxy * fh[0] + gy * fh[1]])
         u = sfft.irfft2(uh, s=(m, m), axes=(-2, -1), workers=self.workers)
         return u[:, :n, :n]
+
+
+# --------------------------------------------------------------------------------------------
+# The image correction with thermal noise (docs/ibcheck.md 10.8)
+# --------------------------------------------------------------------------------------------
+def _smooth_step(t: np.ndarray) -> np.ndarray:
+    """C-infinity step: 0 for t <= 0, 1 for t >= 1."""
+    t = np.clip(t, 0.0, 1.0)
+    a = np.where(t > 0, np.exp(-1.0 / np.maximum(t, 1e-300)), 0.0)
+    b = np.where(t < 1, np.exp(-1.0 / np.maximum(1.0 - t, 1e-300)), 0.0)
+    return a / (a + b)
+
+
+@njit(cache=True)
+def _interp_fields(U: np.ndarray, X: np.ndarray, Y: np.ndarray, h: float) -> np.ndarray:
+    """J U_q at the nodes for r real grid fields U (r, 2, n, n): out (r, 2, N)."""
+    r, _, n, _ = U.shape
+    N = X.shape[0]
+    out = np.zeros((r, 2, N))
+    wx = np.empty(4)
+    wy = np.empty(4)
+    for k in range(N):
+        xh = X[k] / h
+        yh = Y[k] / h
+        i0 = int(math.floor(xh)) - 1
+        j0 = int(math.floor(yh)) - 1
+        for a in range(4):
+            wx[a] = _phi4(xh - (i0 + a))
+            wy[a] = _phi4(yh - (j0 + a))
+        for a in range(4):
+            i = (i0 + a) % n
+            for b in range(4):
+                j = (j0 + b) % n
+                w = wx[a] * wy[b]
+                for q in range(r):
+                    out[q, 0, k] += U[q, 0, i, j] * w
+                    out[q, 1, k] += U[q, 1, i, j] * w
+    return out
+
+
+@njit(cache=True)
+def _phi4(r: float) -> float:
+    r = abs(r)
+    if r <= 1.0:
+        return 0.125 * (3.0 - 2.0 * r + math.sqrt(max(1.0 + 4.0 * r - 4.0 * r * r, 0.0)))
+    if r <= 2.0:
+        return 0.125 * (5.0 - 2.0 * r - math.sqrt(max(-7.0 + 12.0 * r - 4.0 * r * r, 0.0)))
+    return 0.0
+
+
+class NoisyImageCorrection:
+    """The periodic-image correction made fluctuation-dissipation consistent (docs/ibcheck.md
+    10.8). The image field of the drift correction is a divergence-free polynomial, so its node
+    matrix is K = B W B^T with B the node values of a basis of divergence-free polynomial
+    fields (the curls of the stream-function monomials ((x - c)/rho)^a ((y - c)/rho)^b,
+    1 <= a + b <= degree + 1) and W a constant matrix (fitted exactly, at set-up, to
+    `correction` on a cloud of points). Each basis field is made a periodic, divergence-free grid
+    field U_q = curl(w psi_q) with a smooth window w = 1 on the disc that holds the vesicle and
+    its kernel support. Then with the grid noise u (covariance G, the unit of
+    PeriodicStokes' draws), Y_q = G^{-1} U_q and Gamma = <U, Y> (grid inner products),
+
+        u' = u - U C <Y, u>,   2 C - C Gamma C = W_g  (C = sum_j c_j (W_g Gamma)^{j-1} W_g,
+                                                       c_j the series of 1 - sqrt(1 - x)),
+
+    has covariance G - U W_g U^T exactly (W_g = h^2 W), so the node noise J u' has covariance
+    (2 kT / dt) (M_per - K_J) with K_J = (J U) W_g (J U)^T / h^2, and the drift subtracts K_J F:
+    drift mobility and noise covariance are the same matrix M_per - K_J, which equals the
+    deterministic correction's M_per - K up to the kernel smoothing of the polynomial fields
+    (measured; the smoothing docs/ibcheck.md 10.1 neglects). Needs the spectral radius of
+    W_g Gamma below 1 (M_per - K_J positive in the window's metric): eigen-directions above
+    MU_MAX are clipped to it in drift and noise alike (`clipped`, `clip_change`)."""
+
+    MU_MAX = 0.9
+
+    def __init__(self, fluid, setup: ImageSetup, X: np.ndarray, Y: np.ndarray,  # noqa: ANN001
+                 degree: int | None = None) -> None:  # fmt: skip
+        n, L, h = fluid.n, fluid.L, fluid.h
+        self.fluid, self.setup = fluid, setup
+        self.degree = int(setup.degree if degree is None else degree)
+        self.n, self.L, self.h = n, L, h
+        self.rebuilds = 0
+        self._build(X, Y)
+        self.c0 = self.c.copy()
+
+    # ---- set-up -------------------------------------------------------------------------------
+    def _build(self, X: np.ndarray, Y: np.ndarray, c: np.ndarray | None = None) -> None:
+        n, L, h = self.n, self.L, self.h
+        if c is None:
+            c = np.array([float(np.mean(X)), float(np.mean(Y))])
+        rmax = float(np.max(np.hypot(X - c[0], Y - c[1])))
+        r1 = rmax + 4.0 * h  # the kernel's reach (2 h) and 2 h of drift before a rebuild
+        r2 = 0.5 * L - h
+        if r2 < r1 + 3.0 * h:
+            raise ValueError(
+                f"box = {L}: the noisy image correction needs its window radius {r1:.3g} "
+                f"(vesicle + 4 h) + 3 h below L/2 - h = {r2:.3g}: use a larger box"
+            )
+        self.c, self.r1, self.r2, self.rho = c, r1, r2, r1
+        g = np.arange(n) * h
+        dx = (g - c[0] + 0.5 * L) % L - 0.5 * L
+        dy = (g - c[1] + 0.5 * L) % L - 0.5 * L
+        DX, DY = np.meshgrid(dx, dy, indexing="ij")
+        w = 1.0 - _smooth_step((np.hypot(DX, DY) - r1) / (r2 - r1))
+        # stream-function monomials of degree 2..degree+1 (velocity degree 1..degree); the
+        # translations (psi = x, y) are fitted below but not carried: shape-irrelevant
+        mons_all = [(a, p - a) for p in range(1, self.degree + 2) for a in range(p, -1, -1)]
+        mons = mons_all[2:]
+        self.mons = mons_all
+        fl = self.fluid
+        kx = 2.0 * math.pi * np.fft.fftfreq(n, d=h)
+        ky = 2.0 * math.pi * np.fft.rfftfreq(n, d=h)
+        KX, KY = np.meshgrid(kx, ky, indexing="ij")
+        k2 = KX**2 + KY**2
+        xr, yr = DX / self.rho, DY / self.rho
+        r = len(mons)
+        U = np.empty((r, 2, n, n))
+        Uh = np.empty((r, 2, n, fl.m), dtype=complex)
+        for q, (a, b) in enumerate(mons):
+            ph = fl.fft(w * xr**a * yr**b)
+            uh = np.stack([1j * KY * ph, -1j * KX * ph])  # curl psi = (d_y psi, -d_x psi)
+            if n % 2 == 0:  # the Nyquist lines carry no derivative
+                uh[:, n // 2, :] = 0.0
+                uh[:, :, -1] = 0.0
+            Uh[q] = uh
+            U[q] = fl.ifft(uh)
+        Yh = Uh * (fl.eta * k2)[None, None]  # G^{-1} of a divergence-free field: eta k^2
+        wt = np.full(fl.m, 2.0)
+        wt[0] = 1.0
+        if n % 2 == 0:
+            wt[-1] = 1.0
+        self._wt = wt / (n * n)  # Parseval for rfft2: <a, b>_grid = sum wt Re(conj(a) b)
+        self.U, self.Uh, self.Yh = U, Uh, Yh
+        self._prepare_filter()
+        Gam = np.einsum("paij,qaij,j->pq", Yh.conj(), Uh, self._wt).real
+        self.Gamma = 0.5 * (Gam + Gam.T)
+        # W: K = B W B^T on a cloud of points inside the window's flat part
+        rng = np.random.default_rng(0)
+        P = 400
+        rad = (0.5 + 0.5 * rng.random(P)) * rmax
+        ang = 2 * math.pi * rng.random(P)
+        px, py = c[0] + rad * np.cos(ang), c[1] + rad * np.sin(ang)
+        B = self._poly_fields(px, py)  # (2P, r + 2), translations first
+        Kp = np.empty((2 * P, 2 * P))
+        for j in range(2 * P):
+            e = np.zeros(2 * P)
+            e[j] = 1.0
+            ux, uy = correction(px, py, e[:P].copy(), e[P:].copy(), self.setup)
+            Kp[:, j] = -np.r_[ux, uy]
+        Kp = 0.5 * (Kp + Kp.T)
+        Bp = np.linalg.pinv(B, rcond=1e-12)
+        W = Bp @ Kp @ Bp.T
+        W = 0.5 * (W + W.T)
+        self.fit_residual = float(np.max(np.abs(B @ W @ B.T - Kp)) / np.max(np.abs(Kp)))
+        self.mons = mons
+        # K = B W B^T; its translation rows and columns (a uniform image velocity, and the
+        # response to a net force, zero for membrane forces) move the vesicle, not its shape:
+        # kept out of drift and noise, so both carry K_s = B_s W_ss B_s^T (docs/ibcheck.md 10.8)
+        self.Wg = h * h * W[2:, 2:]
+        # in the frame of Gamma^{1/2}: Wt = Gamma^{1/2} Wg Gamma^{1/2} = Z mu Z^T; the noise
+        # needs mu < 1 (G - U Wg U^T >= 0); directions with mu > MU_MAX (images that speed
+        # the shape up more than the window's metric allows, e.g. the 45-degree strain at box
+        # 6) are clipped to MU_MAX in the drift and the noise alike, so the two stay one matrix
+        g, Vg = np.linalg.eigh(self.Gamma)
+        g = np.maximum(g, 1e-14 * g.max())
+        sq, isq = (Vg * np.sqrt(g)) @ Vg.T, (Vg / np.sqrt(g)) @ Vg.T
+        mu, Z = np.linalg.eigh(sq @ self.Wg @ sq)
+        self.mu_raw = mu.copy()
+        mu_c = np.minimum(mu, self.MU_MAX)
+        self.clipped = int(np.sum(mu > self.MU_MAX))
+        Wg_full = self.Wg
+        self.Wg = isq @ ((Z * mu_c) @ Z.T) @ isq
+        self.Wg = 0.5 * (self.Wg + self.Wg.T)
+        self.clip_change = float(np.max(np.abs(self.Wg - Wg_full)) / np.max(np.abs(Wg_full)))
+        C = isq @ ((Z * (mu_c / (1.0 + np.sqrt(1.0 - mu_c)))) @ Z.T) @ isq
+        self.C = 0.5 * (C + C.T)
+        self.spectral_radius = float(np.max(mu))
+        R = 2 * self.C - self.C @ self.Gamma @ self.C - self.Wg
+        self.noise_residual = float(np.max(np.abs(R)) / np.max(np.abs(self.Wg)))
+
+    def _poly_fields(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+        """The divergence-free polynomial fields curl psi_q at points (2P, r), exact."""
+        xr, yr = (px - self.c[0]) / self.rho, (py - self.c[1]) / self.rho
+        cols = []
+        for a, b in self.mons:
+            # psi = xr^a yr^b: d_y psi = b xr^a yr^(b-1) / rho, d_x psi = a xr^(a-1) yr^b / rho
+            uy_ = b * xr**a * yr ** max(b - 1, 0) / self.rho if b > 0 else 0.0 * xr
+            ux_ = a * xr ** max(a - 1, 0) * yr**b / self.rho if a > 0 else 0.0 * xr
+            cols.append(np.r_[uy_, -ux_])
+        return np.array(cols).T
+
+    def check(self, X: np.ndarray, Y: np.ndarray) -> bool:
+        """Rebuild the window when a node has come within 2 h of the edge of its flat part or
+        the node mean has moved by more than 2 h from its centre (the new centre: the first
+        centre plus the nearest multiple of 2 h to the node mean's offset). True if rebuilt."""
+        rr = float(np.max(np.hypot(X - self.c[0], Y - self.c[1])))
+        m = np.array([float(np.mean(X)), float(np.mean(Y))])
+        if rr > self.r1 - 2.0 * self.h or float(np.max(np.abs(m - self.c))) > 2.0 * self.h:
+            step = 2.0 * self.h
+            self._build(X, Y, self.c0 + step * np.round((m - self.c0) / step))
+            self.rebuilds += 1
+            return True
+        return False
+
+    # ---- per step -----------------------------------------------------------------------------
+    def filter(self, wh: np.ndarray | None) -> np.ndarray | None:
+        """u' = u - U C <Y, u> for a transformed noise field wh (2, n, n//2+1), any scale."""
+        if wh is None:
+            return None
+        s = self._Yw @ wh.reshape(-1).view(np.float64)
+        return wh - ((self.C @ s) @ self._Uf).reshape(wh.shape)
+
+    def _prepare_filter(self) -> None:
+        """Flattened forms of Y (weighted, conjugated into a real dot product) and U."""
+        r = self.Yh.shape[0]
+        Yw = self.Yh * self._wt[None, None, None, :]
+        # Re(conj(y) w) = y.re w.re + y.im w.im over interleaved (re, im) float views
+        self._Yw = np.ascontiguousarray(Yw.reshape(r, -1)).view(np.float64).copy()
+        self._Uf = np.ascontiguousarray(self.Uh.reshape(r, -1))
+
+    def drift(
+        self, X: np.ndarray, Y: np.ndarray, FX: np.ndarray, FY: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """-K_J F = -(J U) W_g (J U)^T F / h^2 at the nodes."""
+        JU = _interp_fields(self.U, np.ascontiguousarray(X), np.ascontiguousarray(Y), self.h)
+        m = JU[:, 0] @ FX + JU[:, 1] @ FY
+        v = (self.Wg @ m) / (self.h * self.h)
+        return -(v @ JU[:, 0]), -(v @ JU[:, 1])
+
+    def matrix(self, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+        """K_J (2N x 2N, unknowns (x_0.., y_0..)) at the nodes."""
+        JU = _interp_fields(self.U, np.ascontiguousarray(X), np.ascontiguousarray(Y), self.h)
+        B = np.concatenate([JU[:, 0].T, JU[:, 1].T])
+        return B @ self.Wg @ B.T / (self.h * self.h)

@@ -64,6 +64,7 @@ def midpoint_step(
 def _midpoint(dyn, X, Y, t, dt, chi_fn, rng):  # noqa: ANN001, ANN202
     """`midpoint_step` and the step's quadrature of the area rate, dt Phi(X_mid; U2)
     (ibcheck/area.py; nan without noise)."""
+    dyn.begin_step(X, Y)
     w1, w2 = dyn.grid_noise(rng, dt)
     z1, z2 = dyn.perm_increments(rng, dt, X.size)
     U1x, U1y = dyn.drift(X, Y, t, chi_fn(t), w1)
@@ -192,6 +193,7 @@ class ROS2:
 
     def step(self, X, Y, t, dt, chi_fn, rng):  # noqa: ANN001, ANN201
         dyn = self.dyn
+        dyn.begin_step(X, Y)
         w = dyn.whole_step_noise(rng, dt)
         z1, z2 = dyn.perm_increments(rng, dt, X.size)
         z = None if z1 is None else z1 + z2

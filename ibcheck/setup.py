@@ -230,11 +230,11 @@ def validate(scene: Scene, settings: IBSettings) -> None:
             f"scene.params.lam = {scene.params.lam}: the single-viscosity FFT Stokes solver "
             "needs viscosity ratio lambda = 1"
         )
-    if settings.images != "periodic" and scene.noise:
+    if settings.images == "free" and scene.noise:
         raise ValueError(
-            f"images = {settings.images!r} is deterministic only: the thermal velocity keeps the "
-            "periodic mobility, so the fluctuation-dissipation balance would break; use "
-            "images='periodic' with noise"
+            "images = 'free' is deterministic only (the free-space reference has no thermal "
+            "solve); use images='corrected' (FDT-consistent with noise, docs/ibcheck.md 10.8) "
+            "or 'periodic'"
         )
     h = settings.h
     if h > 0.25:
@@ -278,4 +278,5 @@ def make_dynamics(
         area_correction=s.area_correction,
     )
     dyn.area_ref = float(geometry.polygon_area_centroid(X, Y)[0])
+    dyn.setup_noisy_images(X, Y)
     return dyn, X, Y, (k_s, tol, tscale), delta0

@@ -204,10 +204,76 @@ def test_bad_input() -> None:
     sc = Scene(shape=ExcessInP2(delta=0.01), t_end=0.001)
     noisy = replace(sc, params=replace(sc.params, theta=0.01), noise=True)
     with pytest.raises(ValueError, match="images"):
-        simulate(noisy, n=32, N=64, box=4.0, images="corrected")
+        simulate(noisy, n=32, N=64, box=4.0, images="free")
     with pytest.raises(ValueError, match="box"):
         images.image_setup(-1.0)
     with pytest.raises(ValueError, match="degree"):
         images.image_setup(6.0, degree=10)
     with pytest.raises(ValueError, match="K"):
         images.FreeSpaceStokes(32, 4.0, K=1)
+
+
+# --------------------------------------------------------------------------------------------
+# the correction with thermal noise (docs/ibcheck.md 10.8)
+# --------------------------------------------------------------------------------------------
+def _zscore(samples: np.ndarray, C: np.ndarray) -> float:
+    """Largest whitened deviation of the sample covariance (S, D) from C, in sampling stds."""
+    S = samples.shape[0]
+    lam, Q = np.linalg.eigh(C)
+    pos = lam > 1e-10 * lam.max()
+    Z = samples @ Q[:, pos] / np.sqrt(lam[pos])
+    E = Z.T @ Z / S
+    sd = np.sqrt((1.0 + np.eye(E.shape[0])) / S)
+    return float(np.max(np.abs(E - np.eye(E.shape[0])) / sd))
+
+
+def test_noisy_correction_covariance_is_the_corrected_mobility() -> None:
+    """FDT with images="corrected" and noise: the node thermal velocity of one whole-step draw
+    (the trap/ros2 form) must have the covariance (2 kT / dt) (M_per - K_d), where M_per is
+    the periodic IB mobility (written here: `_periodic_node_velocity` on unit forces) and K_d
+    the matrix of the drift's image correction in that run (its response to unit forces; it
+    is the Taylor correction of 10.1 without its translations and up to the kernel smoothing
+    of the image field, checked here within 5e-3 (measured 2.8e-3 at h = R/8) of the largest
+    entry of `images.correction`'s matrix, both with translations projected out). And the midpoint
+    rule's pair (w1, w2) the joint covariance [[2, 1], [1, 1]] (x) that. Circle-ish vesicle
+    (ellipse 0.9), n = 48, box 6, N = 56, Theta = 0.05, dt = 1e-3 (no direction clipped at this
+    grid: spectral radius 0.80 < 0.9); S = 4000 samples, whitened,
+    every entry within 5.5 sampling stds (~6300 and ~25000 entries; false alarm ~1e-3), while the
+    periodic noise fails that bound (the aligned m = 2 image is ~17 % of its mobility: z ~ 9)."""
+    from ibcheck.setup import make_dynamics
+    from modes.scene import Ellipse, ModelParams
+
+    sc = Scene(params=ModelParams(theta=0.05), shape=Ellipse(axis_ratio=0.9), noise=True,
+               t_end=1e-3)  # fmt: skip
+    s = IBSettings(n=48, N=56, box=6.0, images="corrected")
+    dyn, X, Y, _, _ = make_dynamics(sc, s)
+    assert dyn.nimg is not None
+    N, L, n, kT, dt = X.size, 6.0, 48, 0.05, 1e-3
+    Mp = np.empty((2 * N, 2 * N))
+    Kd = np.empty((2 * N, 2 * N))
+    Kt = np.empty((2 * N, 2 * N))
+    for j in range(2 * N):
+        e = np.zeros(2 * N)
+        e[j] = 1.0
+        Mp[:, j] = np.r_[_periodic_node_velocity(X, Y, e[:N], e[N:], L, n)]
+        Kd[:, j] = -np.r_[dyn.nimg.drift(X, Y, e[:N].copy(), e[N:].copy())]
+        Kt[:, j] = -np.r_[images.correction(X, Y, e[:N].copy(), e[N:].copy(), dyn.img)]
+    Mp = 0.5 * (Mp + Mp.T)
+    # the same shape dynamics: equal once the translations (a uniform image velocity, the
+    # response to a net force) are projected out on both sides
+    P = np.eye(2 * N) - np.kron(np.eye(2), np.full((N, N), 1.0 / N))
+    assert np.max(np.abs(P @ (Kd - Kt) @ P)) < 5e-3 * np.max(np.abs(P @ Kt @ P))
+    target = (2 * kT / dt) * (Mp - Kd)
+    rng = np.random.default_rng(5)
+    S = 4000
+    V = np.empty((S, 2 * N))
+    V2 = np.empty((S, 4 * N))
+    for k in range(S):
+        w = dyn.whole_step_noise(rng, dt)
+        V[k] = np.r_[dyn.fluid.velocity(X, Y, None, None, w)]
+        w1, w2 = dyn.grid_noise(rng, dt)
+        V2[k] = np.concatenate([*dyn.fluid.velocity(X, Y, None, None, w1),
+                                *dyn.fluid.velocity(X, Y, None, None, w2)])  # fmt: skip
+    assert _zscore(V, target) < 5.5
+    assert _zscore(V2, np.kron(np.array([[2.0, 1.0], [1.0, 1.0]]), target)) < 5.5
+    assert _zscore(V, (2 * kT / dt) * Mp) > 5.5
