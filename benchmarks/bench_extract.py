@@ -142,12 +142,14 @@ def timing() -> list[dict]:
 
 def thermal() -> dict:
     from ibcheck import simulate
+    from ibcheck.setup import LEGACY
     from modes.scene import ExcessInP2, ModelParams, Scene
 
     th, M, N = 0.01, 12, 64
     sc = Scene(params=ModelParams(theta=th), shape=ExcessInP2(delta=0.006), noise=True,
                t_end=5.0, M=M)  # fmt: skip
-    r = simulate(sc, n=32, N=N, box=4.0, save_every=20, seed=1, M=M)
+    # the draw and step of the committed result (settings before issue 20)
+    r = simulate(sc, n=32, N=N, box=4.0, save_every=20, seed=1, M=M, **LEGACY)
     sel = r.t >= 0.5
     frames = list(zip(r.X[sel], r.Y[sel], strict=True))
     new = np.array([modes_from_curve(x, y, M)[0] for x, y in frames])

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 import ibcheck
+from ibcheck.setup import LEGACY  # the draw of its committed results
 from modes.osmosis import ExponentialDecay, VantHoff
 from modes.scene import Ellipse, ModelParams, Reversal, Scene, Steady, ThresholdReversal
 
@@ -67,7 +68,7 @@ def matrix() -> dict[str, tuple[Scene, dict]]:
 
 def run_all(scheme: str = "midpoint") -> dict[str, np.ndarray]:
     arrays: dict[str, np.ndarray] = {}
-    st = ibcheck.IBSettings(**SMALL, scheme=scheme)
+    st = ibcheck.IBSettings(**SMALL, scheme=scheme, **LEGACY)
     for name, (scene, kw) in matrix().items():
         if scheme != "midpoint" and kw.get("fluid", True) is False:
             continue

@@ -31,6 +31,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ibcheck.setup import LEGACY  # the settings of its committed results
+
 sys.path.insert(0, str(Path(__file__).parent))
 from _studies_common import THESIS, Series, _plt, elong, quasi, star  # noqa: E402
 
@@ -41,6 +43,7 @@ from modes.bench import machine_info  # noqa: E402
 
 RES = Path(__file__).parent / "results"
 RUNS = RES / "ib_flagship"
+OUT_NAME = "ib_flagship"
 BOX = 6.0
 M_CASE = {"quasi": 64, "elong": 48}  # recorded modes (m* ~ 20-26 and ~ 10; N/4 >= 64)
 # the step: ibcheck.solve.default_dt (the fastest linear rate of the modes m <= DT_M at the
@@ -50,6 +53,8 @@ M_CASE = {"quasi": 64, "elong": 48}  # recorded modes (m* ~ 20-26 and ~ 10; N/4 
 # the step costs in t'*, m*
 DT_M = {"quasi": 32, "elong": 32}
 SCHEME = {"det": "ros2", "sto": "trap"}
+# the settings of the committed results (before issue 20); `--new` runs with the defaults
+SETTINGS_EXTRA: dict = dict(LEGACY)
 CASES = {"quasi": quasi, "elong": elong}
 # run length in t' = S t: the quasi-circular t'* is ~1.16 (linear model), the elongated one
 # 2.4-2.6 in the linear model and 1.53-1.73 in the thesis's IB, so it runs to t' = 3
@@ -67,7 +72,7 @@ def _settings(n: int, kind: str, k: int, save_every: int = 10) -> ibcheck.IBSett
     # accuracy_bound inf: the step is set by the modes m <= DT_M (above), not by the
     # recorded m <= 64 that the scheme's default bound would use
     return ibcheck.IBSettings(n=n, N=2 * n, box=BOX, scheme=SCHEME[kind], seed=1000 + k,
-                              save_every=save_every,
+                              save_every=save_every, **SETTINGS_EXTRA,
                               scheme_options={"accuracy_bound": math.inf})  # fmt: skip
 
 
@@ -209,7 +214,7 @@ def report() -> dict:
         print(f"| {case} | {run} | {n[1:]} | {SCHEME[kind]}, {g['dt_factor']:.1f} | "
               f"{f('t_star_prime', 3)} | {f('m_star', 1)} | {f('min_sigma', 0)} | "
               f"{g['wall_s_mean']:.0f} |")  # fmt: skip
-    (RES / "ib_flagship.json").write_text(json.dumps(out, indent=1))
+    (RES / f"{OUT_NAME}.json").write_text(json.dumps(out, indent=1))
     _plot(df)
     print(json.dumps({k: out[k] for k in ("groups", "convergence", "halving", "linear_model")},
                      indent=1))  # fmt: skip
@@ -258,7 +263,7 @@ def _plot(df: pd.DataFrame) -> None:
             a.axvline(1.0, color="k", lw=0.5)
             a.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(RES / "ib_flagship.png", dpi=110)
+    fig.savefig(RES / f"{OUT_NAME}.png", dpi=110)
     plt.close(fig)
 
 
@@ -271,7 +276,15 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--kinds", nargs="+", default=["det", "sto"], choices=["det", "sto"])
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--tp-end", type=float, default=None, help="t' end (default TP_END)")
+    ap.add_argument("--new", action="store_true", help="the current default settings (issue "
+                    "20: area projection of the noisy runs); runs in results/ib_flagship_issue20/,"
+                    " report ib_flagship_issue20.json; needs --jobs 1")  # fmt: skip
     a = ap.parse_args(argv)
+    if a.new:
+        global RUNS, OUT_NAME, SETTINGS_EXTRA
+        RUNS, OUT_NAME, SETTINGS_EXTRA = RES / "ib_flagship_issue20", "ib_flagship_issue20", {}
+        RUNS.mkdir(parents=True, exist_ok=True)
+        a.jobs = 1
     if a.what == "plan":
         for n in a.n:
             for case in a.cases:

@@ -24,6 +24,8 @@ from typing import Any
 
 import matplotlib
 
+from ibcheck.setup import LEGACY  # the settings of its committed results
+
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
@@ -40,7 +42,7 @@ from modes.geometry import shape_from_modes  # noqa: E402
 from modes.osmosis import ExponentialDecay, VantHoff  # noqa: E402
 
 RES = ROOT / "benchmarks" / "results"
-GRID = dict(n=64, N=128, box=8.0)
+GRID = dict(n=64, N=128, box=8.0, **LEGACY)
 M_WRINKLE = 6  # modes m >= 6 count as wrinkles in W(t) (as benchmarks/permeable_scenes.py)
 
 

@@ -20,6 +20,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 import ibcheck
+from ibcheck.setup import LEGACY  # the settings of its committed results
 from modes.bench import machine_info
 from modes.scene import ExcessInP2, ModelParams, Scene
 
@@ -53,7 +54,7 @@ def main(argv: list[str] | None = None) -> None:
     for f in a.factors:
         dt = f * dts
         t0 = time.perf_counter()
-        r = ibcheck.simulate(sc, **base, scheme=a.scheme, dt=dt,
+        r = ibcheck.simulate(sc, **base, **LEGACY, scheme=a.scheme, dt=dt,
                              save_every=max(1, int(round(0.02 / dt))))  # fmt: skip
         sel = r.t >= 2.0
         P = np.mean(np.abs(r.modes[sel]) ** 2, axis=0)

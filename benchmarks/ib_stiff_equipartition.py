@@ -21,6 +21,7 @@ import numpy as np
 from ib_si_thermal import THETA, thermal_case
 
 import ibcheck
+from ibcheck.setup import LEGACY  # the settings of its committed results
 from modes.bench import machine_info
 
 RES = Path(__file__).parent / "results"
@@ -40,7 +41,7 @@ def main(argv: list[str] | None = None) -> None:
     rows = []
     for scheme, f in RUNS:
         t0 = time.perf_counter()
-        r = ibcheck.simulate(sc, **base, scheme=scheme, dt=f * dts,
+        r = ibcheck.simulate(sc, **base, **LEGACY, scheme=scheme, dt=f * dts,
                              save_every=max(1, int(round(0.01 / (f * dts)))))  # fmt: skip
         sel = r.t >= 0.5
         X, Y = r.X[sel], r.Y[sel]

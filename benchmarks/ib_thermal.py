@@ -30,6 +30,7 @@ from scipy.optimize import brentq
 
 from ibcheck import simulate
 from ibcheck.filament import simulate_filament
+from ibcheck.setup import LEGACY  # the settings of its committed results
 from modes.scene import ExcessInP2, ModelParams, Scene
 
 OUT = Path(__file__).parent / "results"
@@ -46,7 +47,7 @@ def equipartition(t_end: float, seed: int = 1) -> dict:
         params=ModelParams(theta=th), shape=ExcessInP2(delta=0.006), noise=True, t_end=t_end, M=M
     )
     t0 = time.perf_counter()
-    r = simulate(sc, n=32, N=N, box=4.0, save_every=20, seed=seed, M=M)
+    r = simulate(sc, n=32, N=N, box=4.0, save_every=20, seed=seed, M=M, **LEGACY)
     sel = r.t >= 2.0
     P, dP = blocks(np.abs(r.modes[sel]) ** 2)
     delta = float(np.mean(r.length[sel] / r.R[sel] - 2 * math.pi))

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ibcheck import simulate
+from ibcheck.setup import LEGACY  # the settings of its committed results
 from modes.scene import ExcessInP2, ModelParams, Scene
 
 OUT = Path(__file__).parent / "results" / "ib_thermal_short.json"
@@ -35,7 +36,7 @@ def run(n: int, N: int, box: float, t_end: float, burn: float, seed: int, M_: in
     sc = Scene(params=ModelParams(theta=TH), shape=ExcessInP2(delta=0.006), noise=True,
                t_end=t_end, M=M_)  # fmt: skip
     t0 = time.perf_counter()
-    r = simulate(sc, n=n, N=N, box=box, save_every=10, seed=seed, M=M_)
+    r = simulate(sc, n=n, N=N, box=box, save_every=10, seed=seed, M=M_, **LEGACY)
     wall = time.perf_counter() - t0
     sel = r.t >= burn
     a2 = np.abs(r.modes[sel]) ** 2

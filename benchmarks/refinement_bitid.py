@@ -17,6 +17,7 @@ import numpy as np
 
 from ibcheck import simulate
 from ibcheck.convergence import refinement_areas
+from ibcheck.setup import LEGACY  # the settings of its committed results
 from modes.bench import machine_info
 from modes.scene import Ellipse, ModelParams, Scene
 
@@ -33,7 +34,7 @@ def _loop(sc: Scene, seeds: tuple[int, ...], levels: int, K: int, substeps: bool
         for k in range(levels):
             kw = {"noise_substeps": 2 ** (K - k), "seed": seed} if substeps else {}
             r = simulate(sc, n=32, N=64, box=4.0, dt=sc.t_end / (31 * 2**k), save_every=10**6,
-                         **kw)  # fmt: skip
+                         **kw, **LEGACY)  # fmt: skip
             A[i, k] = r.area[-1]
     return A
 

@@ -26,6 +26,7 @@ from _studies_common import (
 )
 
 import modes
+from ibcheck.setup import LEGACY  # the settings of its committed results
 from modes import diagnostics as D
 
 
@@ -151,7 +152,7 @@ def _reversal_ib(
             sc = case.scene(
                 modes.Reversal(chi=case.si.chi, t0=case.t0), 64, case.that(tp_end), noise
             )
-            st = ibcheck.IBSettings(n=64, N=128, box=6.0, save_every=10, seed=7)
+            st = ibcheck.IBSettings(n=64, N=128, box=6.0, save_every=10, seed=7, **LEGACY)
             r = ibcheck.simulate(sc, st)
             kind = "ib_sto" if noise else "ib_det"
             wall = time.perf_counter() - t1

@@ -11,6 +11,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ibcheck.setup import LEGACY
 from ibcheck.solve import simulate
 from modes.scene import Scene
 
@@ -44,7 +45,9 @@ def refinement_areas(
                 noise_substeps=2 ** (finest - k),
                 save_every=10**6,
                 seed=seed,
-                **settings,
+                # the grid draw's normals are time-ordered, so nested across the levels; the
+                # area refined must be the scheme's own (no projection): LEGACY, unless given
+                **{**LEGACY, **settings},
             )
             A[i, k] = r.area[-1]
             ok[i, k] = r.ok

@@ -242,6 +242,24 @@ def measure_mobility_symbol(
     return MobilitySymbol(c=blocks, probes=np.vstack([ks, meas]))
 
 
+def node_curvature(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """kappa_i = theta_i / l_i: the turning angle at node i over the mean length of its two
+    edges (the discrete curvature of the bending energy, docs/ibcheck.md 2)."""
+    ex, ey = np.roll(X, -1) - X, np.roll(Y, -1) - Y
+    a = np.arctan2(ey, ex)
+    th = np.angle(np.exp(1j * (a - np.roll(a, 1))))
+    le = np.hypot(ex, ey)
+    return th / (0.5 * (le + np.roll(le, 1)))
+
+
+def curvature_change(X: np.ndarray, Y: np.ndarray, ref: np.ndarray, h: float) -> float:
+    """The refresh criterion of the mobility symbol (docs/ibcheck.md 3b): h max_i |kappa_i -
+    kappa_ref,i|, the largest change of the nodes' curvature since the symbol was measured, on
+    the grid scale h (invariant under translation and rotation, which the local-frame symbol
+    does not see)."""
+    return float(h * np.max(np.abs(node_curvature(X, Y) - ref)))
+
+
 def _inv2(b: np.ndarray) -> np.ndarray:
     """Inverse of per-k 2 x 2 blocks stored as (b00, b01, b10, b11)."""
     det = b[0] * b[3] - b[1] * b[2]

@@ -28,7 +28,13 @@ import numpy as np
 
 from ibcheck.area import area_rate, polygon_area, project_area
 from ibcheck.dynamics import KAPPA, Dynamics
-from ibcheck.implicit import StageSolver, measure_mobility_symbol
+from ibcheck.implicit import (
+    StageSolver,
+    _inv2,
+    curvature_change,
+    measure_mobility_symbol,
+    node_curvature,
+)
 
 
 @dataclass(frozen=True)
@@ -130,9 +136,15 @@ class ROS2:
     of the stage solves, n_probe (wavenumbers at which the mobility symbol is measured),
     solve ("pcg" or "diag": the Fourier-diagonal approximation alone, for comparison),
     accuracy_bound (a deterministic run's dt must be <= accuracy_bound / the fastest linear
-    rate of its recorded modes, ibcheck.solve.check_semi_implicit_dt; inf: no bound)."""
+    rate of its recorded modes, ibcheck.solve.check_semi_implicit_dt; inf: no bound),
+    refresh_tol (the mobility symbol is measured anew at the start of a step when
+    h max_i |kappa_i - kappa_ref,i| exceeds it, kappa the nodes' curvature and kappa_ref that
+    of the shape the symbol was measured on; "auto": REFRESH_TOL for deterministic runs, off
+    with noise; None, the default: measured once, as before issue 20)."""
 
     SETTLE = 3
+    # h max |kappa - kappa_ref| that triggers a new mobility symbol (docs/ibcheck.md 3b)
+    REFRESH_TOL = 0.02
 
     info = SchemeInfo(
         name="ros2",
@@ -158,6 +170,7 @@ class ROS2:
         n_probe: int = 48,
         solve: str = "pcg",
         accuracy_bound: float = 1.0,
+        refresh_tol: float | str | None = None,
     ) -> None:
         if not (math.isfinite(gamma) and gamma > 0.25):
             raise ValueError(f"scheme_options gamma must be > 1/4 (ROS2 stability), got {gamma}")
@@ -170,13 +183,30 @@ class ROS2:
             mob = measure_mobility_symbol(X, Y, dyn.mobility, n_probe=n_probe)
         else:
             raise ValueError("scheme='ros2' needs the fluid (fluid=True)")
+        # refresh of the mobility symbol when the shape has moved away from the one it was
+        # measured on (docs/ibcheck.md 3b): h max |kappa - kappa_ref| > refresh_tol; "auto":
+        # REFRESH_TOL for deterministic runs, off with noise (thermal node-scale roughness is
+        # stationary and would trigger it every step); None (default, as before issue 20, so
+        # committed results stay reproducible): never
+        if refresh_tol == "auto":
+            refresh_tol = self.REFRESH_TOL if dyn.kT == 0.0 else None
+        if refresh_tol is not None and not (
+            isinstance(refresh_tol, int | float) and refresh_tol > 0
+        ):
+            raise ValueError(f"scheme_options refresh_tol must be > 0 or None, got {refresh_tol!r}")
+        self.refresh_tol = refresh_tol
+        self.n_probe = n_probe
+        self.kappa_ref = node_curvature(X, Y)
+        self.refresh_ref = (np.array(X, dtype=float), np.array(Y, dtype=float))
+        self.refreshes = 0
         self.solver = StageSolver(mob, dyn.dL, dyn.k_s, KAPPA, rtol=rtol, max_iter=max_iter,
                                   mode=solve)  # fmt: skip
         self.last_error = math.nan
         self.settle = self.SETTLE
 
     def setup_info(self) -> dict[str, Any]:
-        return {"gamma": self.gamma, "stage_rtol": self.solver.rtol}
+        return {"gamma": self.gamma, "stage_rtol": self.solver.rtol,
+                "refresh_tol": self.refresh_tol}  # fmt: skip
 
     def stats(self) -> dict[str, Any]:
         s = self.solver
@@ -184,7 +214,36 @@ class ROS2:
             "stage_solves": s.n_solves,
             "mean_stage_iterations": s.total_iters / max(s.n_solves, 1),
             "stage_solve_failures": s.failures,
+            "symbol_refreshes": self.refreshes,
         }
+
+    def maybe_refresh(self, X: np.ndarray, Y: np.ndarray) -> bool:
+        """Measure the mobility symbol anew on (X, Y) when the refresh criterion holds
+        (`ibcheck.implicit.curvature_change` > refresh_tol). True if it did."""
+        if self.refresh_tol is None:
+            return False
+        if curvature_change(X, Y, self.kappa_ref, self.dyn.h) <= self.refresh_tol:
+            return False
+        self._measure(X, Y)
+        self.refreshes += 1
+        return True
+
+    def _measure(self, X: np.ndarray, Y: np.ndarray) -> None:
+        mob = measure_mobility_symbol(X, Y, self.dyn.mobility, n_probe=self.n_probe)
+        self.solver.mob = mob
+        self.solver.inv_c = _inv2(mob.c)
+        self.kappa_ref = node_curvature(X, Y)
+        self.refresh_ref = (np.array(X, dtype=float), np.array(Y, dtype=float))
+
+    def get_state(self) -> dict[str, Any]:
+        """What a checkpoint keeps: the nodes the current symbol was measured on."""
+        X, Y = self.refresh_ref
+        return {"refreshes": self.refreshes, "ref_X": X.tolist(), "ref_Y": Y.tolist()}
+
+    def set_state(self, d: dict[str, Any]) -> None:
+        if d.get("refreshes", 0) > 0:
+            self._measure(np.array(d["ref_X"]), np.array(d["ref_Y"]))
+        self.refreshes = int(d.get("refreshes", 0))
 
     def set_breaks(self, times: list[float]) -> None:
         """Times where the applied flow jumps (Reversal t0, square-wave switches): a step that
@@ -194,6 +253,7 @@ class ROS2:
     def step(self, X, Y, t, dt, chi_fn, rng):  # noqa: ANN001, ANN201
         dyn = self.dyn
         dyn.begin_step(X, Y)
+        self.maybe_refresh(X, Y)
         w = dyn.whole_step_noise(rng, dt)
         z1, z2 = dyn.perm_increments(rng, dt, X.size)
         z = None if z1 is None else z1 + z2
@@ -292,12 +352,14 @@ class Trapezoid(ROS2):
         n_probe: int = 48,
         solve: str = "pcg",
         accuracy_bound: float = 1.0,
+        refresh_tol: float | str | None = None,
     ) -> None:
         super().__init__(dyn, X, Y, gamma=0.5, rtol=rtol, max_iter=max_iter, n_probe=n_probe,
-                         solve=solve, accuracy_bound=accuracy_bound)  # fmt: skip
+                         solve=solve, accuracy_bound=accuracy_bound,
+                         refresh_tol=refresh_tol)  # fmt: skip
 
     def setup_info(self) -> dict[str, Any]:
-        return {"stage_rtol": self.solver.rtol}
+        return {"stage_rtol": self.solver.rtol, "refresh_tol": self.refresh_tol}
 
     def _substep(self, X, Y, t, h, chi_fn, w, z, dt):  # noqa: ANN001, ANN202
         self.solver.prepare(X, Y, 0.5 * h)

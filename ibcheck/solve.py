@@ -213,6 +213,8 @@ def simulate(
         rng.bit_generator.state = ck["rng_state"]
         flow.set_state(ck.get("flow", {"flip": ck["flip"], "armed": ck["armed"]}))
         rec = _Record.from_arrays(M, ck["arrays"])
+        if "scheme_state" in ck and hasattr(scheme, "set_state"):
+            scheme.set_state(ck["scheme_state"])
         nsteps = ck["nsteps"]
         Pi = list(ck.get("Pi", []))
         err = ck.get("err", {})
@@ -270,6 +272,8 @@ def simulate(
             "permeation": permeation,
             "fluid": bool(fluid),
         }
+        if hasattr(scheme, "get_state"):  # the shape its implicit operator was measured on
+            state["scheme_state"] = scheme.get_state()
         _write_checkpoint(path, scene, s, rec, X, Y, state, info)
 
     loop = run_loop(

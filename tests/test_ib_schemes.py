@@ -208,3 +208,61 @@ def test_semi_implicit_dt_above_its_accuracy_bound_is_refused(scheme: str) -> No
     r = simulate(sc.replace(t_end=4.0 * bound), **SMALL, scheme=scheme, dt=2.0 * bound,
                  scheme_options={"accuracy_bound": math.inf}, time_tol=1.0)  # fmt: skip
     assert r.status in (0, 4), r.message
+
+
+def test_mobility_symbol_refresh_criterion() -> None:
+    """docs/ibcheck.md 3b: the symbol is measured anew when h max_i |kappa_i - kappa_ref,i|
+    exceeds refresh_tol, kappa_i the turning angle at node i over its mean edge length
+    (written here with arccos of the edge directions). The criterion is zero for a translated
+    and rotated copy (the local-frame symbol does not see them), equals the expected value for
+    a circle of radius 1 rescaled to 0.8 (h (1/0.8 - 1) times the polygon's exact
+    2 sin(pi/N)/(ds) factor, written here), and a deformed shape past refresh_tol gets the
+    symbol of that shape (the same numbers as measuring it there), whose diagonals differ
+    from the stale one by more than 10 % somewhere in k (a stretched shape: the thesis
+    scene's measured differences grow from 5 % at a criterion of 0.022 to 35 % at 0.057,
+    benchmarks/ib_symbol_refresh.py)."""
+    import math
+
+    from ibcheck.implicit import curvature_change, measure_mobility_symbol, node_curvature
+    from ibcheck.schemes import make_scheme
+    from ibcheck.setup import make_dynamics
+    from modes.scene import Ellipse, Scene
+
+    sc = Scene(shape=Ellipse(axis_ratio=0.95), t_end=1e-3)
+    s = IBSettings(n=32, N=64, box=4.0, scheme="ros2")
+    dyn, X, Y, _, _ = make_dynamics(sc, s)
+    N = X.size
+
+    def kappa(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+        ex, ey = np.roll(X, -1) - X, np.roll(Y, -1) - Y
+        le = np.hypot(ex, ey)
+        px, py = np.roll(ex, 1), np.roll(ey, 1)
+        cr = px * ey - py * ex
+        c = np.clip((px * ex + py * ey) / (le * np.roll(le, 1)), -1, 1)
+        return np.sign(cr) * np.arccos(c) / (0.5 * (le + np.roll(le, 1)))
+
+    assert np.allclose(node_curvature(X, Y), kappa(X, Y), rtol=1e-10, atol=1e-10)
+    k0 = node_curvature(X, Y)
+    a = 0.7
+    c, sn = math.cos(a), math.sin(a)
+    Xr, Yr = 0.3 + c * X - sn * Y, -0.2 + sn * X + c * Y
+    assert curvature_change(Xr, Yr, k0, dyn.h) < 1e-12
+    th = 2 * np.pi * np.arange(N) / N
+    Cx, Cy = np.cos(th), np.sin(th)
+    kc = node_curvature(Cx, Cy)
+    ds = 2 * math.sin(math.pi / N)
+    expect = dyn.h * (2 * math.pi / N) / ds * (1 / 0.8 - 1)
+    assert abs(curvature_change(0.8 * Cx, 0.8 * Cy, kc, dyn.h) - expect) < 1e-12
+    # a deformed shape: the 0.95 ellipse stretched to 0.7
+    Xd = 2.0 + (X - 2.0) * 1.15
+    Yd = 2.0 + (Y - 2.0) * 0.87
+    sch = make_scheme("ros2", dyn, X, Y, refresh_tol=0.02)
+    stale = sch.solver.mob.mu.copy()
+    d = curvature_change(Xd, Yd, k0, dyn.h)
+    assert d > 0.02
+    assert sch.maybe_refresh(Xd, Yd) and sch.refreshes == 1
+    fresh = measure_mobility_symbol(Xd, Yd, dyn.mobility)
+    assert np.array_equal(sch.solver.mob.c, fresh.c)
+    assert np.max(np.abs(stale / fresh.mu - 1)) > 0.10
+    assert not sch.maybe_refresh(Xd, Yd)  # measured there: the criterion is 0 again
+    assert make_scheme("ros2", dyn, X, Y).refresh_tol is None  # default: as before
