@@ -3,7 +3,8 @@ the refresh criterion h max |kappa - kappa_ref| (issue 20 item 4; docs/ibcheck.m
 thesis quasi-circular scene (deterministic, M = 32, chi = 287 reversed at t0), n = 64,
 N = 128, box 6, ROS2 at 8 x 3.4e-6; at ~16 saved shapes the symbol is measured anew
 (`measure_mobility_symbol`) and compared with the one of the initial shape: the largest
-relative difference of its normal and tangential diagonals over k, next to the criterion.
+relative difference of its normal and tangential diagonals over k (all k, and k >= 2: k = 0
+is the area mode with ~0 normal mobility, k = 1 the translations), next to the criterion.
 Usage:
 
     python benchmarks/ib_symbol_refresh.py
@@ -42,9 +43,14 @@ def main() -> None:
     for i in range(0, len(r.t), max(1, len(r.t) // 16)):
         X, Y = r.X[i], r.Y[i]
         m = measure_mobility_symbol(X, Y, dyn.mobility)
-        err = np.abs(m0.mu / m.mu - 1).max(axis=1)
+        rel = np.abs(m0.mu / m.mu - 1)
+        err = rel.max(axis=1)
+        err2 = rel[:, 2:].max(axis=1)  # without k = 0 (area, ~0 normal mobility) and k = 1
         rows.append({"t": float(r.t[i]), "criterion": curvature_change(X, Y, k0, dyn.h),
                      "max_rel_diff_mu_nn": float(err[0]), "max_rel_diff_mu_tt": float(err[1]),
+                     "max_rel_diff_mu_nn_k2": float(err2[0]),
+                     "max_rel_diff_mu_tt_k2": float(err2[1]),
+                     "k_of_max_tt_k2": int(2 + np.argmax(rel[1, 2:])),
                      "tension": float(r.tension[i])})  # fmt: skip
         print(json.dumps(rows[-1]), flush=True)
     out = {"scene": "modes.thesis_scene(noise=False, M=32)", "n": 64, "N": 128, "box": 6.0,
