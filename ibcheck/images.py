@@ -35,6 +35,8 @@ import numpy as np
 from numba import njit
 from scipy import fft as sfft
 
+from ibcheck.kernel import phi4
+
 IMAGE_MODES = ("periodic", "corrected", "free")
 
 
@@ -276,8 +278,8 @@ def _interp_fields(U: np.ndarray, X: np.ndarray, Y: np.ndarray, h: float) -> np.
         i0 = int(math.floor(xh)) - 1
         j0 = int(math.floor(yh)) - 1
         for a in range(4):
-            wx[a] = _phi4(xh - (i0 + a))
-            wy[a] = _phi4(yh - (j0 + a))
+            wx[a] = phi4(xh - (i0 + a))
+            wy[a] = phi4(yh - (j0 + a))
         for a in range(4):
             i = (i0 + a) % n
             for b in range(4):
@@ -287,16 +289,6 @@ def _interp_fields(U: np.ndarray, X: np.ndarray, Y: np.ndarray, h: float) -> np.
                     out[q, 0, k] += U[q, 0, i, j] * w
                     out[q, 1, k] += U[q, 1, i, j] * w
     return out
-
-
-@njit(cache=True)
-def _phi4(r: float) -> float:
-    r = abs(r)
-    if r <= 1.0:
-        return 0.125 * (3.0 - 2.0 * r + math.sqrt(max(1.0 + 4.0 * r - 4.0 * r * r, 0.0)))
-    if r <= 2.0:
-        return 0.125 * (5.0 - 2.0 * r - math.sqrt(max(-7.0 + 12.0 * r - 4.0 * r * r, 0.0)))
-    return 0.0
 
 
 class NoisyImageCorrection:
