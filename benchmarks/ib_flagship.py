@@ -55,6 +55,7 @@ DT_M = {"quasi": 32, "elong": 32}
 SCHEME = {"det": "ros2", "sto": "trap"}
 # the settings of the committed results (before issue 20); `--new` runs with the defaults
 SETTINGS_EXTRA: dict = dict(LEGACY)
+SCHEME_EXTRA: dict = {}
 CASES = {"quasi": quasi, "elong": elong}
 # run length in t' = S t: the quasi-circular t'* is ~1.16 (linear model), the elongated one
 # 2.4-2.6 in the linear model and 1.53-1.73 in the thesis's IB, so it runs to t' = 3
@@ -73,7 +74,8 @@ def _settings(n: int, kind: str, k: int, save_every: int = 10) -> ibcheck.IBSett
     # recorded m <= 64 that the scheme's default bound would use
     return ibcheck.IBSettings(n=n, N=2 * n, box=BOX, scheme=SCHEME[kind], seed=1000 + k,
                               save_every=save_every, **SETTINGS_EXTRA,
-                              scheme_options={"accuracy_bound": math.inf})  # fmt: skip
+                              scheme_options={"accuracy_bound": math.inf,
+                                              **SCHEME_EXTRA})  # fmt: skip
 
 
 def _name(case: str, n: int, kind: str, k: int) -> str:
@@ -111,6 +113,8 @@ def run_one(
            "seed": st.seed, "scheme": st.scheme, "M": r.modes.shape[1] + 1, "dt": r.info["dt"],
            "dt_stable_explicit": r.info["dt_stable"],
            "dt_factor": r.info["dt"] / r.info["dt_stable"], "steps": r.info["steps_done"],
+           "symbol_refreshes": r.info.get("symbol_refreshes", 0),
+           "area_correction": st.area_correction,
            "status": r.status, "message": r.message, "wall_s": wall,
            "local_error_max": r.info.get("local_error_max"),
            "mean_stage_iterations": r.info.get("mean_stage_iterations"), **st_,
@@ -276,13 +280,16 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--kinds", nargs="+", default=["det", "sto"], choices=["det", "sto"])
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--tp-end", type=float, default=None, help="t' end (default TP_END)")
-    ap.add_argument("--new", action="store_true", help="the current default settings (issue "
-                    "20: area projection of the noisy runs); runs in results/ib_flagship_issue20/,"
-                    " report ib_flagship_issue20.json; needs --jobs 1")  # fmt: skip
+    ap.add_argument("--new", action="store_true", help="the changes of issue 20: default "
+                    "settings (area projection of the noisy runs) and refresh_tol='auto' (the "
+                    "deterministic runs' mobility symbol refreshed); runs in "
+                    "results/ib_flagship_issue20/, report ib_flagship_issue20.json; "
+                    "--jobs 1")  # fmt: skip
     a = ap.parse_args(argv)
     if a.new:
-        global RUNS, OUT_NAME, SETTINGS_EXTRA
+        global RUNS, OUT_NAME, SETTINGS_EXTRA, SCHEME_EXTRA
         RUNS, OUT_NAME, SETTINGS_EXTRA = RES / "ib_flagship_issue20", "ib_flagship_issue20", {}
+        SCHEME_EXTRA = {"refresh_tol": "auto"}  # the symbol refresh (det 0.02, off with noise)
         RUNS.mkdir(parents=True, exist_ok=True)
         a.jobs = 1
     if a.what == "plan":
