@@ -8,9 +8,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ibcheck import IBSettings, resume, simulate
+from ibcheck import IBResult, IBSettings, resume, simulate
 from modes.osmosis import ExponentialDecay
-from modes.scene import Custom, Ellipse, ModelParams, Scene
+from modes.scene import Custom, Ellipse, ExcessInP2, ModelParams, Scene
 
 FIELDS = ("t", "X", "Y", "modes", "area", "tension", "chi")
 
@@ -93,3 +93,31 @@ def test_interrupt_path_and_bad_checkpoint(tmp_path) -> None:  # noqa: ANN001
     toml.write_text("t_end = 0.1\n")
     with pytest.raises(ValueError, match="not an ibcheck checkpoint"):
         simulate(sc, n=32, N=64, box=4.0, resume_from=str(toml))
+
+
+def test_settings_stored_before_issue_20_load_with_the_old_draw(tmp_path) -> None:  # noqa: ANN001
+    """A result or checkpoint written before IBSettings.noise_draw / area_correction existed
+    was made with the grid draw and no area projection: loading it must say so (LEGACY),
+    while new settings default to the Fourier draw and the area held at A0."""
+    import json
+
+    from ibcheck.setup import LEGACY, settings_from_dict
+
+    assert IBSettings().noise_draw == "fourier" and IBSettings().area_correction == "area"
+    assert LEGACY == {"noise_draw": "grid", "area_correction": "none"}
+    sc = Scene(params=ModelParams(theta=0.01), shape=ExcessInP2(delta=0.006), noise=True,
+               t_end=4e-4)  # fmt: skip
+    r = simulate(sc, n=32, N=64, box=4.0, dt=1e-4, save_every=2)
+    path = tmp_path / "r.npz"
+    r.save(str(path))
+    z = dict(np.load(path, allow_pickle=False))
+    meta = json.loads(str(z["meta_json"]))
+    for k in LEGACY:
+        del meta["settings"][k]
+    z["meta_json"] = np.array(json.dumps(meta))
+    np.savez(path, **z)
+    old = IBResult.load(str(path))
+    assert old.settings.noise_draw == "grid" and old.settings.area_correction == "none"
+    assert settings_from_dict({"n": 32}).noise_draw == "grid"
+    assert r.settings.noise_draw == "fourier"
+    assert np.max(np.abs(r.area / r.area[0] - 1)) < 1e-13  # the default holds A0
