@@ -11,6 +11,7 @@ from the batch means of all runs. Usage:
     python benchmarks/ib_thermal_long.py run --scheme midpoint --factor 0.5 --seed 1
         [--t-end 200] [--legacy]         # one run -> results/ib_thermal_long/<name>.json
     python benchmarks/ib_thermal_long.py report   # pools the runs -> results/ib_thermal_long.json
+    python benchmarks/ib_thermal_long.py modes    # the mode model on the same scene
 
 --legacy runs with the settings before issue 20 (noise_draw="grid", area_correction="none").
 Each run file keeps the batch means (5 tau batches) of the tension, area and |p_m|^2 from
@@ -99,6 +100,13 @@ def report() -> dict:
         se = Pb.std(axis=0, ddof=1) / math.sqrt(Pb.shape[0]) / P * ratio
         sig = float(np.concatenate(ten).mean())
         ratio_s = P / (THETA / ((m * m - 1) * (m * m - 1.5 + sig)))
+        # the polygon's discrete symbol m_h = (N / pi) sin(m pi / N) in place of m (the
+        # node-scale softness of docs/ibcheck.md 5-6; N = 64), mean field solved with it too
+        mh2 = ((64 / math.pi) * np.sin(m * math.pi / 64)) ** 2
+        sbar_h = brentq(lambda x, d=dband, q=mh2: float(np.sum(THETA * (m * m - 1) / ((q - 1)
+                        * (q - 1.5 + x))) - d), -2.4, 1e4)  # fmt: skip
+        ratio_h = P / (THETA / ((mh2 - 1) * (mh2 - 1.5 + sbar_h)))
+        se_h = Pb.std(axis=0, ddof=1) / math.sqrt(Pb.shape[0]) / P * ratio_h
         diff = float(second.mean() - first.mean())
         diff_se = math.hypot(_se(first), _se(second))
         rows.append({
@@ -114,6 +122,9 @@ def report() -> dict:
             "sigma_bar": sbar, "sigma_springs": sig,
             "ratio_m3_8_mean_field": ratio[1:7].tolist(), "ratio_m3_8_stderr": se[1:7].tolist(),
             "ratio_m3_8_spring_tension": ratio_s[1:7].tolist(),
+            "sigma_bar_discrete": sbar_h, "ratio_m3_8_discrete": ratio_h[1:7].tolist(),
+            "ratio_m3_8_discrete_stderr": se_h[1:7].tolist(),
+            "max_dev_m3_8_discrete": float(np.max(np.abs(ratio_h[1:7] - 1))),
             "max_dev_m3_8": float(np.max(np.abs(ratio[1:7] - 1))),
             "batches": int(Pb.shape[0]), "wall_s": [r["wall_s"] for r in rs],
             "loadavg": [r["loadavg"] for r in rs]})  # fmt: skip
@@ -123,9 +134,38 @@ def report() -> dict:
     return out
 
 
+def modes_reference(t_end: float, seed: int, dt_scales: tuple[float, ...] = (1.0, 0.25)) -> dict:
+    """The mode model (docs/model.md; modes.simulate, Heun at modes.suggest_dt) on the same scene
+    and constraint (Delta = 0.006, Theta = 0.01, M = 12): its <|p_m|^2> against the same
+    mean-field reference, to show how far the reference itself is from the constrained
+    ensemble at this low tension. Writes results/ib_thermal_long_modes.json."""
+    import modes
+
+    sc, _ = thermal_case(t_end, seed)
+    rows = []
+    m = np.arange(2, 13)
+    for f in dt_scales:
+        dt = f * modes.suggest_dt(sc, "heun")
+        t0 = time.perf_counter()
+        r = modes.simulate(sc, "heun", dt, seed=seed, save_every=max(1, int(0.02 / dt)))
+        sel = r.t >= T_SKIP
+        P = np.mean(np.abs(r.p[sel]) ** 2, axis=0)
+        dband = float(np.sum((m * m - 1) * P))
+        sbar = brentq(lambda x, d=dband, q=m: float(np.sum(THETA / (q * q - 1.5 + x)) - d), -2.49,
+                      1e4)  # fmt: skip
+        ratio = P / (THETA / ((m * m - 1) * (m * m - 1.5 + sbar)))
+        rows.append({"method": "heun", "dt": dt, "dt_scale": f, "seed": seed, "t_end": t_end,
+                     "status": int(r.status), "sigma_bar": sbar,
+                     "ratio_m3_8_mean_field": ratio[1:7].tolist(), "samples": int(sel.sum()),
+                     "wall_s": time.perf_counter() - t0})  # fmt: skip
+    out = {"rows": rows, "machine": machine_info()}
+    (RES / "ib_thermal_long_modes.json").write_text(json.dumps(out, indent=1))
+    return out
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("what", choices=["run", "report"])
+    ap.add_argument("what", choices=["run", "report", "modes"])
     ap.add_argument("--scheme", default="midpoint")
     ap.add_argument("--factor", type=float, default=0.5, help="x the explicit stable step")
     ap.add_argument("--seed", type=int, default=1)
@@ -134,6 +174,8 @@ def main(argv: list[str] | None = None) -> None:
     a = ap.parse_args(argv)
     if a.what == "run":
         print(run(a.scheme, a.factor, a.seed, a.t_end, a.legacy))
+    elif a.what == "modes":
+        print(json.dumps(modes_reference(a.t_end, a.seed)))
     else:
         for r in report()["rows"]:
             print(json.dumps({k: r[k] for k in ("scheme", "factor", "legacy", "runs",
