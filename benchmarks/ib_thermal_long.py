@@ -11,7 +11,6 @@ from the batch means of all runs. Usage:
     python benchmarks/ib_thermal_long.py run --scheme midpoint --factor 0.5 --seed 1
         [--t-end 200] [--legacy]         # one run -> results/ib_thermal_long/<name>.json
     python benchmarks/ib_thermal_long.py report   # pools the runs -> results/ib_thermal_long.json
-    python benchmarks/ib_thermal_long.py modes    # the mode model on the same scene
 
 --legacy runs with the settings before issue 20 (noise_draw="grid", area_correction="none").
 Each run file keeps the batch means (5 tau batches) of the tension, area and |p_m|^2 from
@@ -134,38 +133,9 @@ def report() -> dict:
     return out
 
 
-def modes_reference(t_end: float, seed: int, dt_scales: tuple[float, ...] = (1.0, 0.25)) -> dict:
-    """The mode model (docs/model.md; modes.simulate, Heun at modes.suggest_dt) on the same scene
-    and constraint (Delta = 0.006, Theta = 0.01, M = 12): its <|p_m|^2> against the same
-    mean-field reference, to show how far the reference itself is from the constrained
-    ensemble at this low tension. Writes results/ib_thermal_long_modes.json."""
-    import modes
-
-    sc, _ = thermal_case(t_end, seed)
-    rows = []
-    m = np.arange(2, 13)
-    for f in dt_scales:
-        dt = f * modes.suggest_dt(sc, "heun")
-        t0 = time.perf_counter()
-        r = modes.simulate(sc, "heun", dt, seed=seed, save_every=max(1, int(0.02 / dt)))
-        sel = r.t >= T_SKIP
-        P = np.mean(np.abs(r.p[sel]) ** 2, axis=0)
-        dband = float(np.sum((m * m - 1) * P))
-        sbar = brentq(lambda x, d=dband, q=m: float(np.sum(THETA / (q * q - 1.5 + x)) - d), -2.49,
-                      1e4)  # fmt: skip
-        ratio = P / (THETA / ((m * m - 1) * (m * m - 1.5 + sbar)))
-        rows.append({"method": "heun", "dt": dt, "dt_scale": f, "seed": seed, "t_end": t_end,
-                     "status": int(r.status), "sigma_bar": sbar,
-                     "ratio_m3_8_mean_field": ratio[1:7].tolist(), "samples": int(sel.sum()),
-                     "wall_s": time.perf_counter() - t0})  # fmt: skip
-    out = {"rows": rows, "machine": machine_info()}
-    (RES / "ib_thermal_long_modes.json").write_text(json.dumps(out, indent=1))
-    return out
-
-
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("what", choices=["run", "report", "modes"])
+    ap.add_argument("what", choices=["run", "report"])
     ap.add_argument("--scheme", default="midpoint")
     ap.add_argument("--factor", type=float, default=0.5, help="x the explicit stable step")
     ap.add_argument("--seed", type=int, default=1)
@@ -174,8 +144,6 @@ def main(argv: list[str] | None = None) -> None:
     a = ap.parse_args(argv)
     if a.what == "run":
         print(run(a.scheme, a.factor, a.seed, a.t_end, a.legacy))
-    elif a.what == "modes":
-        print(json.dumps(modes_reference(a.t_end, a.seed)))
     else:
         for r in report()["rows"]:
             print(json.dumps({k: r[k] for k in ("scheme", "factor", "legacy", "runs",
