@@ -74,11 +74,18 @@ def test_equipartition_m3_to_8() -> None:
     # ~0.1 tau (m = 3): block stderr 5-12 % (m = 3) down to 4 % (m = 8).
     # ib_thermal.json. The polygon's L/R - 2 pi is no substitute for Delta_band: it also holds
     # node-scale modes whose discrete energies are far below E_m (sigma_bar = 1.6 from it).
+    # The settings before issue 20 (LEGACY: grid draw, area not held), with which the numbers
+    # above were measured: the area then drifts (+0.6 % over 40 tau, docs/ibcheck.md 4b) and
+    # the tension with it. With the default area projection the tension stays at ~0.4
+    # (springs) / 1.5 (mean field) and the low modes need 200 tau: that check is
+    # benchmarks/ib_thermal_long.py (docs/ibcheck.md 3c, "Long runs"), not this test.
+    from ibcheck.setup import LEGACY
+
     th, M = 0.01, 12
     sc = Scene(
         params=ModelParams(theta=th), shape=ExcessInP2(delta=0.006), noise=True, t_end=40.0, M=M
     )
-    r = simulate(sc, n=32, N=64, box=4.0, save_every=20, seed=1, M=M)
+    r = simulate(sc, n=32, N=64, box=4.0, save_every=20, seed=1, M=M, **LEGACY)
     sel = r.t >= 2.0
     P = np.mean(np.abs(r.modes[sel]) ** 2, axis=0)
     s = float(np.mean(r.tension[sel]))
