@@ -26,8 +26,15 @@ from typing import Any
 
 import numpy as np
 
+from ibcheck.area import area_rate, polygon_area, project_area
 from ibcheck.dynamics import KAPPA, Dynamics
-from ibcheck.implicit import StageSolver, measure_mobility_symbol
+from ibcheck.implicit import (
+    StageSolver,
+    _inv2,
+    curvature_change,
+    measure_mobility_symbol,
+    node_curvature,
+)
 
 
 @dataclass(frozen=True)
@@ -57,6 +64,13 @@ def midpoint_step(
     """Explicit midpoint step (module docstring; docs/ibcheck.md 3):
     X_mid = X + (dt/2) U(X, t; w1) [+ permeation noise of B1],
     X_new = X + dt U(X_mid, t + dt/2; w2) [+ permeation noise of B1 + B2 at X_mid]."""
+    return _midpoint(dyn, X, Y, t, dt, chi_fn, rng)[:2]
+
+
+def _midpoint(dyn, X, Y, t, dt, chi_fn, rng):  # noqa: ANN001, ANN202
+    """`midpoint_step` and the step's quadrature of the area rate, dt Phi(X_mid; U2)
+    (ibcheck/area.py; nan without noise)."""
+    dyn.begin_step(X, Y)
     w1, w2 = dyn.grid_noise(rng, dt)
     z1, z2 = dyn.perm_increments(rng, dt, X.size)
     U1x, U1y = dyn.drift(X, Y, t, chi_fn(t), w1)
@@ -69,6 +83,24 @@ def midpoint_step(
     if z1 is not None:
         DX, DY = dyn.perm_displacement(Xm, Ym, z1 + z2)
         Xn, Yn = Xn + DX, Yn + DY
+    flux = dt * area_rate(Xm, Ym, U2x, U2y) if dyn.kT > 0.0 else math.nan
+    return Xn, Yn, flux
+
+
+def _area_step(scheme, dyn, X, Y, Xn, Yn, flux):  # noqa: ANN001, ANN202
+    """Record the step's area change and its quadrature `flux` of the area rate on the scheme
+    (last_area_change, last_area_flux) and, when the run projects (Dynamics.area_fix), dilate
+    the new polygon so that its area change is `flux` (docs/ibcheck.md 4b)."""
+    if not math.isfinite(flux):
+        scheme.last_area_change = scheme.last_area_flux = math.nan
+        return Xn, Yn
+    a0 = polygon_area(X, Y)
+    scheme.last_area_flux = flux
+    scheme.last_area_change = polygon_area(Xn, Yn) - a0
+    if dyn.area_fix == "flux":
+        Xn, Yn = project_area(Xn, Yn, a0 + flux)
+    elif dyn.area_fix == "area":
+        Xn, Yn = project_area(Xn, Yn, dyn.area_ref)
     return Xn, Yn
 
 
@@ -93,9 +125,9 @@ class Midpoint:
         return {}
 
     def step(self, X, Y, t, dt, chi_fn, rng):  # noqa: ANN001, ANN201
-        Xn, Yn = midpoint_step(self.dyn, X, Y, t, dt, chi_fn, rng)
+        Xn, Yn, flux = _midpoint(self.dyn, X, Y, t, dt, chi_fn, rng)
         self.last_error = math.nan
-        return Xn, Yn
+        return _area_step(self, self.dyn, X, Y, Xn, Yn, flux)
 
 
 class ROS2:
@@ -104,9 +136,15 @@ class ROS2:
     of the stage solves, n_probe (wavenumbers at which the mobility symbol is measured),
     solve ("pcg" or "diag": the Fourier-diagonal approximation alone, for comparison),
     accuracy_bound (a deterministic run's dt must be <= accuracy_bound / the fastest linear
-    rate of its recorded modes, ibcheck.solve.check_semi_implicit_dt; inf: no bound)."""
+    rate of its recorded modes, ibcheck.solve.check_semi_implicit_dt; inf: no bound),
+    refresh_tol (the mobility symbol is measured anew at the start of a step when
+    h max_i |kappa_i - kappa_ref,i| exceeds it, kappa the nodes' curvature and kappa_ref that
+    of the shape the symbol was measured on; "auto": REFRESH_TOL for deterministic runs, off
+    with noise; None, the default: measured once, as before issue 20)."""
 
     SETTLE = 3
+    # h max |kappa - kappa_ref| that triggers a new mobility symbol (docs/ibcheck.md 3b)
+    REFRESH_TOL = 0.02
 
     info = SchemeInfo(
         name="ros2",
@@ -132,6 +170,7 @@ class ROS2:
         n_probe: int = 48,
         solve: str = "pcg",
         accuracy_bound: float = 1.0,
+        refresh_tol: float | str | None = None,
     ) -> None:
         if not (math.isfinite(gamma) and gamma > 0.25):
             raise ValueError(f"scheme_options gamma must be > 1/4 (ROS2 stability), got {gamma}")
@@ -144,13 +183,30 @@ class ROS2:
             mob = measure_mobility_symbol(X, Y, dyn.mobility, n_probe=n_probe)
         else:
             raise ValueError("scheme='ros2' needs the fluid (fluid=True)")
+        # refresh of the mobility symbol when the shape has moved away from the one it was
+        # measured on (docs/ibcheck.md 3b): h max |kappa - kappa_ref| > refresh_tol; "auto":
+        # REFRESH_TOL for deterministic runs, off with noise (thermal node-scale roughness is
+        # stationary and would trigger it every step); None (default, as before issue 20, so
+        # committed results stay reproducible): never
+        if refresh_tol == "auto":
+            refresh_tol = self.REFRESH_TOL if dyn.kT == 0.0 else None
+        if refresh_tol is not None and not (
+            isinstance(refresh_tol, int | float) and refresh_tol > 0
+        ):
+            raise ValueError(f"scheme_options refresh_tol must be > 0 or None, got {refresh_tol!r}")
+        self.refresh_tol = refresh_tol
+        self.n_probe = n_probe
+        self.kappa_ref = node_curvature(X, Y)
+        self.refresh_ref = (np.array(X, dtype=float), np.array(Y, dtype=float))
+        self.refreshes = 0
         self.solver = StageSolver(mob, dyn.dL, dyn.k_s, KAPPA, rtol=rtol, max_iter=max_iter,
                                   mode=solve)  # fmt: skip
         self.last_error = math.nan
         self.settle = self.SETTLE
 
     def setup_info(self) -> dict[str, Any]:
-        return {"gamma": self.gamma, "stage_rtol": self.solver.rtol}
+        return {"gamma": self.gamma, "stage_rtol": self.solver.rtol,
+                "refresh_tol": self.refresh_tol}  # fmt: skip
 
     def stats(self) -> dict[str, Any]:
         s = self.solver
@@ -158,7 +214,36 @@ class ROS2:
             "stage_solves": s.n_solves,
             "mean_stage_iterations": s.total_iters / max(s.n_solves, 1),
             "stage_solve_failures": s.failures,
+            "symbol_refreshes": self.refreshes,
         }
+
+    def maybe_refresh(self, X: np.ndarray, Y: np.ndarray) -> bool:
+        """Measure the mobility symbol anew on (X, Y) when the refresh criterion holds
+        (`ibcheck.implicit.curvature_change` > refresh_tol). True if it did."""
+        if self.refresh_tol is None:
+            return False
+        if curvature_change(X, Y, self.kappa_ref, self.dyn.h) <= self.refresh_tol:
+            return False
+        self._measure(X, Y)
+        self.refreshes += 1
+        return True
+
+    def _measure(self, X: np.ndarray, Y: np.ndarray) -> None:
+        mob = measure_mobility_symbol(X, Y, self.dyn.mobility, n_probe=self.n_probe)
+        self.solver.mob = mob
+        self.solver.inv_c = _inv2(mob.c)
+        self.kappa_ref = node_curvature(X, Y)
+        self.refresh_ref = (np.array(X, dtype=float), np.array(Y, dtype=float))
+
+    def get_state(self) -> dict[str, Any]:
+        """What a checkpoint keeps: the nodes the current symbol was measured on."""
+        X, Y = self.refresh_ref
+        return {"refreshes": self.refreshes, "ref_X": X.tolist(), "ref_Y": Y.tolist()}
+
+    def set_state(self, d: dict[str, Any]) -> None:
+        if d.get("refreshes", 0) > 0:
+            self._measure(np.array(d["ref_X"]), np.array(d["ref_Y"]))
+        self.refreshes = int(d.get("refreshes", 0))
 
     def set_breaks(self, times: list[float]) -> None:
         """Times where the applied flow jumps (Reversal t0, square-wave switches): a step that
@@ -167,6 +252,8 @@ class ROS2:
 
     def step(self, X, Y, t, dt, chi_fn, rng):  # noqa: ANN001, ANN201
         dyn = self.dyn
+        dyn.begin_step(X, Y)
+        self.maybe_refresh(X, Y)
         w = dyn.whole_step_noise(rng, dt)
         z1, z2 = dyn.perm_increments(rng, dt, X.size)
         z = None if z1 is None else z1 + z2
@@ -177,11 +264,14 @@ class ROS2:
             cuts += [float(x) for x in b[(b > t + eps) & (b < t + dt - eps)]]
         cuts.append(t + dt)
         err = 0.0
+        X0, Y0 = X, Y
+        self._flux = 0.0 if dyn.kT > 0.0 else math.nan
         for ta, tb in zip(cuts[:-1], cuts[1:], strict=True):
             # noise: the whole step's increments as constant velocities w, z / dt over
             # each sub-step (their sum is the step's increment)
             X, Y, e = self._substep(X, Y, ta, tb - ta, chi_fn, w, z, dt)
             err = max(err, e)
+        X, Y = _area_step(self, dyn, X0, Y0, X, Y, self._flux)
         if len(cuts) > 2:
             self.settle = self.SETTLE
         # the first steps of a run and after a flow jump carry the springs' stiff start-up
@@ -203,6 +293,12 @@ class ROS2:
             fx, fy = fx + DX / dt, fy + DY / dt
         return fx, fy
 
+    def _add_flux(self, X, Y, f1x, f1y, X2, Y2, f2x, f2y, h):  # noqa: ANN001, ANN202
+        """Accumulate the sub-step's trapezoidal quadrature of the area rate over its two stage
+        points (ibcheck/area.py; only with noise)."""
+        if math.isfinite(self._flux):
+            self._flux += 0.5 * h * (area_rate(X, Y, f1x, f1y) + area_rate(X2, Y2, f2x, f2y))
+
     def _substep(self, X, Y, t, h, chi_fn, w, z, dt):  # noqa: ANN001, ANN202
         self.solver.prepare(X, Y, self.gamma * h)
         f1x, f1y = self._force(X, Y, t, chi_fn, w, z, dt)
@@ -212,6 +308,7 @@ class ROS2:
         t2 = t + h * (1.0 - 1e-12)
         f2x, f2y = self._force(X2, Y2, t2, chi_fn, w, z, dt)
         k2x, k2y = self.solver.solve(f2x - 2.0 * k1x, f2y - 2.0 * k1y)
+        self._add_flux(X, Y, f1x, f1y, X2, Y2, f2x, f2y, h)
         # embedded first-order solution X + h k1: raw local error estimate h/2 (k1 + k2),
         # filtered by W^{-1} (Hairer & Wanner IV.8, Shampine): the stiff components of the raw
         # difference are the decaying spring transients the L-stable step damps, not error
@@ -255,12 +352,14 @@ class Trapezoid(ROS2):
         n_probe: int = 48,
         solve: str = "pcg",
         accuracy_bound: float = 1.0,
+        refresh_tol: float | str | None = None,
     ) -> None:
         super().__init__(dyn, X, Y, gamma=0.5, rtol=rtol, max_iter=max_iter, n_probe=n_probe,
-                         solve=solve, accuracy_bound=accuracy_bound)  # fmt: skip
+                         solve=solve, accuracy_bound=accuracy_bound,
+                         refresh_tol=refresh_tol)  # fmt: skip
 
     def setup_info(self) -> dict[str, Any]:
-        return {"stage_rtol": self.solver.rtol}
+        return {"stage_rtol": self.solver.rtol, "refresh_tol": self.refresh_tol}
 
     def _substep(self, X, Y, t, h, chi_fn, w, z, dt):  # noqa: ANN001, ANN202
         self.solver.prepare(X, Y, 0.5 * h)
@@ -270,6 +369,7 @@ class Trapezoid(ROS2):
         t2 = t + h * (1.0 - 1e-12)
         f2x, f2y = self._force(X + dx, Y + dy, t2, chi_fn, w, z, dt)
         kx, ky = self.solver.solve(0.5 * h * (f1x + f2x) - dx, 0.5 * h * (f1y + f2y) - dy)
+        self._add_flux(X, Y, f1x, f1y, X + dx, Y + dy, f2x, f2y, h)
         e = float(np.max(np.hypot(kx, ky)))
         return X + dx + kx, Y + dy + ky, e
 
