@@ -186,7 +186,7 @@ class _Run:
         self.rec = _Record(M, s.store_sigma)
         self.sigma_h = self._instant_tension()
         self.p2 = self.flow.p2(x, y) if self.flow.active else None
-        self.n_save = 0
+        self.next_save = 0
         self.rec.add(0.0, self.X, self.sigma_h, self.flow.chi(0.0))
 
     # ---- one step ---------------------------------------------------------------------------
@@ -250,7 +250,7 @@ class _Run:
             "n_steps": self.n_steps, "n_rejected": self.n_rejected, "n_solves": self.n_solves,
             "emax": self.emax if math.isfinite(self.emax) else None, "et": self.et,
             "reversals": self.reversals, "flow": self.flow.get_state(),
-            "hist_t": [h[0] for h in self.hist], "n_save": self.n_save,
+            "hist_t": [h[0] for h in self.hist], "next_save": self.next_save,
             "p2": None if self.p2 is None else [self.p2.real, self.p2.imag],
         }  # fmt: skip
 
@@ -269,7 +269,7 @@ class _Run:
         self.X = X
         self.hist = [(float(tt), hist[k].copy()) for k, tt in enumerate(st["hist_t"])]
         self.sigma_h = sig
-        self.n_save = int(st["n_save"])
+        self.next_save = int(st["next_save"])
         self.p2 = None if st["p2"] is None else complex(st["p2"][0], st["p2"][1])
 
 
@@ -337,7 +337,7 @@ def _loop(run: _Run, adaptive: bool, progress: bool) -> BIResult:
         [k * s.save_dt for k in range(1, int(math.floor(run.t_end / s.save_dt + 1e-9)) + 1)]
         if s.save_dt is not None else []
     )  # fmt: skip
-    stops = sorted(set(run.breaks) | set(save_times) | {run.t_end})
+    stops = sorted(set(run.breaks) | {run.t_end})
     bar = None
     if progress:
         from tqdm import tqdm
@@ -371,9 +371,10 @@ def _loop(run: _Run, adaptive: bool, progress: bool) -> BIResult:
             if good:
                 sp = Curve(xi[:N], xi[N:]).spacing_error()
                 good = sp < 0.05
-            if adaptive and (not good or (math.isfinite(est) and est > tol)):
+            fac = _step_factor(run, xi, dt, est, q) if good else 0.25
+            if adaptive and fac < 1.0:
                 run.n_rejected += 1
-                fac = 0.25 if not good else max(0.2, 0.9 * (tol / est) ** (1.0 / (q + 1)))
+                fac = max(0.2, 0.9 * fac) if good else fac
                 run.dt_target = dt * fac
                 if run.dt_target < 1e-12 * run.t_end:
                     status = Status.FAILED
@@ -399,15 +400,17 @@ def _loop(run: _Run, adaptive: bool, progress: bool) -> BIResult:
                 t_c = run.t + th * dt if th is not None else t_new
                 if run.flow.decide(t_c, p2_new, p2_old):
                     if th is not None:
-                        xi, sv, est, q = run.step(t_c - run.t, chi)
-                        t_new = t_c
+                        dt = t_c - run.t
+                        xi, sv, est, q = run.step(dt, chi)
+                        t_new, shortened = t_c, True
                         p2_new = run.flow.p2(xi[:N], xi[N:])
+                        fac = _step_factor(run, xi, dt, est, q)
                     run.reversals.append(t_new)
                     run.accept(t_new, xi, sv)
                     run.restart()
                     run.p2 = p2_new
                     _track(run, est, t_new)
-                    _after_step(run, save_times, eps_t, shortened, dt, est, q, tol, adaptive)
+                    _after_step(run, save_times, eps_t, shortened, dt, fac, adaptive)
                     if bar is not None:
                         bar.update(run.t - bar.n)
                     continue
@@ -417,7 +420,7 @@ def _loop(run: _Run, adaptive: bool, progress: bool) -> BIResult:
             if any(abs(t_new - b) <= eps_t for b in run.breaks):
                 run.reversals.append(t_new)
                 run.restart()
-            _after_step(run, save_times, eps_t, shortened, dt, est, q, tol, adaptive)
+            _after_step(run, save_times, eps_t, shortened, dt, fac, adaptive)
             if bar is not None:
                 bar.update(run.t - bar.n)
     except KeyboardInterrupt:
@@ -444,19 +447,29 @@ def _track(run: _Run, est: float, t: float) -> None:
         run.emax, run.et = est, t
 
 
+def _step_factor(run: _Run, xi: np.ndarray, dt: float, est: float, q: int) -> float:
+    """The factor by which dt could change for the step to meet time_tol (> 1: accepted): the
+    local error estimate est is of order q + 1 in dt (docs/bicheck.md 4.3)."""
+    if not math.isfinite(est):
+        return 2.0
+    return (run.s.time_tol / max(est, 1e-300)) ** (1.0 / (q + 1))
+
+
 def _after_step(run: _Run, save_times: list[float], eps_t: float, shortened: bool, dt: float,
-                est: float, q: int, tol: float, adaptive: bool) -> None:  # fmt: skip
+                fac: float, adaptive: bool) -> None:  # fmt: skip
     s = run.s
-    if adaptive and math.isfinite(est):
-        fac = min(2.0, max(0.2, 0.9 * (tol / max(est, 1e-300)) ** (1.0 / (q + 1))))
+    if adaptive:
+        fac = min(2.0, max(0.2, 0.9 * fac))
         run.dt_target = min(run.dt_target, dt * fac) if shortened else dt * fac
-    if save_times:
-        due = any(abs(run.t - ts) <= eps_t for ts in save_times)
+    due = False
+    if save_times:  # the first step at or after each multiple of save_dt (saves set no steps)
+        while run.next_save < len(save_times) and run.t >= save_times[run.next_save] - eps_t:
+            run.next_save += 1
+            due = True
     else:
         due = run.n_steps % s.save_every == 0
     if due or run.t >= run.t_end - eps_t:
         run.rec.add(run.t, run.X, run.sigma_h, run.flow.chi(run.t))
-        run.n_save += 1
     if s.checkpoint_every and s.checkpoint_path and run.n_steps % s.checkpoint_every == 0:
         _write_checkpoint(s.checkpoint_path, run, f"checkpoint at t = {run.t:.6g}")
 
