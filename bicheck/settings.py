@@ -32,7 +32,10 @@ class BISettings:
     conservation_tol: relative drift of area and length above which the run is INACCURATE.
     constraint: "metric" (default: t*.xi_alpha = L0 / 2 pi, local inextensibility with its drift
     returned; docs/bicheck.md 3.3) or "velocity" (Div v = 0 only: the drift accumulates; kept
-    to measure the correction). store_sigma: keep the tension field sigma_H at every save.
+    to measure the correction). area_correction: after every step restore the area by a
+    normal offset of the curve (docs/bicheck.md 4.5; the corrections are reported in info;
+    False to measure the scheme's own drift). store_sigma: keep the tension field sigma_H at
+    every save.
     checkpoint_every / checkpoint_path: checkpoints every this many steps; Ctrl-C writes one
     to checkpoint_path or interrupt_path (default "bicheck_interrupted.npz").
     bound_factor: the accuracy bound is bound_factor / rate (docs/bicheck.md 4.4).
@@ -50,6 +53,7 @@ class BISettings:
     time_tol: float = DEFAULT_TIME_TOL
     conservation_tol: float = DEFAULT_CONSERVATION_TOL
     constraint: str = "metric"
+    area_correction: bool = True
     store_sigma: bool = False
     checkpoint_every: int = 0
     checkpoint_path: str | None = None
@@ -82,6 +86,8 @@ class BISettings:
                              f"{self.checkpoint_every!r}")  # fmt: skip
         if self.M is not None and (isinstance(self.M, bool) or int(self.M) != self.M or self.M < 2):
             raise ValueError(f"M (recorded modes) must be an integer >= 2, got {self.M!r}")
+        if not isinstance(self.area_correction, bool):
+            raise ValueError(f"area_correction must be true or false, got {self.area_correction!r}")
         if self.constraint not in ("metric", "velocity"):
             raise ValueError(f"constraint must be 'metric' or 'velocity', got {self.constraint!r}")
         if self.adaptive is True and self.dt is not None:

@@ -104,6 +104,24 @@ def dt_bound(scene: Scene, s: BISettings, M: int) -> float:
     return s.bound_factor / rate_bound(scene, M)
 
 
+def restore_area(X: np.ndarray, A0: float) -> tuple[np.ndarray, float]:
+    """The curve X offset along its normal by the delta that restores the area A0 (docs/bicheck.md
+    4.5): Steiner's formula A(delta) = A + L delta + pi delta^2 for a closed curve, solved for
+    delta and refined by one secant step on the spectral area. Returns (X', A0 - A)."""
+    N = X.size // 2
+    c = Curve(X[:N], X[N:])
+    dA = A0 - c.area
+    if dA == 0.0:
+        return X, 0.0
+    L = c.length
+    d = 2.0 * dA / (L + math.sqrt(L * L + 4.0 * math.pi * dA))
+    n = np.concatenate([c.nx, c.ny])
+    A1 = Curve(X[:N] + d * c.nx, X[N:] + d * c.ny).area
+    if A1 != c.area:
+        d = d * dA / (A1 - c.area)
+    return X + d * n, dA
+
+
 # ---------------------------------------------------------------------------------------------
 # Record
 # ---------------------------------------------------------------------------------------------
@@ -168,7 +186,7 @@ class _Run:
         self.X = np.concatenate([x, y])
         c0 = Curve(x, y)
         self.L0, self.A0 = c0.length, c0.area
-        self.sys = StepSystem(N, scene.params.lam, self.L0 / (2.0 * math.pi))
+        self.sys = StepSystem(N, scene.params.lam, c0.sa)
         self.delta0 = float(mgeo.excess_length(scene.initial_modes()))
         self.flow = FlowState(scene, self.delta0)
         self.t_end = s.t_end if s.t_end is not None else scene.t_end
@@ -181,7 +199,8 @@ class _Run:
         self.n_steps = 0
         self.n_rejected = 0
         self.n_solves = 0
-        self.emax, self.et = -math.inf, math.nan
+        self.emax, self.et, self.eq = -math.inf, math.nan, self.info_scheme.order
+        self.area_corr_sum = self.area_corr_max = 0.0
         self.reversals: list[float] = []
         self.rec = _Record(M, s.store_sigma)
         self.sigma_h = self._instant_tension()
@@ -231,6 +250,10 @@ class _Run:
         return xi, sv, est, self.info_scheme.order
 
     def accept(self, t_new: float, xi: np.ndarray, sv: np.ndarray) -> None:
+        if self.s.area_correction:
+            xi, dA = restore_area(xi, self.A0)
+            self.area_corr_sum += abs(dA) / self.A0
+            self.area_corr_max = max(self.area_corr_max, abs(dA) / self.A0)
         self.hist = [(self.t, self.X)] + self.hist[:1]
         self.t, self.X = t_new, xi
         N = self.N
@@ -249,7 +272,9 @@ class _Run:
             "t": self.t, "restart_left": self.restart_left, "dt_target": self.dt_target,
             "n_steps": self.n_steps, "n_rejected": self.n_rejected, "n_solves": self.n_solves,
             "emax": self.emax if math.isfinite(self.emax) else None, "et": self.et,
+            "eq": self.eq,
             "reversals": self.reversals, "flow": self.flow.get_state(),
+            "area_corr": [self.area_corr_sum, self.area_corr_max],
             "hist_t": [h[0] for h in self.hist], "next_save": self.next_save,
             "p2": None if self.p2 is None else [self.p2.real, self.p2.imag],
         }  # fmt: skip
@@ -264,7 +289,9 @@ class _Run:
         self.n_solves = int(st["n_solves"])
         self.emax = -math.inf if st["emax"] is None else float(st["emax"])
         self.et = float(st["et"]) if st["et"] is not None else math.nan
+        self.eq = int(st["eq"])
         self.reversals = [float(v) for v in st["reversals"]]
+        self.area_corr_sum, self.area_corr_max = (float(v) for v in st["area_corr"])
         self.flow.set_state(st["flow"])
         self.X = X
         self.hist = [(float(tt), hist[k].copy()) for k, tt in enumerate(st["hist_t"])]
@@ -409,14 +436,14 @@ def _loop(run: _Run, adaptive: bool, progress: bool) -> BIResult:
                     run.accept(t_new, xi, sv)
                     run.restart()
                     run.p2 = p2_new
-                    _track(run, est, t_new)
+                    _track(run, est, t_new, q)
                     _after_step(run, save_times, eps_t, shortened, dt, fac, adaptive)
                     if bar is not None:
                         bar.update(run.t - bar.n)
                     continue
             run.p2 = p2_new
             run.accept(t_new, xi, sv)
-            _track(run, est, t_new)
+            _track(run, est, t_new, q)
             if any(abs(t_new - b) <= eps_t for b in run.breaks):
                 run.reversals.append(t_new)
                 run.restart()
@@ -442,9 +469,9 @@ def _loop(run: _Run, adaptive: bool, progress: bool) -> BIResult:
     return _result(run, status, message, info)
 
 
-def _track(run: _Run, est: float, t: float) -> None:
+def _track(run: _Run, est: float, t: float, q: int) -> None:
     if math.isfinite(est) and est > run.emax:
-        run.emax, run.et = est, t
+        run.emax, run.et, run.eq = est, t, q
 
 
 def _step_factor(run: _Run, xi: np.ndarray, dt: float, est: float, q: int) -> float:
@@ -487,6 +514,8 @@ def _info(run: _Run, adaptive: bool, wall: float) -> dict[str, Any]:
         "area_drift": float(np.max(np.abs(a / a[0] - 1.0))),
         "length_drift": float(np.max(np.abs(L / L[0] - 1.0))),
         "spacing_max": float(np.max(run.rec.cols["spacing"])),
+        "area_correction": run.s.area_correction,
+        "area_corrected_total": run.area_corr_sum, "area_corrected_max": run.area_corr_max,
         "delta0_quadratic": run.delta0, "wall_time_s": wall,
         "threshold_p2": None if run.flow.rule is None else run.flow.rule.threshold,
     }  # fmt: skip
@@ -495,9 +524,12 @@ def _info(run: _Run, adaptive: bool, wall: float) -> dict[str, Any]:
 def _verdict(run: _Run, info: dict[str, Any], adaptive: bool) -> tuple[Status, str]:
     s = run.s
     emax = info["local_error_max"]
-    p = run.info_scheme.order
     if not adaptive and emax is not None and emax > s.time_tol:
-        sug = s.dt * 0.8 * (s.time_tol / emax) ** (1.0 / (p + 1))
+        # asymptotically the worst step's estimate scales as dt^(q+1) (q its order: the
+        # scheme's, or 1 for a Richardson restart step), but a coarse step that spans a fast
+        # transient under-estimates it; the linear scaling used here is on the safe side
+        # (tests/test_bi_schemes.py reruns with it)
+        sug = s.dt * 0.5 * s.time_tol / emax
         return Status.INACCURATE, (
             f"time step too coarse for accuracy: local error estimate {emax:.3g} R0 at t = "
             f"{info['local_error_t']:.6g} exceeds time_tol = {s.time_tol:.3g}; use dt <= "

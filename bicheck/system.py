@@ -12,10 +12,11 @@ tension and the applied flow at the new positions (docs/bicheck.md 4):
     (alpha I - (1 - lam) D*) v = gdot E xi + S*[-kappa B* xi + T* sigma]     (Rahimian et al.
         2010, eq. 2.5, with alpha = (1 + lam) / 2; docs/bicheck.md 2.3)
     t* . d xi / d alpha = s0                                                 (docs/bicheck.md 3.3)
-with B* = (d/ds*)^4, T* sigma = d/ds*(sigma t*), E = diag(1, -1) (u_inf = gdot (x, -y)) and s0 =
-L0 / 2 pi the metric of the initial equal-arclength nodes: the constraint is local
-inextensibility on the positions, t* . v_s = (a s0 / |X*_a| - t* . b_s) / dt, which also
-returns any drift of the metric to s0 (so the nodes stay equally spaced).
+with B* = (d/ds*)^4, T* sigma = d/ds*(sigma t*), E = diag(1, -1) (u_inf = gdot (x, -y)) and s0
+the metric |X_alpha| of the initial nodes (equally spaced in arclength, bicheck.geometry): the
+constraint is local inextensibility on the positions -- every material element keeps its
+length -- t* . v_s = (a s0 / |X*_a| - t* . b_s) / dt, which also returns any drift of the
+metric to s0 (so the nodes stay equally spaced).
 """
 
 from __future__ import annotations
@@ -32,11 +33,11 @@ KAPPA = 1.0  # bending modulus: the unit of energy (docs/model.md 1)
 class StepSystem:
     """Assembles and solves the step system for one lagged geometry (docs/bicheck.md 4)."""
 
-    def __init__(self, N: int, lam: float, s0: float) -> None:
+    def __init__(self, N: int, lam: float, s0: float | np.ndarray) -> None:
         self.N = N
         self.lam = float(lam)
         self.alpha = 0.5 * (1.0 + self.lam)
-        self.s0 = float(s0)
+        self.s0 = np.broadcast_to(np.asarray(s0, dtype=float), (N,)).copy()
         self.Da = diff_matrix(N)
 
     def operators(self, Xs: np.ndarray) -> dict[str, np.ndarray]:
