@@ -29,6 +29,7 @@ from bicheck.schemes import SCHEMES, coefficients, local_error
 from bicheck.settings import BISettings, default_N, min_N
 from bicheck.system import StepSystem, helfrich_tension
 from modes import geometry as mgeo
+from modes.flows import Custom
 from modes.scene import Scene
 from modes.status import Status
 
@@ -88,6 +89,9 @@ def rate_bound(scene: Scene, M: int) -> float:
     = (1 + lam) |chi| / max(|p_2|, 0.05) + 5/2 the aligned steady tension (docs/model.md 4)."""
     lam = scene.params.lam
     chi = abs(float(scene.flow.chi))
+    if isinstance(scene.flow, Custom):  # its scale: |chi(t)| sampled over the run
+        ts = np.linspace(0.0, scene.t_end, 65)
+        chi = max(chi, max(abs(float(scene.flow.chi_at(float(t)))) for t in ts))
     p = scene.initial_modes()
     ts = (1.0 + lam) * chi / max(abs(p[0]), 0.05) + 2.5
     m = np.arange(2, M + 1, dtype=float)
