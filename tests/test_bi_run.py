@@ -175,12 +175,15 @@ def test_cli_help_imports_nothing_heavy_and_a_run_writes_its_result(tmp_path):
     assert r.status is Status.OK and list(r.reversal_times) == [0.005]
 
 
-def test_cli_refusals_are_one_line_with_exit_status_2(tmp_path):
+def test_cli_refusals_are_one_line_with_exit_status_2(tmp_path, capsys):
+    from bicheck import cli
+
     toml = tmp_path / "s.toml"
     toml.write_text("M = 9\nt_end = 0.01\n[params]\nlam = 0.0\n")
     for args, match in (((str(toml),), "params.lam"), ((str(tmp_path / "none.toml"),),
                         "does not exist"), ((str(toml), "--dt", "nan"), "--dt"),
                         ((str(toml), "--N", "8"), "N")):  # fmt: skip
-        p = _cli("run", *args, "--out", str(tmp_path / "o.npz"), cwd=tmp_path)
-        assert p.returncode == 2, (args, p.stderr)
-        assert p.stderr.count("\n") == 1 and match in p.stderr, p.stderr
+        code = cli.main(["run", *args, "--out", str(tmp_path / "o.npz")])
+        err = capsys.readouterr().err
+        assert code == 2, (args, err)
+        assert err.count("\n") == 1 and match in err, err

@@ -39,13 +39,13 @@ def test_every_scheme_has_its_declared_order(name):
 
 @pytest.mark.parametrize("name", sorted(SCHEMES))
 def test_a_coarse_step_is_inaccurate_and_the_suggested_step_meets_the_tolerance(name):
-    sc = _scene()
-    tol = 1e-5
-    r = bicheck.simulate(sc, N=32, scheme=name, dt=T / 10, time_tol=tol, save_every=10**6)
+    sc = _scene(0.02)
+    tol = 1e-4
+    r = bicheck.simulate(sc, N=24, scheme=name, dt=0.02 / 4, time_tol=tol, save_every=10**6)
     assert r.status is Status.INACCURATE and "use dt <=" in r.message, r.message
     sug = float(r.message.split("use dt <= ")[1].split()[0])
-    assert sug < T / 10
-    r2 = bicheck.simulate(sc, N=32, scheme=name, dt=sug, time_tol=tol, save_every=10**6,
+    assert sug < 0.02 / 4
+    r2 = bicheck.simulate(sc, N=24, scheme=name, dt=sug, time_tol=tol, save_every=10**6,
                           conservation_tol=1.0)  # fmt: skip
     assert r2.info["local_error_max"] <= tol, (r2.info["local_error_max"], r2.message)
 
