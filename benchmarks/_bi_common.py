@@ -1,0 +1,75 @@
+"""Shared pieces of the bicheck benchmarks (benchmarks/bi_*.py; docs/bicheck.md 8): the
+machine record, the thesis's single-reversal scenes seeded for deterministic runs, and the
+reversal diagnostics (t'*, m* at t'*, min sigma) of modes.diagnostics."""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # a shared 2-core box: one BLAS thread
+
+import json  # noqa: E402
+import math  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent))
+
+from _studies_common import elong, quasi  # noqa: E402
+
+import modes  # noqa: E402
+from modes import diagnostics as D  # noqa: E402
+from modes.bench import machine_info  # noqa: E402
+
+RES = HERE / "results"
+SEED = 1e-6  # seed_amplitude of the initial shape: every mode 2..M, random phase (rng 0)
+M_SEED = 40  # modes 2..40 seeded (issue 18 item 4)
+TP_END = {"quasi": 1.5, "elong": 3.0}  # run length in t' = S t (as benchmarks/ib_flagship.py)
+CASES = {"quasi": quasi, "elong": elong}
+
+
+def machine() -> dict[str, Any]:
+    info = machine_info()
+    info["load_average"] = os.getloadavg()
+    info["OPENBLAS_NUM_THREADS"] = os.environ.get("OPENBLAS_NUM_THREADS")
+    return info
+
+
+def reversal_scene(case: str, tp_end: float | None = None, seed: float = SEED) -> modes.Scene:
+    """The thesis's single reversal (S = 4 1/s, reversed at t' = 1) of the quasi-circular (0.8)
+    or elongated (0.4) vesicle, deterministic, seeded with `seed` in modes 2..M_SEED."""
+    c = CASES[case]()
+    tp = TP_END[case] if tp_end is None else tp_end
+    shape = modes.Ellipse(axis_ratio=c.axis_ratio, seed_amplitude=seed)
+    return c.scene(modes.Reversal(chi=c.si.chi, t0=c.t0), M_SEED, c.that(tp), False, shape=shape)
+
+
+def tprime(case: str, t: np.ndarray | float) -> np.ndarray | float:
+    return CASES[case]().tprime(t)
+
+
+def reversal_numbers(case: str, t: np.ndarray, p: np.ndarray, sigma: np.ndarray,
+                     t0: float) -> dict[str, float]:  # fmt: skip
+    """t'* (smallest |p_2| after the reversal), m* at t'* (thesis eq. 3.2, floor 1e-5) and
+    min sigma, as modes.diagnostics computes them."""
+    ts, i = D.t_star(t, p, t0)
+    return {
+        "tp_star": float(tprime(case, ts)),
+        "m_star": float(D.dominant_mode(p[i])),
+        "sigma_min": float(np.min(sigma)),
+    }
+
+
+def write(name: str, payload: dict[str, Any]) -> Path:
+    path = RES / f"{name}.json"
+    path.write_text(json.dumps(payload, indent=1, default=float) + "\n")
+    return path
+
+
+__all__ = ["RES", "SEED", "M_SEED", "machine", "reversal_scene", "reversal_numbers", "write",
+           "tprime", "math"]  # fmt: skip

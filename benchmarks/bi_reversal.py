@@ -1,0 +1,66 @@
+"""bicheck on the thesis's single reversal (issue 18 items 2, 3, 5; docs/bicheck.md 8): the
+seeded deterministic quasi-circular (0.8) and elongated (0.4) vesicles at the default settings
+(bdf2, adaptive, time_tol 1e-6, area restored) for a list of N: t'*, m*, min sigma (their
+convergence in N), area and length drift (and the area the corrections restored), steps and
+wall time; plus one run per case without the area correction (the scheme's own drift).
+Usage:
+
+    OPENBLAS_NUM_THREADS=1 nice -n 10 python benchmarks/bi_reversal.py [--N 96 128 192 256]
+        [--cases quasi elong]
+    ... bi_reversal.py --cases quasi --N 128 192 --tols 1e-7 1e-8 1e-9   # time_tol study
+
+writes benchmarks/results/bi_reversal.json (bi_reversal_tol.json with --tols)."""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from _bi_common import machine, reversal_numbers, reversal_scene, write
+
+import bicheck
+
+
+def one(case: str, N: int, **kw) -> dict:  # noqa: ANN003
+    sc = reversal_scene(case)
+    t0 = time.perf_counter()
+    r = bicheck.simulate(sc, N=N, M=40, save_dt=sc.t_end / 1500, **kw)
+    wall = time.perf_counter() - t0
+    i = r.info
+    out = {"case": case, "N": N, **kw, "status": r.status.name, "message": r.message,
+           "wall_s": wall, "n_steps": i["n_steps"], "n_rejected": i["n_rejected"],
+           "n_solves": i["n_solves"], "area_drift": i["area_drift"],
+           "length_drift": i["length_drift"], "area_corrected_total": i["area_corrected_total"],
+           "spacing_max": i["spacing_max"], "local_error_max": i["local_error_max"]}  # fmt: skip
+    out.update(reversal_numbers(case, r.t, r.p, r.sigma, sc.flow.t0))
+    print(out, flush=True)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--N", type=int, nargs="+", default=[96, 128, 192, 256])
+    ap.add_argument("--cases", nargs="+", default=["quasi", "elong"])
+    ap.add_argument("--tols", type=float, nargs="+", default=None,
+                    help="instead: a time_tol study at each N (bi_reversal_tol.json)")  # fmt: skip
+    a = ap.parse_args()
+    m0 = machine()
+    if a.tols:
+        runs = [one(case, N, time_tol=tol) for case in a.cases for N in a.N for tol in a.tols]
+        write("bi_reversal_tol", {"machine_start": m0, "machine_end": machine(), "runs": runs})
+        return
+    runs = []
+    for case in a.cases:
+        for N in a.N:
+            runs.append(one(case, N))
+        runs.append(one(case, max(a.N), area_correction=False))
+    note = (
+        "bicheck defaults: bdf2, adaptive, time_tol 1e-6, area_correction on; M = 40, "
+        "seed_amplitude 1e-6 in modes 2..40"
+    )
+    write("bi_reversal", {"machine_start": m0, "machine_end": machine(), "runs": runs,
+                          "settings": note})  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
