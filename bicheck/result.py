@@ -28,8 +28,9 @@ class BIResult:
     modes.geometry.modes_from_curve about the area centroid (docs/model.md 2). sigma: the
     arclength mean of the Helfrich tension sigma_H (docs/bicheck.md 3.2). area, length, R =
     sqrt(area / pi), cx, cy (area centroid) of the spectral curve; angle: inclination
-    (modes.geometry.inclination_angle of the nodes); chi: the flow in force from t on (sign
-    included); X, Y: node positions (n_save, N); spacing: max |(|X_alpha|) / mean - 1| (the
+    (modes.geometry.inclination_angle of the nodes); chi: the flow the step that ended at t
+    felt (sign included; at t = 0 the initial chi), the convention of modes.solvers; X, Y:
+    node positions (n_save, N); spacing: max |(|X_alpha|) / mean - 1| (the
     departure from equal arclength); reversal_times: when the flow changed sign.
     sigma_field: sigma_H at the nodes (n_save, N) when settings.store_sigma.
     status: a modes.status.Status; message: what it means for this run.

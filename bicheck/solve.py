@@ -210,7 +210,8 @@ class _Run:
         self.sigma_h = self._instant_tension()
         self.p2 = self.flow.p2(x, y) if self.flow.active else None
         self.next_save = 0
-        self.rec.add(0.0, self.X, self.sigma_h, self.flow.chi(0.0))
+        self.chi_last = self.flow.chi(0.0)
+        self.rec.add(0.0, self.X, self.sigma_h, self.chi_last)
 
     # ---- one step ---------------------------------------------------------------------------
     def _instant_tension(self) -> np.ndarray:
@@ -253,7 +254,8 @@ class _Run:
         est = local_error(self.s.scheme, t + dt, xi, t, X, self.hist)
         return xi, sv, est, self.info_scheme.order
 
-    def accept(self, t_new: float, xi: np.ndarray, sv: np.ndarray) -> None:
+    def accept(self, t_new: float, xi: np.ndarray, sv: np.ndarray, chi: float) -> None:
+        self.chi_last = chi
         if self.s.area_correction:
             xi, dA = restore_area(xi, self.A0)
             self.area_corr_sum += abs(dA) / self.A0
@@ -278,7 +280,7 @@ class _Run:
             "emax": self.emax if math.isfinite(self.emax) else None, "et": self.et,
             "eq": self.eq,
             "reversals": self.reversals, "flow": self.flow.get_state(),
-            "area_corr": [self.area_corr_sum, self.area_corr_max],
+            "area_corr": [self.area_corr_sum, self.area_corr_max], "chi_last": self.chi_last,
             "hist_t": [h[0] for h in self.hist], "next_save": self.next_save,
             "p2": None if self.p2 is None else [self.p2.real, self.p2.imag],
         }  # fmt: skip
@@ -296,6 +298,7 @@ class _Run:
         self.eq = int(st["eq"])
         self.reversals = [float(v) for v in st["reversals"]]
         self.area_corr_sum, self.area_corr_max = (float(v) for v in st["area_corr"])
+        self.chi_last = float(st["chi_last"])
         self.flow.set_state(st["flow"])
         self.X = X
         self.hist = [(float(tt), hist[k].copy()) for k, tt in enumerate(st["hist_t"])]
@@ -437,7 +440,7 @@ def _loop(run: _Run, adaptive: bool, progress: bool) -> BIResult:
                         p2_new = run.flow.p2(xi[:N], xi[N:])
                         fac = _step_factor(run, xi, dt, est, q)
                     run.reversals.append(t_new)
-                    run.accept(t_new, xi, sv)
+                    run.accept(t_new, xi, sv, chi)
                     run.restart()
                     run.p2 = p2_new
                     _track(run, est, t_new, q)
@@ -446,7 +449,7 @@ def _loop(run: _Run, adaptive: bool, progress: bool) -> BIResult:
                         bar.update(run.t - bar.n)
                     continue
             run.p2 = p2_new
-            run.accept(t_new, xi, sv)
+            run.accept(t_new, xi, sv, chi)
             _track(run, est, t_new, q)
             if any(abs(t_new - b) <= eps_t for b in run.breaks):
                 run.reversals.append(t_new)
@@ -466,7 +469,7 @@ def _loop(run: _Run, adaptive: bool, progress: bool) -> BIResult:
             bar.close()
     wall = time.perf_counter() - wall0
     if status is Status.OK and run.rec.cols["t"][-1] < run.t - eps_t:
-        run.rec.add(run.t, run.X, run.sigma_h, run.flow.chi(run.t))
+        run.rec.add(run.t, run.X, run.sigma_h, run.chi_last)
     info = _info(run, adaptive, wall)
     if status is Status.OK:
         status, message = _verdict(run, info, adaptive)
@@ -500,7 +503,7 @@ def _after_step(run: _Run, save_times: list[float], eps_t: float, shortened: boo
     else:
         due = run.n_steps % s.save_every == 0
     if due or run.t >= run.t_end - eps_t:
-        run.rec.add(run.t, run.X, run.sigma_h, run.flow.chi(run.t))
+        run.rec.add(run.t, run.X, run.sigma_h, run.chi_last)
     if s.checkpoint_every and s.checkpoint_path and run.n_steps % s.checkpoint_every == 0:
         _write_checkpoint(s.checkpoint_path, run, f"checkpoint at t = {run.t:.6g}")
 

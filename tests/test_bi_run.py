@@ -43,7 +43,8 @@ def test_steady_and_custom_constant_flow_are_bit_identical():
 def test_reversal_and_square_periodic_flows_end_steps_on_their_reversals():
     r = bicheck.simulate(_scene(modes.Reversal(chi=2.0, t0=0.0213)), N=32, save_every=1)
     assert list(r.reversal_times) == [0.0213] and 0.0213 in list(r.t)
-    assert r.chi[r.t < 0.0213].max() == 2.0 and r.chi[r.t >= 0.0213].max() == -2.0
+    # chi of a save is the flow of the step that ended there (modes.solvers' convention)
+    assert r.chi[r.t <= 0.0213].min() == 2.0 and r.chi[r.t > 0.0213].max() == -2.0
     per = modes.flows.Periodic(chi=2.0, period=0.02)
     r = bicheck.simulate(_scene(per), N=32, save_every=1)
     assert np.allclose(r.reversal_times, [0.01, 0.02, 0.03, 0.04, 0.05], rtol=0, atol=1e-15)
@@ -67,7 +68,7 @@ def test_threshold_reversals_use_the_scenes_rule_and_are_located_inside_the_step
         k = int(np.argmin(np.abs(r.t - tr)))
         assert r.t[k] == tr
         assert abs(abs(r.p[k, 0]) - rule.threshold) < 1e-3 * rule.threshold
-        assert r.chi[k] == -r.chi[k - 1]
+        assert r.chi[k + 1] == -r.chi[k]
     assert r.sigma_field.shape == r.X.shape
 
 
