@@ -75,7 +75,7 @@ def initial_nodes(scene: Scene, N: int) -> tuple[np.ndarray, np.ndarray]:
     try:
         x, y = equal_arclength_nodes(p, N)
     except ValueError as e:
-        raise ValueError(f"shape: {e}") from None
+        raise ValueError(f"shape: {e}".replace("shape: initial shape: ", "shape: ")) from None
     if self_intersects(x, y):
         raise ValueError("shape: the initial curve intersects itself; reduce the mode amplitudes")
     return x, y
@@ -211,7 +211,13 @@ class _Run:
         self.p2 = self.flow.p2(x, y) if self.flow.active else None
         self.next_save = 0
         self.chi_last = self.flow.chi(0.0)
-        self.rec.add(0.0, self.X, self.sigma_h, self.chi_last)
+        try:
+            self.rec.add(0.0, self.X, self.sigma_h, self.chi_last)
+        except ValueError:
+            raise ValueError(
+                "shape: the initial curve is not star-shaped about its area centroid, so the "
+                "modes p_m (docs/model.md 2) cannot describe it; reduce the mode amplitudes"
+            ) from None
 
     # ---- one step ---------------------------------------------------------------------------
     def _instant_tension(self) -> np.ndarray:

@@ -132,7 +132,10 @@ def test_ctrl_c_gives_interrupted_with_a_checkpoint_that_resumes(tmp_path, monke
         (lambda: (_scene(modes.Steady(chi=100.0)), {"N": 32, "dt": 0.01}), "accuracy bound"),
         (lambda: (modes.Scene(params=modes.ModelParams(theta=1e-3), noise=True, M=9), {}),
          "no thermal noise in bicheck; set noise = false"),
-        (lambda: (modes.Scene(shape=modes.scene.FromArray(values=(0.2, 0.9)), M=3), {}), "shape"),
+        (lambda: (modes.Scene(shape=modes.scene.FromArray(values=(0.2, 2.0)), M=3), {}),
+         "shape: r\\(phi\\)"),
+        (lambda: (modes.Scene(shape=modes.scene.FromArray(values=(0.2, 0.9)), M=3), {}),
+         "shape: the initial curve is not star-shaped"),
     ],
 )  # fmt: skip
 def test_bad_input_is_refused_in_one_line_naming_the_argument(make, match):
