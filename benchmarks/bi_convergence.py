@@ -5,8 +5,8 @@
   every N) at N = 24 .. 256 and N = 1024: the error against N = 1024 of the modes p_m, m <=
   10, and of the mean tension falls exponentially until round-off;
 - order in dt: the thesis's single reversal to t' = 1.2 (through the reversal at t' = 1) at
-  fixed dt = h, h/2, h/4, h/8 for each scheme, against h/64, at N = 96: the fitted order of
-  the final positions' error.
+  fixed dt = h, h/2, h/4, h/8 (h = t_end / 100) for each scheme, against h/32, at N = 64: the
+  fitted order of the final positions' error.
 
 Usage: OPENBLAS_NUM_THREADS=1 nice -n 10 python benchmarks/bi_convergence.py [--part N|dt]
 writes benchmarks/results/bi_convergence.json and .png."""
@@ -42,15 +42,15 @@ def spectral(case: str) -> dict:
             "p2_ref": abs(complex(ref.p[-1, 0])), "runs": out}  # fmt: skip
 
 
-def order(case: str, N: int = 96) -> dict:
+def order(case: str, N: int = 64) -> dict:
     sc = reversal_scene(case, tp_end=1.2)
     T = sc.t_end
     out = {"case": case, "N": N, "t_end": T, "tp_end": float(tprime(case, T))}
     for name in sorted(SCHEMES):
-        kw = dict(N=N, M=40, scheme=name, save_every=10**6, time_tol=1.0, conservation_tol=1.0,
-                  area_correction=False)  # fmt: skip
-        n0 = 200
-        ref = bicheck.simulate(sc, dt=T / (64 * n0), **kw)
+        kw = dict(N=N, M=N // 2 - 2, scheme=name, save_every=10**6, time_tol=1.0,
+                  conservation_tol=1.0, area_correction=False)  # fmt: skip
+        n0 = 100
+        ref = bicheck.simulate(sc, dt=T / (32 * n0), **kw)
         errs, dts = [], []
         for k in (1, 2, 4, 8):
             r = bicheck.simulate(sc, dt=T / (k * n0), **kw)

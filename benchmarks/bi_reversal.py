@@ -16,9 +16,13 @@ from __future__ import annotations
 import argparse
 import time
 
-from _bi_common import machine, reversal_numbers, reversal_scene, write
+import numpy as np
+from _bi_common import machine, reversal_numbers, reversal_scene, tprime, write
 
 import bicheck
+from modes import diagnostics as D
+
+TP_AT = {"quasi": (1.1, 1.2, 1.3), "elong": (1.5, 2.0, 2.5)}
 
 
 def one(case: str, N: int, **kw) -> dict:  # noqa: ANN003
@@ -33,7 +37,18 @@ def one(case: str, N: int, **kw) -> dict:  # noqa: ANN003
            "length_drift": i["length_drift"], "area_corrected_total": i["area_corrected_total"],
            "spacing_max": i["spacing_max"], "local_error_max": i["local_error_max"]}  # fmt: skip
     out.update(reversal_numbers(case, r.t, r.p, r.sigma, sc.flow.t0))
-    print(out, flush=True)
+    # |p_2| and m* at fixed t' (robust where the minimum of |p_2| is flat), and the series
+    # behind every number (thinned to 300 saves)
+    tp = np.asarray(tprime(case, r.t))
+    for q in TP_AT[case]:
+        k = int(np.argmin(np.abs(tp - q)))
+        out[f"p2_at_{q:g}"] = float(abs(r.p[k, 0]))
+        out[f"mstar_at_{q:g}"] = float(D.dominant_mode(r.p[k]))
+    step = max(1, len(r.t) // 300)
+    out["series"] = {"tp": tp[::step].tolist(), "p2": np.abs(r.p[::step, 0]).tolist(),
+                     "mstar": np.atleast_1d(D.dominant_mode(r.p[::step])).tolist(),
+                     "sigma": r.sigma[::step].tolist()}  # fmt: skip
+    print({k: v for k, v in out.items() if k != "series"}, flush=True)
     return out
 
 
