@@ -1,13 +1,14 @@
 """bicheck on the thesis's single reversal (issue 18 items 2, 3, 5; docs/bicheck.md 8): the
 seeded deterministic quasi-circular (0.8) and elongated (0.4) vesicles at the default settings
-(bdf2, adaptive, time_tol 1e-6, area restored) for a list of N: t'*, m*, min sigma (their
-convergence in N), area and length drift (and the area the corrections restored), steps and
-wall time; plus one run per case without the area correction (the scheme's own drift).
+(bdf2, adaptive, time_tol 1e-6, mode_rtol 1e-3, area restored) for a list of N: t'*, m*, min
+sigma (their convergence in N), area and length drift (and the area the corrections
+restored), steps and wall time; plus one run per case without the area correction (the
+scheme's own drift).
 Usage:
 
-    OPENBLAS_NUM_THREADS=1 nice -n 10 python benchmarks/bi_reversal.py [--N 96 128 192 256]
+    OPENBLAS_NUM_THREADS=1 nice -n 10 python benchmarks/bi_reversal.py [--N 96 128 192]
         [--cases quasi elong]
-    ... bi_reversal.py --cases quasi --N 128 192 --tols 1e-7 1e-8 1e-9   # time_tol study
+    ... bi_reversal.py --cases quasi --N 128 192 --tols 1e-2 1e-3 1e-4   # mode_rtol study
 
 writes benchmarks/results/bi_reversal.json (bi_reversal_tol.json with --tols)."""
 
@@ -54,14 +55,14 @@ def one(case: str, N: int, **kw) -> dict:  # noqa: ANN003
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--N", type=int, nargs="+", default=[96, 128, 192, 256])
+    ap.add_argument("--N", type=int, nargs="+", default=[96, 128, 192])
     ap.add_argument("--cases", nargs="+", default=["quasi", "elong"])
     ap.add_argument("--tols", type=float, nargs="+", default=None,
-                    help="instead: a time_tol study at each N (bi_reversal_tol.json)")  # fmt: skip
+                    help="instead: a mode_rtol study at each N (bi_reversal_tol.json)")  # fmt: skip
     a = ap.parse_args()
     m0 = machine()
     if a.tols:
-        runs = [one(case, N, time_tol=tol) for case in a.cases for N in a.N for tol in a.tols]
+        runs = [one(case, N, mode_rtol=tol) for case in a.cases for N in a.N for tol in a.tols]
         write("bi_reversal_tol", {"machine_start": m0, "machine_end": machine(), "runs": runs})
         return
     runs = []

@@ -84,20 +84,39 @@ def _pos_norm(dX: np.ndarray) -> float:
     return float(np.max(np.hypot(dX[:N], dX[N:])))
 
 
+def local_error_vector(
+    scheme: str, t_new: float, xi: np.ndarray, t: float, X: np.ndarray,
+    hist: list[tuple[float, np.ndarray]],
+) -> np.ndarray | None:  # fmt: skip
+    """The scheme's estimate of the local error of each coordinate of the step (t, X) ->
+    (t_new, xi) (module doc); None when the history is too short (never after the restart
+    steps)."""
+    dt = t_new - t
+    if scheme == "euler":
+        if len(hist) < 1:
+            return None
+        return dt * dt * _divided([t_new, t, hist[0][0]], [xi, X, hist[0][1]])
+    if len(hist) < 2:
+        return None
+    w = dt / (t - hist[0][0])
+    dd = _divided([t_new, t, hist[0][0], hist[1][0]], [xi, X, hist[0][1], hist[1][1]])
+    return (1.0 + w) ** 2 / (w * (1.0 + 2.0 * w)) * dt**3 * dd
+
+
 def local_error(
     scheme: str, t_new: float, xi: np.ndarray, t: float, X: np.ndarray,
     hist: list[tuple[float, np.ndarray]],
 ) -> float:  # fmt: skip
-    """The scheme's local error estimate of the step (t, X) -> (t_new, xi) (module doc);
-    NaN when the history is too short (never after the restart steps)."""
-    dt = t_new - t
-    if scheme == "euler":
-        if len(hist) < 1:
-            return float("nan")
-        dd = _divided([t_new, t, hist[0][0]], [xi, X, hist[0][1]])
-        return dt * dt * _pos_norm(dd)
-    if len(hist) < 2:
-        return float("nan")
-    w = dt / (t - hist[0][0])
-    dd = _divided([t_new, t, hist[0][0], hist[1][0]], [xi, X, hist[0][1], hist[1][1]])
-    return (1.0 + w) ** 2 / (w * (1.0 + 2.0 * w)) * dt**3 * _pos_norm(dd)
+    """max over the nodes of |local_error_vector| (R0); NaN without enough history."""
+    e = local_error_vector(scheme, t_new, xi, t, X, hist)
+    return float("nan") if e is None else _pos_norm(e)
+
+
+def mode_ratio(err: np.ndarray, xi: np.ndarray, rtol: float, atol: float) -> float:
+    """max_k |e_k| / (atol + rtol |z_k|): the error of every Fourier coefficient z_k of the
+    curve z = x + i y relative to that coefficient (docs/bicheck.md 4.3), so that small
+    growing modes are resolved relative to their own size."""
+    N = xi.size // 2
+    ek = np.abs(np.fft.fft(err[:N] + 1j * err[N:])) / N
+    zk = np.abs(np.fft.fft(xi[:N] + 1j * xi[N:])) / N
+    return float(np.max(ek / (atol + rtol * zk)))

@@ -11,6 +11,9 @@ from bicheck.schemes import check_scheme
 
 #: default local time-step error tolerance per step, R0 (docs/bicheck.md 4.3)
 DEFAULT_TIME_TOL = 1e-6
+#: default relative local error per step of every Fourier coefficient of the curve
+#: (docs/bicheck.md 4.3)
+DEFAULT_MODE_RTOL = 1e-3
 #: default tolerance on the relative drift of area and length over a run (docs/bicheck.md 6)
 DEFAULT_CONSERVATION_TOL = 1e-6
 
@@ -29,6 +32,9 @@ class BISettings:
     t_end: None = scene.t_end. save_every: save every this many accepted steps (and the end);
     save_dt: save at multiples of save_dt instead (steps end on them).
     M: highest mode recorded (None: scene.M). time_tol: local error per step, R0.
+    mode_rtol, mode_atol: with mode_rtol set, every Fourier coefficient z_k of the curve must
+    also have a local error <= mode_atol + mode_rtol |z_k| (docs/bicheck.md 4.3): small
+    growing wrinkles are then resolved relative to their own size.
     conservation_tol: relative drift of area and length above which the run is INACCURATE.
     constraint: "metric" (default: t*.xi_alpha = L0 / 2 pi, local inextensibility with its drift
     returned; docs/bicheck.md 3.3) or "velocity" (Div v = 0 only: the drift accumulates; kept
@@ -51,6 +57,8 @@ class BISettings:
     save_dt: float | None = None
     M: int | None = None
     time_tol: float = DEFAULT_TIME_TOL
+    mode_rtol: float | None = DEFAULT_MODE_RTOL
+    mode_atol: float = 1e-12
     conservation_tol: float = DEFAULT_CONSERVATION_TOL
     constraint: str = "metric"
     area_correction: bool = True
@@ -73,7 +81,9 @@ class BISettings:
             v = getattr(self, name)
             if v is not None and not (_finite(name, v) > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
-        for name in ("time_tol", "conservation_tol", "bound_factor"):
+        if self.mode_rtol is not None and not (float(self.mode_rtol) > 0):
+            raise ValueError(f"mode_rtol must be > 0 or None, got {self.mode_rtol!r}")
+        for name in ("time_tol", "conservation_tol", "bound_factor", "mode_atol"):
             v = getattr(self, name)
             if not (float(v) > 0) or math.isnan(float(v)):
                 raise ValueError(f"{name} must be > 0, got {v!r}")

@@ -25,7 +25,7 @@ import numpy as np
 from bicheck.flow import FlowState
 from bicheck.geometry import Curve, equal_arclength_nodes, self_intersects
 from bicheck.result import ARRAYS, BIResult
-from bicheck.schemes import SCHEMES, coefficients, local_error
+from bicheck.schemes import SCHEMES, coefficients, local_error_vector, mode_ratio
 from bicheck.settings import BISettings, default_N, min_N
 from bicheck.system import StepSystem, helfrich_tension
 from modes import geometry as mgeo
@@ -205,6 +205,7 @@ class _Run:
         self.n_solves = 0
         self.emax, self.et, self.eq = -math.inf, math.nan, self.info_scheme.order
         self.area_corr_sum = self.area_corr_max = 0.0
+        self.ratio, self.rmax, self.rt = 0.0, 0.0, math.nan
         self.reversals: list[float] = []
         self.rec = _Record(M, s.store_sigma)
         self.sigma_h = self._instant_tension()
@@ -252,13 +253,22 @@ class _Run:
             half, _ = self._euler(X, 0.5 * dt, chi)
             half2, sv = self._euler(half, 0.5 * dt, chi)
             xi = 2.0 * half2 - full
-            d = half2 - full
-            N = self.N
-            return xi, sv, float(np.max(np.hypot(d[:N], d[N:]))), 1
-        a, b, Xs = coefficients(self.s.scheme, X, self.hist, t, dt)
-        xi, sv = self._solve(a, b, Xs, dt, chi)
-        est = local_error(self.s.scheme, t + dt, xi, t, X, self.hist)
-        return xi, sv, est, self.info_scheme.order
+            e: np.ndarray | None = half2 - full
+            q = 1
+        else:
+            a, b, Xs = coefficients(self.s.scheme, X, self.hist, t, dt)
+            xi, sv = self._solve(a, b, Xs, dt, chi)
+            e = local_error_vector(self.s.scheme, t + dt, xi, t, X, self.hist)
+            q = self.info_scheme.order
+        if e is None:
+            return xi, sv, math.nan, q
+        N = self.N
+        est = float(np.max(np.hypot(e[:N], e[N:])))
+        self.ratio = est / self.s.time_tol
+        if self.s.mode_rtol is not None:
+            mr = mode_ratio(e, xi, self.s.mode_rtol, self.s.mode_atol)
+            self.ratio = max(self.ratio, mr)
+        return xi, sv, est, q
 
     def accept(self, t_new: float, xi: np.ndarray, sv: np.ndarray, chi: float) -> None:
         self.chi_last = chi
@@ -284,7 +294,7 @@ class _Run:
             "t": self.t, "restart_left": self.restart_left, "dt_target": self.dt_target,
             "n_steps": self.n_steps, "n_rejected": self.n_rejected, "n_solves": self.n_solves,
             "emax": self.emax if math.isfinite(self.emax) else None, "et": self.et,
-            "eq": self.eq,
+            "eq": self.eq, "rmax": self.rmax, "rt": self.rt,
             "reversals": self.reversals, "flow": self.flow.get_state(),
             "area_corr": [self.area_corr_sum, self.area_corr_max], "chi_last": self.chi_last,
             "hist_t": [h[0] for h in self.hist], "next_save": self.next_save,
@@ -302,6 +312,8 @@ class _Run:
         self.emax = -math.inf if st["emax"] is None else float(st["emax"])
         self.et = float(st["et"]) if st["et"] is not None else math.nan
         self.eq = int(st["eq"])
+        self.rmax = float(st["rmax"])
+        self.rt = float(st["rt"]) if st["rt"] is not None else math.nan
         self.reversals = [float(v) for v in st["reversals"]]
         self.area_corr_sum, self.area_corr_max = (float(v) for v in st["area_corr"])
         self.chi_last = float(st["chi_last"])
@@ -485,14 +497,17 @@ def _loop(run: _Run, adaptive: bool, progress: bool) -> BIResult:
 def _track(run: _Run, est: float, t: float, q: int) -> None:
     if math.isfinite(est) and est > run.emax:
         run.emax, run.et, run.eq = est, t, q
+    if math.isfinite(est) and run.ratio > run.rmax:
+        run.rmax, run.rt = run.ratio, t
 
 
 def _step_factor(run: _Run, xi: np.ndarray, dt: float, est: float, q: int) -> float:
-    """The factor by which dt could change for the step to meet time_tol (> 1: accepted): the
-    local error estimate est is of order q + 1 in dt (docs/bicheck.md 4.3)."""
+    """The factor by which dt could change for the step to meet its tolerances (> 1:
+    accepted): est / time_tol and, with mode_rtol, the modes' relative errors (run.ratio, the
+    larger of the two), of order q + 1 in dt (docs/bicheck.md 4.3)."""
     if not math.isfinite(est):
         return 2.0
-    return (run.s.time_tol / max(est, 1e-300)) ** (1.0 / (q + 1))
+    return (1.0 / max(run.ratio, 1e-300)) ** (1.0 / (q + 1))
 
 
 def _after_step(run: _Run, save_times: list[float], eps_t: float, shortened: bool, dt: float,
@@ -524,6 +539,7 @@ def _info(run: _Run, adaptive: bool, wall: float) -> dict[str, Any]:
         "n_steps": run.n_steps, "n_rejected": run.n_rejected, "n_solves": run.n_solves,
         "local_error_max": run.emax if math.isfinite(run.emax) else None,
         "local_error_t": run.et, "time_tol": run.s.time_tol,
+        "error_ratio_max": run.rmax, "error_ratio_t": run.rt,
         "area_drift": float(np.max(np.abs(a / a[0] - 1.0))),
         "length_drift": float(np.max(np.abs(L / L[0] - 1.0))),
         "spacing_max": float(np.max(run.rec.cols["spacing"])),
@@ -537,6 +553,13 @@ def _info(run: _Run, adaptive: bool, wall: float) -> dict[str, Any]:
 def _verdict(run: _Run, info: dict[str, Any], adaptive: bool) -> tuple[Status, str]:
     s = run.s
     emax = info["local_error_max"]
+    if not adaptive and s.mode_rtol is not None and info["error_ratio_max"] > 1.0:
+        r = info["error_ratio_max"]
+        return Status.INACCURATE, (
+            f"time step too coarse for accuracy: a mode's local error is {r:.3g} x its "
+            f"tolerance mode_atol + mode_rtol |z_k| at t = {info['error_ratio_t']:.6g}; use dt <= "
+            f"{0.5 * s.dt / r:.4g} (dt = {s.dt:.4g}) or the adaptive default dt=None"
+        )
     if not adaptive and emax is not None and emax > s.time_tol:
         # asymptotically the worst step's estimate scales as dt^(q+1) (q its order: the
         # scheme's, or 1 for a Richardson restart step), but a coarse step that spans a fast

@@ -41,12 +41,12 @@ def test_every_scheme_has_its_declared_order(name):
 def test_a_coarse_step_is_inaccurate_and_the_suggested_step_meets_the_tolerance(name):
     sc = _scene(0.02)
     tol = 1e-4
-    r = bicheck.simulate(sc, N=24, scheme=name, dt=0.02 / 4, time_tol=tol, save_every=10**6)
+    kw = dict(N=24, scheme=name, time_tol=tol, save_every=10**6, mode_rtol=None)
+    r = bicheck.simulate(sc, dt=0.02 / 4, **kw)
     assert r.status is Status.INACCURATE and "use dt <=" in r.message, r.message
     sug = float(r.message.split("use dt <= ")[1].split()[0])
     assert sug < 0.02 / 4
-    r2 = bicheck.simulate(sc, N=24, scheme=name, dt=sug, time_tol=tol, save_every=10**6,
-                          conservation_tol=1.0)  # fmt: skip
+    r2 = bicheck.simulate(sc, dt=sug, conservation_tol=1.0, **kw)
     assert r2.info["local_error_max"] <= tol, (r2.info["local_error_max"], r2.message)
 
 
@@ -72,9 +72,9 @@ def test_adaptive_default_meets_its_tolerance_and_conserves_area_and_length():
     # drift is larger than conservation_tol here, and the status says so
     raw = bicheck.simulate(sc, N=32, save_every=1, area_correction=False)
     assert raw.status is Status.INACCURATE and "area drifted" in raw.message
-    assert (
-        abs(raw.info["area_drift"] - r.info["area_corrected_total"]) < 0.5 * raw.info["area_drift"]
-    )
+    # the corrections (summed moduli) are of the size of the drift they prevent
+    drift, corr = raw.info["area_drift"], r.info["area_corrected_total"]
+    assert 0.5 * drift < corr < 5 * drift, (drift, corr)
     assert r.info["adaptive"] and r.info["local_error_max"] <= r.settings.time_tol
     ref = bicheck.simulate(sc, N=32, dt=T / 1280, save_every=10**6, time_tol=1.0)
     assert _err(r, ref) < 1e-4
