@@ -28,7 +28,11 @@ from modes.bench import machine_info  # noqa: E402
 
 RES = HERE / "results"
 SEED = 1e-6  # seed_amplitude of the initial shape: every mode 2..M, random phase (rng 0)
-M_SEED = 40  # modes 2..40 seeded (issue 18 item 4)
+# modes seeded (2..M_SEED), beyond the unstable band after the reversal (docs/model.md 4:
+# m^2 < 3/2 - sigma; sigma_min -4189 quasi-circular: m < 64.7; -479 elongated: m < 22):
+# an unseeded unstable mode grows from round-off and makes the run depend on N
+# (docs/bicheck.md 8.3)
+M_SEED = {"quasi": 70, "elong": 40}
 TP_END = {"quasi": 1.5, "elong": 3.0}  # run length in t' = S t (as benchmarks/ib_flagship.py)
 CASES = {"quasi": quasi, "elong": elong}
 
@@ -42,11 +46,12 @@ def machine() -> dict[str, Any]:
 
 def reversal_scene(case: str, tp_end: float | None = None, seed: float = SEED) -> modes.Scene:
     """The thesis's single reversal (S = 4 1/s, reversed at t' = 1) of the quasi-circular (0.8)
-    or elongated (0.4) vesicle, deterministic, seeded with `seed` in modes 2..M_SEED."""
+    or elongated (0.4) vesicle, deterministic, seeded with `seed` in modes 2..M_SEED[case]."""
     c = CASES[case]()
     tp = TP_END[case] if tp_end is None else tp_end
     shape = modes.Ellipse(axis_ratio=c.axis_ratio, seed_amplitude=seed)
-    return c.scene(modes.Reversal(chi=c.si.chi, t0=c.t0), M_SEED, c.that(tp), False, shape=shape)
+    flow = modes.Reversal(chi=c.si.chi, t0=c.t0)
+    return c.scene(flow, M_SEED[case], c.that(tp), False, shape=shape)
 
 
 def tprime(case: str, t: np.ndarray | float) -> np.ndarray | float:

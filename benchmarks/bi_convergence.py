@@ -5,7 +5,7 @@
   every N) at N = 24 .. 256 and N = 1024: the error against N = 1024 of the modes p_m, m <=
   10, and of the mean tension falls exponentially until round-off;
 - order in dt: the thesis's single reversal to t' = 1.2 (through the reversal at t' = 1) at
-  fixed dt = h, h/2, h/4, h/8 (h = t_end / 100) for each scheme, against h/32, at N = 64: the
+  fixed dt = h, h/2, h/4, h/8 (h = t_end / 200) for each scheme, against h/32, at N = 64: the
   fitted order of the final positions' error.
 
 Usage: OPENBLAS_NUM_THREADS=1 nice -n 10 python benchmarks/bi_convergence.py [--part N|dt]
@@ -47,9 +47,9 @@ def order(case: str, N: int = 64) -> dict:
     T = sc.t_end
     out = {"case": case, "N": N, "t_end": T, "tp_end": float(tprime(case, T))}
     for name in sorted(SCHEMES):
-        kw = dict(N=N, M=N // 2 - 2, scheme=name, save_every=10**6, time_tol=1.0,
+        kw = dict(N=N, M=min(N // 2 - 2, sc.M), scheme=name, save_every=10**6, time_tol=1.0,
                   conservation_tol=1.0, area_correction=False)  # fmt: skip
-        n0 = 100
+        n0 = 200
         ref = bicheck.simulate(sc, dt=T / (32 * n0), **kw)
         errs, dts = [], []
         for k in (1, 2, 4, 8):

@@ -1,14 +1,14 @@
 """bicheck on the thesis's single reversal (issue 18 items 2, 3, 5; docs/bicheck.md 8): the
 seeded deterministic quasi-circular (0.8) and elongated (0.4) vesicles at the default settings
-(bdf2, adaptive, time_tol 1e-6, mode_rtol 1e-3, area restored) for a list of N: t'*, m*, min
+(bdf2, adaptive, time_tol 1e-6, mode_rtol 1e-4, area restored) for a list of N: t'*, m*, min
 sigma (their convergence in N), area and length drift (and the area the corrections
 restored), steps and wall time; plus one run per case without the area correction (the
 scheme's own drift).
 Usage:
 
-    OPENBLAS_NUM_THREADS=1 nice -n 10 python benchmarks/bi_reversal.py [--N 96 128 192]
+    OPENBLAS_NUM_THREADS=1 nice -n 10 python benchmarks/bi_reversal.py [--N ...]
         [--cases quasi elong]
-    ... bi_reversal.py --cases quasi --N 128 192 --tols 1e-2 1e-3 1e-4   # mode_rtol study
+    ... bi_reversal.py --cases quasi --N 160 --tols 1e-3 1e-4 1e-5   # mode_rtol study
 
 writes benchmarks/results/bi_reversal.json (bi_reversal_tol.json with --tols)."""
 
@@ -29,7 +29,7 @@ TP_AT = {"quasi": (1.1, 1.2, 1.3), "elong": (1.5, 2.0, 2.5)}
 def one(case: str, N: int, **kw) -> dict:  # noqa: ANN003
     sc = reversal_scene(case)
     t0 = time.perf_counter()
-    r = bicheck.simulate(sc, N=N, M=40, save_dt=sc.t_end / 1500, **kw)
+    r = bicheck.simulate(sc, N=N, save_dt=sc.t_end / 1500, **kw)
     wall = time.perf_counter() - t0
     i = r.info
     out = {"case": case, "N": N, **kw, "status": r.status.name, "message": r.message,
@@ -55,24 +55,29 @@ def one(case: str, N: int, **kw) -> dict:  # noqa: ANN003
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--N", type=int, nargs="+", default=[96, 128, 192])
+    ap.add_argument("--N", type=int, nargs="+", default=None,
+                    help="default: 160 192 256 (quasi), 96 128 160 (elong)")  # fmt: skip
     ap.add_argument("--cases", nargs="+", default=["quasi", "elong"])
     ap.add_argument("--tols", type=float, nargs="+", default=None,
                     help="instead: a mode_rtol study at each N (bi_reversal_tol.json)")  # fmt: skip
     a = ap.parse_args()
     m0 = machine()
+    Ns = {"quasi": [160, 192, 256], "elong": [96, 128, 160]}
+    if a.N:
+        Ns = {c: a.N for c in Ns}
     if a.tols:
-        runs = [one(case, N, mode_rtol=tol) for case in a.cases for N in a.N for tol in a.tols]
+        runs = [one(case, N, mode_rtol=tol) for case in a.cases for N in Ns[case]
+                for tol in a.tols]  # fmt: skip
         write("bi_reversal_tol", {"machine_start": m0, "machine_end": machine(), "runs": runs})
         return
     runs = []
     for case in a.cases:
-        for N in a.N:
+        for N in Ns[case]:
             runs.append(one(case, N))
-        runs.append(one(case, max(a.N), area_correction=False))
+        runs.append(one(case, min(Ns[case]), area_correction=False))
     note = (
-        "bicheck defaults: bdf2, adaptive, time_tol 1e-6, area_correction on; M = 40, "
-        "seed_amplitude 1e-6 in modes 2..40"
+        "bicheck defaults: bdf2, adaptive, time_tol 1e-6, mode_rtol 1e-4, area_correction "
+        "on; seed_amplitude 1e-6 in modes 2..M (M = 70 quasi-circular, 40 elongated)"
     )
     write("bi_reversal", {"machine_start": m0, "machine_end": machine(), "runs": runs,
                           "settings": note})  # fmt: skip

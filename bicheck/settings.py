@@ -13,7 +13,7 @@ from bicheck.schemes import check_scheme
 DEFAULT_TIME_TOL = 1e-6
 #: default relative local error per step of every Fourier coefficient of the curve
 #: (docs/bicheck.md 4.3)
-DEFAULT_MODE_RTOL = 1e-3
+DEFAULT_MODE_RTOL = 1e-4
 #: default tolerance on the relative drift of area and length over a run (docs/bicheck.md 6)
 DEFAULT_CONSERVATION_TOL = 1e-6
 

@@ -68,12 +68,15 @@ def test_adaptive_default_meets_its_tolerance_and_conserves_area_and_length():
     sc = _scene()
     r = bicheck.simulate(sc, N=32, save_every=1)
     assert r.status is Status.OK, r.message
-    # the area is restored after each step (docs/bicheck.md 4.5); without it the scheme's own
-    # drift is larger than conservation_tol here, and the status says so
-    raw = bicheck.simulate(sc, N=32, save_every=1, area_correction=False)
+    # the area is restored after each step (docs/bicheck.md 4.5); without it, and with the
+    # position tolerance alone (mode_rtol=None: coarser steps), the scheme's own drift is
+    # larger than conservation_tol here, and the status says so
+    loose = bicheck.simulate(sc, N=32, save_every=1, mode_rtol=None)
+    raw = bicheck.simulate(sc, N=32, save_every=1, mode_rtol=None, area_correction=False)
+    assert loose.status is Status.OK, loose.message
     assert raw.status is Status.INACCURATE and "area drifted" in raw.message
     # the corrections (summed moduli) are of the size of the drift they prevent
-    drift, corr = raw.info["area_drift"], r.info["area_corrected_total"]
+    drift, corr = raw.info["area_drift"], loose.info["area_corrected_total"]
     assert 0.5 * drift < corr < 5 * drift, (drift, corr)
     assert r.info["adaptive"] and r.info["local_error_max"] <= r.settings.time_tol
     ref = bicheck.simulate(sc, N=32, dt=T / 1280, save_every=10**6, time_tol=1.0)
