@@ -44,14 +44,16 @@ def machine() -> dict[str, Any]:
     return info
 
 
-def reversal_scene(case: str, tp_end: float | None = None, seed: float = SEED) -> modes.Scene:
+def reversal_scene(case: str, tp_end: float | None = None, seed: float = SEED,
+                   m_seed: int | None = None) -> modes.Scene:  # fmt: skip
     """The thesis's single reversal (S = 4 1/s, reversed at t' = 1) of the quasi-circular (0.8)
     or elongated (0.4) vesicle, deterministic, seeded with `seed` in modes 2..M_SEED[case]."""
     c = CASES[case]()
     tp = TP_END[case] if tp_end is None else tp_end
     shape = modes.Ellipse(axis_ratio=c.axis_ratio, seed_amplitude=seed)
     flow = modes.Reversal(chi=c.si.chi, t0=c.t0)
-    return c.scene(flow, M_SEED[case], c.that(tp), False, shape=shape)
+    M = M_SEED[case] if m_seed is None else m_seed
+    return c.scene(flow, M, c.that(tp), False, shape=shape)
 
 
 def tprime(case: str, t: np.ndarray | float) -> np.ndarray | float:

@@ -23,11 +23,12 @@ import bicheck
 from bicheck.schemes import SCHEMES
 
 NS = (24, 32, 48, 64, 96, 128, 192, 256)
+M_SEED = 40  # modes 2..40 seeded with 1e-6 (benchmarks/_bi_common.py)
 N_REF = 1024
 
 
 def spectral(case: str) -> dict:
-    sc = reversal_scene(case)
+    sc = reversal_scene(case, m_seed=M_SEED)
     kw = dict(scheme="euler", dt=2e-6, t_end=8e-6, M=10, save_every=1, time_tol=1.0,
               conservation_tol=1.0)  # fmt: skip
     ref = bicheck.simulate(sc, N=N_REF, **kw)
@@ -43,11 +44,11 @@ def spectral(case: str) -> dict:
 
 
 def order(case: str, N: int = 64) -> dict:
-    sc = reversal_scene(case, tp_end=1.2)
+    sc = reversal_scene(case, tp_end=1.2, m_seed=M_SEED)
     T = sc.t_end
     out = {"case": case, "N": N, "t_end": T, "tp_end": float(tprime(case, T))}
     for name in sorted(SCHEMES):
-        kw = dict(N=N, M=min(N // 2 - 2, sc.M), scheme=name, save_every=10**6, time_tol=1.0,
+        kw = dict(N=N, M=N // 2 - 2, scheme=name, save_every=10**6, time_tol=1.0,
                   conservation_tol=1.0, area_correction=False)  # fmt: skip
         n0 = 200
         ref = bicheck.simulate(sc, dt=T / (32 * n0), **kw)

@@ -10,7 +10,7 @@ at lam = 0.2, 1, 5 and amplitudes a = 0.1 .. 0.003, each a run of both solvers o
   the change of the inclination angle against modes'.
 
 Relative differences; fitted log-log slope over a (expected 2). The step tolerance scales as
-0.01 a^3 so that the time error stays below the a^2 difference. Usage:
+0.01 a^3 (time_tol; mode_rtol off) so that the time error stays below the a^2 difference. Usage:
 
     OPENBLAS_NUM_THREADS=1 nice -n 10 python benchmarks/bi_linear_limit.py
 
@@ -41,7 +41,8 @@ def _scene(p2: complex, p3: complex, flow: modes.flows.FlowProtocol, lam: float,
 
 
 def _pair(sc: modes.Scene, a: float) -> tuple[bicheck.BIResult, modes.Result]:
-    bi = bicheck.simulate(sc, N=N, time_tol=0.01 * a**3, save_every=1, conservation_tol=1.0)
+    bi = bicheck.simulate(sc, N=N, time_tol=0.01 * a**3, mode_rtol=None, save_every=1,
+                          conservation_tol=1.0)  # fmt: skip
     lin = modes.simulate(sc, "rk4", dt=sc.t_end / 4000, save_every=1, drift_tol=None)
     return bi, lin
 
