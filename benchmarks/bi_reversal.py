@@ -8,7 +8,7 @@ Usage:
 
     OPENBLAS_NUM_THREADS=1 nice -n 10 python benchmarks/bi_reversal.py [--N ...]
         [--cases quasi elong]
-    ... bi_reversal.py --cases quasi --N 160 --tols 1e-3 1e-4 1e-5   # mode_rtol study
+    ... bi_reversal.py --cases quasi --N 160 --tols 1e-3 1e-4 1e-5 --time-tols 1e-6 1e-8
 
 writes benchmarks/results/bi_reversal.json (bi_reversal_tol.json with --tols)."""
 
@@ -60,6 +60,8 @@ def main() -> None:
     ap.add_argument("--cases", nargs="+", default=["quasi", "elong"])
     ap.add_argument("--tols", type=float, nargs="+", default=None,
                     help="instead: a mode_rtol study at each N (bi_reversal_tol.json)")  # fmt: skip
+    ap.add_argument("--time-tols", type=float, nargs="+", default=[],
+                    help="with --tols: also runs without mode_rtol at these time_tol")  # fmt: skip
     a = ap.parse_args()
     m0 = machine()
     Ns = {"quasi": [160, 192, 256], "elong": [96, 128, 160]}
@@ -68,6 +70,8 @@ def main() -> None:
     if a.tols:
         runs = [one(case, N, mode_rtol=tol) for case in a.cases for N in Ns[case]
                 for tol in a.tols]  # fmt: skip
+        runs += [one(case, N, mode_rtol=None, time_tol=tt) for case in a.cases
+                 for N in Ns[case] for tt in a.time_tols]  # fmt: skip
         write("bi_reversal_tol", {"machine_start": m0, "machine_end": machine(), "runs": runs})
         return
     runs = []
