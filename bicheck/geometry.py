@@ -37,6 +37,19 @@ def diff(f: np.ndarray, order: int = 1, axis: int = -1) -> np.ndarray:
     return sfft.irfft(sfft.rfft(f, axis=axis) * ik.reshape(shape), n=N, axis=axis)
 
 
+def _diff12(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(x_a, y_a, x_aa, y_aa): `diff` of orders 1 and 2 of both coordinates in one forward and
+    one inverse transform (the same numbers as four `diff` calls)."""
+    N = x.size
+    k = np.arange(N // 2 + 1, dtype=float)
+    ik = 1j * k
+    if N % 2 == 0:
+        ik[N // 2] = 0.0
+    F = sfft.rfft(np.stack([x, y]), axis=-1)
+    out = sfft.irfft(np.concatenate([F * ik, F * (1j * k) ** 2]), n=N, axis=-1)
+    return out[0], out[1], out[2], out[3]
+
+
 def diff_matrix(N: int) -> np.ndarray:
     """The N x N matrix of `diff(., 1)` (a real antisymmetric circulant)."""
     return diff(np.eye(N), 1, axis=0)
@@ -56,8 +69,7 @@ class Curve:
             raise ValueError(f"x and y must be 1-d arrays of one length, got {x.shape}, {y.shape}")
         object.__setattr__(self, "x", x)
         object.__setattr__(self, "y", y)
-        xa, ya = diff(x), diff(y)
-        xaa, yaa = diff(x, 2), diff(y, 2)
+        xa, ya, xaa, yaa = _diff12(x, y)
         sa = np.hypot(xa, ya)
         object.__setattr__(self, "xa", xa)
         object.__setattr__(self, "ya", ya)

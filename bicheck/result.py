@@ -149,7 +149,12 @@ class BIResult:
         except (ValueError, TypeError):  # a Custom flow is stored by repr only
             scene = None
         names = {f.name for f in fields(BISettings)}
-        settings = BISettings(**{k: v for k, v in meta["settings"].items() if k in names})
+        from bicheck.settings import LEGACY
+
+        kw = {k: v for k, v in meta["settings"].items() if k in names}
+        for k, v in LEGACY.items():  # stored before the field existed
+            kw.setdefault(k, v)
+        settings = BISettings(**kw)
         return cls(**arrays, status=Status.coerce(meta["status"]), message=meta["message"],
                    scene=scene, settings=settings, info=meta["info"], sigma_field=sf)  # fmt: skip
 

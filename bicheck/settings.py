@@ -14,6 +14,10 @@ DEFAULT_TIME_TOL = 1e-6
 #: default relative local error per step of every Fourier coefficient of the curve
 #: (docs/bicheck.md 4.3)
 DEFAULT_MODE_RTOL = 1e-4
+#: the linear solvers of the step system (docs/bicheck.md 3.4-3.5)
+LINEAR_SOLVERS = ("gmres", "lu")
+#: the values of settings added later that reproduce the results stored before them
+LEGACY = {"linear_solver": "lu"}
 #: default tolerance on the relative drift of area and length over a run (docs/bicheck.md 6)
 DEFAULT_CONSERVATION_TOL = 1e-6
 
@@ -46,6 +50,10 @@ class BISettings:
     to checkpoint_path or interrupt_path (default "bicheck_interrupted.npz").
     bound_factor: the accuracy bound is bound_factor / rate (docs/bicheck.md 4.4).
     max_steps: refuse to run more steps than this (adaptive runs stop FAILED).
+    linear_solver: "gmres" (default: the step system applied matrix-free and solved by GMRES,
+    preconditioned by the LU of an earlier step's system, docs/bicheck.md 3.5) or "lu" (a dense
+    system and its LU at every step, the method of the results made before it existed);
+    constraint="velocity" always uses "lu".
     """
 
     N: int | None = None
@@ -68,6 +76,7 @@ class BISettings:
     interrupt_path: str | None = None
     bound_factor: float = 1.0
     max_steps: int = 1_000_000
+    linear_solver: str = "gmres"
 
     def __post_init__(self) -> None:
         check_scheme(self.scheme)
@@ -100,6 +109,9 @@ class BISettings:
             raise ValueError(f"area_correction must be true or false, got {self.area_correction!r}")
         if self.constraint not in ("metric", "velocity"):
             raise ValueError(f"constraint must be 'metric' or 'velocity', got {self.constraint!r}")
+        if self.linear_solver not in LINEAR_SOLVERS:
+            raise ValueError(f"linear_solver must be one of {LINEAR_SOLVERS}, got "
+                             f"{self.linear_solver!r}")  # fmt: skip
         if self.adaptive is True and self.dt is not None:
             raise ValueError("adaptive=True takes no dt (it sets its own steps); give dt=None")
 

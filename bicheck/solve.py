@@ -24,9 +24,10 @@ import numpy as np
 
 from bicheck.flow import FlowState
 from bicheck.geometry import Curve, equal_arclength_nodes, self_intersects
+from bicheck.krylov import KrylovSolver
 from bicheck.result import ARRAYS, BIResult
 from bicheck.schemes import SCHEMES, coefficients, local_error_vector, mode_ratio
-from bicheck.settings import BISettings, default_N, min_N
+from bicheck.settings import LEGACY, BISettings, default_N, min_N
 from bicheck.system import StepSystem, helfrich_tension
 from modes import geometry as mgeo
 from modes.flows import Custom
@@ -191,6 +192,8 @@ class _Run:
         c0 = Curve(x, y)
         self.L0, self.A0 = c0.length, c0.area
         self.sys = StepSystem(N, scene.params.lam, c0.sa)
+        self.krylov = (KrylovSolver() if s.linear_solver == "gmres" and s.constraint == "metric"
+                       else None)  # fmt: skip
         self.delta0 = float(mgeo.excess_length(scene.initial_modes()))
         self.flow = FlowState(scene, self.delta0)
         self.t_end = s.t_end if s.t_end is not None else scene.t_end
@@ -206,6 +209,9 @@ class _Run:
         self.emax, self.et, self.eq = -math.inf, math.nan, self.info_scheme.order
         self.area_corr_sum = self.area_corr_max = 0.0
         self.ratio, self.rmax, self.rt = 0.0, 0.0, math.nan
+        # step control memory (docs/bicheck.md 4.3): (dt, ratio) of the last rejected attempt
+        # at the current t
+        self.ctl_rej: tuple[float, float] | None = None
         self.reversals: list[float] = []
         self.rec = _Record(M, s.store_sigma)
         self.sigma_h = self._instant_tension()
@@ -227,8 +233,11 @@ class _Run:
         return helfrich_tension(sv, Curve(self.X[:N], self.X[N:]))
 
     def _solve(self, a: float, b: np.ndarray, Xs: np.ndarray, dt: float, chi: float):  # noqa: ANN202
-        ops = self.sys.operators(Xs)
         self.n_solves += 1
+        if self.krylov is not None:
+            ops = self.sys.operators_free(Xs)
+            return self.sys.solve(ops, a, b, dt, self.flow.gdot(chi), krylov=self.krylov)
+        ops = self.sys.operators(Xs)
         if self.s.constraint == "velocity":  # Div v = 0: the metric of b's own curve as target
             return self._solve_velocity(ops, a, b, dt, chi)
         return self.sys.solve(ops, a, b, dt, self.flow.gdot(chi))
@@ -266,7 +275,8 @@ class _Run:
         est = float(np.max(np.hypot(e[:N], e[N:])))
         self.ratio = est / self.s.time_tol
         if self.s.mode_rtol is not None:
-            mr = mode_ratio(e, xi, self.s.mode_rtol, self.s.mode_atol)
+            others = (X, *(h[1] for h in self.hist))  # the states the estimate is made of
+            mr = mode_ratio(e, xi, self.s.mode_rtol, self.s.mode_atol, others)
             self.ratio = max(self.ratio, mr)
         return xi, sv, est, q
 
@@ -299,6 +309,8 @@ class _Run:
             "area_corr": [self.area_corr_sum, self.area_corr_max], "chi_last": self.chi_last,
             "hist_t": [h[0] for h in self.hist], "next_save": self.next_save,
             "p2": None if self.p2 is None else [self.p2.real, self.p2.imag],
+            "krylov": None if self.krylov is None else self.krylov.get_state(),
+            "ctl_rej": None if self.ctl_rej is None else list(self.ctl_rej),
         }  # fmt: skip
 
     def set_state(
@@ -323,6 +335,10 @@ class _Run:
         self.sigma_h = sig
         self.next_save = int(st["next_save"])
         self.p2 = None if st["p2"] is None else complex(st["p2"][0], st["p2"][1])
+        if self.krylov is not None:
+            self.krylov.set_state(self.sys, st.get("krylov"))
+        rej = st.get("ctl_rej")
+        self.ctl_rej = None if rej is None else (float(rej[0]), float(rej[1]))
 
 
 def _write_checkpoint(path: str, run: _Run, status_msg: str) -> None:
@@ -426,8 +442,7 @@ def _loop(run: _Run, adaptive: bool, progress: bool) -> BIResult:
             fac = _step_factor(run, xi, dt, est, q) if good else 0.25
             if adaptive and fac < 1.0:
                 run.n_rejected += 1
-                fac = max(0.2, 0.9 * fac) if good else fac
-                run.dt_target = dt * fac
+                run.dt_target = dt * (_rejected_factor(run, dt, q) if good else fac)
                 if run.dt_target < 1e-12 * run.t_end:
                     status = Status.FAILED
                     message = (f"step control failed at t = {run.t:.6g}: dt fell to "
@@ -462,7 +477,7 @@ def _loop(run: _Run, adaptive: bool, progress: bool) -> BIResult:
                     run.restart()
                     run.p2 = p2_new
                     _track(run, est, t_new, q)
-                    _after_step(run, save_times, eps_t, shortened, dt, fac, adaptive)
+                    _after_step(run, save_times, eps_t, shortened, dt, fac, adaptive, est, q)
                     if bar is not None:
                         bar.update(run.t - bar.n)
                     continue
@@ -472,7 +487,7 @@ def _loop(run: _Run, adaptive: bool, progress: bool) -> BIResult:
             if any(abs(t_new - b) <= eps_t for b in run.breaks):
                 run.reversals.append(t_new)
                 run.restart()
-            _after_step(run, save_times, eps_t, shortened, dt, fac, adaptive)
+            _after_step(run, save_times, eps_t, shortened, dt, fac, adaptive, est, q)
             if bar is not None:
                 bar.update(run.t - bar.n)
     except KeyboardInterrupt:
@@ -510,11 +525,40 @@ def _step_factor(run: _Run, xi: np.ndarray, dt: float, est: float, q: int) -> fl
     return (1.0 / max(run.ratio, 1e-300)) ** (1.0 / (q + 1))
 
 
+def _rejected_factor(run: _Run, dt: float, q: int) -> float:
+    """The factor of a rejected step's retry (docs/bicheck.md 4.3): 0.9 ratio^(-1/p), p = q + 1
+    the estimate's order in dt, or -- when this t already had a rejected attempt at a larger
+    dt -- the exponent the two attempts show (in [0.5, q + 1]): an estimate that falls more
+    slowly than dt^(q+1) (outside its asymptotic range) is not retried with a step that its
+    nominal order over-predicts; in [0.2, 0.9]."""
+    r = max(run.ratio, 1e-300)
+    p = q + 1.0
+    if run.ctl_rej is not None:
+        dt0, r0 = run.ctl_rej
+        if dt < dt0 * (1.0 - 1e-9):
+            p = math.log(r0 / r) / math.log(dt0 / dt) if r < r0 else 0.5
+            p = min(q + 1.0, max(0.5, p))
+    run.ctl_rej = (dt, r)
+    return min(0.9, max(0.2, 0.9 * r ** (-1.0 / p)))
+
+
+def _accepted_factor(run: _Run, est: float, q: int) -> float:
+    """The next step's factor after an accepted one (docs/bicheck.md 4.3): 0.9 r^(-1/(q+1)) in
+    [0.2, 2] (r the step's error ratio), at most 1 right after a rejection (Hairer, Norsett &
+    Wanner I, II.4: no growth in the step after a rejected one), 1.8 without an estimate."""
+    rejected_before = run.ctl_rej is not None
+    run.ctl_rej = None
+    if not math.isfinite(est):
+        return 1.8  # 0.9 x the largest growth
+    fac = min(2.0, max(0.2, 0.9 * max(run.ratio, 1e-300) ** (-1.0 / (q + 1))))
+    return min(fac, 1.0) if rejected_before else fac
+
+
 def _after_step(run: _Run, save_times: list[float], eps_t: float, shortened: bool, dt: float,
-                fac: float, adaptive: bool) -> None:  # fmt: skip
+                fac: float, adaptive: bool, est: float = math.nan, q: int = 2) -> None:  # fmt: skip
     s = run.s
     if adaptive:
-        fac = min(2.0, max(0.2, 0.9 * fac))
+        fac = _accepted_factor(run, est, q)
         run.dt_target = min(run.dt_target, dt * fac) if shortened else dt * fac
     due = False
     if save_times:  # the first step at or after each multiple of save_dt (saves set no steps)
@@ -547,6 +591,7 @@ def _info(run: _Run, adaptive: bool, wall: float) -> dict[str, Any]:
         "area_corrected_total": run.area_corr_sum, "area_corrected_max": run.area_corr_max,
         "delta0_quadratic": run.delta0, "wall_time_s": wall,
         "threshold_p2": None if run.flow.rule is None else run.flow.rule.threshold,
+        **(run.krylov.stats() if run.krylov is not None else {"linear_solver": "lu"}),
     }  # fmt: skip
 
 
@@ -602,6 +647,8 @@ def _resume_into(run: _Run, path: str) -> None:
     skip = ("checkpoint_path", "checkpoint_every", "interrupt_path", "max_steps")
     mine = {k: v for k, v in asdict(run.s).items() if k not in skip}
     theirs = {k: v for k, v in meta["settings"].items() if k in mine}
+    for k, v in LEGACY.items():  # checkpoints written before the field existed
+        theirs.setdefault(k, v)
     if mine != theirs:
         diff = sorted(k for k in mine if mine[k] != theirs.get(k))
         raise ValueError(f"resume_from: checkpoint settings differ in {diff}")

@@ -41,29 +41,37 @@ def kress_weights(N: int) -> np.ndarray:
 
 @njit(cache=True)
 def _single_layer(x, y, sa, tx, ty, R, out):  # noqa: ANN001, ANN202
+    # the kernel (log and r r^T / rho^2 terms) is symmetric in (i, j): each pair once
     N = x.size
     h = 2.0 * math.pi / N
     c = 1.0 / (4.0 * math.pi)
     for i in range(N):
-        for j in range(N):
-            w = sa[j]
-            if i == j:
-                lg = -0.5 * R[0] - h * math.log(sa[i])
-                out[i, j] = c * w * (lg + h * tx[i] * tx[i])
-                out[i, N + j] = c * w * h * tx[i] * ty[i]
-                out[N + i, j] = c * w * h * tx[i] * ty[i]
-                out[N + i, N + j] = c * w * (lg + h * ty[i] * ty[i])
-            else:
-                rx = x[i] - x[j]
-                ry = y[i] - y[j]
-                rho2 = rx * rx + ry * ry
-                d = (i - j) % N
-                sn = 2.0 * abs(math.sin(math.pi * d / N))
-                lg = -0.5 * R[d] - h * 0.5 * math.log(rho2 / (sn * sn))
-                out[i, j] = c * w * (lg + h * rx * rx / rho2)
-                out[i, N + j] = c * w * h * rx * ry / rho2
-                out[N + i, j] = c * w * h * rx * ry / rho2
-                out[N + i, N + j] = c * w * (lg + h * ry * ry / rho2)
+        w = c * sa[i]
+        lg = -0.5 * R[0] - h * math.log(sa[i])
+        out[i, i] = w * (lg + h * tx[i] * tx[i])
+        out[i, N + i] = w * h * tx[i] * ty[i]
+        out[N + i, i] = w * h * tx[i] * ty[i]
+        out[N + i, N + i] = w * (lg + h * ty[i] * ty[i])
+        for j in range(i + 1, N):
+            rx = x[i] - x[j]
+            ry = y[i] - y[j]
+            rho2 = rx * rx + ry * ry
+            d = j - i
+            sn = 2.0 * math.sin(math.pi * d / N)
+            lg = -0.5 * R[d] - h * 0.5 * math.log(rho2 / (sn * sn))
+            kxx = lg + h * rx * rx / rho2
+            kxy = h * rx * ry / rho2
+            kyy = lg + h * ry * ry / rho2
+            wj = c * sa[j]
+            wi = c * sa[i]
+            out[i, j] = wj * kxx
+            out[i, N + j] = wj * kxy
+            out[N + i, j] = wj * kxy
+            out[N + i, N + j] = wj * kyy
+            out[j, i] = wi * kxx
+            out[j, N + i] = wi * kxy
+            out[N + j, i] = wi * kxy
+            out[N + j, N + i] = wi * kyy
 
 
 @njit(cache=True)

@@ -21,11 +21,17 @@ metric to s0 (so the nodes stay equally spaced).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+import scipy.fft as sfft
 import scipy.linalg as sla
 
 from bicheck.geometry import Curve, diff_matrix
 from bicheck.stokes import double_layer, single_layer
+
+if TYPE_CHECKING:
+    from bicheck.krylov import KrylovSolver
 
 KAPPA = 1.0  # bending modulus: the unit of energy (docs/model.md 1)
 
@@ -39,6 +45,10 @@ class StepSystem:
         self.alpha = 0.5 * (1.0 + self.lam)
         self.s0 = np.broadcast_to(np.asarray(s0, dtype=float), (N,)).copy()
         self.Da = diff_matrix(N)
+        k = np.arange(N // 2 + 1, dtype=float)
+        self._ik = 1j * k
+        self._ik[N // 2] = 0.0  # the Nyquist coefficient of an odd derivative (as Da)
+        self._e = np.concatenate([np.ones(N), -np.ones(N)])
 
     def operators(self, Xs: np.ndarray) -> dict[str, np.ndarray]:
         """S*, S* B*, S* T*, Div* and (lam != 1) D* on the lagged curve X* = (x*, y*)."""
@@ -57,6 +67,52 @@ class StepSystem:
         if self.lam != 1.0:
             ops["D"] = double_layer(c)
         return ops
+
+    def operators_free(self, Xs: np.ndarray) -> dict[str, np.ndarray]:
+        """What the matrix-free step needs on the lagged curve X*: the curve, S* and (lam != 1)
+        D* (docs/bicheck.md 3.5); no O(N^3) products."""
+        N = self.N
+        c = Curve(Xs[:N], Xs[N:])
+        ops = {"curve": c, "S": single_layer(c), "Xs": Xs}
+        if self.lam != 1.0:
+            ops["D"] = double_layer(c)
+        return ops
+
+    def _ds(self, c: Curve, f: np.ndarray) -> np.ndarray:
+        """d/ds* of the rows of f (k, N): the spectral d/dalpha (Nyquist dropped, as Da) over
+        |X*_alpha|."""
+        return sfft.irfft(sfft.rfft(f, axis=-1) * self._ik, n=self.N, axis=-1) / c.sa
+
+    def apply_free(self, ops: dict, a: float, dt: float, gdot: float, x: np.ndarray) -> np.ndarray:
+        """A [v; sigma_V] of `assemble` without forming A (docs/bicheck.md 3.5): with
+        f = (kappa dt / a) B* v - T* sigma,
+        [alpha v + S* f - (1 - lam) D* v - (gdot dt / a) E v;  t* . d v / ds*]."""
+        N = self.N
+        c = ops["curve"]
+        v = x[: 2 * N].reshape(2, N)
+        sig = x[2 * N :]
+        d1 = self._ds(c, np.stack([v[0], v[1], sig * c.tx, sig * c.ty]))
+        b4 = self._ds(c, self._ds(c, self._ds(c, d1[:2])))
+        f = ((KAPPA * dt / a) * b4 - d1[2:]).ravel()
+        out = np.empty(3 * N)
+        vv = x[: 2 * N]
+        out[: 2 * N] = ops["S"] @ f + self.alpha * vv - (gdot * dt / a) * self._e * vv
+        if "D" in ops:
+            out[: 2 * N] -= (1.0 - self.lam) * (ops["D"] @ vv)
+        out[2 * N :] = c.tx * d1[0] + c.ty * d1[1]
+        return out
+
+    def rhs_free(self, ops: dict, a: float, b: np.ndarray, dt: float, gdot: float) -> np.ndarray:
+        """The right-hand side of `assemble` without forming S* B* (docs/bicheck.md 3.5)."""
+        N = self.N
+        c = ops["curve"]
+        bb = b.reshape(2, N)
+        d1 = self._ds(c, bb)
+        b4 = self._ds(c, self._ds(c, self._ds(c, d1)))
+        rhs = np.empty(3 * N)
+        rhs[: 2 * N] = -(KAPPA / a) * (ops["S"] @ b4.ravel()) + (gdot / a) * self._e * b
+        rhs[2 * N :] = (a * self.s0 / c.sa - (c.tx * d1[0] + c.ty * d1[1])) / dt
+        return rhs
 
     def assemble(
         self, ops: dict, a: float, b: np.ndarray, dt: float, gdot: float
@@ -106,11 +162,17 @@ class StepSystem:
         return sol[: 2 * self.N], sol[2 * self.N :]
 
     def solve(
-        self, ops: dict, a: float, b: np.ndarray, dt: float, gdot: float
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """New positions xi (2N) and tension sigma_V (N) of one step (dense LU)."""
-        A, rhs = self.assemble(ops, a, b, dt, gdot)
-        sol = sla.solve(A, rhs, overwrite_a=True, overwrite_b=True, check_finite=False)
+        self, ops: dict, a: float, b: np.ndarray, dt: float, gdot: float,
+        krylov: KrylovSolver | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+        """New positions xi (2N) and tension sigma_V (N) of one step: dense LU of `assemble`
+        (ops of `operators`), or with `krylov` (a bicheck.krylov.KrylovSolver; ops of
+        `operators_free`) preconditioned GMRES on `apply_free` (docs/bicheck.md 3.5)."""
+        if krylov is not None:
+            sol = krylov.solve(self, ops, a, b, dt, gdot)
+        else:
+            A, rhs = self.assemble(ops, a, b, dt, gdot)
+            sol = sla.solve(A, rhs, overwrite_a=True, overwrite_b=True, check_finite=False)
         N = self.N
         v = sol[: 2 * N]
         return (b + dt * v) / a, sol[2 * N :]
