@@ -54,6 +54,9 @@ class BISettings:
     preconditioned by the LU of an earlier step's system, docs/bicheck.md 3.5) or "lu" (a dense
     system and its LU at every step, the method of the results made before it existed);
     constraint="velocity" always uses "lu".
+    blas_threads: OpenBLAS threads during the run (default 1: the step's small dense algebra
+    is fastest on one thread, and many times slower on two on a busy machine; bicheck._blas,
+    docs/bicheck.md 7); None leaves the process's setting.
     """
 
     N: int | None = None
@@ -77,6 +80,7 @@ class BISettings:
     bound_factor: float = 1.0
     max_steps: int = 1_000_000
     linear_solver: str = "gmres"
+    blas_threads: int | None = 1
 
     def __post_init__(self) -> None:
         check_scheme(self.scheme)
@@ -109,6 +113,9 @@ class BISettings:
             raise ValueError(f"area_correction must be true or false, got {self.area_correction!r}")
         if self.constraint not in ("metric", "velocity"):
             raise ValueError(f"constraint must be 'metric' or 'velocity', got {self.constraint!r}")
+        bt = self.blas_threads
+        if bt is not None and (isinstance(bt, bool) or int(bt) != bt or bt < 1):
+            raise ValueError(f"blas_threads must be a positive integer or None, got {bt!r}")
         if self.linear_solver not in LINEAR_SOLVERS:
             raise ValueError(f"linear_solver must be one of {LINEAR_SOLVERS}, got "
                              f"{self.linear_solver!r}")  # fmt: skip

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from bicheck._blas import blas_threads
 from bicheck.flow import FlowState
 from bicheck.geometry import Curve, equal_arclength_nodes, self_intersects
 from bicheck.krylov import KrylovSolver
@@ -381,6 +382,12 @@ def simulate(
     """
     s = replace(settings or BISettings(), **overrides)
     N, M = check(scene, s)
+    with blas_threads(s.blas_threads):
+        return _simulate(scene, s, N, M, resume_from, progress)
+
+
+def _simulate(scene: Scene, s: BISettings, N: int, M: int, resume_from: str | None,
+              progress: bool) -> BIResult:  # fmt: skip
     run = _Run(scene, s, N, M)
     adaptive = s.is_adaptive
     if s.dt is not None and s.dt > run.bound:
@@ -644,7 +651,7 @@ def _resume_into(run: _Run, path: str) -> None:
         arrays = {k: z[k] for k in ARRAYS}
         sf = z["sigma_field"] if "sigma_field" in z.files else None
         X, hist, sig = z["X_now"].copy(), z["hist_X"].copy(), z["sigma_now"].copy()
-    skip = ("checkpoint_path", "checkpoint_every", "interrupt_path", "max_steps")
+    skip = ("checkpoint_path", "checkpoint_every", "interrupt_path", "max_steps", "blas_threads")
     mine = {k: v for k, v in asdict(run.s).items() if k not in skip}
     theirs = {k: v for k, v in meta["settings"].items() if k in mine}
     for k, v in LEGACY.items():  # checkpoints written before the field existed

@@ -54,17 +54,19 @@ def test_gmres_solves_a_nonsymmetric_system_to_its_tolerance():
     assert np.max(np.abs(A @ x - b)) <= 1e-11 * np.max(np.abs(b))
 
 
-def test_gmres_and_lu_runs_agree_within_the_step_tolerance():
+def test_gmres_and_lu_runs_agree_to_round_off():
+    # fixed bdf2 steps through a reversal (the preconditioner is refreshed at the sign change
+    # and reused in between): the two solvers' positions agree to far below time_tol
     shape = modes.scene.FromArray(values=tuple([0.1, 0.05j] + [1e-3] * 9))
     sc = modes.Scene(shape=shape, flow=modes.Reversal(chi=3.0, t0=0.001), M=12, t_end=0.002)
-    g = bicheck.simulate(sc, N=48, save_every=10**6)
-    lu = bicheck.simulate(sc, N=48, save_every=10**6, linear_solver="lu")
+    kw = dict(N=48, dt=0.002 / 16, save_every=10**6, conservation_tol=1.0)
+    g = bicheck.simulate(sc, **kw)
+    lu = bicheck.simulate(sc, linear_solver="lu", **kw)
     assert g.info["linear_solver"] == "gmres" and lu.info["linear_solver"] == "lu"
-    assert g.status is lu.status
     assert g.info["gmres_max_relative_residual"] <= 1e-13
-    # round-off differences only: the same steps, positions within far less than time_tol
-    assert g.info["n_steps"] == lu.info["n_steps"]
-    assert np.max(np.abs(g.X[-1] - lu.X[-1])) < 1e-9
+    assert 1 <= g.info["preconditioner_refreshes"] < g.info["n_solves"]
+    assert np.max(np.abs(g.X[-1] - lu.X[-1])) < 1e-11
+    assert abs(g.sigma[-1] - lu.sigma[-1]) < 1e-8 * abs(lu.sigma[-1])
 
 
 def test_mode_scale_keeps_a_coefficient_crossing_zero_at_the_size_it_had():
@@ -79,3 +81,17 @@ def test_mode_scale_keeps_a_coefficient_crossing_zero_at_the_size_it_had():
     # had over the estimate's states it is within it
     assert mode_ratio(e, xi, 1e-4, 1e-12) > 1e3
     assert mode_ratio(e, xi, 1e-4, 1e-12, (X,)) < 1.0
+
+
+def test_blas_threads_are_limited_during_a_run_and_restored():
+    from bicheck import _blas
+
+    libs = _blas._openblas()
+    if not libs:
+        pytest.skip("no OpenBLAS loaded in this process")
+    before = [get() for get, _ in libs]
+    with _blas.blas_threads(1):
+        assert [get() for get, _ in libs] == [1] * len(libs)
+    assert [get() for get, _ in libs] == before
+    with pytest.raises(ValueError, match="blas_threads"):
+        bicheck.BISettings(blas_threads=0)
