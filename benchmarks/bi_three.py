@@ -1,0 +1,348 @@
+"""Three solvers on the thesis's single reversal, seeded identically (issue 18 items 4 and 5;
+docs/bicheck.md 10): `bicheck` (boundary integral), `ibcheck` (immersed boundary, n = 128, 256,
+512, box 6, images "corrected", ROS2) and `modes` (the linear model), on the quasi-circular
+(0.8, `modes.thesis_scene`'s vesicle) and the elongated (0.4) vesicle, S = 4 1/s, reversed at
+t' = 1, deterministic.
+
+**The seed is added at the reversal.** A seed added at t = 0 does not survive the steady flow
+before the reversal in the quasi-circular case: at sigma ~ +4200 every mode m >= 3 decays at
+m (m^2 - 3/2 + sigma) / 4 per tau, a 1e-6 seed falls to 1e-12 (m = 3) .. 1e-15 (m >= 9) by
+t' = 1 -- the nonlinear solvers' round-off -- so the wrinkles grew from each solver's own
+round-off and m* depended on N (docs/bicheck.md 8.3). Here every solver starts from one common
+state at the reversal (t' = 1-): the shape bicheck computes for the steady phase (N = 192,
+converged to round-off in the modes, docs/bicheck.md 8.2), p_m for m = 2..M_REC, plus the seed
+1e-6 e^{i phi_m} in modes 3..40 (phi_m uniform, numpy.random.default_rng(0), the same numbers
+for every solver), rescaled to keep the excess length; then the reversed steady flow to
+t' = 1.5 (quasi) / 3 (elongated). The IB starts with its springs at the state's mean tension
+(`pretension`) and the tension scale of the flagship runs (docs/ibcheck.md 12). The linear model
+is also run from its own steady phase with the same seed added at its own reversal
+("linear, own steady phase").
+
+Runs are stored one per file under benchmarks/results/bi_three/ (<case>_<solver>_<size>.json
+with the numbers, wall time, machine and load, and .csv with |p_2|, m*, sigma over t'),
+skipped when present, so a stopped run loses nothing. Each IB job also times bicheck on the same
+scene right after it, in the same process (the cost ratio of item 5 under the same load).
+Usage:
+
+    OPENBLAS_NUM_THREADS=1 nice -n 10 python benchmarks/bi_three.py state     # the common states
+    ... bi_three.py bi [--cases quasi elong] [--N 128 160 192 256]
+    ... bi_three.py linear
+    ... bi_three.py ib [--n 128 256 512] [--cases ...]     # minutes to an hour per n = 512 run
+    ... bi_three.py report      # benchmarks/results/bi_three.json, bi_three.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from _bi_common import CASES, RES, machine
+
+import bicheck
+import modes
+from modes import diagnostics as D
+from modes.geometry import excess_length
+
+RUNS = RES / "bi_three"
+M_REC = 70  # modes carried by the state (the quasi-circular unstable band is m < 64.7)
+SEED, SEED_LO, SEED_HI, SEED_RNG = 1e-6, 3, 40, 0
+TP_END = {"quasi": 1.5, "elong": 3.0}
+STATE_N = 192  # bicheck's N for the steady phase
+BOX = 6.0
+DT_M = 32  # the IB's step: the fastest linear rate of m <= 32 (benchmarks/ib_flagship.py)
+BI_N = {"quasi": [128, 160, 192, 256], "elong": [96, 128, 160, 192]}
+# modes bicheck records in the stage-2 runs (N >= 2 (M + 2)); the unstable bands after the
+# reversal are m < 64.7 (quasi) and m < 22 (elongated)
+BI_M = {"quasi": 60, "elong": 40}
+
+
+# ---------------------------------------------------------------------------------------------
+# scenes
+# ---------------------------------------------------------------------------------------------
+def _full_scene(case: str, M: int = M_REC) -> modes.Scene:
+    c = CASES[case]()
+    flow = modes.Reversal(chi=c.si.chi, t0=c.t0)
+    return c.scene(flow, M, c.that(TP_END[case]), False)
+
+
+def seeded(p: np.ndarray) -> np.ndarray:
+    """p (m = 2..M_REC) plus the seed in modes SEED_LO..SEED_HI, rescaled to keep Delta."""
+    m = np.arange(2, p.size + 2)
+    phase = np.random.default_rng(SEED_RNG).uniform(0.0, 2.0 * np.pi, p.size)
+    q = p + np.where((m >= SEED_LO) & (m <= SEED_HI), SEED * np.exp(1j * phase), 0.0)
+    return q * math.sqrt(excess_length(p) / excess_length(q))
+
+
+def state(case: str) -> dict[str, Any]:
+    """The common state at the reversal (bicheck, N = STATE_N), cached in RUNS."""
+    path = RUNS / f"state_{case}.json"
+    if path.exists():
+        return json.loads(path.read_text())
+    c = CASES[case]()
+    sc = _full_scene(case).replace(t_end=c.t0)
+    t1 = time.perf_counter()
+    r = bicheck.simulate(sc, N=STATE_N)
+    out = {"case": case, "N": STATE_N, "status": r.status.name, "t0": c.t0,
+           "p_re": r.p[-1].real.tolist(), "p_im": r.p[-1].imag.tolist(),
+           "sigma": float(r.sigma[-1]), "abs_p2": float(abs(r.p[-1, 0])),
+           "wall_s": time.perf_counter() - t1, "n_steps": r.info["n_steps"],
+           "machine": machine()}  # fmt: skip
+    RUNS.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(out, indent=1))
+    return out
+
+
+def stage2_scene(case: str) -> modes.Scene:
+    """The reversed flow from the seeded common state (t = 0 here is the reversal)."""
+    st = state(case)
+    c = CASES[case]()
+    p = np.array(st["p_re"]) + 1j * np.array(st["p_im"])
+    shape = modes.FromArray(values=tuple(seeded(p)))
+    return c.scene(modes.Steady(chi=-c.si.chi), M_REC, c.that(TP_END[case]) - c.t0, False,
+                   shape=shape).replace(name=f"{case}: seeded at the reversal")  # fmt: skip
+
+
+# ---------------------------------------------------------------------------------------------
+# numbers of a run
+# ---------------------------------------------------------------------------------------------
+def numbers(case: str, t: np.ndarray, p: np.ndarray, sigma: np.ndarray) -> dict[str, float]:
+    """t'* (smallest |p_2|; refined by a parabola through the three saves around it), m* at the
+    save of the minimum (modes.diagnostics, floor 1e-5), min sigma; t in the stage-2 frame."""
+    c = CASES[case]()
+    ts, i = D.t_star(t, p, 0.0)
+    a = np.abs(p[:, 0])
+    tr = ts
+    if 0 < i < len(t) - 1:
+        x, y = t[i - 1 : i + 2], a[i - 1 : i + 2]
+        cf = np.polyfit(x - t[i], y, 2)
+        if cf[0] > 0:
+            tr = float(t[i] - 0.5 * cf[1] / cf[0])
+    return {"tp_star": float(1.0 + c.tprime(tr)), "tp_star_save": float(1.0 + c.tprime(ts)),
+            "m_star": float(D.dominant_mode(p[i])), "p2_min": float(a[i]),
+            "sigma_min": float(np.min(sigma)), "t_end_reached": bool(i < len(t) - 1)}  # fmt: skip
+
+
+def _store(name: str, case: str, row: dict, t: np.ndarray, p: np.ndarray, sig: np.ndarray) -> dict:
+    c = CASES[case]()
+    RUNS.mkdir(parents=True, exist_ok=True)
+    pd.DataFrame({"t_prime": 1.0 + np.asarray(c.tprime(t)), "p2": np.abs(p[:, 0]),
+                  "m_star": np.atleast_1d(D.dominant_mode(p)), "sigma": sig}
+                 ).to_csv(RUNS / f"{name}.csv", index=False)  # fmt: skip
+    # the spectrum at t* (what m* is computed from)
+    i = D.t_star(t, p, 0.0)[1]
+    row["spectrum_at_t_star"] = np.abs(p[i]).tolist()
+    row["machine"] = machine()
+    (RUNS / f"{name}.json").write_text(json.dumps(row, indent=1, default=float))
+    print(json.dumps({k: v for k, v in row.items() if k not in ("spectrum_at_t_star", "machine")},
+                     default=float), flush=True)  # fmt: skip
+    return row
+
+
+def run_bi(case: str, N: int, store: bool = True, **kw: Any) -> dict:
+    sc = stage2_scene(case)
+    t1 = time.perf_counter()
+    r = bicheck.simulate(sc, N=N, M=BI_M[case], save_dt=sc.t_end / 1000, **kw)
+    wall = time.perf_counter() - t1
+    i = r.info
+    row = {"case": case, "solver": "bi", "N": N, **kw, "status": r.status.name,
+           "wall_s": wall, "n_steps": i["n_steps"], "n_rejected": i["n_rejected"],
+           "area_drift": i["area_drift"], "length_drift": i["length_drift"],
+           "area_correction": i["area_correction"],
+           "area_corrected_total": i["area_corrected_total"],
+           **numbers(case, r.t, r.p, r.sigma)}  # fmt: skip
+    if not store:
+        return row
+    return _store(f"{case}_bi_N{N}", case, row, r.t, r.p, r.sigma)
+
+
+def run_linear(case: str) -> list[dict]:
+    from _studies_common import _run
+
+    c = CASES[case]()
+    sc = stage2_scene(case)
+    dt = c.dt(M_REC, "rk2")
+    t1 = time.perf_counter()
+    r = _run(sc, "rk2", dt, save_every=max(1, int(sc.t_end / dt) // 1000))
+    row = {"case": case, "solver": "linear", "variant": "common state", "dt": dt,
+           "status": r.status.name, "wall_s": time.perf_counter() - t1,
+           **numbers(case, r.t, r.p, r.sigma)}  # fmt: skip
+    rows = [_store(f"{case}_linear_common", case, row, r.t, r.p, r.sigma)]
+    # its own steady phase, the same seed at its own reversal
+    full = _full_scene(case)
+    pre = _run(full.replace(flow=modes.Steady(chi=c.si.chi), t_end=c.t0), "rk2", dt,
+               save_every=1000)  # fmt: skip
+    own = sc.replace(shape=modes.FromArray(values=tuple(seeded(pre.p[-1]))))
+    r = _run(own, "rk2", dt, save_every=max(1, int(sc.t_end / dt) // 1000))
+    row = {"case": case, "solver": "linear", "variant": "own steady phase", "dt": dt,
+           "abs_p2_at_reversal": float(abs(pre.p[-1, 0])), "status": r.status.name,
+           **numbers(case, r.t, r.p, r.sigma)}  # fmt: skip
+    rows.append(_store(f"{case}_linear_own", case, row, r.t, r.p, r.sigma))
+    return rows
+
+
+def _ib_settings(case: str, n: int, sc: modes.Scene, dt: float | None = None):  # noqa: ANN202
+    import ibcheck
+
+    st = state(case)
+    p2 = st["abs_p2"]
+    ts = 10.0 + 2.0 * abs(sc.flow.chi) / max(p2, 0.05) + 2.5  # the flagship's scale
+    return ibcheck.IBSettings(n=n, N=2 * n, box=BOX, scheme="ros2", images="corrected",
+                              pretension=st["sigma"], tension_scale=ts, M=min(M_REC, n // 2),
+                              dt=dt, scheme_options={"accuracy_bound": math.inf})  # fmt: skip
+
+
+def run_ib(case: str, n: int, with_bi: bool = False) -> dict:
+    import ibcheck
+    from ibcheck.solve import default_dt
+
+    sc = stage2_scene(case)
+    st0 = _ib_settings(case, n, sc)
+    probe = ibcheck.simulate(sc.replace(t_end=1e-9), st0, dt=1e-9)
+    dt = default_dt(sc.replace(M=DT_M), st0, probe.info["dt_stable"],
+                    probe.info["tension_scale"])  # fmt: skip
+    nsteps = int(math.ceil(sc.t_end / dt))
+    s = _ib_settings(case, n, sc, dt)
+    s = replace(s, save_every=max(1, nsteps // 600))
+    load0 = machine()["load_average"]
+    t1 = time.perf_counter()
+    r = ibcheck.simulate(sc, s)
+    wall = time.perf_counter() - t1
+    row = {"case": case, "solver": "ib", "n": n, "N": 2 * n, "box": BOX, "scheme": "ros2",
+           "images": "corrected", "dt": r.info["dt"], "steps": r.info.get("steps_done"),
+           "pretension": s.pretension, "tension_scale": s.tension_scale,
+           "status": r.status.name, "message": r.message, "wall_s": wall,
+           "max_stretch": float(np.max(r.stretch)), "load_average_start": load0,
+           "local_error_max": r.info.get("local_error_max"),
+           **numbers(case, r.t, r.modes, r.tension)}  # fmt: skip
+    if with_bi:  # bicheck on the same scene, in the same process, right after (item 5)
+        row["bi_same_run"] = [run_bi(case, N, store=False) for N in BI_N[case]]
+    return _store(f"{case}_ib_n{n}", case, row, r.t, r.modes, r.tension)
+
+
+# ---------------------------------------------------------------------------------------------
+# report
+# ---------------------------------------------------------------------------------------------
+def _load(pattern: str) -> list[dict]:
+    return [json.loads(p.read_text()) for p in sorted(RUNS.glob(pattern))]
+
+
+def report() -> dict:
+    out: dict[str, Any] = {"seed": {"amplitude": SEED, "modes": [SEED_LO, SEED_HI],
+                                    "rng": SEED_RNG, "when": "at the reversal (t' = 1)"},
+                           "cases": {}, "machine": machine()}  # fmt: skip
+    keys = ("tp_star", "m_star", "sigma_min")
+    for case in CASES:
+        bi = sorted(_load(f"{case}_bi_N*.json"), key=lambda r: r["N"])
+        ib = sorted(_load(f"{case}_ib_n*.json"), key=lambda r: r["n"])
+        lin = _load(f"{case}_linear_*.json")
+        if not bi:
+            continue
+        ref = bi[-1]
+        d: dict[str, Any] = {"state": {k: v for k, v in state(case).items()
+                                       if k not in ("p_re", "p_im")},
+                             "bi": [{k: r[k] for k in ("N", "status", "wall_s", "n_steps",
+                                                        "n_rejected", *keys)} for r in bi],
+                             "ib": [], "linear": [{k: r.get(k) for k in
+                                                   ("variant", "status", *keys)} for r in lin],
+                             "reference": f"bi N = {ref['N']}"}  # fmt: skip
+        for r in bi:
+            r["err"] = {k: abs(r[k] - ref[k]) / abs(ref[k]) for k in keys}
+        for r in ib:
+            e = {k: abs(r[k] - ref[k]) / abs(ref[k]) for k in keys}
+            row = {k: r[k] for k in ("n", "N", "status", "wall_s", "dt", "steps", *keys)}
+            row["rel_error_vs_bi"] = e
+            # item 5: the cheapest bicheck run of the same process at least as accurate in m*
+            same = r.get("bi_same_run", [])
+            sref = max(same, key=lambda q: q["N"]) if same else None
+            ok = [
+                q
+                for q in same
+                if q is not sref
+                and abs(q["m_star"] - sref["m_star"]) / sref["m_star"] <= e["m_star"]
+            ]
+            if ok:
+                q = min(ok, key=lambda q: q["wall_s"])
+                row["bi_same_accuracy"] = {
+                    "N": q["N"],
+                    "wall_s": q["wall_s"],
+                    "m_star_err_vs_its_finest": abs(q["m_star"] - sref["m_star"]) / sref["m_star"],
+                    "cost_ratio_ib_over_bi": r["wall_s"] / q["wall_s"],
+                }
+            row["bi_same_run"] = [{k: q[k] for k in ("N", "wall_s", *keys)} for q in same]
+            d["ib"].append(row)
+        if len(ib) >= 2:
+            d["ib_observed_order_vs_bi"] = {
+                f"n{a['n']}_n{b['n']}": {k: math.log2(a["rel_error_vs_bi"][k]
+                                                      / b["rel_error_vs_bi"][k])
+                                         for k in keys}
+                for a, b in zip(d["ib"][:-1], d["ib"][1:], strict=True)
+            }  # fmt: skip
+        out["cases"][case] = d
+    (RES / "bi_three.json").write_text(json.dumps(out, indent=1, default=float) + "\n")
+    _plot()
+    print(json.dumps(out, indent=1, default=float))
+    return out
+
+
+def _plot() -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(2, 3, figsize=(15, 7.5))
+    for row, case in enumerate(CASES):
+        for p in sorted(RUNS.glob(f"{case}_*.csv")):
+            s = pd.read_csv(p)
+            lab = p.stem.split("_", 1)[1]
+            ls = "-" if "_bi_" in p.stem else ("--" if "_ib_" in p.stem else ":")
+            ax[row, 0].semilogy(s.t_prime, s.p2, ls, lw=1, label=lab)
+            ax[row, 1].plot(s.t_prime, s.sigma, ls, lw=1, label=lab)
+            ax[row, 2].plot(s.t_prime, s.m_star, ls, lw=1, label=lab)
+        title = "quasi-circular (0.8)" if case == "quasi" else "elongated (0.4)"
+        ax[row, 0].set_title(f"{title}: |p_2|, seeded at the reversal")
+        ax[row, 1].set_title("mean tension sigma")
+        ax[row, 1].set_yscale("symlog", linthresh=10)
+        ax[row, 2].set_title("m*(t')")
+        for a in ax[row]:
+            a.set_xlabel("t' = S t")
+            a.legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(RES / "bi_three.png", dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("what", choices=("state", "bi", "linear", "ib", "report"))
+    ap.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
+    ap.add_argument("--N", type=int, nargs="+", default=None)
+    ap.add_argument("--n", type=int, nargs="+", default=[128, 256, 512])
+    a = ap.parse_args(argv)
+    for case in a.cases:
+        state(case)
+    if a.what == "bi":
+        for case in a.cases:
+            for N in a.N or BI_N[case]:
+                if not (RUNS / f"{case}_bi_N{N}.json").exists():
+                    run_bi(case, N)
+    elif a.what == "linear":
+        for case in a.cases:
+            run_linear(case)
+    elif a.what == "ib":
+        for n in a.n:
+            for case in a.cases:
+                if not (RUNS / f"{case}_ib_n{n}.json").exists():
+                    run_ib(case, n)
+    elif a.what == "report":
+        report()
+
+
+if __name__ == "__main__":
+    main()
