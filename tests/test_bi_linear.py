@@ -149,3 +149,25 @@ def test_turning_rate_of_an_inclined_ellipse_approaches_linear_theory_like_a_squ
         dth.append(abs(rate - lin) / abs(lin))
     assert 1.8 < _slope(AMPS, dth) < 2.3, dth
     assert dth[-1] < 1e-4
+
+
+@pytest.mark.parametrize("lam", [0.1, 10.0])
+def test_viscosity_ratio_only_rescales_time_in_the_small_amplitude_limit(lam):
+    # docs/model.md 3-4 (issue 18 item 6): at a fixed strain rate gdot, every linear rate and
+    # the flow forcing scale with 1 / s, s = (1 + lam) / 2, and the tension does not change: so
+    # s dp/dt at lam equals dp/dt at lam = 1, sigma equal. bicheck's departure (the double
+    # layer's nonlinear part, docs/bicheck.md 2.3) must vanish with the amplitude, at least
+    # like a (the first nonlinear order; measured: faster, docs/bicheck.md 11)
+    s = 0.5 * (1 + lam)
+    amps = (0.1, 0.03, 0.01)
+    dv, ds = [], []
+    for a in amps:
+        p = np.zeros(11, dtype=complex)
+        p[0], p[1] = a, a * np.exp(0.7j)
+        _, d1, s1 = _instant(p, 1.0, a, N=48)
+        _, dl, sl = _instant(p, lam, a / s, N=48)  # chi = a / s: the same gdot
+        dv.append(np.abs(s * dl - d1).max() / np.abs(d1).max())
+        ds.append(abs(sl - s1) / abs(s1))
+    assert _slope(amps, dv) >= 1.0, dv
+    assert _slope(amps, ds) >= 1.0, ds
+    assert dv[-1] < 1e-4 and ds[-1] < 1e-4, (dv, ds)
