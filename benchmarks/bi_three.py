@@ -161,6 +161,16 @@ def run_bi(case: str, N: int, store: bool = True, **kw: Any) -> dict:
     return _store(f"{case}_bi_N{N}", case, row, r.t, r.p, r.sigma)
 
 
+TOL_VARIANTS = {"rtol1e-3": {"mode_rtol": 1e-3}, "rtol1e-5": {"mode_rtol": 1e-5},
+                "ttol1e-7": {"time_tol": 1e-7}}  # fmt: skip
+
+
+def _store_row(name: str, row: dict) -> None:
+    row["machine"] = machine()
+    (RUNS / f"{name}.json").write_text(json.dumps(row, indent=1, default=float))
+    print(json.dumps({k: v for k, v in row.items() if k != "machine"}, default=float), flush=True)
+
+
 def run_linear(case: str) -> list[dict]:
     from _studies_common import _run
 
@@ -197,7 +207,8 @@ def _ib_settings(case: str, n: int, sc: modes.Scene, dt: float | None = None):  
                               dt=dt, scheme_options={"accuracy_bound": math.inf})  # fmt: skip
 
 
-def run_ib(case: str, n: int, with_bi: bool = False) -> dict:
+def run_ib(case: str, n: int, with_bi: bool = False, dt_scale: float = 1.0,
+           store: bool = True) -> dict:  # fmt: skip
     import ibcheck
     from ibcheck.solve import default_dt
 
@@ -206,6 +217,7 @@ def run_ib(case: str, n: int, with_bi: bool = False) -> dict:
     probe = ibcheck.simulate(sc.replace(t_end=1e-9), st0, dt=1e-9)
     dt = default_dt(sc.replace(M=DT_M), st0, probe.info["dt_stable"],
                     probe.info["tension_scale"])  # fmt: skip
+    dt *= dt_scale
     nsteps = int(math.ceil(sc.t_end / dt))
     s = _ib_settings(case, n, sc, dt)
     s = replace(s, save_every=max(1, nsteps // 600))
@@ -214,7 +226,8 @@ def run_ib(case: str, n: int, with_bi: bool = False) -> dict:
     r = ibcheck.simulate(sc, s)
     wall = time.perf_counter() - t1
     row = {"case": case, "solver": "ib", "n": n, "N": 2 * n, "box": BOX, "scheme": "ros2",
-           "images": "corrected", "dt": r.info["dt"], "steps": r.info.get("steps_done"),
+           "images": "corrected", "dt": r.info["dt"], "dt_scale": dt_scale,
+           "steps": r.info.get("steps_done"),
            "pretension": s.pretension, "tension_scale": s.tension_scale,
            "status": r.status.name, "message": r.message, "wall_s": wall,
            "max_stretch": float(np.max(r.stretch)), "load_average_start": load0,
@@ -222,7 +235,10 @@ def run_ib(case: str, n: int, with_bi: bool = False) -> dict:
            **numbers(case, r.t, r.modes, r.tension)}  # fmt: skip
     if with_bi:  # bicheck on the same scene, in the same process, right after (item 5)
         row["bi_same_run"] = [run_bi(case, N, store=False) for N in BI_N[case]]
-    return _store(f"{case}_ib_n{n}", case, row, r.t, r.modes, r.tension)
+    if not store:
+        return row
+    name = f"{case}_ib_n{n}" + ("" if dt_scale == 1.0 else f"_dt{dt_scale:g}")
+    return _store(name, case, row, r.t, r.modes, r.tension)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -239,7 +255,9 @@ def report() -> dict:
     keys = ("tp_star", "m_star", "sigma_min")
     for case in CASES:
         bi = sorted(_load(f"{case}_bi_N*.json"), key=lambda r: r["N"])
-        ib = sorted(_load(f"{case}_ib_n*.json"), key=lambda r: r["n"])
+        ib = sorted((r for r in _load(f"{case}_ib_n*.json") if r.get("dt_scale", 1.0) == 1.0),
+                    key=lambda r: r["n"])  # fmt: skip
+        d_half = _load(f"{case}_ib_n*_dt*.json")
         lin = _load(f"{case}_linear_*.json")
         if not bi:
             continue
@@ -251,31 +269,30 @@ def report() -> dict:
                              "ib": [], "linear": [{k: r.get(k) for k in
                                                    ("variant", "status", *keys)} for r in lin],
                              "reference": f"bi N = {ref['N']}"}  # fmt: skip
-        for r in bi:
-            r["err"] = {k: abs(r[k] - ref[k]) / abs(ref[k]) for k in keys}
+        tol = _load(f"{case}_bitol_N*.json")
+        d["bi_tolerance_study"] = [{k: r.get(k) for k in ("N", "mode_rtol", "time_tol", "status",
+                                                           "n_steps", "wall_s", *keys)}
+                                   for r in tol]  # fmt: skip
+        base = [r for r in bi if r["N"] == (160 if case == "quasi" else 96)]
+        if tol and base:
+            d["bi_tolerance_spread"] = {
+                k: max(abs(r[k] - base[0][k]) / abs(base[0][k]) for r in tol) for k in keys
+            }
+        d["bi_N_spread"] = {k: max(abs(r[k] - ref[k]) / abs(ref[k]) for r in bi[1:]) for k in keys}
         for r in ib:
             e = {k: abs(r[k] - ref[k]) / abs(ref[k]) for k in keys}
-            row = {k: r[k] for k in ("n", "N", "status", "wall_s", "dt", "steps", *keys)}
+            row = {k: r[k] for k in ("n", "N", "status", "wall_s", "dt", "steps", "max_stretch",
+                                     *keys)}  # fmt: skip
             row["rel_error_vs_bi"] = e
-            # item 5: the cheapest bicheck run of the same process at least as accurate in m*
-            same = r.get("bi_same_run", [])
-            sref = max(same, key=lambda q: q["N"]) if same else None
-            ok = [
-                q
-                for q in same
-                if q is not sref
-                and abs(q["m_star"] - sref["m_star"]) / sref["m_star"] <= e["m_star"]
-            ]
-            if ok:
-                q = min(ok, key=lambda q: q["wall_s"])
-                row["bi_same_accuracy"] = {
-                    "N": q["N"],
-                    "wall_s": q["wall_s"],
-                    "m_star_err_vs_its_finest": abs(q["m_star"] - sref["m_star"]) / sref["m_star"],
-                    "cost_ratio_ib_over_bi": r["wall_s"] / q["wall_s"],
-                }
-            row["bi_same_run"] = [{k: q[k] for k in ("N", "wall_s", *keys)} for q in same]
             d["ib"].append(row)
+        d["ib_dt_check"] = {}
+        for h in d_half:  # the same grid at a smaller dt: the IB's time error
+            base = [r for r in ib if r["n"] == h["n"]]
+            if base:
+                d["ib_dt_check"][f"n{h['n']}_dt{h['dt_scale']:g}"] = {
+                    "dt": base[0]["dt"], "dt_small": h["dt"], "wall_s": h["wall_s"],
+                    **{f"{k}_rel_change": abs(h[k] - base[0][k]) / abs(base[0][k]) for k in keys},
+                }  # fmt: skip
         if len(ib) >= 2:
             d["ib_observed_order_vs_bi"] = {
                 f"n{a['n']}_n{b['n']}": {k: math.log2(a["rel_error_vs_bi"][k]
@@ -283,6 +300,22 @@ def report() -> dict:
                                          for k in keys}
                 for a, b in zip(d["ib"][:-1], d["ib"][1:], strict=True)
             }  # fmt: skip
+        d["cost"] = []
+        for r in _load(f"cost_{case}_ib_n*.json"):  # IB and bicheck in one process
+            e = abs(r["m_star"] - ref["m_star"]) / ref["m_star"]
+            same = r["bi_same_run"]
+            ok = [q for q in same if abs(q["m_star"] - ref["m_star"]) / ref["m_star"] <= e]
+            row = {"n": r["n"], "ib_wall_s": r["wall_s"], "ib_m_star_rel_error": e,
+                   "load_average_start": r["load_average_start"],
+                   "bi": [{k: q[k] for k in ("N", "wall_s", "m_star")} for q in same]}  # fmt: skip
+            if ok:
+                q = min(ok, key=lambda q: q["wall_s"])
+                row["cheapest_bi_as_accurate"] = {
+                    "N": q["N"], "wall_s": q["wall_s"],
+                    "m_star_rel_error": abs(q["m_star"] - ref["m_star"]) / ref["m_star"],
+                    "cost_ratio_ib_over_bi": r["wall_s"] / q["wall_s"],
+                }  # fmt: skip
+            d["cost"].append(row)
         out["cases"][case] = d
     (RES / "bi_three.json").write_text(json.dumps(out, indent=1, default=float) + "\n")
     _plot()
@@ -320,10 +353,11 @@ def _plot() -> None:
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("what", choices=("state", "bi", "linear", "ib", "report"))
+    ap.add_argument("what", choices=("state", "bi", "bi-tol", "linear", "ib", "cost", "report"))
     ap.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
     ap.add_argument("--N", type=int, nargs="+", default=None)
     ap.add_argument("--n", type=int, nargs="+", default=[128, 256, 512])
+    ap.add_argument("--dt-scale", type=float, default=1.0, help="ib: dt x this (a dt check)")
     a = ap.parse_args(argv)
     for case in a.cases:
         state(case)
@@ -332,14 +366,29 @@ def main(argv: list[str] | None = None) -> None:
             for N in a.N or BI_N[case]:
                 if not (RUNS / f"{case}_bi_N{N}.json").exists():
                     run_bi(case, N)
+    elif a.what == "bi-tol":  # the step tolerances at one N: the solver's own spread
+        for case in a.cases:
+            N = {"quasi": 160, "elong": 96}[case]
+            for tag, kw in TOL_VARIANTS.items():
+                if not (RUNS / f"{case}_bitol_N{N}_{tag}.json").exists():
+                    row = run_bi(case, N, store=False, **kw)
+                    _store_row(f"{case}_bitol_N{N}_{tag}", row)
     elif a.what == "linear":
         for case in a.cases:
             run_linear(case)
     elif a.what == "ib":
         for n in a.n:
             for case in a.cases:
-                if not (RUNS / f"{case}_ib_n{n}.json").exists():
-                    run_ib(case, n)
+                tag = "" if a.dt_scale == 1.0 else f"_dt{a.dt_scale:g}"
+                if not (RUNS / f"{case}_ib_n{n}{tag}.json").exists():
+                    run_ib(case, n, dt_scale=a.dt_scale)
+    elif a.what == "cost":  # item 5: IB runs each followed by bicheck runs, one process
+        for n in a.n:
+            for case in a.cases:
+                name = f"cost_{case}_ib_n{n}"
+                if not (RUNS / f"{name}.json").exists():
+                    row = run_ib(case, n, with_bi=True, store=False)
+                    _store_row(name, row)
     elif a.what == "report":
         report()
 

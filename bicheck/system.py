@@ -49,6 +49,7 @@ class StepSystem:
         self._ik = 1j * k
         self._ik[N // 2] = 0.0  # the Nyquist coefficient of an odd derivative (as Da)
         self._e = np.concatenate([np.ones(N), -np.ones(N)])
+        self._DaT = np.ascontiguousarray(self.Da.T) if N <= 192 else None
 
     def operators(self, Xs: np.ndarray) -> dict[str, np.ndarray]:
         """S*, S* B*, S* T*, Div* and (lam != 1) D* on the lagged curve X* = (x*, y*)."""
@@ -80,7 +81,10 @@ class StepSystem:
 
     def _ds(self, c: Curve, f: np.ndarray) -> np.ndarray:
         """d/ds* of the rows of f (k, N): the spectral d/dalpha (Nyquist dropped, as Da) over
-        |X*_alpha|."""
+        |X*_alpha|; by the matrix Da for N <= 192 (faster than a transform pair there, measured:
+        6 us against 13 us at N = 96), by FFT above."""
+        if self._DaT is not None:
+            return (f @ self._DaT) / c.sa
         return sfft.irfft(sfft.rfft(f, axis=-1) * self._ik, n=self.N, axis=-1) / c.sa
 
     def apply_free(self, ops: dict, a: float, dt: float, gdot: float, x: np.ndarray) -> np.ndarray:
