@@ -16,9 +16,9 @@ solver's own tolerance spread. Runs (at the default settings; OPENBLAS_NUM_THREA
 Usage:
 
     OPENBLAS_NUM_THREADS=1 nice -n 10 python benchmarks/bi_speed.py [--runs quasi ...]
-        [--ref c8828b7] [--repeat 1]
+        [--ref c8828b7] [--repeat 1] [--name bi_speed]
 
-writes benchmarks/results/bi_speed.json."""
+writes benchmarks/results/bi_speed.json (or NAME.json)."""
 
 from __future__ import annotations
 
@@ -116,6 +116,7 @@ def main() -> None:
     ap.add_argument("--runs", nargs="+", default=list(RUNS), choices=RUNS)
     ap.add_argument("--ref", default="c8828b7")
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--name", default="bi_speed", help="result file name (benchmarks/results/)")
     a = ap.parse_args()
     head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
                           capture_output=True, text=True, check=True).stdout.strip()  # fmt: skip
@@ -146,7 +147,7 @@ def main() -> None:
                 pair["speedup"] = pair["before"]["wall_s"] / pair["after"]["wall_s"]
                 out["runs"].append({"what": what, "repeat": k, **pair})
     out["machine_end"] = machine()
-    write("bi_speed", out)
+    write(a.name, out)
 
 
 if __name__ == "__main__":
