@@ -196,7 +196,8 @@ def run_linear(case: str) -> list[dict]:
     return rows
 
 
-def _ib_settings(case: str, n: int, sc: modes.Scene, dt: float | None = None):  # noqa: ANN202
+def _ib_settings(case: str, n: int, sc: modes.Scene, dt: float | None = None,
+                 stretch_tol: float | None = None):  # noqa: ANN202  # fmt: skip
     import ibcheck
 
     st = state(case)
@@ -204,11 +205,12 @@ def _ib_settings(case: str, n: int, sc: modes.Scene, dt: float | None = None):  
     ts = 10.0 + 2.0 * abs(sc.flow.chi) / max(p2, 0.05) + 2.5  # the flagship's scale
     return ibcheck.IBSettings(n=n, N=2 * n, box=BOX, scheme="ros2", images="corrected",
                               pretension=st["sigma"], tension_scale=ts, M=min(M_REC, n // 2),
+                              stretch_tol=stretch_tol,
                               dt=dt, scheme_options={"accuracy_bound": math.inf})  # fmt: skip
 
 
 def run_ib(case: str, n: int, with_bi: bool = False, dt_scale: float = 1.0,
-           store: bool = True) -> dict:  # fmt: skip
+           store: bool = True, stretch_tol: float | None = None) -> dict:  # fmt: skip
     import ibcheck
     from ibcheck.solve import default_dt
 
@@ -219,7 +221,7 @@ def run_ib(case: str, n: int, with_bi: bool = False, dt_scale: float = 1.0,
                     probe.info["tension_scale"])  # fmt: skip
     dt *= dt_scale
     nsteps = int(math.ceil(sc.t_end / dt))
-    s = _ib_settings(case, n, sc, dt)
+    s = _ib_settings(case, n, sc, dt, stretch_tol)
     s = replace(s, save_every=max(1, nsteps // 600))
     load0 = machine()["load_average"]
     t1 = time.perf_counter()
@@ -227,6 +229,8 @@ def run_ib(case: str, n: int, with_bi: bool = False, dt_scale: float = 1.0,
     wall = time.perf_counter() - t1
     row = {"case": case, "solver": "ib", "n": n, "N": 2 * n, "box": BOX, "scheme": "ros2",
            "images": "corrected", "dt": r.info["dt"], "dt_scale": dt_scale,
+           "stretch_tol": r.info.get("stretch_tol"), "k_spring": r.info.get("k_spring"),
+           "stretch_tol_set": stretch_tol,
            "steps": r.info.get("steps_done"),
            "pretension": s.pretension, "tension_scale": s.tension_scale,
            "status": r.status.name, "message": r.message, "wall_s": wall,
@@ -238,6 +242,7 @@ def run_ib(case: str, n: int, with_bi: bool = False, dt_scale: float = 1.0,
     if not store:
         return row
     name = f"{case}_ib_n{n}" + ("" if dt_scale == 1.0 else f"_dt{dt_scale:g}")
+    name += "" if stretch_tol is None else f"_st{stretch_tol:g}"
     return _store(name, case, row, r.t, r.modes, r.tension)
 
 
@@ -255,9 +260,11 @@ def report() -> dict:
     keys = ("tp_star", "m_star", "sigma_min")
     for case in CASES:
         bi = sorted(_load(f"{case}_bi_N*.json"), key=lambda r: r["N"])
-        ib = sorted((r for r in _load(f"{case}_ib_n*.json") if r.get("dt_scale", 1.0) == 1.0),
+        ib = sorted((r for r in _load(f"{case}_ib_n*.json") if r.get("dt_scale", 1.0) == 1.0
+                     and r.get("stretch_tol_set") is None),
                     key=lambda r: r["n"])  # fmt: skip
         d_half = _load(f"{case}_ib_n*_dt*.json")
+        d_st = _load(f"{case}_ib_n*_st*.json")
         lin = _load(f"{case}_linear_*.json")
         if not bi:
             continue
@@ -293,6 +300,13 @@ def report() -> dict:
                     "dt": base[0]["dt"], "dt_small": h["dt"], "wall_s": h["wall_s"],
                     **{f"{k}_rel_change": abs(h[k] - base[0][k]) / abs(base[0][k]) for k in keys},
                 }  # fmt: skip
+        d["ib_spring_check"] = {}
+        for h in d_st:  # the same grid with stiffer springs: the IB's spring (length) error
+            d["ib_spring_check"][f"n{h['n']}_st{h['stretch_tol_set']:g}"] = {
+                "max_stretch": h["max_stretch"], "wall_s": h["wall_s"],
+                **{k: h[k] for k in keys},
+                **{f"{k}_rel_error_vs_bi": abs(h[k] - ref[k]) / abs(ref[k]) for k in keys},
+            }  # fmt: skip
         if len(ib) >= 2:
             d["ib_observed_order_vs_bi"] = {
                 f"n{a['n']}_n{b['n']}": {k: math.log2(a["rel_error_vs_bi"][k]
@@ -358,6 +372,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--N", type=int, nargs="+", default=None)
     ap.add_argument("--n", type=int, nargs="+", default=[128, 256, 512])
     ap.add_argument("--dt-scale", type=float, default=1.0, help="ib: dt x this (a dt check)")
+    ap.add_argument("--stretch-tol", type=float, default=None, help="ib: the springs' bound "
+                    "(default 1e-3, ibcheck's); a spring check")  # fmt: skip
     a = ap.parse_args(argv)
     for case in a.cases:
         state(case)
@@ -380,8 +396,9 @@ def main(argv: list[str] | None = None) -> None:
         for n in a.n:
             for case in a.cases:
                 tag = "" if a.dt_scale == 1.0 else f"_dt{a.dt_scale:g}"
+                tag += "" if a.stretch_tol is None else f"_st{a.stretch_tol:g}"
                 if not (RUNS / f"{case}_ib_n{n}{tag}.json").exists():
-                    run_ib(case, n, dt_scale=a.dt_scale)
+                    run_ib(case, n, dt_scale=a.dt_scale, stretch_tol=a.stretch_tol)
     elif a.what == "cost":  # item 5: IB runs each followed by bicheck runs, one process
         for n in a.n:
             for case in a.cases:
