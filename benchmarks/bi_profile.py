@@ -136,6 +136,39 @@ def _categorize(res: dict) -> dict[str, float]:
     return {k: round(v, 3) for k, v in cats.items()}
 
 
+BLAS_CHILD = r"""
+import json, os, sys, time
+sys.path.insert(0, {root!r})
+import numpy as np, scipy.linalg as sla
+from bicheck._blas import _openblas, blas_threads
+out = {{"threads_default": [g() for g, _ in _openblas()], "load_average": os.getloadavg()}}
+rng = np.random.default_rng(0)
+for n in (288, 480, 768):
+    A = rng.standard_normal((n, n)) + n * np.eye(n)
+    row = {{}}
+    for label in ("default", "one"):
+        ts = []
+        for _ in range(15):
+            if label == "one":
+                with blas_threads(1):
+                    t = time.perf_counter(); sla.lu_factor(A); ts.append(time.perf_counter() - t)
+            else:
+                t = time.perf_counter(); sla.lu_factor(A); ts.append(time.perf_counter() - t)
+        row[label + "_median_ms"] = 1e3 * float(np.median(ts))
+    out[str(n)] = row
+print("RESULT " + json.dumps(out))
+"""
+
+
+def _blas() -> dict:
+    """LU of an n x n matrix (the step system's 3N) with OpenBLAS's default threads and with
+    one (bicheck._blas.blas_threads), alternating in one process, OPENBLAS_NUM_THREADS unset."""
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    p = subprocess.run([sys.executable, "-c", BLAS_CHILD.format(root=str(ROOT))],
+                       capture_output=True, text=True, env=env, check=True)  # fmt: skip
+    return json.loads([ln for ln in p.stdout.splitlines() if ln.startswith("RESULT ")][0][7:])
+
+
 def main() -> None:
     from _bi_common import machine, write
 
@@ -143,6 +176,8 @@ def main() -> None:
     ap.add_argument("--ref", default="c8828b7")
     a = ap.parse_args()
     out: dict = {"reference_revision": a.ref, "machine_start": machine(), "profiles": []}
+    out["blas_threads_lu"] = _blas()
+    print(out["blas_threads_lu"], flush=True)
     with tempfile.TemporaryDirectory() as tmp:
         old = _extract(a.ref, Path(tmp))
         out["rejections_reference"] = _child("rejections", old)
