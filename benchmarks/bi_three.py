@@ -98,6 +98,27 @@ def state(case: str) -> dict[str, Any]:
     return out
 
 
+def seed_decay(case: str) -> dict[str, Any]:
+    """Why the seed goes in at the reversal: |p_m| at t' = 1- of the steady phase seeded at t = 0
+    (1e-6 in modes 2..M_REC, random phases, as benchmarks/_bi_common.reversal_scene) and of the
+    unseeded one (bicheck, N = STATE_N), cached in RUNS."""
+    path = RUNS / f"seed_decay_{case}.json"
+    if path.exists():
+        return json.loads(path.read_text())
+    from _bi_common import reversal_scene
+
+    c = CASES[case]()
+    out: dict[str, Any] = {"case": case, "N": STATE_N, "t0": c.t0, "m": list(range(2, M_REC + 1))}
+    for tag, amp in (("seeded_at_t0", SEED), ("unseeded", 0.0)):
+        sc = reversal_scene(case, seed=amp, m_seed=M_REC).replace(t_end=c.t0)
+        r = bicheck.simulate(sc, N=STATE_N)
+        out[f"abs_p_{tag}"] = np.abs(r.p[-1]).tolist()
+        out[f"status_{tag}"] = r.status.name
+    out["machine"] = machine()
+    path.write_text(json.dumps(out, indent=1))
+    return out
+
+
 def stage2_scene(case: str) -> modes.Scene:
     """The reversed flow from the seeded common state (t = 0 here is the reversal)."""
     st = state(case)
@@ -330,6 +351,16 @@ def report() -> dict:
                     "cost_ratio_ib_over_bi": r["wall_s"] / q["wall_s"],
                 }  # fmt: skip
             d["cost"].append(row)
+        sd = seed_decay(case)
+        m = np.array(sd["m"])
+        a, u = np.array(sd["abs_p_seeded_at_t0"]), np.array(sd["abs_p_unseeded"])
+        d["seed_decay_at_reversal"] = {
+            "odd_modes_3_to_39_seeded_max": float(a[(m % 2 == 1) & (m <= 39)].max()),
+            "odd_modes_3_to_39_seeded_min": float(a[(m % 2 == 1) & (m <= 39)].min()),
+            "odd_modes_9_to_39_seeded_max": float(a[(m % 2 == 1) & (m >= 9) & (m <= 39)].max()),
+            "odd_modes_3_to_39_unseeded_max": float(u[(m % 2 == 1) & (m <= 39)].max()),
+            "p3_seeded": float(a[1]), "p3_unseeded": float(u[1]),
+        }  # fmt: skip
         out["cases"][case] = d
     (RES / "bi_three.json").write_text(json.dumps(out, indent=1, default=float) + "\n")
     _plot()
