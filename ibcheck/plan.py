@@ -231,25 +231,26 @@ def plan_comparison_grid(
     )  # fmt: skip
 
 
-#: Cost of one deterministic midpoint step in seconds per n^2 log2(n) grid points: the rows of
-#: benchmarks/results/ib_bench.json (`python benchmarks/ib_bench.py`, load average 8.6-9.7 on
-#: this shared 2-core box) give 3.9e-8 (n = 128), 4.9e-8 (256), 4.1e-8 (512); the envelope.
-#: An idle machine is about 2-3 times faster.
-MIDPOINT_STEP_COEFF = 4.9e-8
-#: the same rows with thermal noise (the grid draw): 2.2 (n = 128), 2.2 (256), 2.5 (512)
-#: times the deterministic step
-NOISE_STEP_FACTOR = 2.5
-#: a trap step makes two stage solves like ROS2 (docs/ibcheck.md 3c): ROS2's cost ratio
-TRAP_LIKE_ROS2 = 1.0
+#: Wall seconds of one IB step, c0 + c1 n^2 log2(n), per (scheme, noise): the fits of
+#: `python benchmarks/plan_costs.py` (benchmarks/results/plan_costs.json "fit": timed short
+#: runs at n = 32..512 on this shared 2-core box at load average 2.4-4.2; misfit <= 38 %).
+#: ros2 with noise is not a default (docs/choosing.md 3): its cost is taken as trap's.
+STEP_COST: dict[tuple[str, bool], tuple[float, float]] = {
+    ("midpoint", False): (1.09e-3, 1.25e-8),
+    ("midpoint", True): (1.46e-3, 1.65e-8),
+    ("ros2", False): (3.26e-3, 2.31e-8),
+    ("trap", False): (2.13e-3, 2.56e-8),
+    ("trap", True): (2.64e-3, 2.04e-8),
+}
 
 
 def predicted_step_seconds(n: int, scheme: str, noise: bool) -> float:
-    """Predicted wall time of one IB step on a grid of n x n (`MIDPOINT_STEP_COEFF`,
-    `ros2_step_cost` for the semi-implicit schemes, `NOISE_STEP_FACTOR` with noise)."""
-    base = MIDPOINT_STEP_COEFF * n * n * math.log2(max(n, 2))
-    if scheme in ("ros2", "trap"):
-        base *= ros2_step_cost(n) * (TRAP_LIKE_ROS2 if scheme == "trap" else 1.0)
-    return base * (NOISE_STEP_FACTOR if noise else 1.0)
+    """Predicted wall time of one IB step on a grid of n x n (`STEP_COST`)."""
+    key = (scheme, bool(noise))
+    if key not in STEP_COST:
+        key = ("trap", True) if noise else ("ros2", False)
+    c0, c1 = STEP_COST[key]
+    return c0 + c1 * n * n * math.log2(max(n, 2))
 
 
 def predicted_memory_bytes(n: int, N: int, n_save: int, M: int) -> float:

@@ -21,13 +21,14 @@ from modes.solvers.result import SolverResult
 #: the settings of a linear run (arguments of modes.simulate)
 KEYS = ("method", "dt", "save_every", "project", "fixman", "drift_tol", "rtol", "atol")
 
-#: per-step cost model of the numba kernels, seconds = A + B (M - 1), from the issue-22
-#: measurement of the default noisy heun step on this box (5.02 us at M = 64, 21.95 us at
-#: M = 256; docs/performance.md); deterministic kernels are cheaper, so this is an upper
-#: bound for them. The scipy references (bdf, radau) and the sdeint peers run in Python:
+#: per-step wall time of the numba kernels, seconds = c0 + c1 (M - 1), deterministic (rk4) and
+#: noisy (default heun: projection + Fixman): the fits of `python benchmarks/plan_costs.py`
+#: (benchmarks/results/plan_costs.json "fit", M = 32..512, load average 2.4-4.2; misfit
+#: <= 37 %); the other kernel schemes cost less per step than rk4 (deterministic) or about as
+#: much as heun (noisy). The scipy references (bdf, radau) and the sdeint peers run in Python:
 #: ~100x (docs/performance.md, bench_peers).
-STEP_COST_A = 0.6e-6
-STEP_COST_B = 0.088e-6
+STEP_COST_DET = (3.7e-7, 1.33e-8)
+STEP_COST_NOISE = (2.5e-7, 6.3e-8)
 PYTHON_FACTOR = 100.0
 
 
@@ -100,7 +101,8 @@ class LinearSolver:
         if s["dt"] is None and scheme.code is not None:
             s["dt"] = est["dt"]
         steps = int(est["n_steps"])
-        per = STEP_COST_A + STEP_COST_B * (scene.M - 1)
+        c0, c1 = STEP_COST_NOISE if scene.noise else STEP_COST_DET
+        per = c0 + c1 * (scene.M - 1)
         if scheme.code is None:
             per *= PYTHON_FACTOR
         tol = s["drift_tol"]
