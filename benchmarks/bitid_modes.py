@@ -11,6 +11,12 @@ the comparison views each saved float array (t, p, sigma, sigma_avg, chi, delta,
 times; complex p as its real and imaginary parts) as int64 and requires equal bit patterns.
 Permeable runs (psi > 0) are compared by their largest relative difference (round-off).
 The script imports `modes` from PYTHONPATH first (so the same file runs old and new code).
+
+The full matrix (not --small, whose arrays tests/data/bitid_modes_small.npz stores) also runs
+the Fixman drift (option "fixman": heun projected with fixman=True, sdeint_strat with
+fixman=True, on the noisy scene) and the Python peers on the permeable scenes (bdf, radau on
+perm_det; sdeint_ito, sdeint_strat on perm_noise), so that the drift of every peer is in it
+(issue 17: the drift written once, modes/equation.py).
 """
 
 from __future__ import annotations
@@ -38,6 +44,10 @@ DET = ("euler", "rk2", "rk4", "etd2", "em", "heun", "expou", "bdf", "radau", "sd
 STO = ("em", "heun", "expou", "sdeint_ito", "sdeint_strat")
 PERM_DET = ("euler", "rk2", "rk4", "etd2", "em", "heun")  # main's permeable kernel's methods
 PERM_STO = ("em", "heun")
+#: the full matrix only (not in the stored small matrix): the peers on the permeable scenes
+PERM_PEERS = {"perm_det": ("bdf", "radau"), "perm_noise": ("sdeint_ito", "sdeint_strat")}
+#: the full matrix only: the Fixman drift (option "fixman") on the noisy scene
+FIXMAN = ("heun", "sdeint_strat")
 
 
 def _chi_custom(t: float) -> float:
@@ -77,13 +87,16 @@ def scenes(small: bool) -> dict[str, modes.Scene]:
     }  # fmt: skip
 
 
-def cases(small: bool) -> list[tuple[str, str, str, bool]]:
-    """(scene, flow, method, project) of the matrix."""
-    out = []
+def cases(small: bool) -> list[tuple[str, str, str, bool | str]]:
+    """(scene, flow, method, project) of the matrix; project "fixman": the Fixman drift on
+    (heun also projected), full matrix only."""
+    out: list[tuple[str, str, str, bool | str]] = []
     for sname in scenes(small):
         perm = sname.startswith("perm")
         noisy = sname.endswith("noise")
         methods = (PERM_STO if noisy else PERM_DET) if perm else (STO if noisy else DET)
+        if not small:
+            methods = methods + PERM_PEERS.get(sname, ())
         for fname in flows():
             for meth in methods:
                 if meth.startswith("sdeint") and fname == "threshold":
@@ -94,10 +107,12 @@ def cases(small: bool) -> list[tuple[str, str, str, bool]]:
                 out.append((sname, fname, meth, False))
                 if meth in ("rk2", "heun", "em") and not perm and sname != "fixed":
                     out.append((sname, fname, meth, True))
+                if not small and sname == "noise" and meth in FIXMAN:
+                    out.append((sname, fname, meth, "fixman"))
     return out
 
 
-def run_case(small: bool, sname: str, fname: str, meth: str, project: bool) -> modes.Result:
+def run_case(small: bool, sname: str, fname: str, meth: str, project: bool | str) -> modes.Result:
     sc = scenes(small)[sname].replace(flow=flows()[fname])
     dt = 2.5e-4
     # project and drift_tol given explicitly: the old code's defaults (no projection, no drift
@@ -106,7 +121,9 @@ def run_case(small: bool, sname: str, fname: str, meth: str, project: bool) -> m
                           "project": bool(project), "drift_tol": None}  # fmt: skip
     if meth in ("bdf", "radau"):
         kw.update(rtol=1e-6, atol=1e-10)
-    if "fixman" in inspect.signature(modes.simulate).parameters:
+    if project == "fixman":
+        kw.update(project=meth == "heun", fixman=True)
+    elif "fixman" in inspect.signature(modes.simulate).parameters:
         # fixman=False: the old code's schemes (no metric drift); since issue 10 the default
         # adds it to noisy heun/sdeint_strat, which the stored arrays predate. Code without
         # the argument (the refactor's base) always ran without it.
@@ -114,8 +131,9 @@ def run_case(small: bool, sname: str, fname: str, meth: str, project: bool) -> m
     return modes.simulate(sc, meth, dt, **kw)
 
 
-def key(sname: str, fname: str, meth: str, project: bool) -> str:
-    return f"{sname}|{fname}|{meth}|{'proj' if project else 'plain'}"
+def key(sname: str, fname: str, meth: str, project: bool | str) -> str:
+    opt = project if isinstance(project, str) else ("proj" if project else "plain")
+    return f"{sname}|{fname}|{meth}|{opt}"
 
 
 def case_arrays(r: modes.Result) -> dict[str, np.ndarray]:
