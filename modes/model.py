@@ -55,9 +55,20 @@ def tension(p: np.ndarray, chi: float | np.ndarray, lam: float) -> np.ndarray | 
     sigma = (3 chi Re p_2 - sum (m^2-1) Gamma_m |p_m|^2) / sum (m^2-1) A_m |p_m|^2."""
     p = np.asarray(p)
     M = p.shape[-1] + 1
-    w, a2 = weights(M), np.abs(p) ** 2
-    num = 3.0 * np.asarray(chi) * p[..., 0].real - np.sum(w * Gamma_coef(M, lam) * a2, axis=-1)
-    return num / np.sum(w * A_coef(M, lam) * a2, axis=-1)
+    return tension_of(p, chi, A_coef(M, lam), Gamma_coef(M, lam), weights(M))
+
+
+def tension_of(
+    p: np.ndarray, chi: float | np.ndarray, A: np.ndarray, Gamma: np.ndarray, w: np.ndarray
+) -> np.ndarray | float:
+    """The tension of `tension` from the coefficient arrays (docs/model.md 4), over the
+    leading axes of p and chi: (3 chi Re p_2 - sum w Gamma |p|^2) / sum w A |p|^2. The one
+    numpy form of the formula (`tension`, modes.equation.Equation.tension); the numba kernels
+    have theirs (modes/_kernels.py `_tension_state`)."""
+    p = np.asarray(p)
+    a2 = np.abs(p) ** 2
+    num = 3.0 * np.asarray(chi) * p[..., 0].real - np.sum(w * Gamma * a2, axis=-1)
+    return num / np.sum(w * A * a2, axis=-1)
 
 
 def steady_tension(chi: float, p2_abs: float, lam: float) -> float:
