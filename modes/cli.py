@@ -128,13 +128,13 @@ def write_outputs(
     import numpy as np
     import pandas as pd
 
+    from modes.checkpoint import Interrupt
     from modes.plotting import write_figures
     from modes.result import atomic_path, write_text_atomic
-    from modes.solve import _Interrupt
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    with _Interrupt() as intr:  # a Ctrl-C during the writing is acted on after it
+    with Interrupt() as intr:  # a Ctrl-C during the writing is acted on after it
         (out / "summary.json").unlink(missing_ok=True)
         summary = result.summary().to_dict()
         summary["status_name"] = Status.coerce(result.status).label
@@ -262,11 +262,10 @@ def _scene_from_flags(a: argparse.Namespace) -> Scene:
 
 
 def _run(a: argparse.Namespace) -> int:
-    import numpy as np
 
+    from modes.checks import check_dt, check_scene
     from modes.integrators import get_scheme
     from modes.solve import (
-        _validate,
         check_resources,
         default_fixman,
         outside_model,
@@ -283,8 +282,7 @@ def _run(a: argparse.Namespace) -> int:
     sc = _scene_from_flags(a)
     method = a.method or ("heun" if sc.noise else "rk2")
     scheme = get_scheme(method)
-    if a.dt is not None and not (np.isfinite(a.dt) and a.dt > 0):
-        raise ValueError(f"--dt must be a finite number > 0, got {a.dt!r}")
+    check_dt(a.dt, "--dt")
     for name in ("save_every", "checkpoint_every"):
         v = getattr(a, name)
         if v is not None and v < (1 if name == "save_every" else 0):
@@ -307,8 +305,7 @@ def _run(a: argparse.Namespace) -> int:
     gib = 2.0**30
     # sizes from M, t_end, dt alone, before the shape or any array is made
     preflight(sc, method, a.dt, a.save_every, a.max_memory * gib, a.max_hours)
-    if not sc.permeable:
-        _validate(sc, scheme, a.dt, a.save_every)
+    check_scene(sc, scheme)
     why = outside_model(sc)
     if why is not None and not a.allow_outside_model:
         raise ValueError(f"{why} (--allow-outside-model runs it anyway)")

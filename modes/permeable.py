@@ -1,6 +1,8 @@
 """Permeable vesicle with a shrinking (or growing) radius R(t) under osmotic pressure: the
-permeation terms of the mode model, as data for the one kernel (modes/_kernels.py) and as
-numpy right-hand sides for the scipy and sdeint peers (modes/solve.py runs all of them).
+permeation terms of the mode model as data for the one kernel (modes/_kernels.py), the checks
+of what the modes can resolve, and the failure message of a permeable run. The scipy and sdeint
+peers run the same terms from the one equation object (modes/equation.py, `Permeation`);
+modes/driver.py and modes/peers.py run all of them.
 
 Physics: docs/model.md section 6 (derivation, sympy-checked) and docs/permeable.md (the model
 as implemented, SI conversion, measured numbers). Thesis (Wang 2019) chapter 5, eqs.
@@ -32,12 +34,12 @@ psi = 0 run on the permeable branch of the kernel reproduces modes.simulate
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from modes import _kernels as K
+from modes.equation import mobility_factor
 from modes.geometry import excess_length
 from modes.integrators import Scheme
 from modes.model import Coefficients
@@ -51,18 +53,6 @@ MAX_SLOPE = 0.3  # quasi-circular bound on the slope |r_phi / r| one mode may re
 # --------------------------------------------------------------------------------------------
 # physics helpers
 # --------------------------------------------------------------------------------------------
-def mobility_factor(m: np.ndarray | int, psi: float, lam: float, mobility: str) -> np.ndarray:
-    """F_m(psi_hat) with tau rate_m = A_m F_m (m^2 - 3/2 + sigma) (docs/model.md 6):
-    exact (1 + c m)/(1 + c/m), additive 1 + c (m^2-1)/m, c = 2 (1 + lam) psi_hat."""
-    m = np.asarray(m, dtype=float)
-    c = 2.0 * (1.0 + lam) * psi
-    if mobility == "exact":
-        return (1.0 + c * m) / (1.0 + c / m)
-    if mobility == "additive":
-        return 1.0 + c * (m * m - 1.0) / m
-    raise ValueError(f"mobility must be 'exact' or 'additive', got {mobility!r}")
-
-
 def permeable_rates(M: int, lam: float, sigma: float, psi: float, mobility: str) -> np.ndarray:
     """tau rate_m = beta^psi_m E_m for m = 2..M in the current units (docs/model.md 6)."""
     m = np.arange(2, M + 1, dtype=float)
@@ -185,96 +175,6 @@ INFO = {
     "permeable": True,
     "units": "t in tau0, R in R0, area in R0^2, Pi in kappa/R0^3, sigma in kappa/R(t)^2",
 }
-
-
-# --------------------------------------------------------------------------------------------
-# numpy right-hand sides for the scipy and sdeint peers (real state y = (Re p, Im p, rho))
-# --------------------------------------------------------------------------------------------
-def _parts(scene: Scene, coef: Coefficients):
-    """The permeable terms at (p, rho, t): (q, gam, b_m sqrt(F)/rho, f_chi, a0, a1) per unit
-    time, the numpy twin of modes/_kernels.py's _pm_coefs / _pm_a01 (docs/model.md 6)."""
-    par = scene.params
-    m = scene.m.astype(float)
-    law = scene.osmosis
-    A, G, b = coef.A, coef.Gamma, coef.b
-    exact = par.mobility == "exact"
-
-    def parts(p: np.ndarray, rho: float, t: float):
-        c = 2.0 * (1.0 + par.lam) * (par.psi / rho)
-        F = (1.0 + c * m) / (1.0 + c / m) if exact else 1.0 + c * (m * m - 1.0) / m
-        fchi = (1.0 + c) / (1.0 + 0.5 * c) if exact else 1.0
-        inv3 = rho**-3
-        Pi = 0.0 if law is None else float(law.pi_at(t, rho))
-        a0 = par.psi * (0.5 * inv3 - Pi) / rho
-        a1 = par.psi * inv3 / rho
-        return inv3 * A * F, inv3 * G * F, b * np.sqrt(F) / rho, fchi, a0, a1
-
-    return parts
-
-
-def drift_real(scene: Scene, coef: Coefficients) -> Callable[..., tuple[np.ndarray, float]]:
-    """f(y, chi, t) -> (dy/dt, sigma) of the permeable model in the real form
-    y = (Re p, Im p, rho) (docs/model.md 6; sigma from d[rho (2 pi + Delta)] = 0)."""
-    nm = scene.M - 1
-    w = coef.w
-    parts = _parts(scene, coef)
-
-    def f(y: np.ndarray, chi: float, t: float = 0.0) -> tuple[np.ndarray, float]:
-        p = y[:nm] + 1j * y[nm : 2 * nm]
-        rho = float(y[2 * nm])
-        q, gam, _bn, fchi, a0, a1 = parts(p, rho, t)
-        a2 = np.abs(p) ** 2
-        lev = TWO_PI - float(np.sum(w * a2))
-        num = 3.0 * chi * fchi * p[0].real - np.sum(w * gam * a2)
-        sig = (a0 * lev + 2.0 * num) / (a1 * lev + 2.0 * np.sum(w * q * a2))
-        g = a0 - a1 * sig
-        d = -(q * sig + gam + g) * p
-        d[0] += chi * fchi
-        return np.concatenate([d.real, d.imag, [rho * g]]), float(sig)
-
-    return f
-
-
-def sdeint_functions(scene: Scene, coef: Coefficients, flow_chi: Callable[[float], float]):
-    """(f, G) of the permeable SDE in y = (Re p, Im p, rho) for sdeint: dy = f dt + G dB with
-    2(M-1) standard Brownian motions. The noise b_m sqrt(F_m)/rho dW_m is projected by the
-    tension impulse it causes (the kernel's stage equation, docs/permeable.md 2):
-    s = 2 sum w Re(conj p bn dW) / D, D = a1 (2 pi - Delta) + 2 sum w q |p|^2, and it moves
-    p_m by bn dW_m - (q_m - a1) p_m s and rho by -rho a1 s."""
-    nm = scene.M - 1
-    fr = drift_real(scene, coef)
-    parts = _parts(scene, coef)
-    ww = np.concatenate([coef.w, coef.w])
-
-    def f(y: np.ndarray, t: float) -> np.ndarray:
-        return fr(y, flow_chi(t), t)[0]
-
-    def G(y: np.ndarray, t: float) -> np.ndarray:
-        p = y[:nm] + 1j * y[nm : 2 * nm]
-        rho = float(y[2 * nm])
-        q, _gam, bn, _fchi, _a0, a1 = parts(p, rho, t)
-        a2 = np.abs(p) ** 2
-        D = a1 * (TWO_PI - float(np.sum(coef.w * a2))) + 2.0 * float(np.sum(coef.w * q * a2))
-        amp = np.concatenate([bn, bn]) / math.sqrt(2.0)
-        yp = y[: 2 * nm]
-        qq = np.concatenate([q, q]) - a1
-        s_row = 2.0 * ww * yp * amp / D  # impulse per unit dB_j
-        out = np.zeros((2 * nm + 1, 2 * nm))
-        out[: 2 * nm] = np.diag(amp) - np.outer(qq * yp, s_row)
-        out[2 * nm] = -rho * a1 * s_row
-        return out
-
-    return f, G
-
-
-def tension_series(
-    scene: Scene, coef: Coefficients, t: np.ndarray, p: np.ndarray, R: np.ndarray,
-    chi: np.ndarray,
-) -> np.ndarray:  # fmt: skip
-    """Deterministic tension at saved states (for the peers' results)."""
-    f = drift_real(scene, coef)
-    return np.array([f(np.concatenate([pp.real, pp.imag, [r]]), c, tt)[1]
-                     for tt, pp, r, c in zip(t, p, R, chi, strict=True)])  # fmt: skip
 
 
 def length_ratio(res: Any) -> np.ndarray:

@@ -52,13 +52,14 @@ def _no_simulation(monkeypatch: pytest.MonkeyPatch) -> None:
     """Any call into a solver during these tests is a failure: the input must be refused
     before the run starts."""
     import ibcheck.solve
+    import modes.driver
     import modes.solve
 
     def started(*a: object, **k: object) -> None:
         raise AssertionError("a simulation started before the bad input was refused")
 
     monkeypatch.setattr(modes.solve, "_simulate", started, raising=False)
-    monkeypatch.setattr(modes.solve, "run_chunks", started)
+    monkeypatch.setattr(modes.driver, "run_chunks", started)
     monkeypatch.setattr(ibcheck.solve, "run_loop", started)
 
 

@@ -12,7 +12,8 @@ import pytest
 import modes
 from modes.diagnostics import summarize
 from modes.scene import ExcessInP2, ModelParams, Scene
-from modes.solve import DRIFT_TOL, STATUS_DRIFT, suggest_dt
+from modes.solve import DRIFT_TOL, suggest_dt
+from modes.status import Status
 
 # the issue's scene: all of Delta in p_2 plus a random seed in every mode, steady chi = 5
 ETD_SCENE = Scene(shape=ExcessInP2(0.0587, seed_amplitude=0.06), flow=modes.Steady(5.0),
@@ -26,7 +27,7 @@ def test_coarse_etd2_reports_drift_and_a_step_that_meets_it() -> None:
     """etd2 at the former default step dt = 1e-3: Delta 0.0587 -> 0.103 was status 0."""
     r = modes.simulate(ETD_SCENE, "etd2", 1e-3, save_every=50)
     assert r.delta_drift > 0.2  # the drift is real (Delta grows by ~ 43 %)
-    assert r.status == STATUS_DRIFT and not r.success
+    assert r.status == Status.INACCURATE and not r.success
     assert "drifted by" in r.message and "tolerance 1 %" in r.message and "dt <=" in r.message
     dt_ok = r.info["dt_to_meet_drift_tol"]
     r2 = modes.simulate(ETD_SCENE, "etd2", dt_ok, save_every=500)
@@ -57,7 +58,7 @@ def test_unprojected_heun_drift_is_reported_and_the_default_projects() -> None:
     holds Delta to round-off."""
     bad = modes.simulate(HEUN_SCENE, "heun", 2e-4, save_every=1000, seed=3, project=False)
     assert bad.delta_drift > 0.1
-    assert bad.status == STATUS_DRIFT and "project=True" in bad.message
+    assert bad.status == Status.INACCURATE and "project=True" in bad.message
     good = modes.simulate(HEUN_SCENE, "heun", 2e-4, save_every=1000, seed=3)
     assert good.info["project"] is True
     assert good.status == 0 and good.delta_drift < 1e-10
@@ -89,7 +90,7 @@ def test_cli_writes_drift_status_to_summary(tmp_path) -> None:
                "--out", str(out)])  # fmt: skip
     assert rc == 1
     s = json.loads((out / "summary.json").read_text())
-    assert s["status"] == STATUS_DRIFT and s["status_name"] == "inaccurate"
+    assert s["status"] == Status.INACCURATE and s["status_name"] == "inaccurate"
     assert s["drift_tol"] == 0.01 and s["delta_drift"] > 0.2
 
 

@@ -19,7 +19,7 @@ import pandas as pd
 import pytest
 
 import modes
-import modes.solve
+import modes.checkpoint
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -115,7 +115,7 @@ class _SigintAt:
 
 
 def _ctrl_c_scene(t_hit: float) -> modes.Scene:
-    # M = 8: 299,593 steps per kernel chunk (modes.solve._CHUNK_VALUES // 7); 4 chunks
+    # M = 8: 299,593 steps per kernel chunk (modes.driver._CHUNK_VALUES // 7); 4 chunks
     return modes.Scene(params=modes.ModelParams(theta=1e-3), shape=modes.Ellipse(0.8),
                        flow=modes.Custom(func=_SigintAt(1.0, t_hit)), M=8, t_end=100.0,
                        noise=True, name="ctrl-c")  # fmt: skip
@@ -151,7 +151,7 @@ def test_periodic_checkpoints_resume_bit_identically(tmp_path: Path) -> None:
     full = modes.simulate(sc, "rk2", 1e-4, **kw)
     ck = tmp_path / "ck.npz"
     copies: list[Path] = []
-    orig = modes.solve._write_checkpoint
+    orig = modes.checkpoint.write_checkpoint
 
     def spy(path: Any, *a: Any) -> None:
         orig(path, *a)
@@ -159,7 +159,7 @@ def test_periodic_checkpoints_resume_bit_identically(tmp_path: Path) -> None:
         copies[-1].write_bytes(Path(path).read_bytes())
 
     mp = pytest.MonkeyPatch()
-    mp.setattr(modes.solve, "_write_checkpoint", spy)
+    mp.setattr(modes.checkpoint, "write_checkpoint", spy)
     try:
         modes.simulate(sc, "rk2", 1e-4, checkpoint=ck, checkpoint_every=1, **kw)
     finally:
