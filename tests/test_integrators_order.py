@@ -50,6 +50,24 @@ def _scene(noise=False, theta=0.0):
     )
 
 
+def test_the_equation_object_is_the_forced_linear_problem():
+    """The drift every scheme integrates here (modes.equation.Equation, which the scipy and
+    sdeint peers run and the kernels are tested against, tests/test_equation.py) is the forced
+    linear equation of `_exact`: dp_m/dt = chi(t) delta_{m,2} - k_m p_m, at random states."""
+    from modes.equation import Equation
+
+    eq = Equation.of(_scene())
+    k = np.array([_k(m) for m in range(2, M + 1)])
+    rng = np.random.default_rng(3)
+    for t in (0.0, 0.13, 0.51):
+        p = rng.standard_normal(M - 1) + 1j * rng.standard_normal(M - 1)
+        chi = CHI * math.sin(2 * math.pi * t / PERIOD)
+        want = -k * p
+        want[0] += chi
+        np.testing.assert_allclose(eq.drift(p, _scene().flow.chi_at(t), 1.0, t)[0], want,
+                                   rtol=1e-13, atol=1e-14)  # fmt: skip
+
+
 FIXED = [s for s in SCHEMES.values() if s.order is not None]
 ADAPTIVE = [s for s in SCHEMES.values() if s.order is None]
 STOCH = [s for s in SCHEMES.values() if s.strong_order is not None]
@@ -174,6 +192,25 @@ def _perm_reference(t_eval):
     assert sol.success
     nm = P_M - 1
     return sol.y[:nm].T + 1j * sol.y[nm : 2 * nm].T, sol.y[2 * nm]
+
+
+def test_the_equation_object_is_the_permeable_reference():
+    """The permeable drift of modes.equation.Equation (what the peers integrate, and what the
+    kernel's step equals, tests/test_equation.py) is `_perm_rhs`, the equations of
+    docs/model.md 6 written out above with the tension found numerically, at random states
+    (p, rho) and times: to 1e-11 relative."""
+    from modes.equation import Equation
+
+    sc = _perm_scene()
+    eq = Equation.of(sc)
+    rng = np.random.default_rng(5)
+    nm = P_M - 1
+    for t in (0.0, 0.011, 0.037):
+        p = 0.05 * (rng.standard_normal(nm) + 1j * rng.standard_normal(nm))
+        y = np.concatenate([p.real, p.imag, [0.97]])
+        got = eq.drift_real(y, sc.flow.chi_at(t), t)[0]
+        want = _perm_rhs(t, y)
+        np.testing.assert_allclose(got, want, rtol=1e-11, atol=1e-11 * np.max(np.abs(want)))
 
 
 PERM_FIXED = [(s, False) for s in FIXED] + [(SCHEMES["rk2"], True), (SCHEMES["euler"], True)]
