@@ -51,6 +51,7 @@ _SUBMODULES = (
     "cli",
     "compare",
     "diagnostics",
+    "equation",
     "flows",
     "geometry",
     "integrators",

@@ -62,7 +62,6 @@ SCENE_KEYS = ("name", "M", "t_end", "noise")
 #: Scene.replace (modes.scene.PATH_ALIASES), except Pi0, which a sweep refuses as params.Pi0
 #: (docs/sweeps.md: osmotic laws are not a sweep axis)
 ALIASES = {**PATH_ALIASES, "Pi0": "params.Pi0"}
-_RESERVED = ("mode", "seeds")
 _SUMMARY_FIELDS = [f.name for f in dataclasses.fields(Summary)]
 #: diagnostics a sweep records beside modes.diagnostics.Summary: sigma_period, the median
 #: interval between peaks of the tension sigma(t) (modes.diagnostics.tension_peak_periods; NaN

@@ -12,8 +12,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from modes.scene import Scene
 from modes.solvers.protocol import Capabilities, Plan, check_keys, settings_of
 from modes.solvers.result import SolverResult
@@ -163,11 +161,6 @@ def _kernel(method: str) -> bool:
     from modes.integrators import get_scheme
 
     return get_scheme(method).code is not None
-
-
-def as_result_arrays(res: SolverResult) -> dict[str, np.ndarray]:
-    """The arrays of a linear SolverResult (for tests of the adapter)."""
-    return {k: np.asarray(getattr(res, k)) for k in ("t", "p", "sigma", "chi", "delta")}
 
 
 SOLVER = LinearSolver()
