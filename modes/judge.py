@@ -58,7 +58,7 @@ def judge(res: Result, scheme: Scheme, drift_tol: float | None, rtol: float) -> 
         if scheme.code is None and scheme.kind == "deterministic":
             fix = f"a tighter rtol (<= {rtol * tol / max(drift, 1e-300) / 2:.3g})"
         else:
-            dt_ok = float(res.dt) * 0.8 * tol / drift
+            dt_ok = float(res.dt) * 0.8 * tol / drift  # drift ~ dt (docs/numerics.md 5)
             info["dt_to_meet_drift_tol"] = dt_ok
             fix = f"dt <= {dt_ok:.3g} (predicted from drift ~ dt)"
             if res.scene.noise and scheme.name in ("em", "heun") and not info.get("project"):
