@@ -1,6 +1,6 @@
 """How fast the command line answers, and what `modes demo` costs cold and warm.
 
-    python benchmarks/bench_cli.py [--repeat 7] [--no-demo]
+    python benchmarks/bench_cli.py [--repeat 7] [--no-demo] [--out FILE]
 
 Every timing is the wall time of a fresh subprocess (`sys.executable -m modes.cli ...`, what
 the `modes` console script runs), with PYTHONPATH set to this checkout:
@@ -94,6 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--no-demo", action="store_true", help="skip the cold/warm demo runs")
+    ap.add_argument("--out", default=str(OUT), help="the result file (default: %(default)s)")
     a = ap.parse_args(argv)
     py = sys.executable
     env = _env()
@@ -129,10 +130,15 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"modes demo ({label}): {wall:.1f} s total, {runs[-1]}")
             out["demo"] = runs
     out["machine_after"] = _machine()
-    out["command"] = "python benchmarks/bench_cli.py" + (" --no-demo" if a.no_demo else "")
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text(json.dumps(out, indent=1))
-    print(f"wrote {OUT.relative_to(ROOT)}")
+    out["command"] = (
+        "python benchmarks/bench_cli.py"
+        + (" --no-demo" if a.no_demo else "")
+        + (f" --out {a.out}" if Path(a.out).resolve() != OUT else "")
+    )
+    dest = Path(a.out)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    dest.write_text(json.dumps(out, indent=1))
+    print(f"wrote {dest}")
     return 0
 
 

@@ -6,6 +6,7 @@
     python benchmarks/bench_stochastic.py --validation  # the numbers behind tests/test_stochastic
     python benchmarks/bench_stochastic.py --ab /work/main  # old tree vs this one, one run;
                                                     # writes results/bench_stochastic_ab.json
+                                                    # (--ab-out FILE: elsewhere)
 
 Speed: the per-step cost of modes.simulate with "em", "heun", "expou" as simulate runs them
 by default (em and heun projected, heun with the Fixman drift), and the plain heun
@@ -416,6 +417,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--validation", action="store_true", help="numbers behind the tests")
     ap.add_argument("--ab", metavar="OLD_TREE", help="time OLD_TREE's modes against this tree's")
     ap.add_argument("--rounds", type=int, default=6, help="--ab: alternating rounds")
+    ap.add_argument(
+        "--ab-out", help="--ab: the result file (default results/bench_stochastic_ab.json)"
+    )
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "bench_stochastic.json"))
     a = ap.parse_args(argv)
     if a.table31:
@@ -426,13 +430,16 @@ def main(argv: list[str] | None = None) -> None:
         validation()
         return
     if a.ab:
+        load0 = os.getloadavg()
         ab = run_ab(a.ab, [16, 64, 256], 4 if a.quick else a.rounds, 2 if a.quick else 3)
         summary = {M: {k: v["ratio_of_medians"] for k, v in row.items()}
                    for M, row in ab["per_M"].items()}  # fmt: skip
         out = {"machine": machine(), "command": "python benchmarks/bench_stochastic.py --ab "
-               + a.ab + (" --quick" if a.quick else f" --rounds {a.rounds}"), "tolerance": 1.03,
+               + a.ab + (" --quick" if a.quick else f" --rounds {a.rounds}")
+               + (f" --ab-out {a.ab_out}" if a.ab_out else ""), "tolerance": 1.03,
+               "load_average_start": load0, "load_average_end": os.getloadavg(),
                "summary_new_over_old": summary, **ab}  # fmt: skip
-        path = Path(a.out).with_name("bench_stochastic_ab.json")
+        path = Path(a.ab_out) if a.ab_out else Path(a.out).with_name("bench_stochastic_ab.json")
         path.write_text(json.dumps(out, indent=2) + "\n")
         print(json.dumps(summary, indent=2))
         print(f"wrote {path}")
