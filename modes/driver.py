@@ -6,7 +6,6 @@ Arguments are checked before (modes/checks.py); the status is judged after (mode
 
 from __future__ import annotations
 
-import math
 import time
 from pathlib import Path
 from typing import Any
@@ -174,7 +173,7 @@ def run_kernel(
     extra: dict[str, Any] = {}
     if pm is not None:
         R = pm[4][:isave].copy()
-        extra = {"R": R, "area": math.pi * R * R, "Pi": pm[5][:isave].copy()}
+        extra = permeable.result_arrays(R, pm[5][:isave].copy())
     return Result(
         t=save_t[:isave].copy(),
         m=scene.m,

@@ -201,7 +201,7 @@ def simulate_scipy(
     if perm:
         R = Y[:, 2 * nm].copy()
         sig = _permeable_tension(eq, t, p, R, chi)
-        extra = {"R": R, "area": math.pi * R * R, "Pi": _pi_series(scene, t, R)}
+        extra = permeable.result_arrays(R, _pi_series(scene, t, R))
     else:
         sig = np.array([eq.tension(pp, c) for pp, c in zip(p, chi, strict=True)])
     return Result(
@@ -270,7 +270,7 @@ def simulate_sdeint(
     if perm:
         R = Y[idx, 2 * nm].copy()
         sig = _permeable_tension(eq, t, p, R, chi)
-        extra = {"R": R, "area": math.pi * R * R, "Pi": _pi_series(scene, t, R)}
+        extra = permeable.result_arrays(R, _pi_series(scene, t, R))
     elif eq.sigma_fixed is None:
         sig = np.asarray(eq.tension(p, chi))  # over the saved states at once
     else:

@@ -171,6 +171,12 @@ def failure_message(
     ), info
 
 
+def result_arrays(R: np.ndarray, Pi: np.ndarray) -> dict[str, np.ndarray]:
+    """The saved arrays a permeable Result carries beside p: R (in R0), the area pi rho^2 (in
+    R0^2) and Pi (in kappa/R0^3) (docs/permeable.md 1)."""
+    return {"R": R, "area": math.pi * R * R, "Pi": Pi}
+
+
 INFO = {
     "permeable": True,
     "units": "t in tau0, R in R0, area in R0^2, Pi in kappa/R0^3, sigma in kappa/R(t)^2",

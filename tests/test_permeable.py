@@ -390,7 +390,7 @@ def _noisy_permeable(M=8):
 @pytest.mark.parametrize(("ours", "peer"), [("heun", "sdeint_strat"), ("em", "sdeint_ito")])
 def test_permeable_kernel_matches_sdeint_on_same_increments(ours, peer):
     """The kernel's permeable em / heun and sdeint.itoEuler / stratHeun on the state
-    (Re p, Im p, rho) with the projected noise of modes.permeable.sdeint_functions, the same
+    (Re p, Im p, rho) with the projected noise of modes.equation.Equation.noise_matrix, the same
     200 x 7 x 2 standard normals: p within 1e-10 of max |p| and R within 1e-12 (they sum in
     different orders; measured 2.8e-12 and 9e-14 relative in p). The noise acted: the
     deterministic run differs by > 1e3 times that."""
