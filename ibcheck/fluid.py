@@ -404,5 +404,7 @@ class PeriodicStokes:
 
 
 def _check_rng(rng: object) -> None:
-    if not isinstance(rng, np.random.Generator):
+    # a Brownian path (ibcheck.brownian.VirtualBrownianTree: standard_normal draws its
+    # increments over the step) stands for a Generator in the numpy draws
+    if not isinstance(rng, np.random.Generator) and not getattr(rng, "brownian_path", False):
         raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
