@@ -7,10 +7,11 @@ Run once with the code before a refactor and once after, then compare bit patter
     python benchmarks/bitid_ib.py --out after.npz
     python benchmarks/bitid_ib.py --compare before.npz after.npz
 
---scheme ros2|trap runs the same matrix with a semi-implicit scheme (at its default step;
-the scenes without the fluid are skipped, those schemes need it). The comparison views every
-float array as int64 and requires equality; it writes benchmarks/results/bitid_ib.json
-(bitid_ib_<scheme>.json with --scheme)."""
+--scheme ros2|trap runs the same matrix with a semi-implicit scheme (at its default step,
+fixed: adaptive=False where IBSettings has that field, since those schemes control their step
+by default, docs/ibcheck.md 3d; the scenes without the fluid are skipped, those schemes need
+it). The comparison views every float array as int64 and requires equality; it writes
+benchmarks/results/bitid_ib.json (bitid_ib_<scheme>.json with --scheme)."""
 
 from __future__ import annotations
 
@@ -67,7 +68,8 @@ def matrix() -> dict[str, tuple[Scene, dict]]:
 
 def run_all(scheme: str = "midpoint") -> dict[str, np.ndarray]:
     arrays: dict[str, np.ndarray] = {}
-    st = ibcheck.IBSettings(**SMALL, scheme=scheme)
+    fixed = {"adaptive": False} if "adaptive" in ibcheck.IBSettings.__dataclass_fields__ else {}
+    st = ibcheck.IBSettings(**SMALL, scheme=scheme, **fixed)
     for name, (scene, kw) in matrix().items():
         if scheme != "midpoint" and kw.get("fluid", True) is False:
             continue

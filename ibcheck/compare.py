@@ -152,6 +152,10 @@ def compare(
     if scene.params.tension is not None and "pretension" not in ib_overrides:
         # a fixed-tension scene: the IB springs are pre-stretched to carry that tension
         ib_overrides["pretension"] = float(scene.params.tension)
+    if "adaptive" not in ib_overrides and getattr(ib_settings, "adaptive", None) is None:
+        # the alignment below needs the IB's saves on the grid of one fixed step (and an
+        # ensemble the same save times in every realization): the fixed step unless asked
+        ib_overrides["adaptive"] = False
     ib = ib_simulate(scene, ib_settings, seed=seed, progress=progress, **ib_overrides)
     M = ib.modes.shape[1] + 1
     sc = scene.replace(M=max(M, 3)) if scene.M != M else scene

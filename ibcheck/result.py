@@ -47,9 +47,15 @@ class IBResult:
     status (modes.status.Status): OK, UNSTABLE (stopped), INTERRUPTED (checkpoint written),
     SHAPE_LOST (not star-shaped about its centroid), INACCURATE (a deterministic run whose
     local time-step error estimate exceeded settings.time_tol, docs/ibcheck.md 3b; a thermal
-    run past its scheme's thermal step limit). Files written before the shared enum stored
-    ibcheck's old codes (2 interrupted, 3 shape lost, 4 inaccurate): `load` reads them.
-    info: dt, dt_stable, k_spring, dL, steps, wall time.
+    run past its scheme's thermal step limit; an adaptive run held at dt_min above time_tol,
+    3d). Files written before the shared enum stored ibcheck's old codes (2 interrupted,
+    3 shape lost, 4 inaccurate): `load` reads them.
+    info: dt, dt_stable, k_spring, dL, steps, wall time; adaptive runs: steps_accepted,
+    steps_rejected, dt_history, t_history (docs/ibcheck.md 3d).
+    reversal_times: when the flow changed sign (known reversals of Reversal, Periodic and
+    ThresholdReversal.t_first, and the threshold reversals at the end of the step that made
+    them; an adaptive run locates those inside the step, 3d); files written before this field
+    load with an empty array.
     """
 
     t: np.ndarray
@@ -70,6 +76,7 @@ class IBResult:
     scene: Scene | None
     settings: Any
     info: dict[str, Any] = field(default_factory=dict)
+    reversal_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "status", Status.coerce(self.status))
@@ -162,6 +169,7 @@ class IBResult:
     def save(self, path: str, extra: dict[str, np.ndarray] | None = None) -> None:
         """Write arrays to an .npz and the metadata as a JSON string inside it (no pickle)."""
         arrays = {k: np.asarray(getattr(self, k)) for k in _ARRAYS}
+        arrays["reversal_times"] = np.asarray(self.reversal_times, dtype=float)
         arrays["meta_json"] = np.array(json.dumps(self._meta()))
         if extra:
             arrays.update(extra)
@@ -174,6 +182,7 @@ class IBResult:
 
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in _ARRAYS}
+            rev = z["reversal_times"] if "reversal_times" in z.files else np.zeros(0)
             meta = json.loads(str(z["meta_json"]))
         try:
             scene = None if meta["scene"] is None else Scene.from_dict(meta["scene"])
@@ -192,4 +201,5 @@ class IBResult:
             scene=scene,
             settings=settings,
             info=meta["info"],
+            reversal_times=np.asarray(rev, dtype=float),
         )

@@ -35,7 +35,10 @@ class SchemeInfo:
     """name; order (deterministic, measured in tests/test_ib_schemes.py); implicit: whether the
     step is free of the membrane-stiffness limit; stochastic: how the noise enters;
     thermal_dt_limit: the largest dt / (explicit stable step) at which its stochastic form keeps
-    equipartition (a thermal run beyond it ends INACCURATE, ibcheck/solve.py)."""
+    equipartition (a thermal run beyond it ends INACCURATE, ibcheck/solve.py);
+    error_order: the power of dt the local error estimate `last_error` scales with (the
+    embedded solution's order + 1), the exponent of the adaptive step control
+    (ibcheck/stepcontrol.py)."""
 
     name: str
     order: int
@@ -43,6 +46,7 @@ class SchemeInfo:
     stochastic: str
     description: str
     thermal_dt_limit: float = math.inf
+    error_order: int = 2
 
 
 def midpoint_step(
@@ -53,10 +57,14 @@ def midpoint_step(
     dt: float,
     chi_fn: Callable[[float], float],
     rng: np.random.Generator,
+    err: list[float] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Explicit midpoint step (module docstring; docs/ibcheck.md 3):
     X_mid = X + (dt/2) U(X, t; w1) [+ permeation noise of B1],
-    X_new = X + dt U(X_mid, t + dt/2; w2) [+ permeation noise of B1 + B2 at X_mid]."""
+    X_new = X + dt U(X_mid, t + dt/2; w2) [+ permeation noise of B1 + B2 at X_mid].
+    err: a list to which the local error estimate is appended, max over the nodes of
+    dt |U2 - U1|, the difference to the embedded Euler solution X + dt U1 (deterministic
+    adaptive runs, docs/ibcheck.md 3d)."""
     w1, w2 = dyn.grid_noise(rng, dt)
     z1, z2 = dyn.perm_increments(rng, dt, X.size)
     U1x, U1y = dyn.drift(X, Y, t, chi_fn(t), w1)
@@ -66,6 +74,8 @@ def midpoint_step(
         Xm, Ym = Xm + DX, Ym + DY
     U2x, U2y = dyn.drift(Xm, Ym, t + 0.5 * dt, chi_fn(t + 0.5 * dt), w2)
     Xn, Yn = X + dt * U2x, Y + dt * U2y
+    if err is not None:
+        err.append(dt * float(np.max(np.hypot(U2x - U1x, U2y - U1y))))
     if z1 is not None:
         DX, DY = dyn.perm_displacement(Xm, Ym, z1 + z2)
         Xn, Yn = Xn + DX, Yn + DY
@@ -88,13 +98,17 @@ class Midpoint:
             raise ValueError(f"scheme_options: midpoint takes none, got {sorted(options)}")
         self.dyn = dyn
         self.last_error = math.nan
+        # the embedded estimate is computed only when the step control asks for it
+        # (ibcheck/solve.py run_adaptive); fixed-step runs report none, as before
+        self.estimate_error = False
 
     def setup_info(self) -> dict[str, Any]:
         return {}
 
     def step(self, X, Y, t, dt, chi_fn, rng):  # noqa: ANN001, ANN201
-        Xn, Yn = midpoint_step(self.dyn, X, Y, t, dt, chi_fn, rng)
-        self.last_error = math.nan
+        err: list[float] | None = [] if self.estimate_error else None
+        Xn, Yn = midpoint_step(self.dyn, X, Y, t, dt, chi_fn, rng, err)
+        self.last_error = err[0] if err else math.nan
         return Xn, Yn
 
 

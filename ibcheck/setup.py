@@ -19,6 +19,7 @@ from ibcheck.images import IMAGE_MODES
 from ibcheck.membrane import edge_lengths
 from ibcheck.permeation import check_permeation, osmotic_tension_scale
 from ibcheck.schemes import SCHEMES
+from ibcheck.stepcontrol import CONTROLLER_OPTIONS, PIController
 from modes import geometry
 from modes.scene import Scene
 
@@ -50,6 +51,21 @@ class IBSettings:
     field removed by ibcheck.images.correction, docs/ibcheck.md 10) or "free" (the Hockney
     free-space solve of ibcheck.images.FreeSpaceStokes, ~4-14x the FFT cost, a reference);
     deterministic runs only.
+
+    Step-size control (docs/ibcheck.md 3d; ibcheck/stepcontrol.py): adaptive: None (default)
+    = on for the semi-implicit schemes (ros2, trap) when dt is None, off otherwise; True: on
+    (dt, if given, is the first step; midpoint: deterministic runs only, dt capped by
+    dt_safety x the explicit stable step); False: the fixed step. With it each step is accepted
+    when its local error estimate is <= time_tol (R0) and the PI controller sets the next;
+    dt_min / dt_max bound the controller's step (None: 1e-3 x the first step; the accuracy
+    bound of the semi-implicit schemes, accuracy_bound / the fastest linear rate of the
+    recorded modes, also capped by thermal_dt_limit x the explicit step for a thermal run;
+    midpoint: dt_safety x the explicit stable step); a step that needs less than dt_min is
+    taken at dt_min and the run ends with status INACCURATE; reversal_tol: a threshold reversal
+    happens at most this long (tau) after the crossing located inside the step (None: 1e-3 x
+    the first step); controller_options: safety, pcoeff, icoeff, factor_min, factor_max of the
+    PI controller. Noisy adaptive runs draw their noise from a virtual Brownian tree of the
+    seed (ibcheck/brownian.py), so rejected and shortened steps stay on one Brownian path.
     """
 
     n: int = 64
@@ -76,11 +92,17 @@ class IBSettings:
     time_tol: float | None = None
     interrupt_path: str | None = None
     images: str = "periodic"
+    adaptive: bool | None = None
+    dt_min: float | None = None
+    dt_max: float | None = None
+    reversal_tol: float | None = None
+    controller_options: dict[str, float] | None = None
 
     def __post_init__(self) -> None:
         for name in ("box", "dt_safety", "pretension", "max_step_move", "stretch_guard"):
             _finite(name, getattr(self, name))
-        for name in ("dt", "t_end", "k_spring", "stretch_tol", "tension_scale", "time_tol"):
+        for name in ("dt", "t_end", "k_spring", "stretch_tol", "tension_scale", "time_tol",
+                     "dt_min", "dt_max", "reversal_tol"):  # fmt: skip
             v = getattr(self, name)
             if v is not None and _finite(name, v) <= 0:
                 raise ValueError(f"{name} must be > 0, got {v!r}")
@@ -108,6 +130,19 @@ class IBSettings:
             raise ValueError(f"scheme must be one of {sorted(SCHEMES)}, got {self.scheme!r}")
         if self.scheme_options is not None and not isinstance(self.scheme_options, dict):
             raise ValueError(f"scheme_options must be a dict, got {self.scheme_options!r}")
+        if self.adaptive is not None and not isinstance(self.adaptive, bool):
+            raise ValueError(f"adaptive must be None, True or False, got {self.adaptive!r}")
+        if self.dt_min is not None and self.dt_max is not None and self.dt_min > self.dt_max:
+            raise ValueError(f"dt_min = {self.dt_min} must be <= dt_max = {self.dt_max}")
+        co = self.controller_options
+        if co is not None:
+            if not isinstance(co, dict):
+                raise ValueError(f"controller_options must be a dict, got {co!r}")
+            bad = sorted(set(co) - set(CONTROLLER_OPTIONS))
+            if bad:
+                known = list(CONTROLLER_OPTIONS)
+                raise ValueError(f"controller_options: unknown {bad}; known {known}")
+            PIController(**co)  # checks the values (ValueError naming the option)
 
     @property
     def h(self) -> float:

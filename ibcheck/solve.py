@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from ibcheck import extract
+from ibcheck.brownian import VirtualBrownianTree
 from ibcheck.dynamics import KAPPA, SQRT2PI, Dynamics
 from ibcheck.membrane import edge_lengths
 from ibcheck.result import (
@@ -43,6 +44,7 @@ from ibcheck.setup import (
     spring_constant,
     validate,
 )
+from ibcheck.stepcontrol import ControllerState, PIController
 from modes import geometry
 from modes.scene import Scene, ThresholdReversal
 
@@ -67,13 +69,25 @@ ROS2_RATE_DT = 0.15
 # ---------------------------------------------------------------------------------------------
 # Flow protocol state (threshold reversals evaluated on the measured shape)
 # ---------------------------------------------------------------------------------------------
+class _Trial:
+    """The rule's decision on a candidate step (not yet applied): reverse, the new rule state,
+    the measured p_2 and, when the rule's amplitude crosses the threshold upward inside the
+    step, theta: the crossing's fraction of the step by linear interpolation (as modes does,
+    modes/_kernels.py; None otherwise)."""
+
+    def __init__(self, reverse: bool, state: Any, p2: complex | None, theta: float | None):
+        self.reverse, self.state, self.p2, self.theta = reverse, state, p2, theta
+
+
 class _Flow:
     """The flow protocol of a run: chi(t) with the sign flips of a ThresholdReversal, decided
     on the measured shape by the flow's own reference rule (modes.flows.ThresholdRule: "rearm",
     "rising" or "re", with its dwell; docs/studies.md 5), the same rule the mode model's kernel
-    applies."""
+    applies. `reversals` lists the threshold flips (time of the step end where each
+    happened); `known` the reversals fixed in time (Reversal t0, Periodic square switches,
+    ThresholdReversal t_first) before t_end."""
 
-    def __init__(self, scene: Scene, delta0: float) -> None:
+    def __init__(self, scene: Scene, delta0: float, t_end: float | None = None) -> None:
         self.flow = scene.flow
         thr = isinstance(self.flow, ThresholdReversal)
         self.rule = self.flow.reference_rule(delta0) if thr else None
@@ -81,6 +95,12 @@ class _Flow:
         self.flip = 1.0
         self.state = self.rule.start(self.flow.t_first) if thr else None
         self.p2_prev: complex | None = None
+        self.reversals: list[float] = []
+        t_end = scene.t_end if t_end is None else t_end
+        known = list(self.flow.known_reversals(t_end))
+        if thr and self.flow.t_first < t_end:
+            known.append(float(self.flow.t_first))
+        self.known = sorted(float(x) for x in known)
 
     @property
     def armed(self) -> bool:
@@ -100,6 +120,38 @@ class _Flow:
         self.p2_prev = p2
         if reverse:
             self.flip = -self.flip
+            self.reversals.append(float(t))
+
+    def trial(self, t: float, X: np.ndarray, Y: np.ndarray) -> _Trial:
+        """`update`'s decision for a candidate step ending at t with nodes X, Y, without
+        applying it (the adaptive loop may shorten the step first, docs/ibcheck.md 3d)."""
+        if self.rule is None or t < self.flow.t_first:
+            return _Trial(False, self.state, None, None)
+        p2 = complex(geometry.modes_from_curve(X, Y, 3)[0][0])
+        prev = p2 if self.p2_prev is None else self.p2_prev
+        reverse, state = self.rule.update(self.state, t, p2, prev)
+        theta = None
+        if reverse and self.p2_prev is not None:
+            C = self.rule.threshold
+            a, b = self.rule.amplitude(prev), self.rule.amplitude(p2)
+            if a < C <= b:
+                theta = (C - a) / (b - a)
+        return _Trial(reverse, state, p2, theta)
+
+    def commit(self, tr: _Trial, t: float) -> None:
+        """Apply the decision `tr` of the accepted step ending at t."""
+        if tr.p2 is None:
+            return
+        self.state = tr.state
+        self.p2_prev = tr.p2
+        if tr.reverse:
+            self.flip = -self.flip
+            self.reversals.append(float(t))
+
+    def reversal_times(self, t_now: float) -> np.ndarray:
+        """The known reversals up to t_now and the threshold flips, sorted."""
+        known = [x for x in self.known if x <= t_now]
+        return np.array(sorted(known + self.reversals), dtype=float)
 
     def get_state(self) -> dict[str, Any]:
         st = self.state
@@ -109,10 +161,12 @@ class _Flow:
             "armed": bool(st.armed) if st is not None else False,
             "t_last": float(st.t_last) if st is not None else None,
             "p2_prev": None if p is None else [p.real, p.imag],
+            "reversals": list(self.reversals),
         }
 
     def set_state(self, d: dict[str, Any]) -> None:
         self.flip = d["flip"]
+        self.reversals = [float(x) for x in d.get("reversals", [])]
         if self.state is not None:
             t_last = d.get("t_last")
             self.state = type(self.state)(
@@ -196,13 +250,18 @@ def simulate(
     if M > s.N // 2 - 2:
         raise ValueError(f"M = {M} needs N >= {2 * M + 4} nodes, got N = {s.N}")
     dL = dyn.dL
-    flow = _Flow(scene, delta0)
+    flow = _Flow(scene, delta0, t_end)
     rng = np.random.default_rng(s.seed)
     permeable = dyn.psi > 0.0 or scene.osmosis is not None
     Pi: list[float] = []
     # the scheme's set-up (ros2: the mobility symbol) always from the initial nodes, so a
     # resumed run is the uninterrupted one
     scheme = make_scheme(s.scheme, dyn, X, Y, **(s.scheme_options or {}))
+    if use_adaptive(s, scheme.info):
+        return _simulate_adaptive(
+            scene, s, dyn, X, Y, (k_s, tol, tscale), delta0, t_end, M, flow, scheme,
+            resume_from, progress, permeation, fluid,
+        )  # fmt: skip
     if hasattr(scheme, "set_breaks") and hasattr(scene.flow, "known_reversals"):
         scheme.set_breaks(scene.flow.known_reversals(t_end))
 
@@ -299,8 +358,9 @@ def simulate(
     info["steps_done"] = step
     info["wall_time"] = time.perf_counter() - t0
     return IBResult(
-        **rec.arrays(s.N), status=status, message=message, scene=scene, settings=s, info=info
-    )
+        **rec.arrays(s.N), status=status, message=message, scene=scene, settings=s, info=info,
+        reversal_times=flow.reversal_times(step * dt),
+    )  # fmt: skip
 
 
 def simulate_permeable(
@@ -513,6 +573,416 @@ def run_loop(
     return _Loop(X, Y, step, status, message, info)
 
 
+# ---------------------------------------------------------------------------------------------
+# Adaptive runs: step-size control, reversals inside the step (docs/ibcheck.md 3d)
+# ---------------------------------------------------------------------------------------------
+LOCATE_MAX = 40  # shortened retries per located threshold crossing
+GUARD_FACTOR = 0.25  # step factor after a step that tripped the stability guard
+
+
+def use_adaptive(s: IBSettings, info: Any) -> bool:
+    """Whether a run with settings s and scheme info (SchemeInfo) controls its step: s.adaptive
+    if set, else on for the semi-implicit schemes when dt is None (IBSettings)."""
+    if s.adaptive is not None:
+        return bool(s.adaptive)
+    return bool(info.implicit) and s.dt is None
+
+
+def adaptive_bounds(
+    scene: Scene, s: IBSettings, scheme: Any, dt_stable: float, tension_scale: float, kT: float
+) -> dict[str, float]:
+    """The first step dt0, the controller's bounds dt_min, dt_max, the located-reversal
+    tolerance and time_tol of an adaptive run (IBSettings; docs/ibcheck.md 3d). dt0: s.dt, or
+    `default_dt`. dt_max: s.dt_max, else for the semi-implicit schemes the accuracy bound
+    accuracy_bound / rate_max (`check_semi_implicit_dt`; 1000 x the explicit step if the
+    bound is lifted), for a thermal run also thermal_dt_limit x the explicit step; the
+    midpoint rule: dt_safety x the explicit stable step (re-estimated during the run, as the
+    fixed-step loop does). dt_min: s.dt_min, else 1e-3 dt0."""
+    info = scheme.info
+    dt0 = s.dt if s.dt is not None else default_dt(scene, s, dt_stable, tension_scale)
+    if s.dt_max is not None:
+        dt_max = s.dt_max
+    elif info.implicit:
+        bound = getattr(scheme, "accuracy_bound", 1.0)
+        rate = physical_rate_max(scene, s, tension_scale)
+        dt_max = bound / rate if math.isfinite(bound) else 1000.0 * dt_stable
+        if kT > 0.0:
+            dt_max = min(dt_max, info.thermal_dt_limit * dt_stable)
+    else:
+        dt_max = s.dt_safety * dt_stable
+    if not info.implicit:
+        dt_max = min(dt_max, s.dt_safety * dt_stable)
+    dt0 = min(dt0, dt_max)
+    dt_min = s.dt_min if s.dt_min is not None else 1e-3 * dt0
+    if dt_min > dt_max:
+        raise ValueError(
+            f"dt_min = {dt_min:.4g} is above the adaptive run's largest step dt_max = "
+            f"{dt_max:.4g} (scheme {s.scheme}); admissible 0 < dt_min <= {dt_max:.4g}"
+        )
+    dt0 = max(dt0, dt_min)
+    tol = s.time_tol if s.time_tol is not None else DEFAULT_TIME_TOL
+    rtol = s.reversal_tol if s.reversal_tol is not None else 1e-3 * dt0
+    return {"dt0": dt0, "dt_min": dt_min, "dt_max": dt_max, "reversal_tol": rtol, "time_tol": tol}
+
+
+class _AdaptState:
+    """The state of the adaptive loop after its last accepted step (checkpointed as JSON)."""
+
+    FIELDS = (
+        "t", "step", "h", "forced", "loc_iter", "rejected_error", "rejected_guard",
+        "rejected_location", "dt_history", "t_history", "emax", "et", "esum", "n_at_min",
+        "needed", "at_min_err", "at_min_t", "pending_save", "dt_stable_min", "t_ref",
+    )  # fmt: skip
+
+    def __init__(self, h: float, dt_stable: float, t_ref: float) -> None:
+        self.t = 0.0
+        self.step = 0
+        self.h = h  # the controller's proposal for the next step
+        self.forced: float | None = None  # a shortened retry (located threshold crossing)
+        self.loc_iter = 0
+        self.rejected_error = self.rejected_guard = self.rejected_location = 0
+        self.dt_history: list[float] = []
+        self.t_history: list[float] = []
+        self.emax, self.et, self.esum = -math.inf, math.nan, 0.0
+        self.n_at_min = 0  # steps taken at dt_min above time_tol
+        self.needed = math.inf  # the smallest step those would have needed
+        self.at_min_err, self.at_min_t = -math.inf, math.nan
+        self.pending_save = False
+        self.dt_stable_min = dt_stable
+        self.t_ref = t_ref
+        self.ctrl = ControllerState()
+
+    def to_dict(self) -> dict[str, Any]:
+        d = {k: getattr(self, k) for k in self.FIELDS}
+        d["ctrl"] = self.ctrl.to_dict()
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> _AdaptState:
+        st = cls(d["h"], d["dt_stable_min"], d["t_ref"])
+        for k in cls.FIELDS:
+            setattr(st, k, d[k])
+        st.ctrl = ControllerState.from_dict(d["ctrl"])
+        return st
+
+
+def _simulate_adaptive(
+    scene: Scene,
+    s: IBSettings,
+    dyn: Dynamics,
+    X: np.ndarray,
+    Y: np.ndarray,
+    springs: tuple[float, float, float],
+    delta0: float,
+    t_end: float,
+    M: int,
+    flow: _Flow,
+    scheme: Any,
+    resume_from: str | None,
+    progress: bool,
+    permeation: str,
+    fluid: bool,
+) -> IBResult:
+    """`simulate` with step-size control (docs/ibcheck.md 3d): set-up, the loop
+    `run_adaptive`, the verdict."""
+    k_s, tol, tscale = springs
+    dL = dyn.dL
+    noisy = dyn.kT > 0.0 and (dyn.with_fluid or dyn.psi > 0.0)
+    if noisy and not scheme.info.implicit:
+        raise ValueError(
+            f"adaptive=True with noise needs a semi-implicit scheme (ros2 or trap), got scheme "
+            f"{s.scheme!r}: its two half-step increments are not one Brownian path under a "
+            "changing step; use adaptive=False or scheme='trap'"
+        )
+    if hasattr(scheme, "settle"):
+        scheme.settle = 0  # every accepted step is judged (no start-up skip, docs 3d)
+    if hasattr(scheme, "estimate_error"):
+        scheme.estimate_error = True
+    # noise: one Brownian path, however the steps are cut (ibcheck/brownian.py)
+    noise: Any = VirtualBrownianTree(s.seed, t_end) if noisy else np.random.default_rng(s.seed)
+    permeable = dyn.psi > 0.0 or scene.osmosis is not None
+    Pi: list[float] = []
+    if resume_from is not None:
+        ck = _load_checkpoint(resume_from, scene, s, permeation, fluid)
+        if "adaptive" not in ck:
+            raise ValueError(f"resume_from: {resume_from} was written by a fixed-step run")
+        X, Y = ck["X_now"], ck["Y_now"]
+        dt_stable, dt_formula = ck["dt_stable"], ck["dt_formula"]
+        bounds = ck["adaptive"]["bounds"]
+        st = _AdaptState.from_dict(ck["adaptive"]["state"])
+        flow.set_state(ck["flow"])
+        rec = _Record.from_arrays(M, ck["arrays"])
+        Pi = list(ck.get("Pi", []))
+    else:
+        dt_stable, dt_formula = dyn.stable_dt(X, Y)
+        bounds = adaptive_bounds(scene, s, scheme, dt_stable, tscale, dyn.kT)
+        t_ref = abs(k_s * (float(np.sum(edge_lengths(X, Y))) / X.size - dL))
+        st = _AdaptState(bounds["dt0"], dt_stable, t_ref)
+        rec = _Record(M)
+        rec.add(0.0, X, Y, flow.chi(0.0), dL, k_s)
+        if permeable:
+            Pi.append(dyn.pressure(0.0, X, Y))
+    info: dict[str, Any] = {
+        "dt": bounds["dt0"],
+        "dt_stable": dt_stable,
+        "dt_formula": dt_formula,
+        "k_spring": k_s,
+        "stretch_tol": tol,
+        "tension_scale": tscale,
+        "dL": dL,
+        "h": s.h,
+        "scheme": s.scheme,
+        "delta0": delta0,
+        "adaptive": True,
+        "noise_path": "virtual Brownian tree" if noisy else None,
+        **{k: bounds[k] for k in ("dt_min", "dt_max", "reversal_tol", "time_tol")},
+    }
+    info.update(scheme.setup_info())
+    if permeable:
+        info.update(psi=dyn.psi, permeation=permeation, fluid=bool(fluid))
+    t0 = time.perf_counter()
+    on_save = (lambda t, X, Y: Pi.append(dyn.pressure(t, X, Y))) if permeable else None
+
+    def ckpt(path: str, X: np.ndarray, Y: np.ndarray, state: _AdaptState) -> None:
+        d = {
+            "step": state.step,
+            "nsteps": None,
+            "dt": bounds["dt0"],
+            "dt_stable": dt_stable,
+            "dt_formula": dt_formula,
+            "rng_state": None,
+            "flip": flow.flip,
+            "armed": flow.armed,
+            "flow": flow.get_state(),
+            "Pi": Pi[: len(rec.cols["t"])],
+            "adaptive": {"bounds": bounds, "state": state.to_dict()},
+            "permeation": permeation,
+            "fluid": bool(fluid),
+        }
+        _write_checkpoint(path, scene, s, rec, X, Y, d, info)
+
+    loop = run_adaptive(
+        scheme, X, Y, st, t_end, bounds, flow, noise, rec, s, dL, k_s, tol, progress,
+        on_save=on_save, checkpoint=ckpt, dyn=dyn,
+    )  # fmt: skip
+    status, message = loop.status, loop.message
+    info.update(loop.info)
+    if hasattr(scheme, "stats"):
+        info.update(scheme.stats())
+    if status == STATUS_OK:
+        status, message = _adaptive_verdict(st, bounds)
+    if permeable:
+        info["Pi"] = [float(p) for p in Pi[: len(rec.cols["t"])]]
+    info["nsteps"] = info["steps_done"] = st.step
+    info["wall_time"] = time.perf_counter() - t0
+    return IBResult(
+        **rec.arrays(s.N), status=status, message=message, scene=scene, settings=s, info=info,
+        reversal_times=flow.reversal_times(st.t),
+    )  # fmt: skip
+
+
+def _adaptive_verdict(st: _AdaptState, bounds: dict[str, float]) -> tuple[int, str]:
+    """OK when every accepted step met time_tol; INACCURATE, naming the step it would have
+    needed, when the controller was held at dt_min above it (docs/ibcheck.md 3d)."""
+    if st.n_at_min == 0:
+        return STATUS_OK, "ok"
+    return STATUS_INACCURATE, (
+        f"time step too coarse for accuracy: {st.n_at_min} step(s) at dt_min = "
+        f"{bounds['dt_min']:.4g} had a local error estimate above time_tol = "
+        f"{bounds['time_tol']:.3g} (largest {st.at_min_err:.3g} R0 at t = {st.at_min_t:.6g}); "
+        f"they would need dt <= {st.needed:.4g}: lower dt_min"
+    )
+
+
+def run_adaptive(
+    scheme: Any,
+    X: np.ndarray,
+    Y: np.ndarray,
+    st: _AdaptState,
+    t_end: float,
+    bounds: dict[str, float],
+    flow: _Flow,
+    noise: Any,
+    rec: _Record,
+    s: IBSettings,
+    dL: float,
+    k_s: float,
+    stretch_tol: float,
+    progress: bool,
+    on_save: Any = None,
+    checkpoint: Any = None,
+    dyn: Dynamics | None = None,
+) -> _Loop:
+    """The adaptive stepping loop (docs/ibcheck.md 3d). Each attempt from st.t takes the
+    controller's step, clipped to [dt_min, dt_max] and ended exactly on the next known time
+    (a known flow reversal, t_end); a noisy run's step end is put on the Brownian tree's
+    dyadic grid (resolution h / 32) and the tree's interval set before the step. The attempt
+    is rejected when it trips the stability guard of `run_loop` (retry at GUARD_FACTOR x the
+    step; at dt_min: stop, status UNSTABLE), when its error estimate exceeds time_tol above
+    dt_min (the PI controller's retry), or when the threshold rule would reverse the flow and
+    the rule's amplitude crossed the threshold more than reversal_tol before the step's end
+    (retry ending reversal_tol / 2 after the interpolated crossing, so the flip happens within
+    reversal_tol of it). A step at dt_min above time_tol is accepted and counted (the verdict
+    is INACCURATE). Saves every save_every accepted steps and at t_end; checkpoints every
+    checkpoint_every accepted steps and on Ctrl-C (state after the last accepted step)."""
+    status, message = STATUS_OK, "ok"
+    ctrl = PIController(error_order=scheme.info.error_order, **(s.controller_options or {}))
+    limit = s.max_step_move * s.h
+    guard = min(0.5, s.stretch_guard * stretch_tol)
+    tol = bounds["time_tol"]
+    dt_min, dt_max, rev_tol = bounds["dt_min"], bounds["dt_max"], bounds["reversal_tol"]
+    explicit = not scheme.info.implicit
+    tree = noise if isinstance(noise, VirtualBrownianTree) else None
+    targets = sorted({x for x in flow.known if 0.0 < x < t_end} | {t_end})
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=t_end, initial=st.t, unit="tau", desc=f"ibcheck {s.scheme} adaptive")
+
+    def save(t: float, X: np.ndarray, Y: np.ndarray) -> None:
+        st.pending_save = True
+        rec.add(t, X, Y, flow.chi(t), dL, k_s)
+        if on_save is not None:
+            on_save(t, X, Y)
+        st.pending_save = False
+
+    try:
+        if st.pending_save:  # interrupted between a step and its save: make the save now
+            save(st.t, X, Y)
+        while st.t < t_end:
+            t = st.t
+            target = targets[int(np.searchsorted(targets, t, side="right"))]
+            cap = min(dt_max, s.dt_safety * st.dt_stable_min) if explicit else dt_max
+            located = st.forced is not None
+            h = st.forced if located else min(max(st.h, dt_min), cap)
+            h_ctrl = h
+            if t + h >= target - 1e-2 * h:
+                t1 = target
+            else:
+                if t + 2.0 * h > target:  # no sliver before the target
+                    h = 0.5 * (target - t)
+                t1 = t + h
+                if tree is not None:  # on the tree's dyadic grid (ibcheck/brownian.py)
+                    res = h / 32.0 if not located else min(h / 32.0, 0.25 * rev_tol)
+                    t1 = tree.snap(t1, res)
+                    if not t < t1 < target:
+                        t1 = t + h
+            h = t1 - t
+            if tree is not None:
+                tree.set_interval(t, t1)
+            Xn, Yn = scheme.step(X, Y, t, h, flow.chi, noise)
+            move = max(np.max(np.abs(Xn - X)), np.max(np.abs(Yn - Y))) if Xn.size else 0.0
+            el = edge_lengths(Xn, Yn)
+            strain = np.max(np.abs(el / dL - 1.0))
+            if not (np.isfinite(move) and move <= limit and strain < guard):
+                if h > dt_min * (1.0 + 1e-9):
+                    st.rejected_guard += 1
+                    st.forced = None
+                    st.h = max(GUARD_FACTOR * h, dt_min)
+                    st.ctrl.rejected = True
+                    continue
+                status = STATUS_UNSTABLE
+                message = (
+                    f"unstable at t = {t1:.6g} at dt_min = {dt_min:.4g}: a node moved {move:.3g} "
+                    f"(limit {limit:.3g} = {s.max_step_move} h), max stretch {strain:.3g} "
+                    f"(guard {guard:.3g} = {s.stretch_guard} x stretch_tol); scheme {s.scheme}, "
+                    f"estimated explicit stable dt = {st.dt_stable_min:.4g}; lower dt_min"
+                )
+                break
+            e = scheme.last_error
+            r = e / tol if math.isfinite(e) else 0.0
+            if r > 1.0 and h > dt_min * (1.0 + 1e-9):
+                st.rejected_error += 1
+                st.forced = None
+                st.h = max(ctrl.on_reject(st.ctrl, h, r), dt_min)
+                continue
+            tr = flow.trial(t1, Xn, Yn)
+            if (tr.reverse and tr.theta is not None and (1.0 - tr.theta) * h > rev_tol
+                    and st.loc_iter < LOCATE_MAX):  # fmt: skip
+                # the crossing lies inside the step: retry, ending just after it
+                st.rejected_location += 1
+                st.loc_iter += 1
+                if not located:
+                    st.h = h_ctrl  # the controller's step, kept for after the reversal
+                st.forced = min(tr.theta * h + 0.5 * rev_tol, 0.999 * h)
+                continue
+            # ---- accept
+            X, Y = Xn, Yn
+            st.t = t1
+            st.step += 1
+            st.loc_iter = 0
+            flow.commit(tr, t1)
+            st.dt_history.append(h)
+            st.t_history.append(t1)
+            if math.isfinite(e):
+                st.esum += e
+                if e > st.emax:
+                    st.emax, st.et = e, t1
+            if r > 1.0:  # held at dt_min
+                st.n_at_min += 1
+                # the step to name: h scaled by 0.5 tol / err, linear in the estimate as in
+                # `_accuracy_verdict` (after a flow jump the estimate falls more slowly than
+                # the controller's h^2, so its own proposal would be optimistic)
+                st.needed = min(st.needed, 0.5 * h / r)
+                if e > st.at_min_err:
+                    st.at_min_err, st.at_min_t = e, t1
+            if located:
+                st.forced = None  # the controller's proposal st.h is kept
+            else:
+                st.h = ctrl.on_accept(st.ctrl, max(h, h_ctrl) if t1 == target else h, r)
+            if explicit and dyn is not None:
+                t_now = abs(k_s * (float(np.sum(el)) / X.size - dL))
+                if t_now > 4.0 * max(st.t_ref, 1.0):
+                    st.t_ref = t_now
+                    st.dt_stable_min = min(st.dt_stable_min, dyn.stable_dt(X, Y, iters=30)[0])
+            if st.step % s.save_every == 0 or st.t >= t_end:
+                save(st.t, X, Y)
+            if (checkpoint is not None and s.checkpoint_every and s.checkpoint_path
+                    and st.step % s.checkpoint_every == 0):  # fmt: skip
+                checkpoint(s.checkpoint_path, X, Y, st)
+            if bar is not None:
+                bar.update(h)
+    except KeyboardInterrupt:
+        if checkpoint is None:
+            raise
+        path = s.checkpoint_path or s.interrupt_path or "ibcheck_interrupted.npz"
+        # X, Y and st are the state after the last accepted step (an unfinished attempt is
+        # retaken on resume: same step, same Brownian increments)
+        checkpoint(path, X, Y, st)
+        status = STATUS_INTERRUPTED
+        message = f"interrupted at t = {st.t:.6g} (step {st.step}); checkpoint {path}"
+    except ValueError as exc:  # shape no longer star-shaped about its centroid
+        status = STATUS_GEOMETRY
+        message = f"shape measurement failed at t = {st.t:.6g} (step {st.step}): {exc}"
+    finally:
+        if bar is not None:
+            bar.close()
+    if status == STATUS_UNSTABLE and rec.cols["t"][-1] != st.t:
+        try:
+            save(st.t, X, Y)
+        except ValueError:
+            pass
+    dts = st.dt_history
+    info = {
+        "local_error_max": st.emax if math.isfinite(st.emax) else math.nan,
+        "local_error_t": st.et,
+        "local_error_sum": st.esum,
+        "dt_stable_min": st.dt_stable_min,
+        "steps_accepted": st.step,
+        "steps_rejected": st.rejected_error + st.rejected_guard + st.rejected_location,
+        "rejected_error": st.rejected_error,
+        "rejected_guard": st.rejected_guard,
+        "rejected_location": st.rejected_location,
+        "steps_at_dt_min": st.n_at_min,
+        "dt_used_min": min(dts) if dts else math.nan,
+        "dt_used_max": max(dts) if dts else math.nan,
+        "dt_history": list(dts),
+        "t_history": list(st.t_history),
+    }
+    return _Loop(X, Y, st.step, status, message, info)
+
+
 def _write_checkpoint(
     path: str,
     scene: Scene,
@@ -553,7 +1023,9 @@ def _load_checkpoint(
         X, Y = z["X_now"].copy(), z["Y_now"].copy()
     skip = ("checkpoint_path", "checkpoint_every", "interrupt_path")
     mine = {k: v for k, v in asdict(s).items() if k not in skip}
-    theirs = {k: v for k, v in meta["settings"].items() if k in mine}
+    # a checkpoint written before a settings field existed holds that field's default
+    defaults = asdict(IBSettings())
+    theirs = {k: meta["settings"].get(k, defaults[k]) for k in mine}
     if mine != theirs:
         diff = sorted(k for k in mine if mine[k] != theirs.get(k))
         raise ValueError(f"resume_from: checkpoint settings differ in {diff}")

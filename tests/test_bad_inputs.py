@@ -60,6 +60,7 @@ def _no_simulation(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(modes.solve, "_simulate", started, raising=False)
     monkeypatch.setattr(modes.solve, "run_chunks", started)
     monkeypatch.setattr(ibcheck.solve, "run_loop", started)
+    monkeypatch.setattr(ibcheck.solve, "run_adaptive", started)
 
 
 # (id, argv builder(tmp) -> argv for `modes`, expected text in the one-line message)
