@@ -34,8 +34,9 @@ sqrt(t1 - t0) is the increment the draw code forms. The draws need no change.
 
 Cost: evaluating W at a new time bisects from the deepest node of the previous evaluation's
 path that still contains it (a cache per stream): with step ends on the dyadic grid of
-`snap` (resolution ~ dt / 64) that is ~7 normal draws of the stream's shape per step instead of
-one (measured in benchmarks/ib_adaptive.py --tree-cost).
+`snap` at resolution dt / 8 (ibcheck.solve.SNAP) that is ~4-5 normal draws of the stream's
+shape per step instead of one (measured: `python benchmarks/ib_adaptive.py tree-cost`,
+docs/ibcheck.md 3d).
 """
 
 from __future__ import annotations
@@ -57,6 +58,10 @@ class _Stream:
 
     def __init__(self, key: np.ndarray, shape: tuple[int, ...], T: float) -> None:
         self.key = key
+        # one Philox per stream whose state is set per node (5x cheaper than a new one)
+        self._bg = np.random.Philox(key=key)
+        self._gen = np.random.Generator(self._bg)
+        self._state = self._bg.state
         self.shape = shape
         self.T = T
         self.size = int(np.prod(shape)) if shape else 1
@@ -70,8 +75,13 @@ class _Stream:
     def _normal(self, level: int, index: int) -> np.ndarray:
         """Z of node (level, index): Philox keyed by (seed, stream), counter (0, 0, index,
         level); the low counter words advance as the draw consumes them."""
-        bg = np.random.Philox(counter=[0, 0, index, level], key=self.key)
-        return np.random.Generator(bg).standard_normal(self.size)
+        st = self._state
+        st["state"]["counter"] = np.array([0, 0, index, level], dtype=np.uint64)
+        st["buffer_pos"] = 4  # the buffer is empty: the next draw starts at the counter
+        st["has_uint32"] = 0
+        st["uinteger"] = 0
+        self._bg.state = st
+        return self._gen.standard_normal(self.size)
 
     def W(self, t: float, max_depth: int) -> np.ndarray:
         """W(t), 0 <= t <= T (flat array)."""

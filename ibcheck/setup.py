@@ -45,7 +45,8 @@ class IBSettings:
     "ros2", semi-implicit for deterministic runs; "trap", semi-implicit for thermal runs);
     scheme_options: keyword options of that scheme;
     time_tol: bound on the local time-step error estimate per step (R0) of a deterministic
-    run (None: 1e-4 R0; docs/ibcheck.md 3b); a run that exceeds it ends INACCURATE;
+    run (None: 1e-4 R0; docs/ibcheck.md 3b); a run that exceeds it ends INACCURATE; an
+    adaptive run's tolerance (None: 1e-6 R0 deterministic, 1e-4 R0 noisy; 3d);
     interrupt_path: where Ctrl-C writes its checkpoint when checkpoint_path is None;
     images: "periodic" (the FFT solver's periodic array of vesicles), "corrected" (the image
     field removed by ibcheck.images.correction, docs/ibcheck.md 10) or "free" (the Hockney

@@ -63,6 +63,11 @@ __all__ = [
 ]
 
 DEFAULT_TIME_TOL = 1e-4
+# the default time_tol of a deterministic adaptive run (docs/ibcheck.md 3d): at 1e-4 R0 per step
+# the steps grow to the accuracy bound between reversals and the threshold reversal interval of
+# the elongated scene came out 2.6 % short; at 1e-6 its reversal times are within 1.3e-4 t' of
+# the converged run (benchmarks/results/ib_adaptive_work_precision.json)
+DEFAULT_ADAPTIVE_TIME_TOL = 1e-6
 ROS2_RATE_DT = 0.15
 
 
@@ -578,6 +583,10 @@ def run_loop(
 # ---------------------------------------------------------------------------------------------
 LOCATE_MAX = 40  # shortened retries per located threshold crossing
 GUARD_FACTOR = 0.25  # step factor after a step that tripped the stability guard
+# a noisy step's end is put on the Brownian tree's dyadic grid of spacing <= SNAP x the step
+# (the step moves by <= SNAP / 2 = 6 %, within the controller's safety factor): each step then
+# bisects ~log2(1 / SNAP) + 1 new tree nodes per noise stream (ibcheck/brownian.py)
+SNAP = 1.0 / 8.0
 
 
 def use_adaptive(s: IBSettings, info: Any) -> bool:
@@ -597,7 +606,8 @@ def adaptive_bounds(
     accuracy_bound / rate_max (`check_semi_implicit_dt`; 1000 x the explicit step if the
     bound is lifted), for a thermal run also thermal_dt_limit x the explicit step; the
     midpoint rule: dt_safety x the explicit stable step (re-estimated during the run, as the
-    fixed-step loop does). dt_min: s.dt_min, else 1e-3 dt0."""
+    fixed-step loop does). dt_min: s.dt_min, else 1e-3 dt0. time_tol: s.time_tol, else
+    DEFAULT_ADAPTIVE_TIME_TOL (1e-6 R0) deterministic, DEFAULT_TIME_TOL (1e-4 R0) noisy."""
     info = scheme.info
     dt0 = s.dt if s.dt is not None else default_dt(scene, s, dt_stable, tension_scale)
     if s.dt_max is not None:
@@ -620,7 +630,10 @@ def adaptive_bounds(
             f"{dt_max:.4g} (scheme {s.scheme}); admissible 0 < dt_min <= {dt_max:.4g}"
         )
     dt0 = max(dt0, dt_min)
-    tol = s.time_tol if s.time_tol is not None else DEFAULT_TIME_TOL
+    if s.time_tol is not None:
+        tol = s.time_tol
+    else:  # noisy runs: the pathwise estimate, not their accuracy (3d)
+        tol = DEFAULT_TIME_TOL if kT > 0.0 else DEFAULT_ADAPTIVE_TIME_TOL
     rtol = s.reversal_tol if s.reversal_tol is not None else 1e-3 * dt0
     return {"dt0": dt0, "dt_min": dt_min, "dt_max": dt_max, "reversal_tol": rtol, "time_tol": tol}
 
@@ -816,7 +829,7 @@ def run_adaptive(
     """The adaptive stepping loop (docs/ibcheck.md 3d). Each attempt from st.t takes the
     controller's step, clipped to [dt_min, dt_max] and ended exactly on the next known time
     (a known flow reversal, t_end); a noisy run's step end is put on the Brownian tree's
-    dyadic grid (resolution h / 32) and the tree's interval set before the step. The attempt
+    dyadic grid (resolution h / 8, SNAP) and the tree's interval set before the step. The attempt
     is rejected when it trips the stability guard of `run_loop` (retry at GUARD_FACTOR x the
     step; at dt_min: stop, status UNSTABLE), when its error estimate exceeds time_tol above
     dt_min (the PI controller's retry), or when the threshold rule would reverse the flow and
@@ -857,14 +870,16 @@ def run_adaptive(
             located = st.forced is not None
             h = st.forced if located else min(max(st.h, dt_min), cap)
             h_ctrl = h
-            if t + h >= target - 1e-2 * h:
+            # end on the target when it is at most 1 % beyond the step (for the explicit
+            # scheme not beyond its stability cap)
+            if t + h >= target - 1e-2 * h and (not explicit or target - t <= cap):
                 t1 = target
             else:
                 if t + 2.0 * h > target:  # no sliver before the target
                     h = 0.5 * (target - t)
                 t1 = t + h
                 if tree is not None:  # on the tree's dyadic grid (ibcheck/brownian.py)
-                    res = h / 32.0 if not located else min(h / 32.0, 0.25 * rev_tol)
+                    res = SNAP * h if not located else min(SNAP * h, 0.25 * rev_tol)
                     t1 = tree.snap(t1, res)
                     if not t < t1 < target:
                         t1 = t + h
@@ -883,11 +898,18 @@ def run_adaptive(
                     st.ctrl.rejected = True
                     continue
                 status = STATUS_UNSTABLE
+                s0 = float(np.max(np.abs(edge_lengths(X, Y) / dL - 1.0)))
+                hint = (
+                    f"the stretch is {s0:.3g} at the step's start already, so no step helps: "
+                    "stiffer springs (stretch_tol) or a finer grid"
+                    if s0 > 0.9 * guard and move <= limit
+                    else "lower dt_min"
+                )
                 message = (
                     f"unstable at t = {t1:.6g} at dt_min = {dt_min:.4g}: a node moved {move:.3g} "
                     f"(limit {limit:.3g} = {s.max_step_move} h), max stretch {strain:.3g} "
                     f"(guard {guard:.3g} = {s.stretch_guard} x stretch_tol); scheme {s.scheme}, "
-                    f"estimated explicit stable dt = {st.dt_stable_min:.4g}; lower dt_min"
+                    f"estimated explicit stable dt = {st.dt_stable_min:.4g}; {hint}"
                 )
                 break
             e = scheme.last_error

@@ -157,11 +157,11 @@ def _interrupting(at: int):  # noqa: ANN202
 FIELDS = ("t", "X", "Y", "modes", "area", "tension", "chi", "reversal_times")
 
 
-@pytest.mark.parametrize("noise,at", [(False, 16), (False, 21), (True, 16), (True, 19), (True, 25)])
+@pytest.mark.parametrize("noise,at", [(False, 16), (False, 21), (True, 18), (True, 21), (True, 30)])
 def test_adaptive_ctrl_c_resumes_bit_identically(tmp_path, noise: bool, at: int) -> None:  # noqa: ANN001
     # Ctrl-C at different points (the flow function is called at both stages of every attempt
-    # and at every save; measured on the development machine: call 16 is a save in both runs,
-    # 21 (deterministic) and 19 (noisy) the first stage of a rejected attempt, 25 (noisy) the
+    # and at every save; measured on the development machine: calls 16 (deterministic) and 18
+    # (noisy) are saves, 21 the first stage of a rejected attempt in both, 30 (noisy) the
     # second stage of a rejected attempt right after the flow jump) and the resumed run gives
     # the uninterrupted one's arrays, step sequence and counts bit for bit; noisy: the trap
     # scheme on the virtual Brownian tree.
@@ -169,8 +169,11 @@ def test_adaptive_ctrl_c_resumes_bit_identically(tmp_path, noise: bool, at: int)
     sc = Scene(params=ModelParams(theta=0.01 if noise else 0.0), shape=Ellipse(axis_ratio=0.9),
                flow=Custom(func=chi), noise=noise, t_end=0.003, M=8)  # fmt: skip
     ck = tmp_path / "int.npz"
+    # time_tol 1e-4: the Custom flow's jump inside a step (not a known reversal) needs a step
+    # below dt_min at the adaptive default 1e-6 (an INACCURATE run, also resumable, but this
+    # test wants an OK one)
     s = IBSettings(**SMALL, save_every=4, seed=3, scheme="trap" if noise else "ros2",
-                   checkpoint_path=str(ck))  # fmt: skip
+                   checkpoint_path=str(ck), time_tol=1e-4)  # fmt: skip
     r = simulate(sc, s)
     assert r.status is Status.INTERRUPTED and ck.exists(), r.message
     calls["at"] = -1
