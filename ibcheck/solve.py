@@ -65,8 +65,8 @@ __all__ = [
 DEFAULT_TIME_TOL = 1e-4
 # the default time_tol of a deterministic adaptive run (docs/ibcheck.md 3d): at 1e-4 R0 per step
 # the steps grow to the accuracy bound between reversals and the threshold reversal interval of
-# the elongated scene came out 2.6 % short; at 1e-6 its reversal times are within 1.3e-4 t' of
-# the converged run (benchmarks/results/ib_adaptive_work_precision.json)
+# the elongated scene came out 2.3 % short; at 1e-6 its reversal times are within 1.3e-4 t' of
+# the converged run (benchmarks/results/ib_adaptive_work_precision.json, _convergence_tp3.json)
 DEFAULT_ADAPTIVE_TIME_TOL = 1e-6
 ROS2_RATE_DT = 0.15
 

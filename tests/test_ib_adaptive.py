@@ -197,8 +197,8 @@ def test_noisy_adaptive_runs_stay_on_one_brownian_path() -> None:
     # A noisy adaptive run draws its noise from the virtual Brownian tree of its seed: the
     # same seed gives the same run bit for bit; a 5 x tighter time_tol (other steps, other
     # rejections, the same path) moves the end nodes by < 2 % of what another seed moves
-    # them (measured 0.35 %); the fixed-step runs at dt and dt/2 with the plain Generator
-    # (another stream of normals, not a path) differ by > 10 x that.
+    # them (measured 0.27 %, 319 vs 1035 steps); the fixed-step runs at dt and dt/2 with the
+    # plain Generator (another stream of normals, not a path) differ by > 10 x that.
     sc = Scene(params=ModelParams(theta=0.01), shape=Ellipse(axis_ratio=0.9),
                flow=Reversal(chi=5.0, t0=0.01), noise=True, t_end=0.02, M=8)  # fmt: skip
     base = dict(**SMALL, M=8, scheme="trap", save_every=1000)

@@ -48,9 +48,9 @@ def test_relaxation_rate_within_2_percent(m: int) -> None:
 @pytest.mark.parametrize("scheme", ["ros2", "trap"])
 def test_relaxation_rate_semi_implicit(scheme: str) -> None:
     # The same check (m = 3, h = R/32, box 8, tolerance 2 %) with the semi-implicit schemes at
-    # their default step (0.15 / the fastest linear rate, docs/ibcheck.md 3b), which is many
-    # times the explicit one here: the rate is a property of the spatial discretization, so it
-    # must not move by more than the 2 % tolerance.
+    # their default step (since docs/ibcheck.md 3d the adaptive one, started from 0.15 / the
+    # fastest linear rate of 3b), many times the explicit one here: the rate is a property of
+    # the spatial discretization, so it must not move by more than the 2 % tolerance.
     k = fitted_rate(3, n=256, N=256, box=8.0, scheme=scheme)
     assert abs(k / linear_rate(3, 2.0) - 1) < 0.02
 
