@@ -60,6 +60,9 @@ RES = Path(__file__).parent / "results"
 BOX = 6.0
 M = 32
 CH = 100.0
+# the scene as the result files describe it (key order kept: "case" .. "t_first_prime")
+SCENE_INFO = {"case": "elong", "S": 4.0, "C_h": CH, "rule": "re", "unit": "ch-share",
+              "t_first_prime": 1.0}  # fmt: skip
 
 
 def _scene(tp_end: float, noise: bool = False):  # noqa: ANN202
@@ -223,17 +226,7 @@ def elongated(
                 "max": float(iv.max())}  # fmt: skip
 
     return {
-        "scene": {
-            "case": "elong",
-            "S": 4.0,
-            "C_h": CH,
-            "rule": "re",
-            "unit": "ch-share",
-            "t_first_prime": 1.0,
-            "M": M,
-            "tp_end": tp_end,
-            "tp_fine": tp_fine,
-        },
+        "scene": {**SCENE_INFO, "M": M, "tp_end": tp_end, "tp_fine": tp_fine},
         "grid": {"n": n, "N": 2 * n, "box": BOX, "scheme": "ros2"},
         "runs": runs,
         (
@@ -290,16 +283,7 @@ def work_precision(n: int, tp_end: float, tols: list[float], fixed: list[float])
         print(kind, v, r.status.name, row["steps"], f"{w:.1f} s", f"err {row['p2_error']:.3g}",
               f"rev err {row['reversal_time_max_error_prime']:.3g}")  # fmt: skip
     return {
-        "scene": {
-            "case": "elong",
-            "S": 4.0,
-            "C_h": CH,
-            "rule": "re",
-            "unit": "ch-share",
-            "t_first_prime": 1.0,
-            "M": M,
-            "tp_end": tp_end,
-        },
+        "scene": {**SCENE_INFO, "M": M, "tp_end": tp_end},
         "grid": {"n": n, "N": 2 * n, "box": BOX},
         "dt_default": dt0,
         "reference": {**_row(case, ref, wref), "scheme": "midpoint", "p2_end": p_ref},

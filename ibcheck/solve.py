@@ -241,11 +241,15 @@ def simulate(
     (default) or "full" (the whole force vector, thesis eq. 5.4); fluid=False drops the fluid
     (permeation + applied flow only). resume_from: a checkpoint written by an earlier run of
     the same scene and settings; the run continues from it and gives the same numbers as an
-    uninterrupted run (noise included). Returns an IBResult whose status
+    uninterrupted run (noise included). The semi-implicit schemes with dt=None control their
+    step (settings.adaptive, docs/ibcheck.md 3d: accept/reject on the error estimate, known
+    reversals hit, threshold reversals located inside the step, noisy runs on a virtual
+    Brownian tree); otherwise the step is fixed. Returns an IBResult whose status
     (modes.status.Status) is OK; UNSTABLE (stopped, message naming the estimated stable dt;
     never NaN arrays); INTERRUPTED (checkpoint written); SHAPE_LOST; INACCURATE (a
-    deterministic run whose local time-step error estimate exceeded time_tol, message naming
-    a dt that would meet it).
+    deterministic fixed-step run whose local time-step error estimate exceeded time_tol, or an
+    adaptive run held at dt_min above it; the message names a dt that would meet it), and
+    its reversal_times.
     """
     settings = replace(settings or IBSettings(), **overrides)
     s = settings
@@ -445,6 +449,24 @@ def _accuracy_verdict(s: IBSettings, info: dict[str, Any], dt: float) -> tuple[i
     return STATUS_OK, "ok"
 
 
+def _guard_check(
+    X: np.ndarray,
+    Y: np.ndarray,
+    Xn: np.ndarray,
+    Yn: np.ndarray,
+    dL: float,
+    limit: float,
+    guard: float,
+) -> tuple[bool, float, float, np.ndarray]:
+    """The stability guard of a step X -> Xn (docs/ibcheck.md 3): (passed, largest node move,
+    largest local stretch |l / dL - 1|, the new edge lengths); it fails on a non-finite move,
+    a move above `limit` or a stretch at or above `guard`."""
+    move = max(np.max(np.abs(Xn - X)), np.max(np.abs(Yn - Y))) if Xn.size else 0.0
+    el = edge_lengths(Xn, Yn)
+    strain = np.max(np.abs(el / dL - 1.0))
+    return bool(np.isfinite(move) and move <= limit and strain < guard), move, strain, el
+
+
 class _Loop:
     """What run_loop returns: final state, steps done, status, message, info entries."""
 
@@ -505,10 +527,8 @@ def run_loop(
         while step < nsteps:
             t = step * dt
             Xn, Yn = scheme.step(X, Y, t, dt, flow.chi, rng)
-            move = max(np.max(np.abs(Xn - X)), np.max(np.abs(Yn - Y))) if Xn.size else 0.0
-            el = edge_lengths(Xn, Yn)
-            strain = np.max(np.abs(el / dL - 1.0))
-            if not (np.isfinite(move) and move <= limit and strain < guard):
+            ok, move, strain, el = _guard_check(X, Y, Xn, Yn, dL, limit, guard)
+            if not ok:
                 status = STATUS_UNSTABLE
                 hint = (
                     f"use dt <= {s.dt_safety * dt_stable_min:.4g}"
@@ -887,10 +907,8 @@ def run_adaptive(
             if tree is not None:
                 tree.set_interval(t, t1)
             Xn, Yn = scheme.step(X, Y, t, h, flow.chi, noise)
-            move = max(np.max(np.abs(Xn - X)), np.max(np.abs(Yn - Y))) if Xn.size else 0.0
-            el = edge_lengths(Xn, Yn)
-            strain = np.max(np.abs(el / dL - 1.0))
-            if not (np.isfinite(move) and move <= limit and strain < guard):
+            ok, move, strain, el = _guard_check(X, Y, Xn, Yn, dL, limit, guard)
+            if not ok:
                 if h > dt_min * (1.0 + 1e-9):
                     st.rejected_guard += 1
                     st.forced = None
