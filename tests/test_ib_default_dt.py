@@ -3,9 +3,11 @@
 On main `ibcheck run SCENE --n 32 --N 32 --t-end 1e-3 --scheme trap` (the scene below) exited
 4 with "time step too coarse for accuracy: ... use dt <= 5.979e-06" at the default dt
 1.754e-5; ros2 on the reversal scene below (chi = 50, b/a = 0.8) ended with status 4 as well.
-Now a default-step run whose local error estimate exceeds time_tol is run again at the step the
-estimate names (docs/ibcheck.md 3b), and the result says so. The tolerance checked is the
-solver's stated one (time_tol, default 1e-4 R0), on the estimate the status is judged by.
+Now a fixed-step default-step run whose local error estimate exceeds time_tol is run again at
+the step the estimate names (docs/ibcheck.md 3b), and the result says so; and since the step
+control of docs/ibcheck.md 3d, ros2 and trap without dt are adaptive by default, every accepted
+step within time_tol. The tolerance checked is the solver's stated one, on the estimate the
+status is judged by.
 """
 
 from __future__ import annotations
@@ -37,13 +39,13 @@ def test_cli_trap_default_step_meets_time_tol(tmp_path, capsys):
             "--quiet", "--out", str(tmp_path / "r.npz")]  # fmt: skip
     assert main(argv) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["status"] == 0 and "refined to dt" in out["message"], out
+    assert out["status"] == 0, out  # the adaptive default (docs/ibcheck.md 3d)
     assert out["local_error_max"] <= 1e-4
 
 
 def test_ros2_default_step_refines_until_the_estimate_meets_time_tol():
     sc = Scene(shape=Ellipse(axis_ratio=0.8), flow=Reversal(chi=50.0, t0=5e-4), M=32, t_end=1e-3)
-    r = simulate(sc, IBSettings(n=32, N=32, scheme="ros2"))
+    r = simulate(sc, IBSettings(n=32, N=32, scheme="ros2", adaptive=False))
     tried = r.info["dt_default_refined_from"]
     errs = r.info["local_error_of_refined_from"]
     assert r.status == 0, r.message
