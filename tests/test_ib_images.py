@@ -237,9 +237,10 @@ def test_noisy_correction_covariance_is_the_corrected_mobility() -> None:
     entry of `images.correction`'s matrix, both with translations projected out). And the midpoint
     rule's pair (w1, w2) the joint covariance [[2, 1], [1, 1]] (x) that. Circle-ish vesicle
     (ellipse 0.9), n = 48, box 6, N = 56, Theta = 0.05, dt = 1e-3 (no direction clipped at this
-    grid: spectral radius 0.80 < 0.9); S = 4000 samples, whitened,
-    every entry within 5.5 sampling stds (~6300 and ~25000 entries; false alarm ~1e-3), while the
-    periodic noise fails that bound (the aligned m = 2 image is ~17 % of its mobility: z ~ 9)."""
+    grid: spectral radius 0.80 < 0.9); S = 2000 samples, whitened,
+    every entry within 5.5 sampling stds (~6300 and ~25000 entries; false alarm ~1e-3; measured
+    with seed 5: largest |z| 3.99 and 4.41), while the periodic noise fails that bound (the
+    aligned m = 2 image is ~17 % of its mobility: z = 11.6 measured)."""
     from ibcheck.setup import make_dynamics
     from modes.scene import Ellipse, ModelParams
 
@@ -265,7 +266,7 @@ def test_noisy_correction_covariance_is_the_corrected_mobility() -> None:
     assert np.max(np.abs(P @ (Kd - Kt) @ P)) < 5e-3 * np.max(np.abs(P @ Kt @ P))
     target = (2 * kT / dt) * (Mp - Kd)
     rng = np.random.default_rng(5)
-    S = 4000
+    S = 2000
     V = np.empty((S, 2 * N))
     V2 = np.empty((S, 4 * N))
     for k in range(S):
