@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -170,14 +171,13 @@ class Result:
             "save_every": self.save_every,
             "seed": self.seed,
             "drift_tol": self.drift_tol,
-            "info": _jsonable(self.info),
+            "info": jsonable(self.info),
             "scene": self.scene.to_dict(),
         }
 
     def save(self, path: str | Path) -> Path:
         """Write path.npz (arrays) and path.json (metadata). Returns the .npz path."""
-        path = Path(path)
-        base = path.with_suffix("") if path.suffix in (".npz", ".json") else path
+        base = result_base(path)
         arrays = {k: getattr(self, k) for k in _ARRAYS}
         arrays.update({k: getattr(self, k) for k in _OPTIONAL if getattr(self, k) is not None})
         with atomic_path(base.with_suffix(".npz")) as tmp, open(tmp, "wb") as fh:
@@ -187,21 +187,19 @@ class Result:
 
     @classmethod
     def load(cls, path: str | Path) -> Result:
-        path = Path(path)
-        base = path.with_suffix("") if path.suffix in (".npz", ".json") else path
+        base = result_base(path)
         meta = json.loads(base.with_suffix(".json").read_text())
         with np.load(base.with_suffix(".npz"), allow_pickle=False) as z:
             arrays = {k: z[k] for k in _ARRAYS}
             arrays.update({k: z[k] for k in _OPTIONAL if k in z.files})
-        sd = meta["scene"]
-        if sd["flow"].get("kind") == "custom":  # a callable cannot be stored
-            sd = dict(sd, flow={"kind": "steady", "chi": 0.0})
-            meta["info"]["flow_note"] = "custom flow not restorable; replaced by steady chi=0"
+        scene, note = stored_scene(meta["scene"])
+        if note:
+            meta["info"]["flow_note"] = note
         return cls(
             **arrays,
             status=meta["status"],
             message=meta["message"],
-            scene=Scene.from_dict(sd),
+            scene=scene,
             method=meta["method"],
             dt=meta["dt"],
             save_every=meta["save_every"],
@@ -281,13 +279,36 @@ def write_text_atomic(path: str | Path, text: str) -> None:
         tmp.write_text(text)
 
 
-def _jsonable(x: Any) -> Any:
+def result_base(path: str | Path) -> Path:
+    """The stem of a stored result (path.npz + path.json): `path` without .npz/.json."""
+    path = Path(path)
+    return path.with_suffix("") if path.suffix in (".npz", ".json") else path
+
+
+def stored_scene(d: dict[str, Any]) -> tuple[Scene, str | None]:
+    """The Scene of a stored scene dict and a note: a Custom flow (a callable) cannot be
+    stored, so it comes back as a steady chi = 0 flow, and the note says so."""
+    if d["flow"].get("kind") == "custom":
+        d = dict(d, flow={"kind": "steady", "chi": 0.0})
+        return Scene.from_dict(d), "custom flow not restorable; replaced by steady chi=0"
+    return Scene.from_dict(d), None
+
+
+def jsonable(x: Any) -> Any:
+    """x with numpy scalars and arrays as Python numbers and lists, tuples as lists, enum
+    members (a Status) as their name and non-finite floats as None: strict JSON."""
+    from enum import Enum
+
+    if isinstance(x, Enum):
+        return x.name
     if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
+        return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, list | tuple):
-        return [_jsonable(v) for v in x]
+        return [jsonable(v) for v in x]
     if isinstance(x, np.ndarray):
-        return x.tolist()
+        return jsonable(x.tolist())
     if isinstance(x, np.generic):
-        return x.item()
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
     return x

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from modes.result import atomic_path, jsonable, result_base, stored_scene, write_text_atomic
 from modes.scene import Scene
 from modes.status import Status
 
@@ -182,9 +183,7 @@ class SolverResult:
 
     def save(self, path: str | Path) -> Path:
         """Write path.npz (arrays) and path.json (metadata). Returns the .npz path."""
-        from modes.result import atomic_path, write_text_atomic
-
-        base = _base(path)
+        base = result_base(path)
         arrays = {k: np.asarray(getattr(self, k)) for k in _ARRAYS}
         arrays.update({k: getattr(self, k) for k in _OPTIONAL if getattr(self, k) is not None})
         arrays.update({f"extras.{k}": v for k, v in self.extras.items()
@@ -196,7 +195,7 @@ class SolverResult:
 
     @classmethod
     def load(cls, path: str | Path) -> SolverResult:
-        base = _base(path)
+        base = result_base(path)
         meta = json.loads(base.with_suffix(".json").read_text())
         if meta.get("format") != FORMAT:
             raise ValueError(f"{base.with_suffix('.json')} is not a {FORMAT!r} file "
@@ -207,31 +206,8 @@ class SolverResult:
             extras: dict[str, Any] = dict(meta.get("extras") or {})
             extras.update({k[7:]: z[k] for k in z.files if k.startswith("extras.")})
         return cls(
-            solver=meta["solver"], scene=Scene.from_dict(meta["scene"]), **arrays,
+            solver=meta["solver"], scene=stored_scene(meta["scene"])[0], **arrays,
             status=Status.coerce(meta["status"]), message=meta["message"],
             method=meta["method"], settings=meta["settings"], seed=meta["seed"],
             wall_time_s=meta["wall_time_s"], n_steps=meta["n_steps"], extras=extras,
         )  # fmt: skip
-
-
-def _base(path: str | Path) -> Path:
-    path = Path(path)
-    return path.with_suffix("") if path.suffix in (".npz", ".json") else path
-
-
-def jsonable(x: Any) -> Any:
-    """x with numpy scalars/arrays as Python numbers/lists, non-finite floats as None (strict
-    JSON), tuples as lists, Status as its name."""
-    if isinstance(x, Status):
-        return x.name
-    if isinstance(x, Mapping):
-        return {str(k): jsonable(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return jsonable(x.tolist())
-    if isinstance(x, np.generic):
-        x = x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
