@@ -21,7 +21,9 @@ contrast (docs/bicheck.md 2.3) -- tests:
 
 Reported: t'*_s, m*, min sigma of each run, the reversal times (t'_s) of the threshold runs and
 their intervals, and the departure of each lambda from lambda = 1 (relative differences, and the
-largest difference of |p_2|(t'_s) over the run) for both solvers. Usage:
+largest difference of |p_2|(t'_s) over the run) for both solvers (`departure_from_lam1`), and
+bicheck at each lambda against the linear model at the same lambda, i.e. the lambda = 1 linear
+model rescaled (`bi_vs_linear`, signed bicheck - linear). Usage:
 
     OPENBLAS_NUM_THREADS=1 nice -n 10 python benchmarks/bi_lambda.py [--runs single thresh]
         [--lams 0.1 1 10] [--cases quasi elong]
@@ -96,6 +98,11 @@ def _linear(sc: modes.Scene, case: str) -> modes.Result:
     return _run(sc, "rk2", dt, save_every=max(1, int(sc.t_end / dt) // 1500))
 
 
+def _bi_info(r: bicheck.BIResult) -> dict[str, Any]:
+    """The step counts and conservation of a bicheck run."""
+    return {k: r.info[k] for k in ("n_steps", "n_rejected", "area_drift", "length_drift")}
+
+
 def run_single(case: str, lam: float, solver: str) -> dict[str, Any]:
     chi = _chi(case, lam)
     t0 = _t(case, 1.0, lam)
@@ -114,12 +121,7 @@ def run_single(case: str, lam: float, solver: str) -> dict[str, Any]:
                   modes.FromArray(values=tuple(seeded(p0))))  # fmt: skip
     if solver == "bi":
         r = bicheck.simulate(post, N=N_BI[case], M=BI_M[case], save_dt=post.t_end / 1000)
-        info = {
-            "n_steps": r.info["n_steps"],
-            "n_rejected": r.info["n_rejected"],
-            "area_drift": r.info["area_drift"],
-            "length_drift": r.info["length_drift"],
-        }
+        info = _bi_info(r)
     else:
         r = _linear(post, case)
         info = {}
@@ -145,12 +147,7 @@ def run_thresh(lam: float, solver: str) -> dict[str, Any]:
     w = time.perf_counter()
     if solver == "bi":
         r = bicheck.simulate(sc, N=N_BI[case], save_dt=sc.t_end / 3000)
-        info = {
-            "n_steps": r.info["n_steps"],
-            "n_rejected": r.info["n_rejected"],
-            "area_drift": r.info["area_drift"],
-            "length_drift": r.info["length_drift"],
-        }
+        info = _bi_info(r)
     else:
         r = _linear(sc, case)
         info = {}
@@ -215,6 +212,23 @@ def report(rows: list[dict]) -> dict:
                 d["mean_interval_rel_diff"] = abs(r["mean_interval_tps"] - ref["mean_interval_tps"]
                                                   ) / ref["mean_interval_tps"]  # fmt: skip
         out["departure_from_lam1"].append(d)
+    # bicheck at each lambda against the linear model at the same lambda (which is the
+    # lambda = 1 model rescaled by (1 + lambda) / 2 to round-off: departure_from_lam1)
+    out["bi_vs_linear"] = []
+    for (kind, case, solver, lam), r in sorted(by.items()):
+        lin = by.get((kind, case, "linear", lam))
+        if solver != "bi" or lin is None:
+            continue
+        d = {"kind": kind, "case": case, "lam": lam, "p2_max_departure": _p2_departure(r, lin)}
+        if kind == "single":
+            for k in ("tps_star", "m_star", "sigma_min"):
+                d[f"{k}_rel_diff"] = (r[k] - lin[k]) / abs(lin[k])  # signed: bi - linear
+        else:
+            d["n_reversals"] = [r["n_reversals"], lin["n_reversals"]]
+            if r["mean_interval_tps"] and lin["mean_interval_tps"]:
+                d["mean_interval_rel_diff"] = (r["mean_interval_tps"] - lin["mean_interval_tps"]
+                                               ) / lin["mean_interval_tps"]  # fmt: skip
+        out["bi_vs_linear"].append(d)
     out["runs"] = [{k: v for k, v in r.items() if k != "series"} for r in rows]
     return out
 
@@ -225,7 +239,7 @@ def plot(rows: list[dict]) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(3, 3, figsize=(15, 11))
+    fig, ax = plt.subplots(4, 3, figsize=(15, 14.5))
     col = {0.1: "C0", 1.0: "k", 10.0: "C3"}
     panels = [("single", "quasi"), ("single", "elong"), ("thresh", "elong")]
     for i, (kind, case) in enumerate(panels):
@@ -249,6 +263,29 @@ def plot(rows: list[dict]) -> None:
         for a in ax[i]:
             a.set_xlabel("t'_s = S t / ((1 + lambda) / 2)")
             a.legend(fontsize=6)
+    # where the rescaling breaks: the threshold runs' reversal intervals and the shift of each
+    # reversal against lambda = 1 (the rescaled linear model: the same at every lambda)
+    ref = {r["solver"]: r for r in rows if r["kind"] == "thresh" and r["lam"] == 1.0}
+    for r in rows:
+        if r["kind"] != "thresh":
+            continue
+        ls = "-" if r["solver"] == "bi" else ":"
+        lab = f"{'bicheck' if r['solver'] == 'bi' else 'linear'} lambda={r['lam']:g}"
+        c = col.get(r["lam"], "C2")
+        rev = np.array(r["reversal_tps"])
+        ax[3, 0].plot(rev[2:], np.diff(rev)[1:], ls, marker=".", color=c, lw=1, ms=3, label=lab)
+        q = np.array(ref[r["solver"]]["reversal_tps"]) if r["solver"] in ref else None
+        if q is not None and r["lam"] != 1.0:
+            n = min(rev.size, q.size)
+            ax[3, 1].plot(q[:n], rev[:n] - q[:n], ls, marker=".", color=c, lw=1, ms=3, label=lab)
+    ax[3, 0].set_title("threshold runs: interval between reversals (t'_s)")
+    ax[3, 0].set_xlabel("t'_s of the reversal")
+    ax[3, 1].set_title("threshold runs: k-th reversal time minus lambda = 1's")
+    ax[3, 1].set_xlabel("t'_s of lambda = 1's k-th reversal")
+    ax[3, 1].axhline(0.0, color="0.6", lw=0.5)
+    for a in ax[3, :2]:
+        a.legend(fontsize=6)
+    ax[3, 2].axis("off")
     fig.suptitle("lambda at fixed strain rate, time scaled by (1 + lambda)/2: the linear "
                  "theory's curves coincide; bicheck's show where the rescaling breaks")  # fmt: skip
     fig.tight_layout()
