@@ -18,18 +18,26 @@ from typing import Any
 import numpy as np
 
 from modes.scene import Scene
-from modes.solvers.protocol import Capabilities, Plan, check_keys, settings_of
+from modes.solvers.protocol import (
+    RUN_FILE_FIELDS,
+    Capabilities,
+    Plan,
+    check_keys,
+    dataclass_keys,
+    resolve_dataclass,
+    run_with_interrupt_path,
+    settings_of,
+)
 from modes.solvers.result import SolverResult
 
 #: BISettings fields a plan or a sweep does not take (one run's files: `run` places them)
-EXCLUDED = ("checkpoint_every", "checkpoint_path", "interrupt_path")
+EXCLUDED = RUN_FILE_FIELDS
 
 
 def _keys() -> tuple[str, ...]:
     from bicheck.settings import BISettings
 
-    return tuple(f.name for f in dataclasses.fields(BISettings)
-                 if f.init and f.name not in EXCLUDED)  # fmt: skip
+    return dataclass_keys(BISettings, EXCLUDED)
 
 
 def from_bi_result(bi: Any) -> SolverResult:
@@ -84,11 +92,7 @@ class BISolver:
         key (listing the known ones) or a value BISettings refuses (naming it)."""
         from bicheck.settings import BISettings
 
-        t = dict(table or {})
-        keys = _keys()
-        check_keys(self.name, t, keys)
-        s = BISettings(**t)
-        return {k: v for k, v in dataclasses.asdict(s).items() if k in keys}
+        return resolve_dataclass(self.name, BISettings, table, _keys())
 
     def plan(
         self,
@@ -134,7 +138,6 @@ class BISolver:
         """bicheck.simulate(scene, BISettings(**settings)) (deterministic: `seed` is not
         used); Ctrl-C gives INTERRUPTED with the checkpoint at `checkpoint` (a temporary file
         when None, removed)."""
-        import tempfile
 
         from bicheck.settings import BISettings
         from bicheck.solve import simulate
@@ -142,13 +145,8 @@ class BISolver:
         s = dict(settings_of(settings))
         check_keys(self.name, s, _keys())
         st = BISettings(**s)
-        if checkpoint is not None:
-            res = simulate(scene, dataclasses.replace(st, interrupt_path=str(checkpoint)),
-                           progress=progress)  # fmt: skip
-        else:
-            with tempfile.TemporaryDirectory(prefix="bicheck-run-") as tmp:
-                where = dataclasses.replace(st, interrupt_path=str(Path(tmp) / "ck.npz"))
-                res = simulate(scene, where, progress=progress)
+        res = run_with_interrupt_path(simulate, scene, st, checkpoint, progress=progress,
+                                      prefix="bicheck-run-")  # fmt: skip
         return from_bi_result(dataclasses.replace(res, settings=st))
 
     def resume(self, checkpoint: str | Path, *, progress: bool = False) -> SolverResult:

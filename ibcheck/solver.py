@@ -18,12 +18,21 @@ from typing import Any
 import numpy as np
 
 from modes.scene import Scene
-from modes.solvers.protocol import Capabilities, Plan, check_keys, settings_of
+from modes.solvers.protocol import (
+    RUN_FILE_FIELDS,
+    Capabilities,
+    Plan,
+    check_keys,
+    dataclass_keys,
+    resolve_dataclass,
+    run_with_interrupt_path,
+    settings_of,
+)
 from modes.solvers.result import SolverResult
 
 #: IBSettings fields a plan or a sweep does not take (the checkpoint files of one run: the
 #: solver's `run` places them)
-EXCLUDED = ("checkpoint_every", "checkpoint_path", "interrupt_path")
+EXCLUDED = RUN_FILE_FIELDS
 #: accepted steps of an adaptive run (default time_tol) per step of the fixed default dt: 91,513
 #: against 28,132 on the elongated threshold run to t' = 30 (n = 128, ros2; rejected 0.4 %;
 #: benchmarks/results/ib_adaptive_elongated.json, `python benchmarks/ib_adaptive.py elongated`)
@@ -36,8 +45,7 @@ DEFAULT_RATE_TOL = 0.1
 def _keys() -> tuple[str, ...]:
     from ibcheck.setup import IBSettings
 
-    return tuple(f.name for f in dataclasses.fields(IBSettings)
-                 if f.init and f.name not in EXCLUDED)  # fmt: skip
+    return dataclass_keys(IBSettings, EXCLUDED)
 
 
 def reversal_times(ib: Any) -> np.ndarray:
@@ -121,11 +129,7 @@ class IBSolver:
         key (listing the known ones) or a value IBSettings refuses (naming it)."""
         from ibcheck.setup import IBSettings
 
-        t = dict(table or {})
-        keys = _keys()
-        check_keys(self.name, t, keys)
-        s = IBSettings(**t)
-        return {k: v for k, v in dataclasses.asdict(s).items() if k in keys}
+        return resolve_dataclass(self.name, IBSettings, table, _keys())
 
     def plan(
         self,
@@ -206,7 +210,6 @@ class IBSolver:
     ) -> SolverResult:
         """ibcheck.simulate(scene, IBSettings(**settings), seed=seed); Ctrl-C gives status
         INTERRUPTED with the checkpoint at `checkpoint` (a temporary file when None, removed)."""
-        import tempfile
 
         from ibcheck.setup import IBSettings
         from ibcheck.solve import simulate
@@ -218,13 +221,8 @@ class IBSolver:
         if scene.params.tension is not None and "pretension" not in s:
             s["pretension"] = float(scene.params.tension)
         st = IBSettings(**s)
-        if checkpoint is not None:
-            res = simulate(scene, dataclasses.replace(st, interrupt_path=str(checkpoint)),
-                           progress=progress)  # fmt: skip
-        else:
-            with tempfile.TemporaryDirectory(prefix="ibcheck-run-") as tmp:
-                where = dataclasses.replace(st, interrupt_path=str(Path(tmp) / "ck.npz"))
-                res = simulate(scene, where, progress=progress)
+        res = run_with_interrupt_path(simulate, scene, st, checkpoint, progress=progress,
+                                      prefix="ibcheck-run-")  # fmt: skip
         return from_ib_result(dataclasses.replace(res, settings=st))
 
     def resume(self, checkpoint: str | Path, *, progress: bool = False) -> SolverResult:

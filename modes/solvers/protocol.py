@@ -191,3 +191,47 @@ def check_keys(solver: str, given: Mapping[str, Any], keys: tuple[str, ...]) -> 
     unknown = sorted(set(given) - set(keys))
     if unknown:
         raise ValueError(f"unknown {solver} settings {unknown}; known: {list(keys)}")
+
+
+#: settings fields of a nonlinear solver's dataclass that a plan or a sweep does not take (one
+#: run's files: `run` places them)
+RUN_FILE_FIELDS = ("checkpoint_every", "checkpoint_path", "interrupt_path")
+
+
+def dataclass_keys(cls: type, excluded: tuple[str, ...] = RUN_FILE_FIELDS) -> tuple[str, ...]:
+    """The init fields of a settings dataclass `cls` that a table may set (all but `excluded`)."""
+    import dataclasses
+
+    return tuple(f.name for f in dataclasses.fields(cls) if f.init and f.name not in excluded)
+
+
+def resolve_dataclass(
+    solver: str, cls: type, table: Mapping[str, Any] | None, keys: tuple[str, ...]
+) -> dict[str, Any]:
+    """Every field of `keys` of the settings dataclass `cls` (defaults filled in) from `table`;
+    ValueError for an unknown key (listing the known ones) or a value `cls` refuses (naming it)."""
+    t = dict(table or {})
+    check_keys(solver, t, keys)
+    return {k: v for k, v in asdict(cls(**t)).items() if k in keys}
+
+
+def run_with_interrupt_path(
+    simulate: Any,
+    scene: Scene,
+    settings: Any,
+    checkpoint: str | Path | None,
+    *,
+    progress: bool,
+    prefix: str,
+) -> Any:
+    """`simulate(scene, settings, progress=progress)` with its Ctrl-C checkpoint
+    (`settings.interrupt_path`) at `checkpoint`, or in a temporary folder (removed) when None."""
+    import dataclasses
+    import tempfile
+
+    if checkpoint is not None:
+        return simulate(scene, dataclasses.replace(settings, interrupt_path=str(checkpoint)),
+                        progress=progress)  # fmt: skip
+    with tempfile.TemporaryDirectory(prefix=prefix) as tmp:
+        where = dataclasses.replace(settings, interrupt_path=str(Path(tmp) / "ck.npz"))
+        return simulate(scene, where, progress=progress)
