@@ -10,6 +10,7 @@ a translation (zero about the centroid) and p_0 is fixed by the area (thesis eq.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -92,8 +93,16 @@ def quasi_circular_error(p: np.ndarray) -> tuple[float, float, float]:
     """(min r/R, Delta quadratic, Delta of the curve) of the shape r = R(1 + p(phi)) (p_0 from
     the area), on max(4096, 8 M) angles by one inverse FFT (no (angles x modes) matrix, so any
     M is cheap): min r/R <= 0 means the polar curve is not star-shaped (not a shape); the
-    relative difference of the two Delta is the model's neglected higher orders."""
-    p = np.asarray(p, dtype=np.complex128)
+    relative difference of the two Delta is the model's neglected higher orders. Remembered
+    for the last 64 mode vectors (by their bytes): every `simulate` checks its initial shape
+    twice, and an ensemble or a sweep runs the same one many times (0.7 ms a call)."""
+    p = np.ascontiguousarray(p, dtype=np.complex128)
+    return _quasi_circular_error(p.tobytes(), p.shape)
+
+
+@functools.lru_cache(maxsize=64)
+def _quasi_circular_error(data: bytes, shape: tuple[int, ...]) -> tuple[float, float, float]:
+    p = np.frombuffer(data, dtype=np.complex128).reshape(shape)
     M = p.shape[-1] + 1
     n = max(4096, 8 * M)
     c = np.zeros(n // 2 + 1, dtype=np.complex128)
