@@ -616,6 +616,14 @@ def _worst(statuses: list[Status]) -> Status:
 # ---------------------------------------------------------------------------------------------
 # figures and files
 # ---------------------------------------------------------------------------------------------
+def _finish_tension(ax: Any, t0: float, t_startup: float, other: str) -> None:
+    """The tension panel's start-up band, time axis, label and legend (one pair or an ensemble)."""
+    ax.axvspan(t0, t_startup, color="0.85", zorder=0, label=f"start-up transient of {other}")
+    _time_axis(ax)
+    ax.set_ylabel(r"$\hat\sigma$")
+    ax.legend(fontsize=7, **_OUTSIDE)
+
+
 def _time_axis(ax) -> None:  # noqa: ANN001
     from matplotlib.ticker import MaxNLocator
 
@@ -682,11 +690,7 @@ def make_figures(c: Comparison | EnsembleComparison, modes_to_show: tuple[int, .
     fig, ax = plt.subplots(figsize=(7.6, 4.2))
     ax.plot(c.t, c.sigma_ref, label=la)
     ax.plot(c.t, c.sigma_other, "--", label=lb)
-    ax.axvspan(c.t[0], c.startup_time(), color="0.85", zorder=0,
-               label=f"start-up transient of {b}")  # fmt: skip
-    _time_axis(ax)
-    ax.set_ylabel(r"$\hat\sigma$")
-    ax.legend(fontsize=7, **_OUTSIDE)
+    _finish_tension(ax, c.t[0], c.startup_time(), b)
     figs["compare_tension.png"] = fig
     fig, ax = plt.subplots(figsize=(7.6, 4.2))
     rd = c.relative_difference()
@@ -764,11 +768,7 @@ def _ensemble_figures(e: EnsembleComparison, modes_to_show: tuple[int, ...]) -> 
         mu, sd = sig.mean(axis=0), sig.std(axis=0, ddof=1)
         ax.fill_between(e.t, mu - sd, mu + sd, color=f"C{k}", alpha=0.25, lw=0)
         ax.plot(e.t, mu, "-" if k == 0 else "--", color=f"C{k}", label=f"{lab} mean $\\pm$ std")
-    ax.axvspan(e.t[0], e.startup_time(), color="0.85", zorder=0,
-               label=f"start-up transient of {b}")  # fmt: skip
-    _time_axis(ax)
-    ax.set_ylabel(r"$\hat\sigma$")
-    ax.legend(fontsize=7, **_OUTSIDE)
+    _finish_tension(ax, e.t[0], e.startup_time(), b)
     figs["compare_tension.png"] = fig
     fig, ax = plt.subplots(figsize=(7.6, 4.2))
     z = e.z_score()

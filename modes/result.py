@@ -177,13 +177,9 @@ class Result:
 
     def save(self, path: str | Path) -> Path:
         """Write path.npz (arrays) and path.json (metadata). Returns the .npz path."""
-        base = result_base(path)
         arrays = {k: getattr(self, k) for k in _ARRAYS}
         arrays.update({k: getattr(self, k) for k in _OPTIONAL if getattr(self, k) is not None})
-        with atomic_path(base.with_suffix(".npz")) as tmp, open(tmp, "wb") as fh:
-            np.savez(fh, **arrays)
-        write_text_atomic(base.with_suffix(".json"), json.dumps(self.metadata(), indent=2))
-        return base.with_suffix(".npz")
+        return save_npz_json(path, arrays, self.metadata(), indent=2)
 
     @classmethod
     def load(cls, path: str | Path) -> Result:
@@ -283,6 +279,17 @@ def result_base(path: str | Path) -> Path:
     """The stem of a stored result (path.npz + path.json): `path` without .npz/.json."""
     path = Path(path)
     return path.with_suffix("") if path.suffix in (".npz", ".json") else path
+
+
+def save_npz_json(path: str | Path, arrays: dict[str, Any], meta: dict[str, Any], *,
+                  indent: int) -> Path:  # fmt: skip
+    """Write `arrays` to path.npz and `meta` to path.json, each atomically (a stored result:
+    `Result.save`, `SolverResult.save`). Returns the .npz path."""
+    base = result_base(path)
+    with atomic_path(base.with_suffix(".npz")) as tmp, open(tmp, "wb") as fh:
+        np.savez(fh, **arrays)
+    write_text_atomic(base.with_suffix(".json"), json.dumps(meta, indent=indent))
+    return base.with_suffix(".npz")
 
 
 def stored_scene(d: dict[str, Any]) -> tuple[Scene, str | None]:

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from modes.result import atomic_path, jsonable, result_base, stored_scene, write_text_atomic
+from modes.result import jsonable, result_base, save_npz_json, stored_scene
 from modes.scene import Scene
 from modes.status import Status
 
@@ -183,15 +183,11 @@ class SolverResult:
 
     def save(self, path: str | Path) -> Path:
         """Write path.npz (arrays) and path.json (metadata). Returns the .npz path."""
-        base = result_base(path)
         arrays = {k: np.asarray(getattr(self, k)) for k in _ARRAYS}
         arrays.update({k: getattr(self, k) for k in _OPTIONAL if getattr(self, k) is not None})
         arrays.update({f"extras.{k}": v for k, v in self.extras.items()
                        if isinstance(v, np.ndarray)})  # fmt: skip
-        with atomic_path(base.with_suffix(".npz")) as tmp, open(tmp, "wb") as fh:
-            np.savez(fh, **arrays)
-        write_text_atomic(base.with_suffix(".json"), json.dumps(self.metadata(), indent=1))
-        return base.with_suffix(".npz")
+        return save_npz_json(path, arrays, self.metadata(), indent=1)
 
     @classmethod
     def load(cls, path: str | Path) -> SolverResult:
