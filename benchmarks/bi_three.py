@@ -60,6 +60,10 @@ BI_N = {"quasi": [128, 160, 192, 256], "elong": [96, 128, 160, 192]}
 # modes bicheck records in the stage-2 runs (N >= 2 (M + 2)); the unstable bands after the
 # reversal are m < 64.7 (quasi) and m < 22 (elongated)
 BI_M = {"quasi": 60, "elong": 40}
+# item 5's cost runs also try bicheck on coarser (N, M): fewer recorded modes (m* is ~28 and
+# ~10.5) allow a smaller N (N >= 2 (M + 2)); the cheapest run at least as accurate as the IB's
+# is the one compared
+BI_COARSE = {"quasi": [(80, 36), (96, 44)], "elong": [(64, 24), (80, 32)]}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -165,13 +169,14 @@ def _store(name: str, case: str, row: dict, t: np.ndarray, p: np.ndarray, sig: n
     return row
 
 
-def run_bi(case: str, N: int, store: bool = True, **kw: Any) -> dict:
+def run_bi(case: str, N: int, store: bool = True, M: int | None = None, **kw: Any) -> dict:
     sc = stage2_scene(case)
+    M = BI_M[case] if M is None else M
     t1 = time.perf_counter()
-    r = bicheck.simulate(sc, N=N, M=BI_M[case], save_dt=sc.t_end / 1000, **kw)
+    r = bicheck.simulate(sc, N=N, M=M, save_dt=sc.t_end / 1000, **kw)
     wall = time.perf_counter() - t1
     i = r.info
-    row = {"case": case, "solver": "bi", "N": N, **kw, "status": r.status.name,
+    row = {"case": case, "solver": "bi", "N": N, "M": M, **kw, "status": r.status.name,
            "wall_s": wall, "n_steps": i["n_steps"], "n_rejected": i["n_rejected"],
            "area_drift": i["area_drift"], "length_drift": i["length_drift"],
            "area_correction": i["area_correction"],
@@ -259,7 +264,9 @@ def run_ib(case: str, n: int, with_bi: bool = False, dt_scale: float = 1.0,
            "local_error_max": r.info.get("local_error_max"),
            **numbers(case, r.t, r.modes, r.tension)}  # fmt: skip
     if with_bi:  # bicheck on the same scene, in the same process, right after (item 5)
-        row["bi_same_run"] = [run_bi(case, N, store=False) for N in BI_N[case]]
+        row["bi_same_run"] = [run_bi(case, N, store=False) for N in BI_N[case]] + [
+            run_bi(case, N, store=False, M=M) for N, M in BI_COARSE[case]
+        ]
     if not store:
         return row
     name = f"{case}_ib_n{n}" + ("" if dt_scale == 1.0 else f"_dt{dt_scale:g}")
@@ -342,11 +349,12 @@ def report() -> dict:
             ok = [q for q in same if abs(q["m_star"] - ref["m_star"]) / ref["m_star"] <= e]
             row = {"n": r["n"], "ib_wall_s": r["wall_s"], "ib_m_star_rel_error": e,
                    "load_average_start": r["load_average_start"],
-                   "bi": [{k: q[k] for k in ("N", "wall_s", "m_star")} for q in same]}  # fmt: skip
+                   "bi": [{k: q.get(k) for k in ("N", "M", "wall_s", "m_star")}
+                          for q in same]}  # fmt: skip
             if ok:
                 q = min(ok, key=lambda q: q["wall_s"])
                 row["cheapest_bi_as_accurate"] = {
-                    "N": q["N"], "wall_s": q["wall_s"],
+                    "N": q["N"], "M": q.get("M"), "wall_s": q["wall_s"],
                     "m_star_rel_error": abs(q["m_star"] - ref["m_star"]) / ref["m_star"],
                     "cost_ratio_ib_over_bi": r["wall_s"] / q["wall_s"],
                 }  # fmt: skip
