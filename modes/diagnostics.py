@@ -10,7 +10,6 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.signal import find_peaks
 
 from modes.geometry import inclination_angle as _incl
 from modes.geometry import mode_numbers, shape_from_modes
@@ -64,6 +63,8 @@ def tension_peak_periods(
     sigma = np.asarray(sigma)
     if prominence is None:
         prominence = 0.1 * float(np.ptp(sigma)) if sigma.size else 0.0
+    from scipy.signal import find_peaks  # 2 s to import: only where peaks are wanted
+
     idx, _ = find_peaks(sigma, prominence=prominence)
     return np.diff(np.asarray(t)[idx])
 
