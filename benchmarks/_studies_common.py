@@ -71,6 +71,56 @@ SIZES: dict[str, dict[str, dict[str, Any]]] = {
     },
 }
 
+# sizes of the nonlinear solvers' runs (merged over SIZES by `sizes_for`): shorter windows and
+# fewer realizations (the IB costs ~1e4-1e5 times a linear run; docs/studies.md "Cost"); their
+# solver settings ("settings") are overridden by the command's --setting
+SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
+    "ib": {
+        "threshold": {
+            "toy": {
+                "M": 16,
+                "tp_end": 1.3,
+                "n_sto": 1,
+                "asym": ("quasi",),
+                "n_frames": 400,
+                "settings": {"n": 32, "N": 64, "box": 6.0},
+            },
+            "default": {
+                "M": 64,
+                "tp_end": 30.0,
+                "n_sto": 5,
+                "asym": ("quasi", "elong"),
+                "settings": {"n": 128, "N": 256, "box": 6.0},
+            },
+        },
+    },
+    "bi": {},
+}
+
+
+def sizes_for(study: str, size: str, solver: str) -> dict[str, Any]:
+    """The sizes of `study` at `size` for `solver`: SIZES, with the solver's SIZES_NL on top
+    (ValueError naming the size if the solver has none there)."""
+    z = dict(SIZES[study][size])
+    if solver != "linear":
+        nl = SIZES_NL.get(solver, {}).get(study, {})
+        if size not in nl:
+            raise ValueError(f"--size {size}: no size {size!r} of study {study!r} for solver "
+                             f"{solver!r} (it has {sorted(nl) or 'none'}; SIZES_NL in "
+                             "benchmarks/_studies_common.py)")  # fmt: skip
+        z.update(nl[size])
+    return z
+
+
+def fname(ctx: Any, name: str) -> str:
+    """The output file of the context's solver: NAME.ext for the linear model (the files the
+    docs always quoted), NAME_SOLVER.ext for the others."""
+    if ctx.solver == "linear":
+        return name
+    stem, _, ext = name.rpartition(".")
+    return f"{stem}_{ctx.solver}.{ext}"
+
+
 # thesis numbers quoted in the JSON and docs/studies.md (sections 3.2.3, 3.3, 4.1, 4.2)
 THESIS = {
     "reversal": {
@@ -376,6 +426,94 @@ def periods(case: Case, s: Series, skip_prime: float) -> dict[str, Any]:
     }
 
 
+#: the readings of the thesis's "period, the time between two peaks of surface tension"
+#: (docs/studies.md 4b): the interval between reversals, between successive tension peaks,
+#: between every second peak ("like" peaks when they alternate), and the flow's full cycle
+#: (between two reversals in the same direction)
+PERIOD_READINGS = ("reversal_interval", "peak_every", "peak_like", "full_cycle")
+
+
+def tension_peaks(case: Case, s: Series, skip_prime: float) -> tuple[np.ndarray, np.ndarray]:
+    """Times (t') and heights of the tension peaks over t' > skip_prime, found as `periods`
+    finds them (smoothed sigma_avg, prominence a tenth of its range)."""
+    from scipy.signal import find_peaks
+
+    tp = np.asarray(case.tprime(s.t))
+    keep = tp > skip_prime
+    ys = smooth(tp[keep], s.sigma_avg[keep])
+    if ys.size < 3:
+        return np.array([]), np.array([])
+    idx, _ = find_peaks(ys, prominence=0.1 * float(np.ptp(ys)))
+    return tp[keep][idx], ys[idx]
+
+
+def period_readings(case: Case, s: Series, skip_prime: float) -> dict[str, Any]:
+    """Every reading of the period over t' > skip_prime (PERIOD_READINGS, means in t'), and
+    whether consecutive tension peaks are alike or alternate: alt_ratio = median |h_{k+1} -
+    h_k| / median |h_{k+2} - h_k| over the peak heights h (about 1 for alike peaks, >> 1 for
+    peaks alternating high/low), alt_rel = median |h_{k+1} - h_k| / median |h| (0 for equal
+    peaks), peaks_per_reversal = peaks / reversal intervals in the window, and the mean peak
+    height while the flow is positive and negative (chi > 0, < 0 at the peak)."""
+    tk, hk = tension_peaks(case, s, skip_prime)
+    rev = np.asarray(case.tprime(s.reversals))
+    rev = rev[rev > skip_prime]
+    tp = np.asarray(case.tprime(s.t))
+    nan = float("nan")
+
+    def mean(x: np.ndarray) -> float:
+        return float(np.mean(x)) if x.size else nan
+
+    d1 = np.abs(np.diff(hk))
+    d2 = np.abs(hk[2:] - hk[:-2])
+    m1 = float(np.median(d1)) if d1.size else nan
+    m2 = float(np.median(d2)) if d2.size else nan
+    chi_at = np.sign(s.chi[np.clip(np.searchsorted(tp, tk), 0, tp.size - 1)]) if tk.size else tk
+    return {
+        "reversal_interval": mean(np.diff(rev)),
+        "full_cycle": mean(rev[2:] - rev[:-2]),
+        "peak_every": mean(np.diff(tk)),
+        "peak_like": mean(tk[2:] - tk[:-2]),
+        "n_tension_peaks": int(tk.size),
+        "peaks_per_reversal": float(tk.size / (rev.size - 1)) if rev.size > 1 else nan,
+        "alt_ratio": m1 / m2 if m2 > 0 else (nan if not np.isfinite(m1) else math.inf),
+        "alt_rel": m1 / float(np.median(np.abs(hk))) if hk.size > 1 else nan,
+        "peak_height_mean": mean(hk),
+        "peak_height_chi_pos": mean(hk[chi_at > 0]),
+        "peak_height_chi_neg": mean(hk[chi_at < 0]),
+    }
+
+
+def period_events(case: Case, s: Series, skip_prime: float) -> list[dict[str, Any]]:
+    """The tension peaks (t', height, sign of chi) and reversals (t') behind period_readings,
+    one row each: what the committed tables keep to recompute every reading."""
+    tk, hk = tension_peaks(case, s, skip_prime)
+    tp = np.asarray(case.tprime(s.t))
+    rows = [{"event": "peak", "t_prime": float(a), "sigma": float(h),
+             "chi_sign": int(np.sign(s.chi[min(int(np.searchsorted(tp, a)), tp.size - 1)]))}
+            for a, h in zip(tk, hk, strict=True)]  # fmt: skip
+    rev = np.asarray(case.tprime(s.reversals))
+    rows += [{"event": "reversal", "t_prime": float(a), "sigma": float("nan"), "chi_sign": 0}
+             for a in rev[rev > skip_prime]]  # fmt: skip
+    return rows
+
+
+def fit_table(ours: np.ndarray, thesis: np.ndarray) -> dict[str, float]:
+    """How a reading fits a thesis row: max and mean relative error, the constant factor c
+    with thesis ~ c x ours (geometric mean of the ratios) and the largest deviation from it
+    (the shape error once the level is fitted)."""
+    ours, thesis = np.asarray(ours, float), np.asarray(thesis, float)
+    ok = np.isfinite(ours) & (ours > 0)
+    if not ok.any():
+        return {"max_rel_err": float("nan"), "mean_rel_err": float("nan"),
+                "factor": float("nan"), "shape_err": float("nan")}  # fmt: skip
+    rel = np.abs(ours[ok] / thesis[ok] - 1)
+    lr = np.log(thesis[ok] / ours[ok])
+    c = float(np.exp(lr.mean()))
+    return {"max_rel_err": float(rel.max()) if ok.all() else float("inf"),
+            "mean_rel_err": float(rel.mean()), "factor": c,
+            "shape_err": float(np.max(np.abs(np.exp(lr - lr.mean()) - 1)))}  # fmt: skip
+
+
 # --------------------------------------------------------------------------------------------
 # output helpers
 # --------------------------------------------------------------------------------------------
@@ -476,7 +614,9 @@ class ThresholdChoice:
                 "dwell_prime": self.dwell_prime}  # fmt: skip
 
 
-def threshold_runs(
+def threshold_specs(
+    ctx: Any,
+    study: str,
     case: Case,
     ch: float,
     choice: ThresholdChoice,
@@ -486,16 +626,55 @@ def threshold_runs(
     n_frames: int,
     seed0: int,
     symmetric: bool = True,
-) -> tuple[Series, list[Series]]:
-    """One seeded deterministic run (steady flow to t' = 1, seed, then the threshold protocol)
-    and n_sto stochastic runs, with the thesis's C_h = ch read by `choice`."""
-    t_end = case.that(tp_end)
-    se = _save_every(case, M, "rk2", t_end, n_frames)
-    pre, post, t0 = run_deterministic(
-        case, lambda chi: choice.flow(case, ch, 0.0), M, t_end, se, symmetric=symmetric
-    )
-    det = stitch(pre, post, t0)
-    flow = choice.flow(case, ch, t0)
-    se = _save_every(case, M, "heun", t_end, n_frames)
-    sto = [run_stochastic(case, flow, M, t_end, se, seed0 + k) for k in range(n_sto)]
-    return det, sto
+    det: bool = True,
+    settings: dict[str, Any] | None = None,
+    tag: str = "",
+) -> tuple[Any, list[Any]]:
+    """The runs of one threshold point (benchmarks/_studies_engine.StudyRun): one seeded
+    deterministic run (steady flow to t' = 1, seed, then the threshold protocol; None if not
+    `det`) and n_sto stochastic runs (seeds seed0 + k; none if the solver has no noise), with
+    the thesis's C_h = ch read by `choice`, for the context's solver and settings."""
+    from _studies_engine import StudyRun
+
+    common = {"solver": ctx.solver, "case": case.name, "S": case.S, "C_h": float(ch),
+              "tp_end": float(tp_end), "M": int(M), "rule": choice.rule, "unit": choice.unit,
+              "dwell_prime": float(choice.dwell_prime), "n_frames": int(n_frames),
+              "settings": ctx.settings_tuple(settings), "study": study, "tag": tag}  # fmt: skip
+    d = (StudyRun(kind="det" if symmetric else "det_asym", seed=0, **common) if det
+         else None)  # fmt: skip
+    n = n_sto if ctx.has_noise else 0
+    sto = [StudyRun(kind="sto", seed=seed0 + k, realization=k, **common) for k in range(n)]
+    return d, sto
+
+
+def series_of(res: Any) -> Series:
+    """A stored run (modes.solvers.SolverResult) as the studies' Series: the linear model's
+    step-averaged tension where it has one (extras["sigma_avg"]), the saved tension
+    otherwise."""
+    avg = res.extras.get("sigma_avg")
+    avg = res.sigma if avg is None or len(avg) != len(res.t) else np.asarray(avg)
+    return Series(t=res.t, p=res.p, sigma=res.sigma, sigma_avg=avg, chi=res.chi,
+                  reversals=np.asarray(res.reversal_times),
+                  wall=float(res.wall_time_s or 0.0))  # fmt: skip
+
+
+def run_columns(run: Any, res: Any, ctx: Any) -> dict[str, Any]:
+    """The columns every study table carries per run: solver, seed, grid and settings that
+    matter, status, message, steps, wall time and CPU of the run."""
+    rec = ctx.records.get(run.key, {})
+    st = {} if res is None else dict(res.settings)
+    return {
+        "solver": run.solver,
+        "seed": run.seed,
+        "key": run.key,
+        "status": res.status.name if res is not None else (rec.get("status") or "NOT_RUN"),
+        "message": (res.message if res is not None else rec.get("error") or "")[:200],
+        "method": None if res is None else res.method,
+        "n": st.get("n"),
+        "N": st.get("N"),
+        "box": st.get("box"),
+        "dt": st.get("dt"),
+        "n_steps": None if res is None else res.n_steps,
+        "t_prime_reached": None if res is None else float(run.case_obj.tprime(res.t[-1])),
+        "cpu_s": rec.get("cpu_s_all"),
+    }

@@ -45,6 +45,7 @@ from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the study_*.py files beside this one
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's packages first
 
 from _studies_common import (  # noqa: E402
     CH_THESIS,
@@ -55,9 +56,12 @@ from _studies_common import (  # noqa: E402
     STRAINS,
     ThresholdChoice,
     elong,
+    fname,
     quasi,
+    sizes_for,
     write_json,
 )
+from _studies_engine import STORE, Context, PlanOnly  # noqa: E402
 from study_mstar_vs_chi import study_mstar  # noqa: E402
 from study_period_vs_ch import study_period  # noqa: E402
 from study_reversal import study_reversal  # noqa: E402
@@ -98,7 +102,9 @@ def _choice(a: argparse.Namespace) -> ThresholdChoice:
     uses = {"threshold": [(quasi(), 100), (elong(), 100)], "mstar-vs-chi": [(elong(), 100)],
             "period-vs-ch": [(elong(), ch) for ch in CH_THESIS]}.get(a.study, [])  # fmt: skip
     size = a.size or ("full" if a.full else "default")
-    M = SIZES[a.study][size].get("M", 32)
+    solver = getattr(a, "solver", "linear")
+    M = (sizes_for(a.study, size, solver) if a.study in THRESHOLD_STUDIES
+         else SIZES[a.study][size]).get("M", 32)  # fmt: skip
     for case, ch in uses:
         try:
             c.p2(case, ch, M)
@@ -107,7 +113,23 @@ def _choice(a: argparse.Namespace) -> ThresholdChoice:
     return c
 
 
+def _settings(items: list[str]) -> dict[str, Any]:
+    """--setting KEY=VALUE (repeatable) -> the solver's settings (values parsed as in
+    `modes compare --setting`)."""
+    from modes.cli import parse_value
+
+    out: dict[str, Any] = {}
+    for item in items:
+        k, eq, v = item.partition("=")
+        if not eq or not k.strip():
+            raise ValueError(f"--setting takes KEY=VALUE, got {item!r}")
+        out[k.strip()] = parse_value(v.strip())
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
+    from modes.solvers import registry
+
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("study", choices=sorted(STUDIES))
     ap.add_argument("--full", action="store_true", help="bigger sizes (a bigger machine)")
@@ -117,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="explicit size (toy: the smoke test's; overrides --full)",
     )
-    ap.add_argument("--ib", action="store_true", help="add small ibcheck runs where affordable")
+    ap.add_argument("--ib", action="store_true", help="reversal: add small ibcheck runs")
     ap.add_argument(
         "--ib-resolved",
         action="store_true",
@@ -137,14 +159,61 @@ def main(argv: list[str] | None = None) -> int:
         default=0.0,
         help="refractory time between threshold reversals, in t' (default 0)",
     )
+    ap.add_argument("--solver", default="linear",
+                    help="periodic studies: the solver that runs them, a registered name "
+                    f"({', '.join(registry.names())}; default linear)")  # fmt: skip
+    ap.add_argument(
+        "--setting",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a setting of the solver (repeatable), e.g. n=256 N=512 for the IB",
+    )
+    ap.add_argument(
+        "--workers",
+        type=int,
+        default=2,
+        help="processes running the runs (default 2, the machine's cores)",
+    )
+    ap.add_argument(
+        "--scheduler",
+        default=None,
+        help="a dask.distributed scheduler address to run the runs on instead",
+    )
+    ap.add_argument("--store", type=Path, default=None,
+                    help=f"folder of the per-run results (default {STORE}); a rerun reuses "
+                    "them and resumes interrupted runs from their checkpoints")  # fmt: skip
+    ap.add_argument(
+        "--yes",
+        action="store_true",
+        help="run without asking when the plan predicts more than a minute",
+    )
+    ap.add_argument(
+        "--max-minutes",
+        type=float,
+        default=None,
+        help="refuse to start if the plan predicts more wall time than this",
+    )
+    ap.add_argument("--plan", action="store_true", help="print the cost plan and stop")
     a = ap.parse_args(argv)
     choice = None
+    ctx = None
     if a.study in THRESHOLD_STUDIES:
         try:
+            ctx = Context(solver=a.solver, settings=_settings(a.setting),
+                          store=a.store or STORE, workers=a.workers, scheduler=a.scheduler,
+                          yes=a.yes, max_minutes=a.max_minutes, plan_only=a.plan,
+                          log=lambda m: print(m, flush=True))  # fmt: skip
+            if a.workers < 1:
+                raise ValueError(f"--workers must be >= 1, got {a.workers}")
             choice = _choice(a)
         except ValueError as e:
             print(f"studies.py: error: {e}", file=sys.stderr)
             return 2
+    elif a.solver != "linear" or a.setting:
+        print(f"studies.py: error: --solver/--setting: {a.study} runs the linear model (and "
+              "--ib); the solver choice is for the periodic studies", file=sys.stderr)  # fmt: skip
+        return 2
     a.out.mkdir(parents=True, exist_ok=True)
     t = time.perf_counter()
     cpu = time.process_time()
@@ -154,10 +223,22 @@ def main(argv: list[str] | None = None) -> int:
     if a.study == "reversal":
         kw["ib"] = a.ib
     elif a.ib:
-        print(f"--ib: skipped for {a.study} (periodic reversals need ~1e6-1e7 IB steps)")
+        print(f"--ib: ignored for {a.study} (use --solver ib)")
     if choice is not None:
         kw["choice"] = choice
-    payload = fn(**kw)
+        kw["ctx"] = ctx
+    try:
+        payload = fn(**kw)
+    except PlanOnly:
+        return 0
+    except ValueError as e:  # the cost guard, or a solver refusing its settings
+        print(f"studies.py: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        store = ctx.folder() if ctx is not None else None
+        print(f"interrupted: finished runs are stored under {store}, interrupted ones keep "
+              "their checkpoints; rerun the same command to continue", file=sys.stderr)  # fmt: skip
+        return 130
     if a.study == "reversal" and a.ib_resolved:
         import ib_flagship
 
@@ -167,14 +248,47 @@ def main(argv: list[str] | None = None) -> int:
     payload["cpu_time_s"] = time.process_time() - cpu  # this process only (the box is shared)
     payload["load_average"] = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
     payload["size"] = size
-    payload["ib_skipped"] = a.ib and a.study != "reversal"
+    payload["ib_skipped"] = False
+    name = a.study
+    if ctx is not None:
+        payload.update(_run_accounting(ctx))
+        name = fname(ctx, f"{a.study}.json").removesuffix(".json")
     if choice is not None:
         payload["threshold_reading"] = choice.describe()
-    path = write_json(a.out, a.study, payload)
+    path = write_json(a.out, name, payload)
     reading = f" [rule {choice.rule}, C_h unit {choice.unit}]" if choice is not None else ""
+    extra = ""
+    if ctx is not None:
+        extra = (f"; runs: {payload['runs']['n']} ({payload['runs']['statuses']}), "
+                 f"{payload['runs']['cpu_s']:.1f} s CPU in the workers")  # fmt: skip
     print(f"{a.study}{reading}: {payload['wall_time_s']:.1f} s wall, "
-          f"{payload['cpu_time_s']:.1f} s CPU -> {path}")  # fmt: skip
+          f"{payload['cpu_time_s']:.1f} s CPU in this process{extra} -> {path}")  # fmt: skip
     return 0
+
+
+def _run_accounting(ctx: Context) -> dict[str, Any]:
+    """What the JSON of a periodic study records of its runs: the solver, the cost plan that
+    was printed, the runs' statuses, their CPU seconds (summed over the workers, every attempt
+    of an interrupted and resumed run included) and integration wall times."""
+    from collections import Counter
+
+    recs = ctx.records
+    st = Counter(str(r.get("status") or ("ERROR" if r.get("error") else "NOT_RUN"))
+                 for r in recs.values())  # fmt: skip
+    p = ctx.plans[-1] if ctx.plans else None
+    return {
+        "solver": ctx.solver,
+        "solver_settings": ctx.settings,
+        "workers": ctx.workers,
+        "store": str(ctx.folder()),
+        "plan": None if p is None else {
+            "n_runs": p.n_runs, "n_stored": p.n_stored, "predicted_cpu_s": p.cpu_s,
+            "predicted_wall_s": p.wall_s, "workers": p.workers, "unknown": p.unknown,
+            "text": p.text(),
+        },
+        "runs": {"n": len(recs), "statuses": dict(st), "cpu_s": ctx.cpu_seconds(),
+                 "errors": {r["label"]: r["error"] for r in recs.values() if r.get("error")}},
+    }  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -2,21 +2,23 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 from _studies_common import (
-    SIZES,
     STRAINS,
     Case,
     Series,
     ThresholdChoice,
     _plt,
     elong,
-    threshold_runs,
+    fname,
+    run_columns,
+    series_of,
+    sizes_for,
+    threshold_specs,
 )
 
 from modes import diagnostics as D
@@ -44,31 +46,34 @@ def mstar_last_period(case: Case, s: Series) -> dict[str, float]:
     }
 
 
-def study_mstar(out: Path, size: str, choice: ThresholdChoice) -> dict[str, Any]:
-    z = SIZES["mstar-vs-chi"][size]
+def study_mstar(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> dict[str, Any]:
+    z = sizes_for("mstar-vs-chi", size, ctx.solver)
     M, tp_end, n_sto = z["M"], z["tp_end"], z["n_sto"]
     frac = choice.fraction(elong(4.0), 100, M)
     rows, timing = [], {}
-    for S in STRAINS:
+    plan = {}
+    for S in z.get("strains", STRAINS):
+        det, sto = threshold_specs(ctx, "mstar-vs-chi", elong(S), 100, choice, M, tp_end, n_sto,
+                                   8000, 3000 + int(S), settings=z.get("settings"))  # fmt: skip
+        plan[S] = [("det", 0, det)] + [("sto", r.realization, r) for r in sto]
+    results = ctx.run([r for v in plan.values() for _, _, r in v])
+    for S, runs in plan.items():
         case = elong(S)
-        t1 = time.perf_counter()
-        det, sto = threshold_runs(case, 100, choice, M, tp_end, n_sto, 8000, 3000 + int(S))
-        timing[f"S={S:g}_s"] = time.perf_counter() - t1
-        for kind, k, s in [("det", 0, det)] + [("sto", k, s) for k, s in enumerate(sto)]:
-            rows.append(
-                {
-                    "S": S,
-                    "chi": case.si.chi,
-                    "kind": kind,
-                    "realization": k,
-                    "M": M,
-                    **mstar_last_period(case, s),
-                    "wall_s": s.wall,
-                }
-            )
+        timing[f"S={S:g}_s"] = sum((results[r.key].wall_time_s or 0.0)
+                                   for _, _, r in runs if results[r.key] is not None)  # fmt: skip
+        for kind, k, run in runs:
+            res = results[run.key]
+            head = {"S": S, "chi": case.si.chi, "kind": kind, "realization": k, "M": M}
+            cols = run_columns(run, res, ctx)
+            if res is None:
+                rows.append({**head, **cols})
+                continue
+            s = series_of(res)
+            rows.append({**head, **mstar_last_period(case, s), "wall_s": s.wall, **cols})
     df = pd.DataFrame(rows)
-    df.to_csv(out / "mstar_vs_chi.csv", index=False)
-    agg = df.groupby(["S", "kind"]).m_star.agg(["mean", "std", "min", "max"]).reset_index()
+    df.to_csv(out / fname(ctx, "mstar_vs_chi.csv"), index=False)
+    ok = df[df.status == "OK"]
+    agg = ok.groupby(["S", "kind"]).m_star.agg(["mean", "std", "min", "max"]).reset_index()
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 4.2))
     d = agg[agg.kind == "det"]
@@ -87,11 +92,11 @@ def study_mstar(out: Path, size: str, choice: ThresholdChoice) -> dict[str, Any]
     ax.set_xlabel("strain rate S (1/s)")
     ax.set_ylabel("m* at min |p2| of the last period")
     ax.set_title(
-        f"elongated, C_h = 100 (f = {frac:.3g}; {choice.rule}, {choice.unit}), linear model"
+        f"elongated, C_h = 100 (f = {frac:.3g}; {choice.rule}, {choice.unit}), {ctx.solver}"
     )
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(out / "mstar_vs_chi.png", dpi=110)
+    fig.savefig(out / fname(ctx, "mstar_vs_chi.png"), dpi=110)
     plt.close(fig)
     return {
         "sizes": {

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Any
 
@@ -10,14 +9,21 @@ import numpy as np
 import pandas as pd
 from _studies_common import (
     CH_THESIS,
-    SIZES,
+    PERIOD_READINGS,
     THESIS,
     ThresholdChoice,
     _plt,
     elong,
+    fit_table,
+    fname,
     peak_times,
+    period_events,
+    period_readings,
     periods,
-    threshold_runs,
+    run_columns,
+    series_of,
+    sizes_for,
+    threshold_specs,
 )
 
 import modes
@@ -26,32 +32,40 @@ import modes
 # --------------------------------------------------------------------------------------------
 # study 4: period between tension peaks against C_h (Fig 4.10)
 # --------------------------------------------------------------------------------------------
-def study_period(out: Path, size: str, choice: ThresholdChoice) -> dict[str, Any]:
-    z = SIZES["period-vs-ch"][size]
+def study_period(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> dict[str, Any]:
+    z = sizes_for("period-vs-ch", size, ctx.solver)
     M, tp_end, n_sto = z["M"], z["tp_end"], z["n_sto"]
     case = elong(4.0)
-    rows, trace, timing = [], [], {}
+    rows, trace, events, timing = [], [], [], {}
+    plan = {}
+    for ch in CH_THESIS:
+        det, sto = threshold_specs(ctx, "period-vs-ch", case, ch, choice, M, tp_end, n_sto,
+                                   20_000, 4000 + ch, settings=z.get("settings"))  # fmt: skip
+        plan[ch] = [("det", 0, det)] + [("sto", r.realization, r) for r in sto]
+    results = ctx.run([r for v in plan.values() for _, _, r in v])
     for ch in CH_THESIS:
         frac = choice.fraction(case, ch, M)
-        t1 = time.perf_counter()
-        det, sto = threshold_runs(case, ch, choice, M, tp_end, n_sto, 20_000, 4000 + ch)
-        timing[f"C_h={ch}_s"] = time.perf_counter() - t1
-        for kind, k, s in [("det", 0, det)] + [("sto", k, s) for k, s in enumerate(sto)]:
+        done = [results[r.key] for _, _, r in plan[ch] if results[r.key] is not None]
+        timing[f"C_h={ch}_s"] = sum(r.wall_time_s or 0.0 for r in done)
+        for kind, k, run in plan[ch]:
+            res = results[run.key]
+            cols = run_columns(run, res, ctx)
+            head = {"C_h_thesis": ch, "threshold_fraction": frac,
+                    "p2_threshold": choice.p2(case, ch, M), "rule": choice.rule,
+                    "unit": choice.unit, "kind": kind, "realization": k, "M": M}  # fmt: skip
+            if res is None:
+                rows.append({**head, **cols})
+                continue
+            s = series_of(res)
             pr = periods(case, s, skip_prime=tp_end / 3)
-            rows.append(
-                {
-                    "C_h_thesis": ch,
-                    "threshold_fraction": frac,
-                    "p2_threshold": choice.p2(case, ch, M),
-                    "rule": choice.rule,
-                    "unit": choice.unit,
-                    "kind": kind,
-                    "realization": k,
-                    "M": M,
-                    **pr,
-                    "wall_s": s.wall,
-                }
-            )
+            rd = period_readings(case, s, skip_prime=tp_end / 3)
+            rows.append({**head, **pr, "wall_s": s.wall, **cols,
+                         **{f"reading_{q}": v for q, v in rd.items()}})  # fmt: skip
+            if not res.ok:
+                continue
+            events += [{"C_h_thesis": ch, "kind": kind, "realization": k, "seed": run.seed,
+                        "solver": run.solver, **e}
+                       for e in period_events(case, s, skip_prime=tp_end / 3)]  # fmt: skip
             tp = np.asarray(case.tprime(s.t))
             keep = tp > 1.5  # the trace (Fig 4.10 a-d) from just after the first reversal
             tpk = peak_times(tp[keep], s.sigma_avg[keep])
@@ -60,15 +74,18 @@ def study_period(out: Path, size: str, choice: ThresholdChoice) -> dict[str, Any
                     {"C_h_thesis": ch, "kind": kind, "realization": k, "t_prime": a, "period": p}
                 )
     df = pd.DataFrame(rows)
-    df.to_csv(out / "period_vs_ch.csv", index=False)
-    tr = pd.DataFrame(trace)
-    tr.to_csv(out / "period_vs_ch_trace.csv", index=False)
+    df.to_csv(out / fname(ctx, "period_vs_ch.csv"), index=False)
+    tr = pd.DataFrame(trace, columns=["C_h_thesis", "kind", "realization", "t_prime", "period"])
+    tr.to_csv(out / fname(ctx, "period_vs_ch_trace.csv"), index=False)
+    pd.DataFrame(events).to_csv(out / fname(ctx, "period_vs_ch_events.csv"), index=False)
+    ok = df[df.status == "OK"]
+    readings = reading_table(ok)
     agg = (
-        df.groupby(["C_h_thesis", "kind"])
+        ok.groupby(["C_h_thesis", "kind"])
         .period_peaks_mean.agg(["mean", "min", "max"])
         .reset_index()
     )
-    rev = df.groupby(["C_h_thesis", "kind"]).reversal_interval_mean.agg(["mean", "min", "max"])
+    rev = ok.groupby(["C_h_thesis", "kind"]).reversal_interval_mean.agg(["mean", "min", "max"])
     agg = agg.join(rev.add_prefix("rev_").reset_index(drop=True))
     plt = _plt()
     fig, ax = plt.subplots(1, 5, figsize=(20, 4))
@@ -88,7 +105,7 @@ def study_period(out: Path, size: str, choice: ThresholdChoice) -> dict[str, Any
     th = THESIS["period_vs_ch"]
     d = agg[agg.kind == "det"]
     s_ = agg[agg.kind == "sto"]
-    ax[4].plot(d.C_h_thesis, d["mean"], "o-", color="C0", label="linear det")
+    ax[4].plot(d.C_h_thesis, d["mean"], "o-", color="C0", label=f"{ctx.solver} det")
     ax[4].errorbar(
         s_.C_h_thesis,
         s_["mean"],
@@ -96,10 +113,11 @@ def study_period(out: Path, size: str, choice: ThresholdChoice) -> dict[str, Any
         fmt="s-",
         color="C3",
         capsize=3,
-        label=f"linear sto ({n_sto})",
+        label=f"{ctx.solver} sto ({n_sto})",
     )
-    ax[4].plot(d.C_h_thesis, d["rev_mean"], "+:", color="C0", ms=10, label="linear det, reversals")
-    ax[4].plot(s_.C_h_thesis, s_["rev_mean"], "x:", color="C3", ms=8, label="linear sto, reversals")
+    lab = ctx.solver
+    ax[4].plot(d.C_h_thesis, d["rev_mean"], "+:", color="C0", ms=10, label=f"{lab} det, reversals")
+    ax[4].plot(s_.C_h_thesis, s_["rev_mean"], "x:", color="C3", ms=8, label=f"{lab} sto, reversals")
     ax[4].plot(th["C_h"], th["det"], "o--", color="C0", mfc="none", label="thesis det (IB)")
     ax[4].plot(th["C_h"], th["sto"], "s--", color="C3", mfc="none", label="thesis sto (IB)")
     ax[4].set_xlabel(
@@ -108,7 +126,7 @@ def study_period(out: Path, size: str, choice: ThresholdChoice) -> dict[str, Any
     ax[4].set_ylabel("period between tension peaks, t'")
     ax[4].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(out / "period_vs_ch.png", dpi=100)
+    fig.savefig(out / fname(ctx, "period_vs_ch.png"), dpi=100)
     plt.close(fig)
     return {
         "sizes": {
@@ -120,4 +138,37 @@ def study_period(out: Path, size: str, choice: ThresholdChoice) -> dict[str, Any
         },
         "timing_s": timing,
         "table": agg.to_dict(orient="records"),
+        "readings": readings,
     }
+
+
+def reading_table(ok: pd.DataFrame) -> dict[str, Any]:
+    """For each reading of the period (PERIOD_READINGS) and kind: the mean, min and max over the
+    OK runs at every C_h, and how it fits the thesis's row (fit_table); the alternation of the
+    tension peaks (alt_ratio, alt_rel, peaks per reversal) per C_h. docs/studies.md 4b."""
+    th = THESIS["period_vs_ch"]
+    out: dict[str, Any] = {}
+    for kind in ("det", "sto"):
+        g = ok[ok.kind == kind]
+        if g.empty:
+            continue
+        for q in PERIOD_READINGS:
+            col = f"reading_{q}"
+            by = g.groupby("C_h_thesis")[col]
+            vals = np.array([by.mean().get(c, np.nan) for c in CH_THESIS], dtype=float)
+            out[f"{kind}/{q}"] = {
+                "mean": vals.tolist(),
+                "min": [float(by.min().get(c, np.nan)) for c in CH_THESIS],
+                "max": [float(by.max().get(c, np.nan)) for c in CH_THESIS],
+                "n": [int(by.count().get(c, 0)) for c in CH_THESIS],
+                "thesis": th[kind],
+                **fit_table(vals, np.array(th[kind], dtype=float)),
+            }
+        alt_cols = ["reading_alt_ratio", "reading_alt_rel", "reading_peaks_per_reversal"]
+        alt = g.groupby("C_h_thesis")[alt_cols].agg(["mean", "min", "max"])
+        out[f"{kind}/alternation"] = {
+            f"{c}/{stat}": [float(alt[(c, stat)].get(ch, np.nan)) for ch in CH_THESIS]
+            for c in alt_cols
+            for stat in ("mean", "min", "max")
+        }  # fmt: skip
+    return out

@@ -16,7 +16,6 @@ modes.flows.THRESHOLD_UNITS), on the elongated vesicle at S = 4 with the linear 
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 from typing import Any
 
@@ -29,11 +28,14 @@ from _studies_common import (
     _plt,
     axial,
     elong,
+    fname,
     inclination_deg,
     periods,
-    run_stochastic,
+    run_columns,
+    series_of,
+    sizes_for,
     stages,
-    threshold_runs,
+    threshold_specs,
 )
 
 import modes
@@ -49,28 +51,54 @@ def _low_mode(case: Any, s: Any, skip_prime: float) -> int:
     return int(np.argmax(np.mean(np.abs(s.p[w, 1:5]), axis=0)) + 3)
 
 
-def _periods(choice: ThresholdChoice, z: dict[str, Any]) -> list[dict[str, Any]]:
+def _period_specs(ctx: Any, choice: ThresholdChoice, z: dict[str, Any]) -> list[tuple]:
     case, M, tp_end, n_sto = elong(4.0), z["M"], z["tp_period"], z["n_sto"]
-    rows = []
+    out = []
     for ch in CH_THESIS:
-        det, sto = threshold_runs(case, ch, choice, M, tp_end, n_sto, 6000, 4000 + ch)
-        for kind, k, s in [("det", 0, det)] + [("sto", k, s) for k, s in enumerate(sto)]:
-            pr = periods(case, s, skip_prime=tp_end / 3)
-            rows.append({"rule": choice.rule, "unit": choice.unit, "C_h": ch, "kind": kind,
-                         "realization": k, "p2_threshold": choice.p2(case, ch, M),
-                         "threshold_fraction": choice.fraction(case, ch, M),
-                         "low_mode": _low_mode(case, s, tp_end / 3), **pr})  # fmt: skip
+        det, sto = threshold_specs(ctx, "rule-unit", case, ch, choice, M, tp_end, n_sto, 6000,
+                                   4000 + ch, settings=z.get("settings"),
+                                   tag="periods")  # fmt: skip
+        out += [(ch, "det", 0, det)] + [(ch, "sto", r.realization, r) for r in sto]
+    return out
+
+
+def _periods(ctx: Any, choice: ThresholdChoice, z: dict[str, Any], specs: list[tuple],
+             results: dict[str, Any]) -> list[dict[str, Any]]:  # fmt: skip
+    case, M, tp_end = elong(4.0), z["M"], z["tp_period"]
+    rows = []
+    for ch, kind, k, run in specs:
+        res = results[run.key]
+        head = {"rule": choice.rule, "unit": choice.unit, "C_h": ch, "kind": kind,
+                "realization": k, "p2_threshold": choice.p2(case, ch, M),
+                "threshold_fraction": choice.fraction(case, ch, M)}  # fmt: skip
+        if res is None or not res.ok:  # reported with its status, counted nowhere
+            rows.append({**head, **run_columns(run, res, ctx)})
+            continue
+        s = series_of(res)
+        pr = periods(case, s, skip_prime=tp_end / 3)
+        rows.append({**head, "low_mode": _low_mode(case, s, tp_end / 3), **pr,
+                     **run_columns(run, res, ctx)})  # fmt: skip
     return rows
 
 
-def _final(choice: ThresholdChoice, z: dict[str, Any]) -> list[dict[str, Any]]:
+def _final_specs(ctx: Any, choice: ThresholdChoice, z: dict[str, Any]) -> list[Any]:
     case, M, tp_end, n_sto = elong(4.0), z["M"], z["tp_final"], z["n_sto"]
-    t_end = case.that(tp_end)
-    flow = choice.flow(case, 100, case.t0)
+    return threshold_specs(ctx, "rule-unit", case, 100, choice, M, tp_end, n_sto, 6000, 5000,
+                           det=False, settings=z.get("settings"), tag="final")[1]  # fmt: skip
+
+
+def _final(ctx: Any, choice: ThresholdChoice, z: dict[str, Any], specs: list[Any],
+           results: dict[str, Any]) -> list[dict[str, Any]]:  # fmt: skip
+    case, tp_end = elong(4.0), z["tp_final"]
     rows = []
-    for k in range(n_sto):
-        s = run_stochastic(case, flow, M, t_end, max(1, int(t_end / case.dt(M, "heun") / 6000)),
-                           seed=5000 + k)  # fmt: skip
+    for run in specs:
+        res = results[run.key]
+        k = run.realization
+        if res is None or not res.ok:
+            rows.append({"rule": choice.rule, "unit": choice.unit, "realization": k,
+                         **run_columns(run, res, ctx)})  # fmt: skip
+            continue
+        s = series_of(res)
         tp = np.asarray(case.tprime(s.t))
         rev = np.asarray(case.tprime(s.reversals))
         last = np.nonzero(tp >= 0.9 * tp_end)[0]
@@ -85,7 +113,7 @@ def _final(choice: ThresholdChoice, z: dict[str, Any]) -> list[dict[str, Any]]:
             "final_axial_mean_deg": mean_ax, "final_abs_axial_mean_deg": abs(mean_ax),
             "final_R": R, "final_abs_p5_deg": float(lo), "final_abs_p95_deg": float(hi),
             "stage2_mode": stages(case, s, window_prime=2.0)["stage2_mode"],
-            "wall_s": s.wall,
+            "wall_s": s.wall, **run_columns(run, res, ctx),
         })  # fmt: skip
     return rows
 
@@ -131,27 +159,33 @@ def _summary(per: pd.DataFrame, fin: pd.DataFrame) -> list[dict[str, Any]]:
     return out
 
 
-def study_rule_unit(out: Path, size: str, choice: ThresholdChoice) -> dict[str, Any]:
+def study_rule_unit(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> dict[str, Any]:
     """All (rule, unit) pairs; `choice` only supplies the dwell (its rule and unit are the
     defaults the summary names)."""
-    from _studies_common import SIZES
-
-    z = SIZES["rule-unit"][size]
+    z = sizes_for("rule-unit", size, ctx.solver)
     per_rows, fin_rows, timing = [], [], {}
-    for rule in modes.flows.RULES:
+    pairs = []
+    for rule in z.get("rules", modes.flows.RULES):
         for unit in z.get("units", UNITS):
             c = ThresholdChoice(rule=rule, unit=unit, dwell_prime=choice.dwell_prime)
-            t1 = time.perf_counter()
-            per_rows += _periods(c, z)
-            fin_rows += _final(c, z)
-            timing[f"{rule}/{unit}_s"] = time.perf_counter() - t1
+            pairs.append((c, _period_specs(ctx, c, z), _final_specs(ctx, c, z)))
+    every = [r for _, ps, fs in pairs for r in [q[-1] for q in ps] + fs]
+    results = ctx.run(every)
+    for c, ps, fs in pairs:
+        per_rows += _periods(ctx, c, z, ps, results)
+        fin_rows += _final(ctx, c, z, fs, results)
+        timing[f"{c.rule}/{c.unit}_s"] = sum(
+            (results[r.key].wall_time_s or 0.0) for r in [q[-1] for q in ps] + fs
+            if results[r.key] is not None)  # fmt: skip
     per = pd.DataFrame(per_rows)
-    per.to_csv(out / "rule_unit_periods.csv", index=False)
+    per.to_csv(out / fname(ctx, "rule_unit_periods.csv"), index=False)
     fin = pd.DataFrame(fin_rows)
-    fin.to_csv(out / "rule_unit_final.csv", index=False)
-    table = _summary(per, fin)
-    pd.DataFrame(table).to_csv(out / "rule_unit.csv", index=False)
-    _plot(out / "rule_unit.png", per, fin, z["n_sto"])
+    fin.to_csv(out / fname(ctx, "rule_unit_final.csv"), index=False)
+    per_ok = per[per.status == "OK"]
+    fin_ok = fin[fin.status == "OK"]
+    table = _summary(per_ok, fin_ok)
+    pd.DataFrame(table).to_csv(out / fname(ctx, "rule_unit.csv"), index=False)
+    _plot(out / fname(ctx, "rule_unit.png"), per_ok, fin_ok, z["n_sto"])
     best = min(table, key=lambda r: r["max_rel_err"])
     return {
         "sizes": {**z, "vesicle": "elong", "S": 4.0, "dwell_prime": choice.dwell_prime},

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 from typing import Any
 
@@ -11,18 +10,21 @@ import numpy as np
 import pandas as pd
 from _studies_common import (
     SEED,
-    SIZES,
     THESIS_MSTAR_TP,
     ThresholdChoice,
     _plt,
     _thin,
     axial,
     elong,
+    fname,
     inclination_deg,
     quasi,
     reversing_mean,
+    run_columns,
+    series_of,
+    sizes_for,
     stages,
-    threshold_runs,
+    threshold_specs,
     window_mean,
 )
 
@@ -33,29 +35,37 @@ from modes.geometry import excess_length
 # --------------------------------------------------------------------------------------------
 # study 2: periodic threshold reversals (Figs 3.6-3.25)
 # --------------------------------------------------------------------------------------------
-def study_threshold(out: Path, size: str, choice: ThresholdChoice) -> dict[str, Any]:
-    z = SIZES["threshold"][size]
+def study_threshold(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> dict[str, Any]:
+    z = sizes_for("threshold", size, ctx.solver)
     M, tp_end, n_sto, n_frames = z["M"], z["tp_end"], z["n_sto"], z["n_frames"]
     rows, incl_rows, series, timing = [], [], [], {}
     fracs: dict[str, float] = {}
-    for case in (quasi(), elong()):
-        t1 = time.perf_counter()
-        frac = choice.fraction(case, 100, M)
-        fracs[case.name] = frac
-        det, sto = threshold_runs(case, 100, choice, M, tp_end, n_sto, n_frames, 2000)
+    cases = [c for c in (quasi(), elong()) if c.name in z.get("cases", ("quasi", "elong"))]
+    plan: dict[str, list[tuple[str, int, Any]]] = {}
+    for case in cases:
+        fracs[case.name] = choice.fraction(case, 100, M)
+        det, sto = threshold_specs(ctx, "threshold", case, 100, choice, M, tp_end, n_sto,
+                                   n_frames, 2000, settings=z.get("settings"))  # fmt: skip
         runs = [("det", 0, det)]
         if case.name in z["asym"]:  # deterministic, asymmetric seed (odd modes, Im p_2)
-            runs.append(
-                (
-                    "det_asym",
-                    0,
-                    threshold_runs(case, 100, choice, M, tp_end, 0, n_frames, 0, symmetric=False)[
-                        0
-                    ],
-                )
-            )
-        timing[f"{case.name}_s"] = time.perf_counter() - t1
-        for kind, k, s in runs + [("sto", k, s) for k, s in enumerate(sto)]:
+            asym = threshold_specs(ctx, "threshold", case, 100, choice, M, tp_end, 0, n_frames,
+                                   0, symmetric=False, settings=z.get("settings"))[0]  # fmt: skip
+            runs.append(("det_asym", 0, asym))
+        plan[case.name] = runs + [("sto", r.realization, r) for r in sto]
+    results = ctx.run([r for v in plan.values() for _, _, r in v])
+    for case in cases:
+        timing[f"{case.name}_s"] = sum(
+            (results[r.key].wall_time_s or 0.0) for _, _, r in plan[case.name]
+            if results[r.key] is not None
+        )  # fmt: skip
+        frac = fracs[case.name]
+        for kind, k, run in plan[case.name]:
+            res = results[run.key]
+            cols = run_columns(run, res, ctx)
+            if res is None:
+                rows.append({"case": case.name, "kind": kind, "realization": k, **cols})
+                continue
+            s = series_of(res)
             tp = np.asarray(case.tprime(s.t))
             stg = stages(case, s, window_prime=2.0)
             last = tp >= 0.9 * tp_end
@@ -67,7 +77,9 @@ def study_threshold(out: Path, size: str, choice: ThresholdChoice) -> dict[str, 
             t_last = float(case.tprime(s.reversals[-1])) if s.reversals.size else tp[-1]
             w = np.nonzero((tp > t_last - 5.0) & (tp <= t_last))[0]
             ang_rev = inclination_deg(s.p[w[:: max(1, w.size // 200)]])
-            drift = excess_length(s.p)
+            # the conserved length: the linear model's quadratic Delta of its modes, a nonlinear
+            # solver's measured L / R - 2 pi
+            drift = excess_length(s.p) if run.solver == "linear" else np.asarray(res.delta)
             row = {
                 "case": case.name,
                 "kind": kind,
@@ -102,8 +114,13 @@ def study_threshold(out: Path, size: str, choice: ThresholdChoice) -> dict[str, 
                 "locked": bool(t_last < 0.95 * tp_end),
                 "delta_drift": float((drift.max() - drift.min()) / drift.max()),
                 "wall_s": s.wall,
+                **cols,
             }
             rows.append(row)
+            if k == 0:
+                series.append(_series_frame(case, kind, s, stg["dominant"], ms))
+            if not res.ok:  # reported in the table with its status, counted nowhere else
+                continue
             incl_rows.append(
                 {
                     "case": case.name,
@@ -116,32 +133,13 @@ def study_threshold(out: Path, size: str, choice: ThresholdChoice) -> dict[str, 
                     "locked": row["locked"],
                 }
             )
-            if k == 0:
-                idx = _thin(s.t.size, 3000)
-                series.append(
-                    pd.DataFrame(
-                        {
-                            "case": case.name,
-                            "kind": kind,
-                            "t_prime": tp[idx],
-                            "p2": np.abs(s.p[idx, 0]),
-                            "p3": np.abs(s.p[idx, 1]),
-                            "p4": np.abs(s.p[idx, 2]),
-                            "sigma": s.sigma[idx],
-                            "chi": s.chi[idx],
-                            "m_star": ms[idx],
-                            "incl_deg": inclination_deg(s.p[idx]),
-                            "dominant_low_mode": stg["dominant"][idx],
-                        }
-                    )
-                )
     df = pd.DataFrame(rows)
-    df.to_csv(out / "threshold.csv", index=False)
-    inc = pd.DataFrame(incl_rows)
-    inc.to_csv(out / "threshold_inclination.csv", index=False)
+    df.to_csv(out / fname(ctx, "threshold.csv"), index=False)
+    inc = pd.DataFrame(incl_rows, columns=INCL_COLUMNS)
+    inc.to_csv(out / fname(ctx, "threshold_inclination.csv"), index=False)
     ser = pd.concat(series, ignore_index=True)
-    ser.to_csv(out / "threshold_series.csv", index=False)
-    _plot_threshold(out / "threshold.png", ser, inc, fracs)
+    ser.to_csv(out / fname(ctx, "threshold_series.csv"), index=False)
+    _plot_threshold(out / fname(ctx, "threshold.png"), ser, inc, fracs, ctx.solver)
     agg = {}
     for (c, k), g in inc.groupby(["case", "kind"]):
         b = g.incl_before_last_rev_deg
@@ -170,13 +168,38 @@ def study_threshold(out: Path, size: str, choice: ThresholdChoice) -> dict[str, 
     }
 
 
+INCL_COLUMNS = ["case", "kind", "realization", "incl_final_deg", "abs_incl_final_deg",
+                "incl_before_last_rev_deg", "incl_before_last_rev_R", "locked"]  # fmt: skip
+
+
+def _series_frame(case: Any, kind: str, s: Any, dominant: np.ndarray,
+                  ms: np.ndarray) -> pd.DataFrame:  # fmt: skip
+    tp = np.asarray(case.tprime(s.t))
+    idx = _thin(s.t.size, 3000)
+    return pd.DataFrame(
+        {
+            "case": case.name,
+            "kind": kind,
+            "t_prime": tp[idx],
+            "p2": np.abs(s.p[idx, 0]),
+            "p3": np.abs(s.p[idx, 1]),
+            "p4": np.abs(s.p[idx, 2]),
+            "sigma": s.sigma[idx],
+            "chi": s.chi[idx],
+            "m_star": ms[idx],
+            "incl_deg": inclination_deg(s.p[idx]),
+            "dominant_low_mode": dominant[idx],
+        }
+    )
+
+
 def _wrap(deg: pd.Series | np.ndarray) -> np.ndarray:
     """Angles of an axis (period 180 deg) shown in [-45, 135): +-90 are the same axis."""
     return (np.asarray(deg) + 45.0) % 180.0 - 45.0
 
 
 def _plot_threshold(
-    path: Path, ser: pd.DataFrame, inc: pd.DataFrame, fracs: dict[str, float]
+    path: Path, ser: pd.DataFrame, inc: pd.DataFrame, fracs: dict[str, float], solver: str
 ) -> None:
     plt = _plt()
     panels = [
@@ -193,7 +216,9 @@ def _plot_threshold(
         for m, c in ((2, "C0"), (3, "C1"), (4, "C2")):
             ax[0, col].semilogy(g.t_prime, g[f"p{m}"], color=c, lw=0.6, label=f"|p{m}|")
         ax[0, col].set_ylim(1e-12, 2)
-        ax[0, col].set_title(f"{case} {kind}: low modes (C_h = 100 -> f = {fracs[case]:.3g})")
+        ax[0, col].set_title(
+            f"{solver}: {case} {kind}: low modes (C_h = 100 -> f = {fracs[case]:.3g})"
+        )
         ax[1, col].plot(g.t_prime, g.sigma, lw=0.4)
         ax[1, col].set_yscale("symlog", linthresh=10)
         ax[1, col].set_title("tension sigma")
@@ -214,7 +239,7 @@ def _plot_threshold(
     for m, c in ((2, "C0"), (3, "C1"), (4, "C2")):
         ax[0, 0].semilogy(g.t_prime, g[f"p{m}"], color=c, lw=0.6, label=f"|p{m}|")
     ax[0, 0].legend(fontsize=7)
-    ax[0, 0].set_title("elong sto: low modes")
+    ax[0, 0].set_title(f"{solver}: elong sto: low modes")
     ax[0, 1].plot(g.t_prime, g.sigma, lw=0.4)
     ax[0, 1].set_yscale("symlog", linthresh=10)
     ax[0, 1].set_title("elong sto: tension")

@@ -26,9 +26,14 @@ def studies():  # noqa: ANN201
     return mod
 
 
-def _run(studies, name: str, out: Path) -> dict:  # noqa: ANN001
-    assert studies.main([name, "--size", "toy", "--out", str(out)]) == 0
-    js = json.loads((out / f"{name.replace('-', '_')}.json").read_text())
+def _run(studies, name: str, out: Path, *extra: str) -> dict:  # noqa: ANN001
+    args = [name, "--size", "toy", "--out", str(out)]
+    if name != "reversal":  # the periodic studies store their runs: in the test's folder
+        args += ["--store", str(out / "store"), "--workers", "1", "--yes"]
+    assert studies.main([*args, *extra]) == 0
+    solver = extra[extra.index("--solver") + 1] if "--solver" in extra else "linear"
+    stem = name.replace("-", "_") + ("" if solver == "linear" else f"_{solver}")
+    js = json.loads((out / f"{stem}.json").read_text())
     assert js["size"] == "toy" and js["wall_time_s"] > 0
     assert js["timing_s"] and all(v > 0 for v in js["timing_s"].values())
     return js
