@@ -638,7 +638,9 @@ def threshold_specs(
 
     common = {"solver": ctx.solver, "case": case.name, "S": case.S, "C_h": float(ch),
               "tp_end": float(tp_end), "M": int(M), "rule": choice.rule, "unit": choice.unit,
-              "dwell_prime": float(choice.dwell_prime), "n_frames": int(n_frames),
+              "dwell_prime": float(choice.dwell_prime),
+              # n_frames sets the linear model's save_every only (not in a nonlinear run's key)
+              "n_frames": int(n_frames) if ctx.solver == "linear" else 0,
               "settings": ctx.settings_tuple(settings), "study": study, "tag": tag}  # fmt: skip
     d = (StudyRun(kind="det" if symmetric else "det_asym", seed=0, **common) if det
          else None)  # fmt: skip

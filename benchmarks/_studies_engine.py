@@ -229,13 +229,18 @@ def stitch(pre: SolverResult, post: SolverResult, t0: float) -> SolverResult:
     status, message = post.status, post.message
     if pre.status is not Status.OK:
         status, message = pre.status, f"steady phase: {pre.message}"
+    rev = np.asarray(post.reversal_times, dtype=float) + t0
+    if not np.any(np.abs(rev - t0) <= 1e-12 * max(t0, 1.0)):
+        # the post phase starts with the flow reversed: a reversal at t0 (the linear model
+        # records it, a solver that records sign changes of chi within a run does not)
+        rev = np.r_[t0, rev]
     if pre.p.shape[1] != post.p.shape[1]:
         raise ValueError(f"pre and post phases hold {pre.p.shape[1]} and {post.p.shape[1]} modes")
     return SolverResult(
         solver=post.solver, scene=post.scene, t=np.r_[pre.t[:-1], post.t + t0], m=post.m,
         p=np.vstack([pre.p[:-1], post.p]), sigma=np.r_[pre.sigma[:-1], post.sigma],
         chi=np.r_[pre.chi[:-1], post.chi], delta=np.r_[pre.delta[:-1], post.delta],
-        reversal_times=np.asarray(post.reversal_times) + t0, status=status, message=message,
+        reversal_times=rev, status=status, message=message,
         method=post.method, settings=post.settings, seed=post.seed,
         wall_time_s=(pre.wall_time_s or 0.0) + (post.wall_time_s or 0.0),
         n_steps=(pre.n_steps or 0) + (post.n_steps or 0),
@@ -275,6 +280,7 @@ def execute_one(run: StudyRun, store: str | Path) -> dict[str, Any]:
     run's own errors (recorded with their traceback); an INTERRUPTED run is recorded as such
     and not stored."""
     store = Path(store)
+    store.mkdir(parents=True, exist_ok=True)
     base = store / run.key
     rec: dict[str, Any] = {"key": run.key, "label": run.label(), "status": None,
                            "message": "", "error": None}  # fmt: skip
@@ -317,6 +323,12 @@ def _deterministic(solver: Any, run: StudyRun, base: Path) -> SolverResult:
         if pre.status is Status.INTERRUPTED:
             raise _Stopped(pre.message)
         pre.save(pre_base)
+    if pre.status is not Status.OK:  # the steady phase failed: the run is that phase
+        return dataclasses.replace(
+            pre,
+            message=f"steady phase: {pre.message}",
+            extras={**pre.extras, "t0": c.t0, "phase": "pre only"},
+        )
     seed = seed_even if run.kind == "det" else seed_all
     p0 = seed(pre.p[-1], rng=run.seed)
     if p0.size != run.M - 1:  # a solver that records fewer modes than the scene: pad

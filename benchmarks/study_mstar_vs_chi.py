@@ -65,14 +65,14 @@ def study_mstar(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> dict
             res = results[run.key]
             head = {"S": S, "chi": case.si.chi, "kind": kind, "realization": k, "M": M}
             cols = run_columns(run, res, ctx)
-            if res is None:
+            if res is None or not res.ok:  # reported with its status, counted nowhere
                 rows.append({**head, **cols})
                 continue
             s = series_of(res)
             rows.append({**head, **mstar_last_period(case, s), "wall_s": s.wall, **cols})
     df = pd.DataFrame(rows)
     df.to_csv(out / fname(ctx, "mstar_vs_chi.csv"), index=False)
-    ok = df[df.status == "OK"]
+    ok = df[df.status == "OK"].reindex(columns=list(dict.fromkeys([*df.columns, "m_star"])))
     agg = ok.groupby(["S", "kind"]).m_star.agg(["mean", "std", "min", "max"]).reset_index()
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 4.2))

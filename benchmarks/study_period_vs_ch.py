@@ -53,7 +53,7 @@ def study_period(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> dic
             head = {"C_h_thesis": ch, "threshold_fraction": frac,
                     "p2_threshold": choice.p2(case, ch, M), "rule": choice.rule,
                     "unit": choice.unit, "kind": kind, "realization": k, "M": M}  # fmt: skip
-            if res is None:
+            if res is None or not res.ok:  # reported with its status, counted nowhere
                 rows.append({**head, **cols})
                 continue
             s = series_of(res)
@@ -61,8 +61,6 @@ def study_period(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> dic
             rd = period_readings(case, s, skip_prime=tp_end / 3)
             rows.append({**head, **pr, "wall_s": s.wall, **cols,
                          **{f"reading_{q}": v for q, v in rd.items()}})  # fmt: skip
-            if not res.ok:
-                continue
             events += [{"C_h_thesis": ch, "kind": kind, "realization": k, "seed": run.seed,
                         "solver": run.solver, **e}
                        for e in period_events(case, s, skip_prime=tp_end / 3)]  # fmt: skip
@@ -78,7 +76,9 @@ def study_period(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> dic
     tr = pd.DataFrame(trace, columns=["C_h_thesis", "kind", "realization", "t_prime", "period"])
     tr.to_csv(out / fname(ctx, "period_vs_ch_trace.csv"), index=False)
     pd.DataFrame(events).to_csv(out / fname(ctx, "period_vs_ch_events.csv"), index=False)
-    ok = df[df.status == "OK"]
+    ok = df[df.status == "OK"].reindex(
+        columns=list(df.columns) + [c for c in ("period_peaks_mean", "reversal_interval_mean")
+                                    if c not in df.columns])  # fmt: skip
     readings = reading_table(ok)
     agg = (
         ok.groupby(["C_h_thesis", "kind"])

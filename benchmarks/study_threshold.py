@@ -62,7 +62,7 @@ def study_threshold(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> 
         for kind, k, run in plan[case.name]:
             res = results[run.key]
             cols = run_columns(run, res, ctx)
-            if res is None:
+            if res is None or not res.ok:  # reported with its status, counted nowhere
                 rows.append({"case": case.name, "kind": kind, "realization": k, **cols})
                 continue
             s = series_of(res)
@@ -95,7 +95,7 @@ def study_threshold(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> 
                 if s.reversals.size
                 else float("nan"),
                 "final_p2_over_max": float(abs(s.p[-1, 0]) / math.sqrt(excess_length(s.p[0]) / 3)),
-                "m_star_t1_5": float(ms[np.searchsorted(tp, 1.5)]),
+                "m_star_t1_5": float(ms[min(int(np.searchsorted(tp, 1.5)), ms.size - 1)]),
                 **{f"m_star_tp{x:g}": window_mean(tp, ms, x) for x in THESIS_MSTAR_TP},
                 **{
                     f"mean_abs_p{m}_reversing": reversing_mean(tp, s.p[:, m - 2], t_last)
@@ -119,8 +119,6 @@ def study_threshold(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> 
             rows.append(row)
             if k == 0:
                 series.append(_series_frame(case, kind, s, stg["dominant"], ms))
-            if not res.ok:  # reported in the table with its status, counted nowhere else
-                continue
             incl_rows.append(
                 {
                     "case": case.name,
@@ -137,7 +135,9 @@ def study_threshold(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> 
     df.to_csv(out / fname(ctx, "threshold.csv"), index=False)
     inc = pd.DataFrame(incl_rows, columns=INCL_COLUMNS)
     inc.to_csv(out / fname(ctx, "threshold_inclination.csv"), index=False)
-    ser = pd.concat(series, ignore_index=True)
+    ser = (pd.concat(series, ignore_index=True) if series
+           else pd.DataFrame(columns=["case", "kind", "t_prime", "p2", "p3", "p4", "sigma", "chi",
+                                      "m_star", "incl_deg", "dominant_low_mode"]))  # fmt: skip
     ser.to_csv(out / fname(ctx, "threshold_series.csv"), index=False)
     _plot_threshold(out / fname(ctx, "threshold.png"), ser, inc, fracs, ctx.solver)
     agg = {}
