@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import re
 import sys
 import tempfile
@@ -16,8 +17,11 @@ import zipfile
 from pathlib import Path
 from typing import NoReturn
 
-from ibcheck.solve import IBSettings, simulate
-from modes.scene import Scene
+#: IBSettings' defaults and ibcheck.schemes.SCHEMES, spelled out so that building the parser
+#: imports neither numpy nor numba (tests/test_cli_fast.py checks they match)
+DEFAULTS = {"n": 64, "N": 128, "box": 8.0, "save_every": 10, "seed": 0, "scheme": "midpoint",
+            "images": "periodic", "max_memory_gib": 16.0, "max_hours": 48.0}  # fmt: skip
+SCHEME_NAMES = ("midpoint", "ros2", "trap")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -28,11 +32,14 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _parser() -> argparse.ArgumentParser:
+    from ibcheck import __version__
+
     p = _Parser(prog="ibcheck", description="Immersed-boundary vesicle solver")
+    p.add_argument("--version", action="version", version=f"ibcheck (vesicle-modes) {__version__}")
     sub = p.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="run a scene (modes.scene.Scene.from_toml format)")
     r.add_argument("scene", help="scene TOML file")
-    d = IBSettings()
+    d = argparse.Namespace(**DEFAULTS)
     r.add_argument("--n", type=int, default=d.n, help="grid points per side")
     r.add_argument("--N", type=int, default=d.N, help="membrane nodes")
     r.add_argument("--box", type=float, default=d.box, help="box side L_C / R")
@@ -52,6 +59,14 @@ def _parser() -> argparse.ArgumentParser:
                         "thermal runs, 3c)")  # fmt: skip
     r.add_argument("--images", default=d.images,
                    help="periodic (default), corrected or free (docs/ibcheck.md 10)")  # fmt: skip
+    r.add_argument("--max-memory", type=float, default=d.max_memory_gib,
+                   help="refuse runs estimated to need more GiB (default 16)")  # fmt: skip
+    r.add_argument(
+        "--max-hours",
+        type=float,
+        default=d.max_hours,
+        help="refuse runs estimated to take longer (a lower bound; default 48)",
+    )
     r.add_argument("--time-tol", type=float, default=None,
                    help="local time-error bound per step, R0 (default 1e-4)")  # fmt: skip
     return p
@@ -123,7 +138,24 @@ def _interrupt_path(out: str) -> str:
     return str(p.with_name(p.stem + "_interrupted.npz"))
 
 
+def _json_safe(v: object) -> object:
+    """NaN and inf as null (JSON has no NaN: `python -m json.tool`, jq and JavaScript reject
+    it), numpy scalars as Python numbers."""
+    if isinstance(v, dict):
+        return {k: _json_safe(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_json_safe(x) for x in v]
+    if hasattr(v, "item") and not isinstance(v, str | bytes):
+        v = v.item()  # type: ignore[union-attr]
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
 def _run(args: argparse.Namespace) -> int:
+    from ibcheck.solve import IBSettings, simulate
+    from modes.scene import Scene
+
     scene = Scene.from_toml(args.scene)
     if args.dt is not None and not (args.dt == args.dt and abs(args.dt) != float("inf")):
         raise ValueError(f"--dt must be a finite number > 0, got {args.dt!r}")
@@ -143,6 +175,8 @@ def _run(args: argparse.Namespace) -> int:
         scheme=args.scheme,
         images=args.images,
         time_tol=args.time_tol,
+        max_memory_gib=args.max_memory,
+        max_hours=args.max_hours,
     )
     _check_writable_file(args.out, "--out")
     if args.checkpoint:
@@ -164,7 +198,7 @@ def _run(args: argparse.Namespace) -> int:
     summary = {k: res.info.get(k) for k in keys}
     summary.update(status=int(res.status), status_name=res.status.name, message=res.message,
                    out=args.out)  # fmt: skip
-    print(json.dumps(summary, indent=1))
+    print(json.dumps(_json_safe(summary), indent=1, allow_nan=False))
     return res.status.exit_code  # modes.status.Status: 0 ok, 130 interrupted, 1 otherwise
 
 

@@ -186,6 +186,9 @@ def plan_comparison_grid(
     finite = [m for m in ms if math.isfinite(m)]
     if n is not None or N is not None or box is not None:
         source = "user"
+        for name, v in (("n", n), ("N", N), ("box", box)):  # 0 is a value, not "pick one"
+            if v is not None and not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be > 0 (leave it out to pick the grid), got {v!r}")
         d = IBSettings()
         n_ = int(n) if n is not None else d.n
         N_ = int(N) if N is not None else d.N

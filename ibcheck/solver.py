@@ -71,7 +71,7 @@ def from_ib_result(ib: Any) -> SolverResult:
     settings["dt"] = float(ib.info["dt"]) if "dt" in ib.info else settings.get("dt")
     extras: dict[str, Any] = {k: np.asarray(getattr(ib, k)) for k in
                               ("area", "length", "R", "cx", "cy", "stretch", "angle")}  # fmt: skip
-    extras.update({k: v for k, v in ib.info.items() if isinstance(v, int | float | str | bool)})
+    extras.update({k: v for k, v in ib.info.items() if _scalar_or_numbers(v)})
     return SolverResult(
         solver="ib", scene=sc, t=np.asarray(ib.t), m=ib.m, p=np.asarray(ib.p),
         sigma=np.asarray(ib.sigma), chi=np.asarray(ib.chi), delta=delta,
@@ -84,6 +84,13 @@ def from_ib_result(ib: Any) -> SolverResult:
         area=np.asarray(ib.area) if permeable else None,
         Pi=None if pi is None else np.asarray(pi, dtype=float), extras=extras, native=ib,
     )  # fmt: skip
+
+
+def _scalar_or_numbers(v: Any) -> bool:
+    """A number, string or flag, or a list of numbers (the info values a SolverResult keeps)."""
+    if isinstance(v, int | float | str | bool):
+        return True
+    return isinstance(v, list | tuple) and all(isinstance(x, int | float) for x in v)
 
 
 @dataclass(frozen=True)

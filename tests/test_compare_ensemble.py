@@ -224,11 +224,37 @@ def test_without_a_t_star_the_grid_is_plan_grids():
 
 
 def test_deterministic_inaccurate_run_is_rerun_at_the_step_it_names():
-    """A deterministic ROS2 comparison whose IB run ends INACCURATE (the coarse default step
-    through the flow reversal: local error estimate above time_tol) is rerun once at the step
-    that status message names ("use dt <= X", the solver's words): the kept run's dt is <= X
-    (t_end / nsteps rounds it down) and within 10 % of it, and its status is OK; the first run's
-    message is kept in info, the rerun said. n = 32, t_end = 1e-3, about 12 s."""
+    """A deterministic ROS2 comparison at a given coarse step (dt = 2.4e-5: the local error
+    estimate through the flow reversal above time_tol) ends INACCURATE and is rerun once at
+    the step that status message names ("use dt <= X", the solver's words, through the IB
+    solver's `refined`): the kept run's dt is <= X (t_end / nsteps rounds it down) and within
+    10 % of it, and its status is OK; the first run's message is kept in info, the rerun said.
+    n = 32, t_end = 1e-3."""
+    from modes.compare import plan_pair, run_pair
+    from modes.scene import Ellipse, Reversal
+    from modes.status import Status
+
+    sc = Scene(shape=Ellipse(axis_ratio=0.9, seed_amplitude=1e-3),
+               flow=Reversal(chi=100.0, t0=5e-4), M=6, t_end=1e-3)  # fmt: skip
+    said = []
+    plan = plan_pair(sc, "ib", settings={"n": 32, "N": 64, "box": 8.0, "scheme": "ros2",
+                                         "dt": 2.4e-5})  # fmt: skip
+    c = run_pair(plan, log=said.append)
+    first = c.info["other_first_message"]
+    assert "time step too coarse" in first
+    assert sum("rerun at dt" in m for m in said) == 1
+    named = float(re.search(r"use dt <= ([0-9.eE+-]+)", first).group(1))
+    dt = c.other.dt
+    assert 0.9 * named <= dt <= named * (1 + 1e-3)  # the message rounds X to 4 digits
+    assert c.other.status is Status.OK and dt < 2.4e-5
+
+
+def test_the_ib_default_step_refines_itself_so_compare_need_not():
+    """At its default step the IB solver refines a deterministic run whose local error
+    estimate exceeds time_tol itself (ibcheck.solve.simulate, issue 21, docs/ibcheck.md 3b):
+    the comparison's IB result records the refined steps and is OK, and the comparison's own
+    rerun (kept for a given dt, or a run whose estimate stopped falling) is not made. n = 32,
+    t_end = 1e-3."""
     from modes.compare import plan_pair, run_pair
     from modes.scene import Ellipse, Reversal
     from modes.status import Status
@@ -238,10 +264,8 @@ def test_deterministic_inaccurate_run_is_rerun_at_the_step_it_names():
     said = []
     plan = plan_pair(sc, "ib", settings={"n": 32, "N": 64, "box": 8.0, "scheme": "ros2"})
     c = run_pair(plan, log=said.append)
-    first = c.info["other_first_message"]
-    assert "time step too coarse" in first
-    assert sum("rerun at dt" in m for m in said) == 1
-    named = float(re.search(r"use dt <= ([0-9.eE+-]+)", first).group(1))
-    dt = c.other.dt
-    assert 0.9 * named <= dt <= named * (1 + 1e-3)  # the message rounds X to 4 digits
-    assert c.other.status is Status.OK and plan.other.extras["dt"] > dt
+    ex = c.other.extras
+    assert c.other.status is Status.OK and not any("rerun at dt" in m for m in said)
+    assert "other_first_message" not in c.info
+    assert ex["dt_default_refined_from"] and ex["dt"] < min(ex["dt_default_refined_from"])
+    assert ex["local_error_max"] <= ex["time_tol"] < min(ex["local_error_of_refined_from"])
