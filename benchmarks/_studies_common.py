@@ -71,30 +71,78 @@ SIZES: dict[str, dict[str, dict[str, Any]]] = {
     },
 }
 
+IB_128 = {"n": 128, "N": 256, "box": 6.0}
+IB_TOY = {"n": 32, "N": 64, "box": 6.0, "stretch_tol": 3e-3, "time_tol": 1e-4}
 # sizes of the nonlinear solvers' runs (merged over SIZES by `sizes_for`): shorter windows and
 # fewer realizations (the IB costs ~1e4-1e5 times a linear run; docs/studies.md "Cost"); their
 # solver settings ("settings") are overridden by the command's --setting
 SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
+    # the IB at n = 128 (N = 256, box 6 R; docs/studies.md "The nonlinear runs"): stochastic
+    # runs over the linear windows, deterministic ones a cross-check on a shorter window
+    # (bicheck is the deterministic reference); toy: the tests' (a coarse grid whose springs
+    # need stretch_tol 3e-3 to carry the steady tension, looser steps; every toy study shares the
+    # one deterministic run of the elongated vesicle at C_h = 100, so the tests run it once)
     "ib": {
         "threshold": {
             "toy": {
                 "M": 16,
                 "tp_end": 1.3,
                 "n_sto": 1,
-                "asym": ("quasi",),
-                "n_frames": 400,
-                "settings": {"n": 32, "N": 64, "box": 6.0},
+                "cases": ("elong",),
+                "asym": (),
+                "settings": IB_TOY,
             },
             "default": {
                 "M": 64,
-                "tp_end": 30.0,
+                "tp_end": 300.0,
+                "tp_end_det": 30.0,
                 "n_sto": 5,
                 "asym": ("quasi", "elong"),
-                "settings": {"n": 128, "N": 256, "box": 6.0},
+                "settings": IB_128,
+            },
+        },
+        "mstar-vs-chi": {
+            "toy": {"M": 16, "tp_end": 1.3, "n_sto": 0, "strains": (4.0,), "settings": IB_TOY},
+            "default": {"M": 64, "tp_end": 60.0, "n_sto": 5, "settings": IB_128},
+        },
+        "period-vs-ch": {
+            "toy": {"M": 16, "tp_end": 1.3, "n_sto": 0, "ch": (100,), "settings": IB_TOY},
+            "default": {"M": 64, "tp_end": 30.0, "n_sto": 5, "settings": IB_128},
+        },
+        "rule-unit": {
+            # deterministic periods only (the rules coincide while |p_2| falls below C_h
+            # after each reversal, docs/studies.md 5): rule re, every unit
+            "toy": {
+                "M": 16,
+                "tp_period": 1.3,
+                "tp_final": 1.3,
+                "n_sto": 0,
+                "rules": ("re",),
+                "units": ("ch-share",),
+                "ch": (100,),
+                "settings": IB_TOY,
+            },
+            "default": {
+                "M": 64,
+                "tp_period": 10.0,
+                "tp_final": 30.0,
+                "n_sto": 0,
+                "rules": ("re",),
+                "settings": IB_128,
             },
         },
     },
-    "bi": {},
+    # bicheck (deterministic only): both vesicles to t' = 300, the chapter-4 sets
+    "bi": {
+        "threshold": {
+            "default": {"M": 64, "tp_end": 300.0, "n_sto": 0, "asym": ("quasi", "elong")}
+        },
+        "mstar-vs-chi": {"default": {"M": 64, "tp_end": 60.0, "n_sto": 0}},
+        "period-vs-ch": {"default": {"M": 64, "tp_end": 30.0, "n_sto": 0}},
+        "rule-unit": {
+            "default": {"M": 64, "tp_period": 20.0, "tp_final": 150.0, "n_sto": 0, "rules": ("re",)}
+        },
+    },
 }
 
 
@@ -391,6 +439,8 @@ SMOOTH_PRIME = 0.01  # moving-average width (t') applied to the tension before p
 
 
 def smooth(tp: np.ndarray, y: np.ndarray, width_prime: float = SMOOTH_PRIME) -> np.ndarray:
+    if np.size(tp) < 2:  # nothing to smooth (a window shorter than two saves)
+        return np.asarray(y, dtype=float)
     n = max(1, int(round(width_prime / float(np.median(np.diff(tp))))))
     return pd.Series(y).rolling(n, center=True, min_periods=1).mean().to_numpy()
 
@@ -629,23 +679,27 @@ def threshold_specs(
     det: bool = True,
     settings: dict[str, Any] | None = None,
     tag: str = "",
+    tp_end_det: float | None = None,
 ) -> tuple[Any, list[Any]]:
     """The runs of one threshold point (benchmarks/_studies_engine.StudyRun): one seeded
     deterministic run (steady flow to t' = 1, seed, then the threshold protocol; None if not
     `det`) and n_sto stochastic runs (seeds seed0 + k; none if the solver has no noise), with
-    the thesis's C_h = ch read by `choice`, for the context's solver and settings."""
+    the thesis's C_h = ch read by `choice`, for the context's solver and settings;
+    tp_end_det: a shorter (or longer) window for the deterministic run (None: tp_end)."""
     from _studies_engine import StudyRun
 
     common = {"solver": ctx.solver, "case": case.name, "S": case.S, "C_h": float(ch),
-              "tp_end": float(tp_end), "M": int(M), "rule": choice.rule, "unit": choice.unit,
+              "M": int(M), "rule": choice.rule, "unit": choice.unit,
               "dwell_prime": float(choice.dwell_prime),
               # n_frames sets the linear model's save_every only (not in a nonlinear run's key)
               "n_frames": int(n_frames) if ctx.solver == "linear" else 0,
               "settings": ctx.settings_tuple(settings), "study": study, "tag": tag}  # fmt: skip
-    d = (StudyRun(kind="det" if symmetric else "det_asym", seed=0, **common) if det
-         else None)  # fmt: skip
+    tpd = float(tp_end if tp_end_det is None else tp_end_det)
+    d = (StudyRun(kind="det" if symmetric else "det_asym", seed=0, tp_end=tpd, **common)
+         if det else None)  # fmt: skip
     n = n_sto if ctx.has_noise else 0
-    sto = [StudyRun(kind="sto", seed=seed0 + k, realization=k, **common) for k in range(n)]
+    sto = [StudyRun(kind="sto", seed=seed0 + k, realization=k, tp_end=float(tp_end), **common)
+           for k in range(n)]  # fmt: skip
     return d, sto
 
 
@@ -677,6 +731,7 @@ def run_columns(run: Any, res: Any, ctx: Any) -> dict[str, Any]:
         "box": st.get("box"),
         "dt": st.get("dt"),
         "n_steps": None if res is None else res.n_steps,
+        "t_prime_end": run.tp_end,
         "t_prime_reached": None if res is None else float(run.case_obj.tprime(res.t[-1])),
         "cpu_s": rec.get("cpu_s_all"),
     }

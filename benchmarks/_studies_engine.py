@@ -413,8 +413,28 @@ def predicted_seconds(run: StudyRun, cache: dict[str, float | None] | None = Non
     return total
 
 
+def _group(r: StudyRun) -> str:
+    """Runs that cost alike per unit t': solver, vesicle, strain rate, det or sto, M, settings."""
+    return json.dumps([r.solver, r.case, r.S, r.kind == "sto", r.M, list(r.settings)],
+                      default=str)  # fmt: skip
+
+
+def measured_rates(store: str | Path) -> dict[str, float]:
+    """CPU seconds per unit t' of the stored runs of each `_group` (their records' CPU, every
+    attempt included, over their t' windows): a second estimate beside the solvers' plans."""
+    acc: dict[str, list[float]] = {}
+    for rec in read_records(store).values():
+        if rec.get("status") in (None, Status.INTERRUPTED.name) or not rec.get("tp_end"):
+            continue
+        if rec.get("group") and rec.get("cpu_s_all"):
+            acc.setdefault(rec["group"], []).append(rec["cpu_s_all"] / rec["tp_end"])
+    return {g: float(np.mean(v)) for g, v in acc.items()}
+
+
 def plan_runs(runs: list[StudyRun], store: str | Path, workers: int) -> CostPlan:
-    """The cost of the runs not yet stored, with one line per group (solver, case, kind)."""
+    """The cost of the runs not yet stored, with one line per group (solver, case, kind): the
+    solvers' plan() predictions, and where stored runs of the same group exist, the CPU their
+    records measured per unit t' times the windows to run."""
     store = Path(store)
     runs = list({r.key: r for r in runs}.values())
     cache: dict[str, float | None] = {}
@@ -422,15 +442,25 @@ def plan_runs(runs: list[StudyRun], store: str | Path, workers: int) -> CostPlan
     per: dict[str, float] = {}
     unknown = 0
     groups: dict[str, list[float]] = {}
+    measured: dict[str, list[float]] = {}
+    rates = measured_rates(store) if todo else {}
     for r in todo:
+        name = f"{r.solver} {r.case} S={r.S:g} {r.kind}"
+        if _group(r) in rates:
+            measured.setdefault(name, []).append(rates[_group(r)] * r.tp_end)
         w = predicted_seconds(r, cache)
         if w is None:
             unknown += 1
             continue
         per[r.key] = w
-        groups.setdefault(f"{r.solver} {r.case} S={r.S:g} {r.kind}", []).append(w)
-    lines = [f"  {g}: {len(v)} runs, ~{_dur(sum(v))} CPU (~{_dur(max(v))} the longest)"
-             for g, v in groups.items()]  # fmt: skip
+        groups.setdefault(name, []).append(w)
+    lines = []
+    for g, v in groups.items():
+        m = measured.get(g)
+        seen = (f"; measured on stored runs of this kind: ~{_dur(sum(m))} CPU for {len(m)}"
+                if m else "")  # fmt: skip
+        lines.append(f"  {g}: {len(v)} runs, ~{_dur(sum(v))} CPU (~{_dur(max(v))} the "
+                     f"longest){seen}")  # fmt: skip
     cpu = float(sum(per.values()))
     return CostPlan(n_runs=len(runs), n_stored=len(runs) - len(todo), cpu_s=cpu,
                     wall_s=makespan(per.values(), workers), workers=workers, unknown=unknown,
@@ -544,7 +574,8 @@ def execute(runs: list[StudyRun], store: str | Path, workers: int = 1, scheduler
     with open(store / RECORDS, "a") as fh:
         for r, rec in it:
             n += 1
-            rec.update(study=r.study, solver=r.solver, seed=r.seed, kind=r.kind, case=r.case)
+            rec.update(study=r.study, solver=r.solver, seed=r.seed, kind=r.kind, case=r.case,
+                       S=r.S, C_h=r.C_h, M=r.M, tp_end=r.tp_end, group=_group(r))  # fmt: skip
             fh.write(json.dumps(rec, default=str) + "\n")
             fh.flush()
             prev = records.get(r.key, {})

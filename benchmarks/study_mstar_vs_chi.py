@@ -54,7 +54,8 @@ def study_mstar(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> dict
     plan = {}
     for S in z.get("strains", STRAINS):
         det, sto = threshold_specs(ctx, "mstar-vs-chi", elong(S), 100, choice, M, tp_end, n_sto,
-                                   8000, 3000 + int(S), settings=z.get("settings"))  # fmt: skip
+                                   8000, 3000 + int(S), settings=z.get("settings"),
+                                   tp_end_det=z.get("tp_end_det"))  # fmt: skip
         plan[S] = [("det", 0, det)] + [("sto", r.realization, r) for r in sto]
     results = ctx.run([r for v in plan.values() for _, _, r in v])
     for S, runs in plan.items():

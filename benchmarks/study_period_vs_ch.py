@@ -38,12 +38,13 @@ def study_period(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> dic
     case = elong(4.0)
     rows, trace, events, timing = [], [], [], {}
     plan = {}
-    for ch in CH_THESIS:
+    for ch in z.get("ch", CH_THESIS):
         det, sto = threshold_specs(ctx, "period-vs-ch", case, ch, choice, M, tp_end, n_sto,
-                                   20_000, 4000 + ch, settings=z.get("settings"))  # fmt: skip
+                                   20_000, 4000 + ch, settings=z.get("settings"),
+                                   tp_end_det=z.get("tp_end_det"))  # fmt: skip
         plan[ch] = [("det", 0, det)] + [("sto", r.realization, r) for r in sto]
     results = ctx.run([r for v in plan.values() for _, _, r in v])
-    for ch in CH_THESIS:
+    for ch in z.get("ch", CH_THESIS):
         frac = choice.fraction(case, ch, M)
         done = [results[r.key] for _, _, r in plan[ch] if results[r.key] is not None]
         timing[f"C_h={ch}_s"] = sum(r.wall_time_s or 0.0 for r in done)
@@ -57,13 +58,14 @@ def study_period(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> dic
                 rows.append({**head, **cols})
                 continue
             s = series_of(res)
-            pr = periods(case, s, skip_prime=tp_end / 3)
-            rd = period_readings(case, s, skip_prime=tp_end / 3)
+            skip = run.tp_end / 3  # the transient of the first reversals left out
+            pr = periods(case, s, skip_prime=skip)
+            rd = period_readings(case, s, skip_prime=skip)
             rows.append({**head, **pr, "wall_s": s.wall, **cols,
                          **{f"reading_{q}": v for q, v in rd.items()}})  # fmt: skip
             events += [{"C_h_thesis": ch, "kind": kind, "realization": k, "seed": run.seed,
                         "solver": run.solver, **e}
-                       for e in period_events(case, s, skip_prime=tp_end / 3)]  # fmt: skip
+                       for e in period_events(case, s, skip_prime=skip)]  # fmt: skip
             tp = np.asarray(case.tprime(s.t))
             keep = tp > 1.5  # the trace (Fig 4.10 a-d) from just after the first reversal
             tpk = peak_times(tp[keep], s.sigma_avg[keep])
@@ -139,6 +141,7 @@ def study_period(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> dic
         "timing_s": timing,
         "table": agg.to_dict(orient="records"),
         "readings": readings,
+        "readings_C_h": list(CH_THESIS),
     }
 
 

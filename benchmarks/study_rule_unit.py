@@ -54,7 +54,7 @@ def _low_mode(case: Any, s: Any, skip_prime: float) -> int:
 def _period_specs(ctx: Any, choice: ThresholdChoice, z: dict[str, Any]) -> list[tuple]:
     case, M, tp_end, n_sto = elong(4.0), z["M"], z["tp_period"], z["n_sto"]
     out = []
-    for ch in CH_THESIS:
+    for ch in z.get("ch", CH_THESIS):
         det, sto = threshold_specs(ctx, "rule-unit", case, ch, choice, M, tp_end, n_sto, 6000,
                                    4000 + ch, settings=z.get("settings"),
                                    tag="periods")  # fmt: skip
@@ -118,6 +118,12 @@ def _final(ctx: Any, choice: ThresholdChoice, z: dict[str, Any], specs: list[Any
     return rows
 
 
+FINAL_COLUMNS = ["rule", "unit", "realization", "n_reversals", "t_prime_last_reversal",
+                 "reversing_at_end", "final_axial_mean_deg", "final_abs_axial_mean_deg",
+                 "final_R", "final_abs_p5_deg", "final_abs_p95_deg", "stage2_mode", "wall_s",
+                 "status"]  # fmt: skip
+
+
 def _summary(per: pd.DataFrame, fin: pd.DataFrame) -> list[dict[str, Any]]:
     th = THESIS["period_vs_ch"]
     out = []
@@ -179,7 +185,8 @@ def study_rule_unit(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> 
             if results[r.key] is not None)  # fmt: skip
     per = pd.DataFrame(per_rows)
     per.to_csv(out / fname(ctx, "rule_unit_periods.csv"), index=False)
-    fin = pd.DataFrame(fin_rows)
+    fin = pd.DataFrame(fin_rows).reindex(columns=list(dict.fromkeys(
+        [*(fin_rows[0] if fin_rows else {}), *FINAL_COLUMNS])))  # fmt: skip
     fin.to_csv(out / fname(ctx, "rule_unit_final.csv"), index=False)
     per_ok = per[per.status == "OK"]
     fin_ok = fin[fin.status == "OK"]

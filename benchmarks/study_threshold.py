@@ -45,11 +45,13 @@ def study_threshold(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> 
     for case in cases:
         fracs[case.name] = choice.fraction(case, 100, M)
         det, sto = threshold_specs(ctx, "threshold", case, 100, choice, M, tp_end, n_sto,
-                                   n_frames, 2000, settings=z.get("settings"))  # fmt: skip
+                                   n_frames, 2000, settings=z.get("settings"),
+                                   tp_end_det=z.get("tp_end_det"))  # fmt: skip
         runs = [("det", 0, det)]
         if case.name in z["asym"]:  # deterministic, asymmetric seed (odd modes, Im p_2)
             asym = threshold_specs(ctx, "threshold", case, 100, choice, M, tp_end, 0, n_frames,
-                                   0, symmetric=False, settings=z.get("settings"))[0]  # fmt: skip
+                                   0, symmetric=False, settings=z.get("settings"),
+                                   tp_end_det=z.get("tp_end_det"))[0]  # fmt: skip
             runs.append(("det_asym", 0, asym))
         plan[case.name] = runs + [("sto", r.realization, r) for r in sto]
     results = ctx.run([r for v in plan.values() for _, _, r in v])
@@ -66,6 +68,7 @@ def study_threshold(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> 
                 rows.append({"case": case.name, "kind": kind, "realization": k, **cols})
                 continue
             s = series_of(res)
+            tp_end = run.tp_end  # this run's window (a nonlinear solver's det runs are shorter)
             tp = np.asarray(case.tprime(s.t))
             stg = stages(case, s, window_prime=2.0)
             last = tp >= 0.9 * tp_end
@@ -156,7 +159,8 @@ def study_threshold(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> 
     return {
         "sizes": {
             "M": M,
-            "t_prime_end": tp_end,
+            "t_prime_end": z["tp_end"],
+            "t_prime_end_det": z.get("tp_end_det", z["tp_end"]),
             "n_stochastic": n_sto,
             "C_h_thesis": 100,
             "threshold_fraction": fracs,

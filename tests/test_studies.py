@@ -1,7 +1,11 @@
-"""Smoke tests of benchmarks/studies.py: each subcommand at its toy size writes its CSV, PNG and
-JSON with the expected columns and finite values, and shows simple physical facts (a negative
-tension after a reversal; |p_2| dips after it; thresholds below the largest reachable |p_2|).
-No expected numbers from the thesis or from earlier runs are asserted."""
+"""Tests of benchmarks/studies.py at toy sizes: each subcommand writes its CSV, PNG and JSON with
+the expected columns and finite values, the numbers of its tables are recomputed here from the
+stored runs (modes.solvers.SolverResult files) and the events they keep, and simple physical
+facts hold (a negative tension after a reversal; |p_2| dips after it; thresholds below the
+largest reachable |p_2|). The periodic studies run with the linear model and with the IB (a
+coarse toy grid); the run engine's store, resume, plan and cost guard are tested on the linear
+model. No expected numbers from the thesis or from earlier runs are asserted. Each toy study
+runs once per solver (module-scoped outputs)."""
 
 from __future__ import annotations
 
@@ -28,7 +32,7 @@ def studies():  # noqa: ANN201
 
 def _run(studies, name: str, out: Path, *extra: str) -> dict:  # noqa: ANN001
     args = [name, "--size", "toy", "--out", str(out)]
-    if name != "reversal":  # the periodic studies store their runs: in the test's folder
+    if name != "reversal":  # the periodic studies store their runs: in the output folder
         args += ["--store", str(out / "store"), "--workers", "1", "--yes"]
     assert studies.main([*args, *extra]) == 0
     solver = extra[extra.index("--solver") + 1] if "--solver" in extra else "linear"
@@ -37,6 +41,34 @@ def _run(studies, name: str, out: Path, *extra: str) -> dict:  # noqa: ANN001
     assert js["size"] == "toy" and js["wall_time_s"] > 0
     assert js["timing_s"] and all(v > 0 for v in js["timing_s"].values())
     return js
+
+
+@pytest.fixture(scope="module")
+def linear_out(studies, tmp_path_factory):  # noqa: ANN001, ANN201
+    """The linear model's toy studies, each run once; {name: (folder, json)}."""
+    out = tmp_path_factory.mktemp("linear")
+    cache: dict[str, dict] = {}
+
+    def get(name: str) -> tuple[Path, dict]:
+        if name not in cache:
+            cache[name] = _run(studies, name, out)
+        return out, cache[name]
+
+    return get
+
+
+@pytest.fixture(scope="module")
+def ib_out(studies, tmp_path_factory):  # noqa: ANN001, ANN201
+    """The IB's toy studies (n = 32, N = 64), one store: runs the studies share are run once."""
+    out = tmp_path_factory.mktemp("ib")
+    cache: dict[str, dict] = {}
+
+    def get(name: str) -> tuple[Path, dict]:
+        if name not in cache:
+            cache[name] = _run(studies, name, out, "--solver", "ib")
+        return out, cache[name]
+
+    return get
 
 
 def _finite(df: pd.DataFrame, cols: list[str]) -> None:
@@ -59,53 +91,168 @@ def test_reversal(studies, tmp_path: Path) -> None:  # noqa: ANN001
     assert (tmp_path / "reversal.png").stat().st_size > 0
 
 
-def test_threshold(studies, tmp_path: Path) -> None:  # noqa: ANN001
-    _run(studies, "threshold", tmp_path)
-    df = pd.read_csv(tmp_path / "threshold.csv")
+def _check_runs(df: pd.DataFrame, out: Path, solver: str) -> list:
+    """Every row names its run; the run columns match the stored result (status, steps, grid,
+    the t' reached); returns the stored results of the OK rows, in row order."""
+    assert set(RUN_COLUMNS) <= set(df.columns), set(RUN_COLUMNS) - set(df.columns)
+    assert (df.solver == solver).all()
+    got = []
+    for _, row in df.iterrows():
+        res = _stored(out / "store", solver, row.key)
+        assert res.status.name == row.status and res.n_steps == row.n_steps
+        if solver == "ib":
+            assert (row.n, row.N) == (res.settings["n"], res.settings["N"])
+        if row.status == "OK":
+            got.append(res)
+    return got
+
+
+def test_threshold(linear_out) -> None:  # noqa: ANN001
+    out, _ = linear_out("threshold")
+    df = pd.read_csv(out / "threshold.csv")
     assert set(df.kind) == {"det", "det_asym", "sto"}
     _finite(df, ["n_reversals", "m_star_t1_5", "incl_final_deg", "delta_drift"])
     assert (df.n_reversals >= 2).all()  # the threshold rule reverses the flow repeatedly
     assert (df.incl_final_deg.abs() <= 90).all()
     assert (df[df.kind == "sto"].delta_drift < 1e-8).all()  # projected: Delta held
-    ser = pd.read_csv(tmp_path / "threshold_series.csv")
+    for row, res in zip(df.itertuples(), _check_runs(df, out, "linear"), strict=True):
+        assert row.n_reversals == len(res.reversal_times)  # the table's numbers: the run's
+    ser = pd.read_csv(out / "threshold_series.csv")
     _finite(ser, ["t_prime", "p2", "p3", "p4", "sigma", "incl_deg"])
     assert (ser.sigma < 0).any() and (ser.sigma > 0).any()
-    inc = pd.read_csv(tmp_path / "threshold_inclination.csv")
+    inc = pd.read_csv(out / "threshold_inclination.csv")
     assert len(inc) == len(df)
     for f in ("threshold.png", "threshold_inclination.png"):
-        assert (tmp_path / f).stat().st_size > 0
+        assert (out / f).stat().st_size > 0
 
 
-def test_mstar_vs_chi(studies, tmp_path: Path) -> None:  # noqa: ANN001
-    _run(studies, "mstar-vs-chi", tmp_path)
-    df = pd.read_csv(tmp_path / "mstar_vs_chi.csv")
+def test_mstar_vs_chi(studies, linear_out) -> None:  # noqa: ANN001
+    out, _ = linear_out("mstar-vs-chi")
+    df = pd.read_csv(out / "mstar_vs_chi.csv")
     assert sorted(set(df.S)) == list(studies.STRAINS)
     _finite(df, ["chi", "m_star", "t_prime"])
     assert (df.m_star >= 2).all()
     chi = df.groupby("S").chi.first()
     assert np.allclose(chi / chi.index, chi.iloc[0] / chi.index[0])  # chi proportional to S
-    assert (tmp_path / "mstar_vs_chi.png").stat().st_size > 0
+    # the m* of each row is eq. 3.2 of the thesis on the stored spectrum at the row's time
+    for row, res in zip(df.itertuples(), _check_runs(df, out, "linear"), strict=True):
+        assert row.m_star == pytest.approx(_m_star(res, row.S, row.t_prime), rel=1e-12)
+    assert (out / "mstar_vs_chi.png").stat().st_size > 0
 
 
-def test_period_vs_ch(studies, tmp_path: Path) -> None:  # noqa: ANN001
-    _run(studies, "period-vs-ch", tmp_path)
-    df = pd.read_csv(tmp_path / "period_vs_ch.csv")
+def _m_star(res, S: float, t_prime: float) -> float:  # noqa: ANN001
+    """Thesis eq. 3.2 written here: sum m |p_m|^2 / sum |p_m|^2 up to the last m above 1e-5."""
+    i = int(np.argmin(np.abs(_tprime(res.t, S) - t_prime)))
+    a = np.abs(res.p[i])
+    m = np.arange(2, a.size + 2)
+    w = np.where(m <= m[a > 1e-5].max(), a * a, 0.0)
+    return float((m * w).sum() / w.sum())
+
+
+def test_period_vs_ch(studies, linear_out) -> None:  # noqa: ANN001
+    out, js = linear_out("period-vs-ch")
+    df = pd.read_csv(out / "period_vs_ch.csv")
     assert sorted(set(df.C_h_thesis)) == list(studies.CH_THESIS)
     assert (df.threshold_fraction < 1).all()  # every threshold is reachable
     _finite(df[df.kind == "det"], ["period_peaks_mean", "reversal_interval_mean"])
     assert (df[df.kind == "det"].period_peaks_mean > 0).all()
-    assert (tmp_path / "period_vs_ch.png").stat().st_size > 0
+    assert (out / "period_vs_ch.png").stat().st_size > 0
+    _check_readings(df, out, js, "linear")
 
 
-def test_rule_unit(studies, tmp_path: Path) -> None:  # noqa: ANN001
-    js = _run(studies, "rule-unit", tmp_path)
-    tab = pd.read_csv(tmp_path / "rule_unit.csv")
+def _check_readings(df: pd.DataFrame, out: Path, js: dict, solver: str) -> None:
+    """The period readings of every OK row recomputed from its stored run (reversals) and from
+    the events table (tension peaks), and the JSON's thesis comparison from the rows."""
+    ev = pd.read_csv(
+        out / ("period_vs_ch_events" + ("" if solver == "linear" else f"_{solver}") + ".csv")
+    )
+    ok = df[df.status == "OK"]
+    for row, res in zip(ok.itertuples(), _check_runs(df, out, solver), strict=True):
+        rev = _tprime(res.reversal_times)  # the stored run's reversals, in t'
+        rev = rev[rev > row.t_prime_end / 3]
+        ri = np.diff(rev).mean() if rev.size > 1 else np.nan
+        fc = (rev[2:] - rev[:-2]).mean() if rev.size > 2 else np.nan
+        assert row.reading_reversal_interval == pytest.approx(ri, rel=1e-9, nan_ok=True)
+        assert row.reading_full_cycle == pytest.approx(fc, rel=1e-9, nan_ok=True)
+        e = ev[(ev.C_h_thesis == row.C_h_thesis) & (ev.kind == row.kind)
+               & (ev.realization == row.realization) & (ev.event == "peak")]  # fmt: skip
+        pk, h = e.t_prime.to_numpy(), e.sigma.to_numpy()
+        assert row.reading_n_tension_peaks == pk.size
+        if pk.size >= 3:
+            assert row.reading_peak_every == pytest.approx(np.diff(pk).mean(), rel=1e-12)
+            assert row.reading_peak_like == pytest.approx((pk[2:] - pk[:-2]).mean(), rel=1e-12)
+            d2 = np.median(np.abs(h[2:] - h[:-2]))
+            if d2 > 0:
+                alt = np.median(np.abs(np.diff(h))) / d2
+                assert row.reading_alt_ratio == pytest.approx(alt, rel=1e-9)
+    rd = js["readings"].get("det/full_cycle")
+    if rd is not None:
+        det = ok[ok.kind == "det"].groupby("C_h_thesis").reading_full_cycle.mean()
+        mean = np.array(rd["mean"], dtype=float)  # JSON null: no value at that C_h
+        assert np.allclose(mean, det.reindex(js["readings_C_h"]).to_numpy(), rtol=1e-12,
+                           equal_nan=True)  # fmt: skip
+        mine = mean / np.array(rd["thesis"]) - 1
+        if np.isfinite(mine).all():
+            assert rd["max_rel_err"] == pytest.approx(np.max(np.abs(mine)))
+
+
+def test_rule_unit(studies, linear_out) -> None:  # noqa: ANN001
+    out, js = linear_out("rule-unit")
+    tab = pd.read_csv(out / "rule_unit.csv")
     assert set(tab.rule) == {"rearm", "rising", "re"} and len(tab) == 6
     _finite(tab, ["det_20", "det_200", "max_rel_err", "final_abs_angle_mean_deg"])
     assert (tab.det_200 > tab.det_20).all()  # a higher threshold takes longer to reach
-    per = pd.read_csv(tmp_path / "rule_unit_periods.csv")
+    per = pd.read_csv(out / "rule_unit_periods.csv")
     assert (per.threshold_fraction <= 1).all()
+    # the summary's deterministic periods are the rows' (one deterministic run per C_h)
+    for t in tab.itertuples():
+        g = per[(per.rule == t.rule) & (per.unit == t.unit) & (per.kind == "det")]
+        assert t.det_20 == g[g.C_h == 20].period_peaks_mean.item()
+    _check_runs(per, out, "linear")
     assert js["threshold_reading"]["rule"] == studies.DEFAULT_RULE
+
+
+# --------------------------------------------------------------------------------------------
+# the same studies by the immersed-boundary solver (toy grid)
+# --------------------------------------------------------------------------------------------
+def test_threshold_ib(ib_out) -> None:  # noqa: ANN001
+    out, js = ib_out("threshold")
+    df = pd.read_csv(out / "threshold_ib.csv")
+    assert set(df.kind) == {"det", "sto"} and set(df.case) == {"elong"}
+    assert js["solver"] == "ib" and js["runs"]["n"] == len(df)
+    for row, res in zip(df[df.status == "OK"].itertuples(), _check_runs(df, out, "ib"),
+                        strict=True):  # fmt: skip
+        assert row.n_reversals == len(res.reversal_times)
+        assert row.t_prime_reached == pytest.approx(_tprime(res.t[-1]))
+        assert res.p.shape[1] == 16 - 1 and res.x is not None  # the IB's M = N / 4, its curve
+    assert (out / "threshold_ib.png").stat().st_size > 0
+
+
+def test_mstar_vs_chi_ib(ib_out) -> None:  # noqa: ANN001
+    out, js = ib_out("mstar-vs-chi")
+    df = pd.read_csv(out / "mstar_vs_chi_ib.csv")
+    assert sorted(set(df.S)) == [4.0] and set(df.kind) == {"det"}
+    for row, res in zip(df[df.status == "OK"].itertuples(), _check_runs(df, out, "ib"),
+                        strict=True):  # fmt: skip
+        assert row.m_star == pytest.approx(_m_star(res, row.S, row.t_prime), rel=1e-12)
+
+
+def test_period_vs_ch_ib(ib_out) -> None:  # noqa: ANN001
+    out, js = ib_out("period-vs-ch")
+    df = pd.read_csv(out / "period_vs_ch_ib.csv")
+    assert sorted(set(df.C_h_thesis)) == [100] and set(df.kind) == {"det"}
+    _check_readings(df, out, js, "ib")
+
+
+def test_rule_unit_ib(ib_out) -> None:  # noqa: ANN001
+    out, js = ib_out("rule-unit")
+    per = pd.read_csv(out / "rule_unit_periods_ib.csv")
+    assert set(per.rule) == {"re"} and set(per.unit) == {"ch-share"}
+    _check_runs(per, out, "ib")
+    # the runs it shares with period-vs-ch (same scene, settings and seed) were not rerun
+    if (out / "period_vs_ch_ib.csv").exists():
+        pv = pd.read_csv(out / "period_vs_ch_ib.csv")
+        assert set(per.key) <= set(pv.key)
 
 
 @pytest.mark.parametrize(
@@ -143,34 +290,6 @@ def _tprime(t: np.ndarray, S: float = 4.0) -> np.ndarray:
     return np.asarray(t) * 1e-3 * R**3 / 1e-19 * S
 
 
-def test_period_readings_come_from_the_runs(studies, tmp_path: Path) -> None:  # noqa: ANN001
-    js = _run(studies, "period-vs-ch", tmp_path)
-    df = pd.read_csv(tmp_path / "period_vs_ch.csv")
-    assert set(RUN_COLUMNS) <= set(df.columns) and (df.status == "OK").all()
-    ev = pd.read_csv(tmp_path / "period_vs_ch_events.csv")
-    skip = js["sizes"]["t_prime_end"] / 3
-    for _, row in df.iterrows():
-        res = _stored(tmp_path / "store", "linear", row.key)
-        rev = _tprime(res.reversal_times)  # the stored run's reversals, in t'
-        rev = rev[rev > skip]
-        assert row.reading_reversal_interval == pytest.approx(np.diff(rev).mean(), rel=1e-9)
-        assert row.reading_full_cycle == pytest.approx((rev[2:] - rev[:-2]).mean(), rel=1e-9)
-        e = ev[(ev.C_h_thesis == row.C_h_thesis) & (ev.kind == row.kind)
-               & (ev.realization == row.realization)]  # fmt: skip
-        pk = e[e.event == "peak"].t_prime.to_numpy()
-        assert row.reading_n_tension_peaks == pk.size
-        assert row.reading_peak_every == pytest.approx(np.diff(pk).mean(), rel=1e-12)
-        assert row.reading_peak_like == pytest.approx((pk[2:] - pk[:-2]).mean(), rel=1e-12)
-        h = e[e.event == "peak"].sigma.to_numpy()
-        alt = np.median(np.abs(np.diff(h))) / np.median(np.abs(h[2:] - h[:-2]))
-        assert row.reading_alt_ratio == pytest.approx(alt, rel=1e-9)
-    rd = js["readings"]["det/full_cycle"]
-    det = df[df.kind == "det"].sort_values("C_h_thesis")
-    assert rd["mean"] == pytest.approx(det.reading_full_cycle.tolist(), rel=1e-12)
-    th = np.array(rd["thesis"])
-    assert rd["max_rel_err"] == pytest.approx(np.max(np.abs(np.array(rd["mean"]) / th - 1)))
-
-
 def test_store_resume_plan_and_guard(studies, tmp_path: Path, capsys) -> None:  # noqa: ANN001
     store = tmp_path / "store"
     args = ["mstar-vs-chi", "--size", "toy", "--store", str(store), "--workers", "1"]
@@ -191,15 +310,6 @@ def test_store_resume_plan_and_guard(studies, tmp_path: Path, capsys) -> None:  
     assert len(list((store / "linear").glob("*.npz"))) == n_files
     again = pd.read_csv(tmp_path / "b" / "mstar_vs_chi.csv")
     pd.testing.assert_frame_equal(first.drop(columns="cpu_s"), again.drop(columns="cpu_s"))
-    # the m* of each row is eq. 3.2 of the thesis on the stored spectrum at the row's time
-    for _, row in first.iterrows():
-        res = _stored(store, "linear", row.key)
-        i = int(np.argmin(np.abs(_tprime(res.t, row.S) - row.t_prime)))
-        a = np.abs(res.p[i])
-        m = np.arange(2, a.size + 2)
-        n0 = m[a > 1e-5].max()
-        w = np.where(m <= n0, a * a, 0.0)
-        assert row.m_star == pytest.approx((m * w).sum() / w.sum(), rel=1e-12)
 
 
 def test_interrupted_ensemble_resumes(studies, tmp_path: Path, monkeypatch) -> None:  # noqa: ANN001
@@ -217,15 +327,15 @@ def test_interrupted_ensemble_resumes(studies, tmp_path: Path, monkeypatch) -> N
         return real(run, store)
 
     monkeypatch.setattr(E, "execute_one", flaky)
-    args = ["period-vs-ch", "--size", "toy", "--store", str(tmp_path / "s"), "--workers", "1",
+    args = ["mstar-vs-chi", "--size", "toy", "--store", str(tmp_path / "s"), "--workers", "1",
             "--yes"]  # fmt: skip
     assert studies.main([*args, "--out", str(tmp_path / "a")]) == 130
     stored = [f for f in (tmp_path / "s" / "linear").glob("*.json") if len(f.stem) == 16]
     assert len(stored) == 2
     monkeypatch.setattr(E, "execute_one", real)
     assert studies.main([*args, "--out", str(tmp_path / "a")]) == 0
-    assert studies.main(["period-vs-ch", "--size", "toy", "--store", str(tmp_path / "t"),
+    assert studies.main(["mstar-vs-chi", "--size", "toy", "--store", str(tmp_path / "t"),
                          "--workers", "1", "--yes", "--out", str(tmp_path / "b")]) == 0  # fmt: skip
-    a = pd.read_csv(tmp_path / "a" / "period_vs_ch.csv").drop(columns=["cpu_s", "wall_s"])
-    b = pd.read_csv(tmp_path / "b" / "period_vs_ch.csv").drop(columns=["cpu_s", "wall_s"])
+    a = pd.read_csv(tmp_path / "a" / "mstar_vs_chi.csv").drop(columns=["cpu_s", "wall_s"])
+    b = pd.read_csv(tmp_path / "b" / "mstar_vs_chi.csv").drop(columns=["cpu_s", "wall_s"])
     pd.testing.assert_frame_equal(a, b)
