@@ -23,13 +23,16 @@ import numpy as np
 import pandas as pd
 from _studies_common import (
     CH_THESIS,
+    PERIOD_READINGS,
     THESIS,
     ThresholdChoice,
     _plt,
     axial,
     elong,
+    fit_table,
     fname,
     inclination_deg,
+    period_readings,
     periods,
     run_columns,
     series_of,
@@ -76,8 +79,10 @@ def _periods(ctx: Any, choice: ThresholdChoice, z: dict[str, Any], specs: list[t
             continue
         s = series_of(res)
         pr = periods(case, s, skip_prime=tp_end / 3)
+        rd = period_readings(case, s, skip_prime=tp_end / 3)
         rows.append({**head, "low_mode": _low_mode(case, s, tp_end / 3), **pr,
-                     **run_columns(run, res, ctx)})  # fmt: skip
+                     **run_columns(run, res, ctx),
+                     **{f"reading_{q}": v for q, v in rd.items()}})  # fmt: skip
     return rows
 
 
@@ -192,6 +197,8 @@ def study_rule_unit(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> 
     fin_ok = fin[fin.status == "OK"]
     table = _summary(per_ok, fin_ok)
     pd.DataFrame(table).to_csv(out / fname(ctx, "rule_unit.csv"), index=False)
+    readings = _readings(per_ok)
+    pd.DataFrame(readings).to_csv(out / fname(ctx, "rule_unit_readings.csv"), index=False)
     _plot(out / fname(ctx, "rule_unit.png"), per_ok, fin_ok, z["n_sto"])
     best = min(table, key=lambda r: r["max_rel_err"])
     return {
@@ -204,7 +211,25 @@ def study_rule_unit(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> 
             "max_rel_err": best["max_rel_err"],
         },  # fmt: skip
         "table": table,
+        "readings": readings,
     }
+
+
+def _readings(per: pd.DataFrame) -> list[dict[str, Any]]:
+    """Every (rule, unit, kind, reading of the period) against the thesis's table: the mean
+    over the OK runs at each C_h and fit_table's errors (docs/studies.md 4b)."""
+    th = THESIS["period_vs_ch"]
+    out = []
+    if per.empty or "reading_reversal_interval" not in per.columns:
+        return out
+    for (rule, unit, kind), g in per.groupby(["rule", "unit", "kind"], sort=False):
+        for q in PERIOD_READINGS:
+            by = g.groupby("C_h")[f"reading_{q}"].mean()
+            vals = np.array([by.get(c, np.nan) for c in CH_THESIS], dtype=float)
+            out.append({"rule": rule, "unit": unit, "kind": kind, "reading": q,
+                        **{f"C_h_{c}": v for c, v in zip(CH_THESIS, vals, strict=True)},
+                        **fit_table(vals, np.array(th[kind], dtype=float))})  # fmt: skip
+    return out
 
 
 def _plot(path: Path, per: pd.DataFrame, fin: pd.DataFrame, n_sto: int) -> None:

@@ -39,6 +39,7 @@ def study_threshold(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> 
     z = sizes_for("threshold", size, ctx.solver)
     M, tp_end, n_sto, n_frames = z["M"], z["tp_end"], z["n_sto"], z["n_frames"]
     rows, incl_rows, series, timing = [], [], [], {}
+    pooled: dict[tuple[str, str], list[np.ndarray]] = {}
     fracs: dict[str, float] = {}
     cases = [c for c in (quasi(), elong()) if c.name in z.get("cases", ("quasi", "elong"))]
     plan: dict[str, list[tuple[str, int, Any]]] = {}
@@ -74,6 +75,8 @@ def study_threshold(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> 
             last = tp >= 0.9 * tp_end
             idx_last = np.nonzero(last)[0][:: max(1, last.sum() // 400)]
             ang = inclination_deg(s.p[idx_last])
+            if res.ok and kind == "sto":
+                pooled.setdefault((case.name, kind), []).append(_fold(ang))
             ms = D.dominant_mode(s.p)
             # the angle over the 5 t' before the last reversal: the p_2-dominated reversing
             # stage, before |p_2| locks above C_h and the flow stops reversing
@@ -144,6 +147,7 @@ def study_threshold(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> 
     ser.to_csv(out / fname(ctx, "threshold_series.csv"), index=False)
     _plot_threshold(out / fname(ctx, "threshold.png"), ser, inc, fracs, ctx.solver)
     agg = {}
+    stages_agg = _stage_summary(df)
     for (c, k), g in inc.groupby(["case", "kind"]):
         b = g.incl_before_last_rev_deg
         agg[f"{c}/{k}"] = {
@@ -155,6 +159,7 @@ def study_threshold(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> 
             "before_last_rev_axial_mean_abs_deg": b.abs().mean(),
             "before_last_rev_axial_std_abs_deg": b.abs().std(),
             "before_last_rev_R_mean": g.incl_before_last_rev_R.mean(),
+            **_angle_distribution(g, pooled.get((c, k), [])),
         }
     return {
         "sizes": {
@@ -169,7 +174,62 @@ def study_threshold(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> 
         },
         "timing_s": timing,
         "final_inclination": agg,
+        "stages": stages_agg,
     }
+
+
+def _angle_distribution(g: pd.DataFrame, pooled: list[np.ndarray]) -> dict[str, Any]:
+    """The final-angle distribution over the realizations of one group (the thesis: normal,
+    mean 44.99 deg, oscillating in 38-51 deg): mean, std and range of the final |angle| of
+    each realization, Shapiro-Wilk on them (n realizations: weak for n < 8, stated), and the
+    same of the pooled |angle| samples of the last 10 % of every run (correlated in time: the
+    p-value is not that of independent draws), with their 5-95 % band."""
+    from scipy.stats import shapiro
+
+    fin = _fold(g.incl_final_deg.to_numpy())
+    out: dict[str, Any] = {"final_abs_n": int(fin.size)}
+    if fin.size:
+        sd = float(fin.std(ddof=1)) if fin.size > 1 else float("nan")
+        out.update(final_abs_mean_deg=float(fin.mean()), final_abs_std_deg=sd,
+                   final_abs_min_deg=float(fin.min()),
+                   final_abs_max_deg=float(fin.max()))  # fmt: skip
+    if fin.size >= 3:
+        w, p = shapiro(fin)
+        out.update(final_abs_shapiro_W=float(w), final_abs_shapiro_p=float(p))
+    if pooled:
+        a = np.concatenate(pooled)
+        w, p = shapiro(a[:: max(1, a.size // 5000)])
+        out.update(pooled_n=int(a.size), pooled_mean_deg=float(a.mean()),
+                   pooled_std_deg=float(a.std(ddof=1)),
+                   pooled_p5_deg=float(np.percentile(a, 5)),
+                   pooled_p95_deg=float(np.percentile(a, 95)),
+                   pooled_min_deg=float(a.min()), pooled_max_deg=float(a.max()),
+                   pooled_shapiro_W=float(w), pooled_shapiro_p=float(p))  # fmt: skip
+    return out
+
+
+def _stage_summary(df: pd.DataFrame) -> dict[str, Any]:
+    """Per vesicle and kind, over the OK runs: how many runs had each stage-2 mode, when stage
+    2 started and when p_2 took over for good (t'; how many runs it did by the end), and the
+    statuses of the runs not counted."""
+    out: dict[str, Any] = {}
+    for (c, k), g in df.groupby(["case", "kind"]):
+        ok = g[g.status == "OK"]
+        st = g.status.value_counts().to_dict()
+        d: dict[str, Any] = {"n_ok": len(ok), "statuses": {str(a): int(b) for a, b in st.items()}}
+        if len(ok) and "stage2_mode" in ok.columns:
+            vc = ok.stage2_mode.value_counts().sort_index()
+            d["stage2_mode_counts"] = {str(int(m)): int(n) for m, n in vc.items()}
+            for col, name in (("t_prime_stage2_start", "stage2_start"),
+                              ("t_prime_p2_takes_over", "p2_takes_over")):  # fmt: skip
+                v = ok[col].to_numpy(dtype=float)
+                f = v[np.isfinite(v)]
+                d[f"{name}_n"] = int(f.size)
+                if f.size:
+                    d[f"{name}_min"], d[f"{name}_median"], d[f"{name}_max"] = (
+                        float(f.min()), float(np.median(f)), float(f.max()))  # fmt: skip
+        out[f"{c}/{k}"] = d
+    return out
 
 
 INCL_COLUMNS = ["case", "kind", "realization", "incl_final_deg", "abs_incl_final_deg",
@@ -195,6 +255,12 @@ def _series_frame(case: Any, kind: str, s: Any, dominant: np.ndarray,
             "dominant_low_mode": dominant[idx],
         }
     )
+
+
+def _fold(deg: pd.Series | np.ndarray) -> np.ndarray:
+    """The angle between an axis and the x axis, in [0, 90] deg (+45 and -45 both 45)."""
+    a = np.asarray(deg, dtype=float) % 180.0
+    return np.minimum(a, 180.0 - a)
 
 
 def _wrap(deg: pd.Series | np.ndarray) -> np.ndarray:
