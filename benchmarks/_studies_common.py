@@ -92,6 +92,8 @@ SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
                 "asym": (),
                 "settings": IB_TOY,
             },
+            # the grid check (n = 128 against --setting n=256 N=512 --suffix n256)
+            "short": {"M": 64, "tp_end": 10.0, "n_sto": 5, "asym": (), "settings": IB_128},
             "default": {
                 "M": 64,
                 "tp_end": 300.0,
@@ -108,6 +110,7 @@ SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
         "period-vs-ch": {
             "toy": {"M": 16, "tp_end": 1.3, "n_sto": 0, "ch": (100,), "settings": IB_TOY},
             "default": {"M": 64, "tp_end": 30.0, "n_sto": 5, "settings": IB_128},
+            "short": {"M": 64, "tp_end": 10.0, "n_sto": 5, "settings": IB_128},
         },
         "rule-unit": {
             # deterministic periods only (the rules coincide while |p_2| falls below C_h
@@ -149,9 +152,12 @@ SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
 def sizes_for(study: str, size: str, solver: str) -> dict[str, Any]:
     """The sizes of `study` at `size` for `solver`: SIZES, with the solver's SIZES_NL on top
     (ValueError naming the size if the solver has none there)."""
-    z = dict(SIZES[study][size])
+    nl = SIZES_NL.get(solver, {}).get(study, {}) if solver != "linear" else {}
+    if size not in SIZES[study] and size not in nl:
+        raise ValueError(f"--size {size}: study {study!r} has no size {size!r} for solver "
+                         f"{solver!r} (it has {sorted(set(SIZES[study]) | set(nl))})")  # fmt: skip
+    z = dict(SIZES[study].get(size, SIZES[study]["default"]))
     if solver != "linear":
-        nl = SIZES_NL.get(solver, {}).get(study, {})
         if size not in nl:
             raise ValueError(f"--size {size}: no size {size!r} of study {study!r} for solver "
                              f"{solver!r} (it has {sorted(nl) or 'none'}; SIZES_NL in "
@@ -162,11 +168,14 @@ def sizes_for(study: str, size: str, solver: str) -> dict[str, Any]:
 
 def fname(ctx: Any, name: str) -> str:
     """The output file of the context's solver: NAME.ext for the linear model (the files the
-    docs always quoted), NAME_SOLVER.ext for the others."""
-    if ctx.solver == "linear":
-        return name
+    docs always quoted), NAME_SOLVER.ext for the others; the command's --suffix X appends _X
+    (a second grid of the same solver: NAME_ib_n256.ext)."""
     stem, _, ext = name.rpartition(".")
-    return f"{stem}_{ctx.solver}.{ext}"
+    if ctx.solver != "linear":
+        stem += f"_{ctx.solver}"
+    if getattr(ctx, "suffix", ""):
+        stem += f"_{ctx.suffix}"
+    return f"{stem}.{ext}"
 
 
 # thesis numbers quoted in the JSON and docs/studies.md (sections 3.2.3, 3.3, 4.1, 4.2)
@@ -719,6 +728,18 @@ def run_columns(run: Any, res: Any, ctx: Any) -> dict[str, Any]:
     matter, status, message, steps, wall time and CPU of the run."""
     rec = ctx.records.get(run.key, {})
     st = {} if res is None else dict(res.settings)
+    # the excess length the run's threshold was converted with (docs/studies.md "Common
+    # choices"): the linear model's quadratic Delta of its modes, a nonlinear solver's
+    # measured L / R - 2 pi (0.994 for the 0.4 ellipse against the quadratic 1.425)
+    d0 = None
+    if res is not None:
+        d0 = res.extras.get("delta0")
+        d0 = float(excess_length(res.p[0])) if d0 is None else float(d0)
+    try:
+        p2_run = None if d0 is None else run.choice().flow(run.case_obj, run.C_h, 0.0
+                                                           ).absolute_threshold(d0)  # fmt: skip
+    except ValueError:
+        p2_run = None
     return {
         "solver": run.solver,
         "seed": run.seed,
@@ -734,4 +755,6 @@ def run_columns(run: Any, res: Any, ctx: Any) -> dict[str, Any]:
         "t_prime_end": run.tp_end,
         "t_prime_reached": None if res is None else float(run.case_obj.tprime(res.t[-1])),
         "cpu_s": rec.get("cpu_s_all"),
+        "delta0_run": d0,
+        "p2_threshold_run": p2_run,
     }

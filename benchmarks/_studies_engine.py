@@ -610,6 +610,7 @@ class Context:
     yes: bool = True
     max_minutes: float | None = None
     plan_only: bool = False
+    suffix: str = ""
     log: Callable[[str], None] = print
     records: dict[str, dict[str, Any]] = field(default_factory=dict)
     plans: list[CostPlan] = field(default_factory=list)

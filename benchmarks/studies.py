@@ -5,6 +5,13 @@
     python benchmarks/studies.py mstar-vs-chi  [--full] [--rule R] [--ch-unit U]  # Fig 4.5
     python benchmarks/studies.py period-vs-ch  [--full] [--rule R] [--ch-unit U]  # Fig 4.10
     python benchmarks/studies.py rule-unit     [--full]          # every (rule, unit) pair
+    python benchmarks/studies.py side-by-side  # the thesis, linear, bicheck, IB on one page
+
+The periodic studies take --solver linear|bi|ib (default linear) and --setting KEY=VALUE for
+the solver, run on the run engine (benchmarks/_studies_engine.py: a process pool of --workers,
+or --scheduler ADDRESS for dask; every run stored under --store, so a rerun resumes), and print
+the cost plan (the solvers' plan() summed, CPU and wall on the workers) before they start: more
+than a minute asks for --yes or a --max-minutes budget; --plan prints it and stops.
 
 Each study is one file (benchmarks/study_<name>.py) with the shared pieces in
 benchmarks/_studies_common.py. Each writes CSV + PNG + JSON (with runtimes) to
@@ -37,6 +44,7 @@ Stochastic runs start from the exact ellipse at t = 0 with thermal noise on.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
@@ -66,6 +74,7 @@ from study_mstar_vs_chi import study_mstar  # noqa: E402
 from study_period_vs_ch import study_period  # noqa: E402
 from study_reversal import study_reversal  # noqa: E402
 from study_rule_unit import study_rule_unit  # noqa: E402
+from study_side_by_side import study_side_by_side  # noqa: E402
 from study_threshold import study_threshold  # noqa: E402
 
 import modes  # noqa: E402
@@ -79,6 +88,7 @@ STUDIES: dict[str, Callable[..., dict[str, Any]]] = {
     "mstar-vs-chi": study_mstar,
     "period-vs-ch": study_period,
     "rule-unit": study_rule_unit,
+    "side-by-side": lambda out, size: study_side_by_side(out),
 }
 __all__ = ["CH_THESIS", "DEFAULT_RULE", "DEFAULT_UNIT", "SIZES", "STRAINS", "STUDIES", "main"]
 THRESHOLD_STUDIES = ("threshold", "mstar-vs-chi", "period-vs-ch", "rule-unit")
@@ -135,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--full", action="store_true", help="bigger sizes (a bigger machine)")
     ap.add_argument(
         "--size",
-        choices=sorted(SIZES["reversal"]),
+        choices=["toy", "short", "default", "full"],
         default=None,
         help="explicit size (toy: the smoke test's; overrides --full)",
     )
@@ -195,6 +205,11 @@ def main(argv: list[str] | None = None) -> int:
         help="refuse to start if the plan predicts more wall time than this",
     )
     ap.add_argument("--plan", action="store_true", help="print the cost plan and stop")
+    ap.add_argument(
+        "--suffix",
+        default="",
+        help="appended to the output files' names (e.g. n256 for a second grid)",
+    )
     a = ap.parse_args(argv)
     choice = None
     ctx = None
@@ -203,6 +218,7 @@ def main(argv: list[str] | None = None) -> int:
             ctx = Context(solver=a.solver, settings=_settings(a.setting),
                           store=a.store or STORE, workers=a.workers, scheduler=a.scheduler,
                           yes=a.yes, max_minutes=a.max_minutes, plan_only=a.plan,
+                          suffix=a.suffix,
                           log=lambda m: print(m, flush=True))  # fmt: skip
             if a.workers < 1:
                 raise ValueError(f"--workers must be >= 1, got {a.workers}")
@@ -210,6 +226,10 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError as e:
             print(f"studies.py: error: {e}", file=sys.stderr)
             return 2
+    elif a.study == "reversal" and (a.size or "default") not in SIZES["reversal"]:
+        print(f"studies.py: error: --size {a.size}: reversal has sizes "
+              f"{sorted(SIZES['reversal'])}", file=sys.stderr)  # fmt: skip
+        return 2
     elif a.solver != "linear" or a.setting:
         print(f"studies.py: error: --solver/--setting: {a.study} runs the linear model (and "
               "--ib); the solver choice is for the periodic studies", file=sys.stderr)  # fmt: skip
@@ -252,6 +272,7 @@ def main(argv: list[str] | None = None) -> int:
     name = a.study
     if ctx is not None:
         payload.update(_run_accounting(ctx))
+        payload["sessions"] = _log_session(ctx, a.study, size, payload)
         name = fname(ctx, f"{a.study}.json").removesuffix(".json")
     if choice is not None:
         payload["threshold_reading"] = choice.describe()
@@ -264,6 +285,29 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{a.study}{reading}: {payload['wall_time_s']:.1f} s wall, "
           f"{payload['cpu_time_s']:.1f} s CPU in this process{extra} -> {path}")  # fmt: skip
     return 0
+
+
+def _log_session(ctx: Context, study: str, size: str, payload: dict[str, Any]) -> dict[str, Any]:
+    """Append this invocation to STORE/SOLVER/sessions.jsonl and sum the invocations of the
+    same study, size and suffix that computed runs: an ensemble run over several sessions
+    (interrupted, resumed) reports the wall time of all of them."""
+    path = ctx.folder() / "sessions.jsonl"
+    computed = sum(1 for r in ctx.records.values() if not r.get("stored"))
+    p = ctx.plans[-1] if ctx.plans else None
+    this = {"study": study, "size": size, "suffix": ctx.suffix, "wall_s": payload["wall_time_s"],
+            "n_computed": (p.n_runs - p.n_stored) if p else computed,
+            "load_average": payload["load_average"], "time": time.time()}  # fmt: skip
+    ctx.folder().mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as fh:
+        fh.write(json.dumps(this) + "\n")
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    mine = [r for r in rows if (r["study"], r["size"], r.get("suffix", "")) ==
+            (study, size, ctx.suffix) and r["n_computed"] > 0]  # fmt: skip
+    return {
+        "n": len(mine),
+        "wall_s_total": float(sum(r["wall_s"] for r in mine)),
+        "runs_computed": int(sum(r["n_computed"] for r in mine)),
+    }
 
 
 def _run_accounting(ctx: Context) -> dict[str, Any]:

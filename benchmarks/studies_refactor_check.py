@@ -1,6 +1,7 @@
 """Check that the studies on the run engine reproduce the committed linear result files.
 
     python benchmarks/studies_refactor_check.py [--out DIR] [--store DIR] [--reuse]
+        [--committed DIR] [--report NAME]
 
 Reruns the four periodic studies (threshold, mstar-vs-chi, period-vs-ch, rule-unit) with the
 linear model at their default sizes into DIR (default /tmp/studies-refactor-check; --reuse
@@ -67,6 +68,12 @@ def compare(committed: Path, new: Path) -> dict:
                       for i in bad]  # fmt: skip
     out["identical"] = not diffs
     out["differences"] = diffs
+    rel: dict[str, float] = {}
+    for d in diffs:
+        if "ulps" in d and d["committed"] != 0:
+            r = abs(d["new"] - d["committed"]) / abs(d["committed"])
+            rel[d["column"]] = max(rel.get(d["column"], 0.0), r)
+    out["max_rel_diff_by_column"] = rel
     return out
 
 
@@ -98,6 +105,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=Path("/tmp/studies-refactor-check"))
     ap.add_argument("--store", type=Path, default=None)
     ap.add_argument("--reuse", action="store_true", help="compare the files already in --out")
+    ap.add_argument(
+        "--committed",
+        type=Path,
+        default=HERE / "results" / "studies",
+        help="the files to compare with (default: the committed ones)",
+    )
+    ap.add_argument(
+        "--report",
+        default="refactor_check",
+        help="name of the report (benchmarks/results/studies/NAME.json)",
+    )
     a = ap.parse_args(argv)
     import studies
 
@@ -112,11 +130,11 @@ def main(argv: list[str] | None = None) -> int:
                     "load_average": list(os.getloadavg()), "files": {}}  # fmt: skip
     for files in FILES.values():
         for f in files:
-            report["files"][f] = compare(HERE / "results" / "studies" / f, a.out / f)
+            report["files"][f] = compare(a.committed / f, a.out / f)
     fin = report["files"]["rule_unit_final.csv"]
-    rows = sorted({d["row"] for d in fin.get("differences", [])})
+    rows = sorted({d["row"] for d in fin.get("differences", [])})[:5]  # at most 5 reruns
     if rows:
-        committed = pd.read_csv(HERE / "results" / "studies" / "rule_unit_final.csv")
+        committed = pd.read_csv(a.committed / "rule_unit_final.csv")
         report["rule_unit_final_old_path"] = []
         for i in rows:
             v = old_path_final(committed.iloc[i])
@@ -127,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
                 "engine_equals_old_path_today": bool(_bits(np.array([v]))[0]
                                                      == _bits(np.array([new]))[0]),
             })  # fmt: skip
-    path = HERE / "results" / "studies" / "refactor_check.json"
+    path = HERE / "results" / "studies" / f"{a.report}.json"
     path.write_text(json.dumps(report, indent=1))
     for f, r in report["files"].items():
         n = len(r.get("differences", []))

@@ -1,0 +1,294 @@
+"""The side-by-side page of the periodic studies (docs/studies.md): for each study, the thesis's
+claim, the linear model, bicheck and the IB, each with its spread, read from the result files
+the study commands wrote (benchmarks/results/studies/STUDY[_SOLVER].csv/.json; a solver
+whose files are missing is listed as not run). Writes side_by_side.json and one figure per
+study, side_by_side_<study>.png.
+
+    python benchmarks/studies.py side-by-side
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from _studies_common import CH_THESIS, PERIOD_READINGS, STRAINS, THESIS, _plt
+
+SOLVERS = ("linear", "bi", "ib")
+COLORS = {"linear": "C0", "bi": "C2", "ib": "C3", "thesis": "k"}
+
+
+def _stem(name: str, solver: str, suffix: str = "") -> str:
+    s = name if solver == "linear" else f"{name}_{solver}"
+    return s + (f"_{suffix}" if suffix else "")
+
+
+def _read(out: Path, name: str, solver: str, suffix: str = "") -> tuple[Any, Any]:
+    c, j = out / f"{_stem(name, solver, suffix)}.csv", out / f"{_stem(name, solver, suffix)}.json"
+    return (pd.read_csv(c) if c.exists() else None,
+            json.loads(j.read_text()) if j.exists() else None)  # fmt: skip
+
+
+def _f(x: Any) -> float:
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return math.nan
+    return v
+
+
+def _stats(v: np.ndarray) -> dict[str, Any]:
+    v = np.asarray(v, dtype=float)
+    v = v[np.isfinite(v)]
+    if not v.size:
+        return {"n": 0}
+    return {"n": int(v.size), "mean": float(v.mean()),
+            "std": float(v.std(ddof=1)) if v.size > 1 else math.nan,
+            "min": float(v.min()), "max": float(v.max())}  # fmt: skip
+
+
+def _status_counts(df: pd.DataFrame | None) -> dict[str, int]:
+    if df is None or "status" not in df.columns:
+        return {}
+    return {str(k): int(v) for k, v in df.status.value_counts().items()}
+
+
+def _cost(js: dict | None) -> dict[str, Any]:
+    if js is None:
+        return {}
+    s = js.get("sessions") or {}
+    return {"runs_cpu_s": (js.get("runs") or {}).get("cpu_s"),
+            "wall_s_all_sessions": s.get("wall_s_total", js.get("wall_time_s")),
+            "wall_s_last_session": js.get("wall_time_s"),
+            "load_average_last": js.get("load_average")}  # fmt: skip
+
+
+# --------------------------------------------------------------------------------------------
+def threshold(out: Path) -> dict[str, Any]:
+    res: dict[str, Any] = {"thesis": {
+        "stage2": "4-fold (deterministic), 3-fold (stochastic), Figs 3.10, 3.14; elongated "
+                  "stochastic: p_4 then p_3 (Fig 3.21)",
+        "stage_times_s": "quasi-circular stochastic stage 2 at t = 40-86 s (t' = 160-344), "
+                         "p_2 dominant again after (Fig 3.13)",
+        "final_angle": "about 45 deg, oscillating between 38 and 51 deg; normal over "
+                       "realizations with mean 44.99 deg (Fig 3.25)"}}  # fmt: skip
+    for solver in SOLVERS:
+        df, js = _read(out, "threshold", solver)
+        if df is None:
+            res[solver] = "not run"
+            continue
+        r: dict[str, Any] = {"statuses": _status_counts(df), "cost": _cost(js),
+                             "t_prime_end": (js or {}).get("sizes", {}).get("t_prime_end"),
+                             "t_prime_end_det": (js or {}).get("sizes", {}).get(
+                                 "t_prime_end_det")}  # fmt: skip
+        for (case, kind), gall in df.groupby(["case", "kind"]):
+            key = f"{case}/{kind}"
+            g = gall[gall.status == "OK"]
+            d: dict[str, Any] = {"n_ok": len(g), "n_all": len(gall),
+                                 "statuses": _status_counts(gall)}  # fmt: skip
+            r[key] = d
+            if g.empty:
+                continue
+            vc = g.stage2_mode.value_counts().sort_index()
+            d["stage2_mode_counts"] = {str(int(m)): int(n) for m, n in vc.items()}
+            d["p2_takes_over"] = _stats(g.t_prime_p2_takes_over)
+            d["p2_takes_over_n_never"] = int(g.t_prime_p2_takes_over.isna().sum())
+            d["stage2_start"] = _stats(g.t_prime_stage2_start)
+            fold = np.minimum(g.incl_final_deg % 180, 180 - g.incl_final_deg % 180)
+            d["final_abs_angle"] = _stats(fold)
+            d["band_last10pct"] = [_f(g.incl_last10pct_min_deg.min()),
+                                   _f(g.incl_last10pct_max_deg.max())]  # fmt: skip
+            d["axial_before_last_reversal"] = _stats(g.incl_before_last_rev_axial_deg.abs())
+            d["locked"] = int(g.locked.sum())
+            d["m_star"] = {c: _stats(g[c]) for c in g.columns if c.startswith("m_star_tp")}
+            fin = (js or {}).get("final_inclination", {}).get(key, {})
+            d["normality"] = {k: fin.get(k) for k in ("final_abs_shapiro_p", "pooled_shapiro_p",
+                                                      "pooled_p5_deg", "pooled_p95_deg",
+                                                      "pooled_mean_deg", "pooled_n")}  # fmt: skip
+        res[solver] = r
+    return res
+
+
+def mstar(out: Path) -> dict[str, Any]:
+    res: dict[str, Any] = {"thesis": THESIS["mstar_vs_chi"]}
+    for solver in SOLVERS:
+        df, js = _read(out, "mstar_vs_chi", solver)
+        if df is None:
+            res[solver] = "not run"
+            continue
+        ok = df[df.status == "OK"]
+        r: dict[str, Any] = {"statuses": _status_counts(df), "cost": _cost(js)}
+        for (S, kind), g in ok.groupby(["S", "kind"]):
+            r[f"S={S:g}/{kind}"] = _stats(g.m_star)
+        res[solver] = r
+    return res
+
+
+def period(out: Path) -> dict[str, Any]:
+    th = THESIS["period_vs_ch"]
+    res: dict[str, Any] = {"thesis": {"C_h": list(CH_THESIS), "det": th["det"],
+                                      "sto": th["sto"]}}  # fmt: skip
+    for solver in SOLVERS:
+        df, js = _read(out, "period_vs_ch", solver)
+        if df is None:
+            res[solver] = "not run"
+            continue
+        r = {"statuses": _status_counts(df), "cost": _cost(js),
+             "readings": (js or {}).get("readings", {}),
+             "t_prime_end": (js or {}).get("sizes", {}).get("t_prime_end")}  # fmt: skip
+        res[solver] = r
+    return res
+
+
+def rule_unit(out: Path) -> dict[str, Any]:
+    res: dict[str, Any] = {}
+    for solver in SOLVERS:
+        df, js = _read(out, "rule_unit_readings", solver)
+        if df is None or df.empty:
+            res[solver] = "not run"
+            continue
+        best = df.sort_values("max_rel_err").groupby("kind").head(3)
+        res[solver] = {"best": best.to_dict(orient="records"),
+                       "cost": _cost(_read(out, "rule_unit", solver)[1])}  # fmt: skip
+    return res
+
+
+# --------------------------------------------------------------------------------------------
+def _plot_threshold(path: Path, out: Path) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(2, 3, figsize=(16, 8.5))
+    for i, case in enumerate(("quasi", "elong")):
+        for j, solver in enumerate(SOLVERS):
+            df, _ = _read(out, "threshold", solver)
+            if df is None:
+                continue
+            ok = df[(df.status == "OK") & (df.case == case)]
+            for k, kind in enumerate(("det", "det_asym", "sto")):
+                g = ok[ok.kind == kind]
+                if g.empty:
+                    continue
+                x = j * 4 + k + np.linspace(-0.15, 0.15, len(g))
+                ax[i, 0].plot(x, g.stage2_mode, "o", color=COLORS[solver], alpha=0.7)
+                tk = g.t_prime_p2_takes_over.to_numpy(dtype=float)
+                ax[i, 1].plot(x, np.where(np.isfinite(tk), tk, g.t_prime_end), "o",
+                              mfc="none" if kind != "sto" else COLORS[solver],
+                              color=COLORS[solver])  # fmt: skip
+                fold = np.minimum(g.incl_final_deg % 180, 180 - g.incl_final_deg % 180)
+                ax[i, 2].plot(x, fold, "o", color=COLORS[solver], alpha=0.7)
+                lo, hi = g.incl_last10pct_min_deg, g.incl_last10pct_max_deg
+                lo_f = np.minimum(lo % 180, 180 - lo % 180)
+                hi_f = np.minimum(hi % 180, 180 - hi % 180)
+                if kind == "sto":
+                    ax[i, 2].vlines(x, np.minimum(lo_f, hi_f), np.maximum(lo_f, hi_f),
+                                    color=COLORS[solver], alpha=0.3)  # fmt: skip
+        ticks = [j * 4 + k for j in range(3) for k in range(3)]
+        labels = [f"{s}\n{k}" for s in SOLVERS for k in ("det", "asym", "sto")]
+        for a in ax[i]:
+            a.set_xticks(ticks, labels, fontsize=7)
+        ax[i, 0].set_ylabel("stage-2 mode")
+        ax[i, 0].set_title(f"{case}: stage-2 mode per run (thesis: 4 det, 3 sto)")
+        ax[i, 1].set_title(f"{case}: t' at which p_2 takes over (open: not by the end)")
+        ax[i, 2].axhline(44.99, color="k", ls="--", lw=0.8)
+        ax[i, 2].axhspan(38, 51, color="k", alpha=0.08)
+        ax[i, 2].set_title(f"{case}: final |angle| (deg), last-10 % range; thesis 44.99, 38-51")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _plot_mstar(path: Path, out: Path) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for j, solver in enumerate(SOLVERS):
+        df, _ = _read(out, "mstar_vs_chi", solver)
+        if df is None:
+            continue
+        ok = df[df.status == "OK"]
+        for kind, mk in (("det", "o-."), ("sto", "s")):
+            g = ok[ok.kind == kind].groupby("S").m_star.agg(["mean", "min", "max"])
+            if g.empty:
+                continue
+            x = g.index * (1 + 0.04 * (j - 1))
+            ax.errorbar(x, g["mean"], yerr=[g["mean"] - g["min"], g["max"] - g["mean"]],
+                        fmt=mk, color=COLORS[solver], capsize=3, mfc="none" if kind == "det"
+                        else COLORS[solver], label=f"{solver} {kind}")  # fmt: skip
+    ax.set_xscale("log", base=2)
+    ax.set_xticks(STRAINS, [f"{s:g}" for s in STRAINS])
+    ax.set_xlabel("S (1/s)")
+    ax.set_ylabel("m* at min |p_2| of the last period")
+    ax.set_title("m* against S (thesis Fig 4.5: det ~4, sto varies more, grows slightly)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _plot_period(path: Path, out: Path) -> None:
+    plt = _plt()
+    th = THESIS["period_vs_ch"]
+    fig, ax = plt.subplots(2, 4, figsize=(18, 8), sharey=True)
+    for i, kind in enumerate(("det", "sto")):
+        for j, q in enumerate(PERIOD_READINGS):
+            a = ax[i, j]
+            a.plot(CH_THESIS, th[kind], "k*--", ms=10, label="thesis (IB)")
+            for solver in SOLVERS:
+                _, js = _read(out, "period_vs_ch", solver)
+                rd = (js or {}).get("readings", {}).get(f"{kind}/{q}")
+                if not rd:
+                    continue
+                m = np.array(rd["mean"], dtype=float)
+                lo = np.array(rd["min"], dtype=float)
+                hi = np.array(rd["max"], dtype=float)
+                a.errorbar(CH_THESIS, m, yerr=[m - lo, hi - m], fmt="o-", capsize=3,
+                           color=COLORS[solver],
+                           label=f"{solver} (max err {rd['max_rel_err']:.2f})")  # fmt: skip
+            a.set_xscale("log")
+            a.set_yscale("log")
+            a.set_title(f"{kind}: {q.replace('_', ' ')}")
+            a.set_xlabel("C_h")
+            a.legend(fontsize=7)
+    ax[0, 0].set_ylabel("period (t')")
+    ax[1, 0].set_ylabel("period (t')")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _plot_rule_unit(path: Path, out: Path) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(1, 2, figsize=(16, 5), sharey=True)
+    for i, kind in enumerate(("det", "sto")):
+        a = ax[i]
+        labels: list[str] = []
+        for j, solver in enumerate(SOLVERS):
+            df, _ = _read(out, "rule_unit_readings", solver)
+            if df is None or df.empty:
+                continue
+            g = df[(df.rule == "re") & (df.kind == kind)]
+            if not labels:
+                labels = [f"{u}\n{q}" for u, q in zip(g.unit, g.reading, strict=True)]
+            keys = [f"{u}\n{q}" for u, q in zip(g.unit, g.reading, strict=True)]
+            x = np.array([labels.index(k) for k in keys if k in labels]) + 0.25 * (j - 1)
+            y = g.max_rel_err.to_numpy()[[k in labels for k in keys]]
+            a.bar(x, np.minimum(y, 3), width=0.25, color=COLORS[solver], label=solver)
+        a.set_xticks(range(len(labels)), labels, rotation=90, fontsize=6)
+        a.axhline(0.15, color="k", ls=":", lw=0.8)
+        a.set_title(f"rule re, {kind}: max relative error against the thesis table")
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def study_side_by_side(out: Path) -> dict[str, Any]:
+    payload = {"threshold": threshold(out), "mstar-vs-chi": mstar(out),
+               "period-vs-ch": period(out), "rule-unit": rule_unit(out)}  # fmt: skip
+    _plot_threshold(out / "side_by_side_threshold.png", out)
+    _plot_mstar(out / "side_by_side_mstar_vs_chi.png", out)
+    _plot_period(out / "side_by_side_period_vs_ch.png", out)
+    _plot_rule_unit(out / "side_by_side_rule_unit.png", out)
+    return payload
