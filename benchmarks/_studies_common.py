@@ -631,31 +631,44 @@ DEFAULT_UNIT = "ch-share"
 
 @dataclass(frozen=True)
 class ThresholdChoice:
-    """Which reading of the thesis's threshold a study uses: the rule, the unit of C_h and a
-    dwell (refractory time between reversals) in t' = S t."""
+    """Which reading of the thesis's threshold a study uses: the rule, the unit of C_h, a
+    dwell (refractory time between reversals) in t' = S t, and which excess length converts
+    C_h to a |p_2| threshold: "run" (each solver its own: the linear model its quadratic Delta,
+    a nonlinear solver the measured one; the default) or "exact" (the exact Delta of the
+    initial ellipse, given to every solver as an absolute |p_2| threshold: the linear model
+    then reverses at the nonlinear solvers' |p_2|)."""
 
     rule: str = DEFAULT_RULE
     unit: str = DEFAULT_UNIT
     dwell_prime: float = 0.0
+    ch_delta: str = "run"
 
     def __post_init__(self) -> None:
         modes.flows.check_rule(self.rule)
         modes.flows.check_unit(self.unit)
+        if self.ch_delta not in ("run", "exact"):
+            raise ValueError(f"ch_delta must be 'run' or 'exact', got {self.ch_delta!r}")
         if not (math.isfinite(self.dwell_prime) and self.dwell_prime >= 0):
             raise ValueError(f"dwell must be >= 0 in t' = S t (admissible [0, inf)), got "
                              f"{self.dwell_prime!r}")  # fmt: skip
 
     def flow(self, case: Case, ch: float, t_first: float) -> modes.ThresholdReversal:
+        thr, unit = ch, self.unit
+        if self.ch_delta == "exact":
+            thr = modes.flows.threshold_p2(ch, self.unit, exact_delta(case))
+            unit = "p2"
         return modes.ThresholdReversal(
             chi=case.si.chi,
-            threshold=ch,
-            unit=self.unit,
+            threshold=thr,
+            unit=unit,
             rule=self.rule,
             dwell=case.that(self.dwell_prime),
             t_first=t_first,
         )
 
     def delta(self, case: Case, M: int) -> float:
+        if self.ch_delta == "exact":
+            return exact_delta(case)
         sc = case.scene(modes.Steady(chi=case.si.chi), M, 1.0, False)
         return float(excess_length(sc.initial_modes()))
 
@@ -670,7 +683,19 @@ class ThresholdChoice:
     def describe(self) -> dict[str, Any]:
         u = modes.flows.THRESHOLD_UNITS[self.unit]
         return {"rule": self.rule, "unit": self.unit, "unit_meaning": u.label,
-                "dwell_prime": self.dwell_prime}  # fmt: skip
+                "dwell_prime": self.dwell_prime, "ch_delta": self.ch_delta}  # fmt: skip
+
+
+def exact_delta(case: Case) -> float:
+    """The exact excess length L / R - 2 pi of the case's initial ellipse (equal-area radius
+    R = 1): the perimeter by the trapezoid rule on 4096 points, exponentially convergent for
+    this smooth periodic integrand; 0.9942 for the 0.4 ellipse (the thesis's 0.994), 0.0587
+    for the 0.8 one (its 0.0587)."""
+    q = case.axis_ratio
+    a, b = 1.0 / math.sqrt(q), math.sqrt(q)
+    t = np.linspace(0.0, 2 * math.pi, 4096, endpoint=False)
+    L = 2 * math.pi * float(np.mean(np.hypot(a * np.sin(t), b * np.cos(t))))
+    return L - 2 * math.pi
 
 
 def threshold_specs(
@@ -699,6 +724,7 @@ def threshold_specs(
 
     common = {"solver": ctx.solver, "case": case.name, "S": case.S, "C_h": float(ch),
               "M": int(M), "rule": choice.rule, "unit": choice.unit,
+              "ch_delta": choice.ch_delta,
               "dwell_prime": float(choice.dwell_prime),
               # n_frames sets the linear model's save_every only (not in a nonlinear run's key)
               "n_frames": int(n_frames) if ctx.solver == "linear" else 0,

@@ -90,6 +90,7 @@ class StudyRun:
     rule: str
     unit: str
     dwell_prime: float = 0.0
+    ch_delta: str = "run"
     n_frames: int = 20_000
     settings: tuple[tuple[str, Any], ...] = ()
     study: str = ""
@@ -107,6 +108,8 @@ class StudyRun:
         d = dataclasses.asdict(self)
         for k in ("study", "realization", "tag"):
             d.pop(k)
+        if d["ch_delta"] == "run":  # the default, absent from the keys of the first runs
+            d.pop("ch_delta")
         blob = json.dumps(d, sort_keys=True, default=str)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
@@ -122,7 +125,8 @@ class StudyRun:
     def choice(self) -> Any:
         from _studies_common import ThresholdChoice
 
-        return ThresholdChoice(rule=self.rule, unit=self.unit, dwell_prime=self.dwell_prime)
+        return ThresholdChoice(rule=self.rule, unit=self.unit, dwell_prime=self.dwell_prime,
+                               ch_delta=self.ch_delta)  # fmt: skip
 
     @property
     def noise(self) -> bool:
