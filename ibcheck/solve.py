@@ -36,6 +36,7 @@ from ibcheck.result import (
 )
 from ibcheck.schemes import make_scheme
 from ibcheck.setup import (
+    LEGACY,
     IBSettings,
     checked_initial_nodes,
     initial_nodes,
@@ -218,6 +219,8 @@ def simulate(
         rng.bit_generator.state = ck["rng_state"]
         flow.set_state(ck.get("flow", {"flip": ck["flip"], "armed": ck["armed"]}))
         rec = _Record.from_arrays(M, ck["arrays"])
+        if "scheme_state" in ck and hasattr(scheme, "set_state"):
+            scheme.set_state(ck["scheme_state"])
         nsteps = ck["nsteps"]
         Pi = list(ck.get("Pi", []))
         err = ck.get("err", {})
@@ -275,6 +278,8 @@ def simulate(
             "permeation": permeation,
             "fluid": bool(fluid),
         }
+        if hasattr(scheme, "get_state"):  # the shape its implicit operator was measured on
+            state["scheme_state"] = scheme.get_state()
         _write_checkpoint(path, scene, s, rec, X, Y, state, info)
 
     loop = run_loop(
@@ -579,7 +584,7 @@ def _load_checkpoint(
         "max_hours",
     )  # where and when to checkpoint, size limits: not the run's physics
     mine = json.loads(json.dumps({k: v for k, v in asdict(s).items() if k not in skip}))
-    theirs = {k: v for k, v in meta["settings"].items() if k in mine}
+    theirs = {k: v for k, v in {**LEGACY, **meta["settings"]}.items() if k in mine}
     if meta["scene"] is not None:
         mine["scene"], theirs["scene"] = json.loads(json.dumps(scene.to_dict())), meta["scene"]
     diff = checkpoint_differences(theirs, mine)  # each field with both values, one line
