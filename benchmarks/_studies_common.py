@@ -135,15 +135,40 @@ SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
             },
         },
     },
-    # bicheck (deterministic only): both vesicles to t' = 300, the chapter-4 sets
+    # bicheck (deterministic only, M = 32: its default N = 80 nodes): both vesicles to
+    # t' = 300, the chapter-4 sets; short: the same on t' <= 10 (the IB's grid-check window)
     "bi": {
         "threshold": {
-            "default": {"M": 64, "tp_end": 300.0, "n_sto": 0, "asym": ("quasi", "elong")}
+            "toy": {"M": 16, "tp_end": 1.3, "n_sto": 0, "cases": ("elong",), "asym": ()},
+            "short": {"M": 32, "tp_end": 10.0, "n_sto": 0, "asym": ("quasi", "elong")},
+            "default": {"M": 32, "tp_end": 300.0, "n_sto": 0, "asym": ("quasi", "elong")},
         },
-        "mstar-vs-chi": {"default": {"M": 64, "tp_end": 60.0, "n_sto": 0}},
-        "period-vs-ch": {"default": {"M": 64, "tp_end": 30.0, "n_sto": 0}},
+        "mstar-vs-chi": {
+            "toy": {"M": 16, "tp_end": 1.3, "n_sto": 0, "strains": (4.0,)},
+            "default": {"M": 32, "tp_end": 60.0, "n_sto": 0},
+        },
+        "period-vs-ch": {
+            "toy": {"M": 16, "tp_end": 1.3, "n_sto": 0, "ch": (100,)},
+            "short": {"M": 32, "tp_end": 10.0, "n_sto": 0},
+            "default": {"M": 32, "tp_end": 30.0, "n_sto": 0},
+        },
         "rule-unit": {
-            "default": {"M": 64, "tp_period": 20.0, "tp_final": 150.0, "n_sto": 0, "rules": ("re",)}
+            "toy": {
+                "M": 16,
+                "tp_period": 1.3,
+                "tp_final": 1.3,
+                "n_sto": 0,
+                "rules": ("re",),
+                "units": ("ch-share",),
+                "ch": (100,),
+            },
+            "default": {
+                "M": 32,
+                "tp_period": 20.0,
+                "tp_final": 150.0,
+                "n_sto": 0,
+                "rules": ("re",),
+            },
         },
     },
 }
@@ -758,9 +783,12 @@ def run_columns(run: Any, res: Any, ctx: Any) -> dict[str, Any]:
     # choices"): the linear model's quadratic Delta of its modes, a nonlinear solver's
     # measured L / R - 2 pi (0.994 for the 0.4 ellipse against the quadratic 1.425)
     d0 = None
-    if res is not None:
-        d0 = res.extras.get("delta0")
-        d0 = float(excess_length(res.p[0])) if d0 is None else float(d0)
+    if getattr(run, "ch_delta", "run") == "exact":
+        d0 = exact_delta(run.case_obj)
+    elif res is not None and run.solver == "ib":  # the IB's own conversion: measured Delta
+        d0 = float(res.extras.get("delta0", float("nan")))
+    elif res is not None:  # the linear model's and bicheck's: the quadratic Delta of the modes
+        d0 = float(res.extras.get("delta0_quadratic", excess_length(res.p[0])))
     try:
         p2_run = None if d0 is None else run.choice().flow(run.case_obj, run.C_h, 0.0
                                                            ).absolute_threshold(d0)  # fmt: skip

@@ -278,6 +278,39 @@ def _worker_init(parent: int) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
+def limit_blas_threads(n: int = 1) -> int:
+    """One BLAS thread per run (bicheck's dense LU and products): the workers already fill the
+    cores, and OpenBLAS threads that wait for a descheduled sibling spin, which on this
+    shared box made a toy bicheck run ~50 times slower in CPU. Sets the thread count of every
+    OpenBLAS library loaded in this process (numpy's and scipy's), found in /proc/self/maps
+    (Linux; elsewhere nothing is done: set OPENBLAS_NUM_THREADS=1 before starting). Returns
+    how many libraries it set."""
+    import ctypes
+
+    import scipy.linalg  # noqa: F401  (loads scipy's OpenBLAS, so that it is limited too)
+
+    try:
+        maps = Path("/proc/self/maps").read_text()
+    except OSError:
+        return 0
+    libs = sorted({ln.split()[-1] for ln in maps.splitlines()
+                   if "openblas" in ln.lower() and ".so" in ln.split()[-1]})  # fmt: skip
+    done = 0
+    for path in libs:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for name in ("scipy_openblas_set_num_threads64_", "scipy_openblas_set_num_threads",
+                     "openblas_set_num_threads64_", "openblas_set_num_threads"):  # fmt: skip
+            f = getattr(lib, name, None)
+            if f is not None:
+                f(ctypes.c_int(n))
+                done += 1
+                break
+    return done
+
+
 def execute_one(run: StudyRun, store: str | Path) -> dict[str, Any]:
     """Run `run` (unless stored) and store its SolverResult as STORE/KEY; return its record
     (key, status, message, wall, steps, CPU seconds of this process). Never raises for the
@@ -292,6 +325,7 @@ def execute_one(run: StudyRun, store: str | Path) -> dict[str, Any]:
         meta = json.loads(base.with_suffix(".json").read_text())
         rec.update(status=meta["status"], message=meta["message"], stored=True)
         return rec
+    limit_blas_threads(1)
     cpu0, t0w = time.process_time(), time.perf_counter()
     try:
         solver = registry.get(run.solver)
@@ -485,6 +519,9 @@ def _pool(todo: list[StudyRun], store: Path, workers: int,
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     ctx = multiprocessing.get_context("spawn")
+    # one BLAS thread per worker (bicheck's dense solves): the workers already fill the cores
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
     order = sorted(todo, key=lambda r: -per.get(r.key, 0.0))  # longest first
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
                              initargs=(os.getpid(),)) as ex:  # fmt: skip

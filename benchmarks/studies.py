@@ -106,6 +106,8 @@ def _choice(a: argparse.Namespace) -> ThresholdChoice:
     except ValueError as e:
         raise ValueError(f"--ch-unit: {e}") from None
     try:
+        if a.ch_delta is None:
+            a.ch_delta = "run" if getattr(a, "solver", "linear") in ("linear", "modes") else "exact"
         c = ThresholdChoice(rule=a.rule, unit=a.ch_unit, dwell_prime=a.dwell,
                             ch_delta=a.ch_delta)  # fmt: skip
     except ValueError as e:
@@ -170,9 +172,11 @@ def main(argv: list[str] | None = None) -> int:
         default=0.0,
         help="refractory time between threshold reversals, in t' (default 0)",
     )
-    ap.add_argument("--ch-delta", choices=["run", "exact"], default="run",
+    ap.add_argument("--ch-delta", choices=["run", "exact"], default=None,
                     help="the excess length converting C_h to |p_2|: each solver its own "
-                    "(run, default) or the exact ellipse's for all (exact)")  # fmt: skip
+                    "(run; the linear model's default: its quadratic Delta) or the exact "
+                    "ellipse's, the same |p_2| for every solver (exact; the nonlinear "
+                    "solvers' default)")  # fmt: skip
     ap.add_argument("--solver", default="linear",
                     help="periodic studies: the solver that runs them, a registered name "
                     f"({', '.join(registry.names())}; default linear)")  # fmt: skip

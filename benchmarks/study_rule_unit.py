@@ -178,7 +178,9 @@ def study_rule_unit(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> 
     pairs = []
     for rule in z.get("rules", modes.flows.RULES):
         for unit in z.get("units", UNITS):
-            c = ThresholdChoice(rule=rule, unit=unit, dwell_prime=choice.dwell_prime)
+            c = ThresholdChoice(
+                rule=rule, unit=unit, dwell_prime=choice.dwell_prime, ch_delta=choice.ch_delta
+            )
             pairs.append((c, _period_specs(ctx, c, z), _final_specs(ctx, c, z)))
     every = [r for _, ps, fs in pairs for r in [q[-1] for q in ps] + fs]
     results = ctx.run(every)

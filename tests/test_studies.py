@@ -57,18 +57,20 @@ def linear_out(studies, tmp_path_factory):  # noqa: ANN001, ANN201
     return get
 
 
-@pytest.fixture(scope="module")
-def ib_out(studies, tmp_path_factory):  # noqa: ANN001, ANN201
-    """The IB's toy studies (n = 32, N = 64), one store: runs the studies share are run once."""
-    out = tmp_path_factory.mktemp("ib")
+@pytest.fixture(scope="module", params=["ib", "bi"])
+def nl_out(request, studies, tmp_path_factory):  # noqa: ANN001, ANN201
+    """A nonlinear solver's toy studies (the IB at n = 32, N = 64; bicheck at N = 64), one
+    store per solver: the runs the studies share are run once. Returns (solver, get)."""
+    solver = request.param
+    out = tmp_path_factory.mktemp(solver)
     cache: dict[str, dict] = {}
 
     def get(name: str) -> tuple[Path, dict]:
         if name not in cache:
-            cache[name] = _run(studies, name, out, "--solver", "ib")
+            cache[name] = _run(studies, name, out, "--solver", solver)
         return out, cache[name]
 
-    return get
+    return solver, get
 
 
 def _finite(df: pd.DataFrame, cols: list[str]) -> None:
@@ -213,45 +215,56 @@ def test_rule_unit(studies, linear_out) -> None:  # noqa: ANN001
 
 
 # --------------------------------------------------------------------------------------------
-# the same studies by the immersed-boundary solver (toy grid)
+# the same studies by the nonlinear solvers: the IB (toy grid) and bicheck
 # --------------------------------------------------------------------------------------------
-def test_threshold_ib(ib_out) -> None:  # noqa: ANN001
-    out, js = ib_out("threshold")
-    df = pd.read_csv(out / "threshold_ib.csv")
-    assert set(df.kind) == {"det", "sto"} and set(df.case) == {"elong"}
-    assert js["solver"] == "ib" and js["runs"]["n"] == len(df)
-    for row, res in zip(df[df.status == "OK"].itertuples(), _check_runs(df, out, "ib"),
+def test_threshold_nonlinear(nl_out) -> None:  # noqa: ANN001
+    solver, get = nl_out
+    out, js = get("threshold")
+    df = pd.read_csv(out / f"threshold_{solver}.csv")
+    # bicheck has no thermal noise: its studies run the deterministic runs only
+    assert set(df.kind) == ({"det", "sto"} if solver == "ib" else {"det"})
+    assert set(df.case) == {"elong"}
+    assert js["solver"] == solver and js["runs"]["n"] == len(df)
+    for row, res in zip(df[df.status == "OK"].itertuples(), _check_runs(df, out, solver),
                         strict=True):  # fmt: skip
         assert row.n_reversals == len(res.reversal_times)
         assert row.t_prime_reached == pytest.approx(_tprime(res.t[-1]))
-        assert res.p.shape[1] == 16 - 1 and res.x is not None  # the IB's M = N / 4, its curve
-    assert (out / "threshold_ib.png").stat().st_size > 0
+        assert res.p.shape[1] == 16 - 1 and res.x is not None  # M = 16, the membrane's curve
+        # the nonlinear solvers' default: C_h converted with the exact Delta of the 0.4
+        # ellipse (0.9942, written here: its perimeter by the trapezoid rule) for every solver
+        t = np.linspace(0, 2 * np.pi, 2048, endpoint=False)
+        d = 2 * np.pi * np.hypot(np.sin(t) / np.sqrt(0.4), np.sqrt(0.4) * np.cos(t)).mean()
+        assert row.p2_threshold_run == pytest.approx(np.sqrt(0.1 * (d - 2 * np.pi) / 3))
+    assert (out / f"threshold_{solver}.png").stat().st_size > 0
 
 
-def test_mstar_vs_chi_ib(ib_out) -> None:  # noqa: ANN001
-    out, js = ib_out("mstar-vs-chi")
-    df = pd.read_csv(out / "mstar_vs_chi_ib.csv")
+def test_mstar_vs_chi_nonlinear(nl_out) -> None:  # noqa: ANN001
+    solver, get = nl_out
+    out, js = get("mstar-vs-chi")
+    df = pd.read_csv(out / f"mstar_vs_chi_{solver}.csv")
     assert sorted(set(df.S)) == [4.0] and set(df.kind) == {"det"}
-    for row, res in zip(df[df.status == "OK"].itertuples(), _check_runs(df, out, "ib"),
+    for row, res in zip(df[df.status == "OK"].itertuples(), _check_runs(df, out, solver),
                         strict=True):  # fmt: skip
         assert row.m_star == pytest.approx(_m_star(res, row.S, row.t_prime), rel=1e-12)
 
 
-def test_period_vs_ch_ib(ib_out) -> None:  # noqa: ANN001
-    out, js = ib_out("period-vs-ch")
-    df = pd.read_csv(out / "period_vs_ch_ib.csv")
+def test_period_vs_ch_nonlinear(nl_out) -> None:  # noqa: ANN001
+    solver, get = nl_out
+    out, js = get("period-vs-ch")
+    df = pd.read_csv(out / f"period_vs_ch_{solver}.csv")
     assert sorted(set(df.C_h_thesis)) == [100] and set(df.kind) == {"det"}
-    _check_readings(df, out, js, "ib")
+    _check_readings(df, out, js, solver)
 
 
-def test_rule_unit_ib(ib_out) -> None:  # noqa: ANN001
-    out, js = ib_out("rule-unit")
-    per = pd.read_csv(out / "rule_unit_periods_ib.csv")
+def test_rule_unit_nonlinear(nl_out) -> None:  # noqa: ANN001
+    solver, get = nl_out
+    out, js = get("rule-unit")
+    per = pd.read_csv(out / f"rule_unit_periods_{solver}.csv")
     assert set(per.rule) == {"re"} and set(per.unit) == {"ch-share"}
-    _check_runs(per, out, "ib")
+    _check_runs(per, out, solver)
     # the runs it shares with period-vs-ch (same scene, settings and seed) were not rerun
-    if (out / "period_vs_ch_ib.csv").exists():
-        pv = pd.read_csv(out / "period_vs_ch_ib.csv")
+    if (out / f"period_vs_ch_{solver}.csv").exists():
+        pv = pd.read_csv(out / f"period_vs_ch_{solver}.csv")
         assert set(per.key) <= set(pv.key)
 
 
