@@ -11,7 +11,7 @@ writes one (the IB), and the rerun continues it with the solver's `resume`.
 Kinds of run (docs/studies.md "Common choices"):
 - "sto": one run of the scene with thermal noise from the exact ellipse at t = 0, the threshold
   protocol's first reversal at t' = S t = 1;
-- "det" / "det_asym": steady flow to t' = 1 (phase "pre", stored as KEY.pre), then the state
+- "det" / "det_asym": steady flow to t' = 1 (phase "pre", stored as KEY-pre), then the state
   reached there gets SEED added to every even mode, real with random signs (mirror-symmetric,
   `seed_even`) or to every mode with random phases ("det_asym", `seed_all`), and the threshold
   protocol starts from it (phase "post", reversed flow at its t = 0); the stored result is the
@@ -352,7 +352,7 @@ def _deterministic(solver: Any, run: StudyRun, base: Path) -> SolverResult:
     from _studies_common import seed_all, seed_even
 
     c = run.case_obj
-    pre_base = base.with_name(base.name + ".pre")
+    pre_base = base.with_name(base.name + "-pre")  # not a suffix: KEY.json is the result
     if pre_base.with_suffix(".json").exists():
         pre = SolverResult.load(pre_base)
     else:
@@ -395,15 +395,26 @@ class CostPlan:
     unknown: int = 0
     lines: list[str] = field(default_factory=list)
     per_run: dict[str, float] = field(default_factory=dict)
+    measured_cpu_s: float = 0.0
+    n_measured: int = 0
+    guard_wall_s: float = 0.0
+    n_unknown_both: int = 0
 
     def text(self) -> str:
+        todo = self.n_runs - self.n_stored
         unk = f"; {self.unknown} runs without a cost model" if self.unknown else ""
-        head = (f"plan: {self.n_runs} runs ({self.n_stored} stored, "
-                f"{self.n_runs - self.n_stored} to run): predicted CPU {_dur(self.cpu_s)}, "
-                f"wall {_dur(self.wall_s)} on {self.workers} worker"
-                f"{'s' if self.workers > 1 else ''}{unk} (the solvers' plan(); this box is "
-                "shared: under load a run can take several times its prediction)")  # fmt: skip
-        return "\n".join([head, *self.lines])
+        w = "s" if self.workers > 1 else ""
+        head = (f"plan: {self.n_runs} runs ({self.n_stored} stored, {todo} to run): predicted "
+                f"CPU {_dur(self.cpu_s)}, wall {_dur(self.wall_s)} on {self.workers} worker{w}"
+                f"{unk} (the solvers' plan(); this box is shared: under load a run can take "
+                "several times its prediction)")  # fmt: skip
+        lines = [head]
+        if self.n_measured:
+            lines.append(f"  measured on the stored runs of the same kinds: CPU "
+                         f"{_dur(self.measured_cpu_s)} for {self.n_measured} of the {todo} "
+                         f"runs; with the plans for the rest, wall {_dur(self.guard_wall_s)} "
+                         f"on {self.workers} worker{w}")  # fmt: skip
+        return "\n".join([*lines, *self.lines])
 
 
 def _dur(s: float) -> str:
@@ -478,31 +489,44 @@ def plan_runs(runs: list[StudyRun], store: str | Path, workers: int) -> CostPlan
     cache: dict[str, float | None] = {}
     todo = [r for r in runs if not (store / r.key).with_suffix(".json").exists()]
     per: dict[str, float] = {}
+    meas: dict[str, float] = {}
     unknown = 0
     groups: dict[str, list[float]] = {}
-    measured: dict[str, list[float]] = {}
+    mgroups: dict[str, list[float]] = {}
     rates = measured_rates(store) if todo else {}
     for r in todo:
         name = f"{r.solver} {r.case} S={r.S:g} {r.kind}"
+        groups.setdefault(name, [])
         if _group(r) in rates:
-            measured.setdefault(name, []).append(rates[_group(r)] * r.tp_end)
+            meas[r.key] = rates[_group(r)] * r.tp_end
+            mgroups.setdefault(name, []).append(meas[r.key])
         w = predicted_seconds(r, cache)
         if w is None:
             unknown += 1
             continue
         per[r.key] = w
-        groups.setdefault(name, []).append(w)
+        groups[name].append(w)
     lines = []
     for g, v in groups.items():
-        m = measured.get(g)
+        m = mgroups.get(g)
         seen = (f"; measured on stored runs of this kind: ~{_dur(sum(m))} CPU for {len(m)}"
                 if m else "")  # fmt: skip
-        lines.append(f"  {g}: {len(v)} runs, ~{_dur(sum(v))} CPU (~{_dur(max(v))} the "
-                     f"longest){seen}")  # fmt: skip
+        pred = (f"~{_dur(sum(v))} CPU (~{_dur(max(v))} the longest)" if v
+                else "no cost model")  # fmt: skip
+        lines.append(f"  {g}: {len([r for r in todo if _name(r) == g])} runs, {pred}{seen}")
     cpu = float(sum(per.values()))
+    # the guard's estimate: the measured rate where there is one, else the solver's plan
+    best = {r.key: meas.get(r.key, per.get(r.key)) for r in todo}
+    known = [v for v in best.values() if v is not None]
     return CostPlan(n_runs=len(runs), n_stored=len(runs) - len(todo), cpu_s=cpu,
                     wall_s=makespan(per.values(), workers), workers=workers, unknown=unknown,
-                    lines=lines, per_run=per)  # fmt: skip
+                    lines=lines, per_run=per, measured_cpu_s=float(sum(meas.values())),
+                    n_measured=len(meas), guard_wall_s=makespan(known, workers),
+                    n_unknown_both=len(best) - len(known))  # fmt: skip
+
+
+def _name(r: StudyRun) -> str:
+    return f"{r.solver} {r.case} S={r.S:g} {r.kind}"
 
 
 # --------------------------------------------------------------------------------------------
@@ -689,8 +713,12 @@ class Context:
         self.log(plan.text())
         if self.plan_only:
             raise PlanOnly(plan)
-        _confirm_cost(plan.wall_s if plan.n_runs > plan.n_stored else 0.0, self.yes,
-                      self.max_minutes)  # fmt: skip
+        # the guard: the larger of the plans' and the measured estimate; runs without either
+        # (a solver with no cost model, nothing measured yet) ask for --yes as a long run would
+        guard = max(plan.wall_s, plan.guard_wall_s) if plan.n_runs > plan.n_stored else 0.0
+        if plan.n_unknown_both and guard <= 60.0:
+            guard = None if self.yes or self.max_minutes is None else float("inf")
+        _confirm_cost(guard, self.yes, self.max_minutes)
         rec = execute(runs, folder, self.workers, self.scheduler, self.log, plan.per_run)
         self.records.update(rec)
         return {r.key: load(r, folder) for r in runs}

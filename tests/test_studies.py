@@ -352,3 +352,40 @@ def test_interrupted_ensemble_resumes(studies, tmp_path: Path, monkeypatch) -> N
     a = pd.read_csv(tmp_path / "a" / "mstar_vs_chi.csv").drop(columns=["cpu_s", "wall_s"])
     b = pd.read_csv(tmp_path / "b" / "mstar_vs_chi.csv").drop(columns=["cpu_s", "wall_s"])
     pd.testing.assert_frame_equal(a, b)
+
+
+def test_a_stopped_deterministic_run_resumes_after_its_steady_phase(
+    studies, tmp_path: Path
+) -> None:  # noqa: ANN001
+    """A deterministic run stopped in its threshold phase: its steady phase is stored apart
+    (KEY-pre), the run itself is not stored (KEY.json absent, so the plan counts it as to
+    run), and the rerun continues from the stored steady phase to the result an unstopped run
+    gives."""
+    import _studies_engine as E
+
+    run = E.StudyRun(solver="linear", case="elong", S=4.0, C_h=100.0, kind="det", seed=0,
+                     tp_end=3.0, M=16, rule="re", unit="ch-share", n_frames=300)  # fmt: skip
+    real = E._solve
+    calls = {"n": 0}
+
+    def stop_second(solver, scene, settings, seed, ck):  # noqa: ANN001, ANN202
+        calls["n"] += 1
+        if calls["n"] == 2:  # the threshold phase
+            raise KeyboardInterrupt
+        return real(solver, scene, settings, seed, ck)
+
+    E._solve = stop_second
+    try:
+        rec = E.execute_one(run, tmp_path / "a")
+    finally:
+        E._solve = real
+    assert rec["status"] == "INTERRUPTED"
+    assert (tmp_path / "a" / f"{run.key}-pre.json").exists()
+    assert not (tmp_path / "a" / f"{run.key}.json").exists()
+    assert E.plan_runs([run], tmp_path / "a", 1).n_stored == 0
+    calls["n"] = 0
+    E.execute_one(run, tmp_path / "a")  # resumes: only the threshold phase runs
+    E.execute_one(run, tmp_path / "b")  # unstopped
+    a, b = E.load(run, tmp_path / "a"), E.load(run, tmp_path / "b")
+    assert np.array_equal(a.p.view(np.int64), b.p.view(np.int64))
+    assert np.array_equal(a.reversal_times, b.reversal_times)
