@@ -512,9 +512,11 @@ def periods(case: Case, s: Series, skip_prime: float) -> dict[str, Any]:
 
 #: the readings of the thesis's "period, the time between two peaks of surface tension"
 #: (docs/studies.md 4b): the interval between reversals, between successive tension peaks,
-#: between every second peak ("like" peaks when they alternate), and the flow's full cycle
-#: (between two reversals in the same direction)
-PERIOD_READINGS = ("reversal_interval", "peak_every", "peak_like", "full_cycle")
+#: between every second peak ("like" peaks when they alternate), between successive peaks of
+#: the higher class when the peaks alternate with the flow's sign ("high": the peaks while
+#: chi has the sign whose peaks are higher on average), and the flow's full cycle (between
+#: two reversals in the same direction)
+PERIOD_READINGS = ("reversal_interval", "peak_every", "peak_like", "peak_high", "full_cycle")
 
 
 def tension_peaks(case: Case, s: Series, skip_prime: float) -> tuple[np.ndarray, np.ndarray]:
@@ -552,11 +554,16 @@ def period_readings(case: Case, s: Series, skip_prime: float) -> dict[str, Any]:
     m1 = float(np.median(d1)) if d1.size else nan
     m2 = float(np.median(d2)) if d2.size else nan
     chi_at = np.sign(s.chi[np.clip(np.searchsorted(tp, tk), 0, tp.size - 1)]) if tk.size else tk
+    hi_sign = 0.0
+    if (chi_at > 0).any() and (chi_at < 0).any():
+        hi_sign = 1.0 if hk[chi_at > 0].mean() >= hk[chi_at < 0].mean() else -1.0
+    th = tk[chi_at == hi_sign] if hi_sign else tk
     return {
         "reversal_interval": mean(np.diff(rev)),
         "full_cycle": mean(rev[2:] - rev[:-2]),
         "peak_every": mean(np.diff(tk)),
         "peak_like": mean(tk[2:] - tk[:-2]),
+        "peak_high": mean(np.diff(th)),
         "n_tension_peaks": int(tk.size),
         "peaks_per_reversal": float(tk.size / (rev.size - 1)) if rev.size > 1 else nan,
         "alt_ratio": m1 / m2 if m2 > 0 else (nan if not np.isfinite(m1) else math.inf),

@@ -180,6 +180,12 @@ def _check_readings(df: pd.DataFrame, out: Path, js: dict, solver: str) -> None:
                & (ev.realization == row.realization) & (ev.event == "peak")]  # fmt: skip
         pk, h = e.t_prime.to_numpy(), e.sigma.to_numpy()
         assert row.reading_n_tension_peaks == pk.size
+        sg = e.chi_sign.to_numpy()
+        if (sg > 0).any() and (sg < 0).any():  # peaks in both flow directions: the higher class
+            hi = 1 if h[sg > 0].mean() >= h[sg < 0].mean() else -1
+            ph = np.diff(pk[sg == hi])
+            assert row.reading_peak_high == pytest.approx(ph.mean() if ph.size else np.nan,
+                                                          rel=1e-12, nan_ok=True)  # fmt: skip
         if pk.size >= 3:
             assert row.reading_peak_every == pytest.approx(np.diff(pk).mean(), rel=1e-12)
             assert row.reading_peak_like == pytest.approx((pk[2:] - pk[:-2]).mean(), rel=1e-12)
