@@ -24,6 +24,10 @@ from modes.solvers.result import SolverResult
 #: IBSettings fields a plan or a sweep does not take (the checkpoint files of one run: the
 #: solver's `run` places them)
 EXCLUDED = ("checkpoint_every", "checkpoint_path", "interrupt_path")
+#: accepted steps of an adaptive run (default time_tol) per step of the fixed default dt: 91,513
+#: against 28,132 on the elongated threshold run to t' = 30 (n = 128, ros2; rejected 0.4 %;
+#: benchmarks/results/ib_adaptive_elongated.json, `python benchmarks/ib_adaptive.py elongated`)
+ADAPTIVE_STEPS = 3.3
 #: default tolerance of `plan`: the predicted relative error of the relaxation rate of the
 #: mode the grid must resolve (ibcheck.autogrid, docs/ibcheck.md 11)
 DEFAULT_RATE_TOL = 0.1
@@ -37,11 +41,12 @@ def _keys() -> tuple[str, ...]:
 
 
 def reversal_times(ib: Any) -> np.ndarray:
-    """When the flow of the IB run changed sign: the run's own record where it has one
-    (info["reversal_times"]), else a flow's known reversal times up to t_end, else (a
-    threshold flow) the first saved time after each sign change of the recorded chi."""
-    rec = ib.info.get("reversal_times")
-    if rec is not None:
+    """When the flow of the IB run changed sign: the run's own record (IBResult.reversal_times,
+    located inside the step), else (a file written before it) a flow's known reversal times up
+    to t_end, or for a threshold flow the first saved time after each sign change of the
+    recorded chi."""
+    rec = getattr(ib, "reversal_times", None)  # recorded by the run (files before: empty)
+    if rec is not None and len(rec):
         return np.asarray(rec, dtype=float)
     from modes.flows import ThresholdReversal
 
@@ -162,13 +167,29 @@ class IBSolver:
             dt = default_dt(scene, ss, dt_stable, tscale)
         t_end = s["t_end"] if s.get("t_end") is not None else scene.t_end
         steps = max(1, math.ceil(t_end / dt - 1e-9))
+        notes_ad: tuple[str, ...] = ()
+        ss = IBSettings(**s)
+        from ibcheck.schemes import SCHEMES
+        from ibcheck.solve import use_adaptive
+
+        if use_adaptive(ss, SCHEMES[ss.scheme].info):
+            # the step control of docs/ibcheck.md 3d: its accepted steps are ADAPTIVE_STEPS x
+            # the fixed default's (measured), and it saves on a time grid (save_dt) that every
+            # realization and the other solver of a comparison share
+            steps = max(1, math.ceil(ADAPTIVE_STEPS * steps))
+            if s.get("save_dt") is None:
+                k = max(1, round(t_end / (int(s["save_every"]) * dt)))
+                s["save_dt"] = t_end / k
+            notes_ad = (f"adaptive steps (time_tol {ss.time_tol or 'default'}): ~"
+                        f"{ADAPTIVE_STEPS:g} x the fixed default step's count, saves every "
+                        f"{s['save_dt']:.4g} tau",)  # fmt: skip
         M = s["M"] if s.get("M") is not None else min(scene.M, s["N"] // 4)
         n_save = steps // int(s["save_every"]) + 2
         wall = steps * ibplan.predicted_step_seconds(g.n, g.scheme, scene.noise)
         acc = (f"predicted relative error of the m = {g.m_resolve} relaxation rate "
                f"{g.predicted_error:.3g} (tolerance {tol:g}; ibcheck.autogrid, "
                "docs/ibcheck.md 11)")  # fmt: skip
-        notes = (g.line(), f"scheme: {g.scheme_reason}")
+        notes = (g.line(), f"scheme: {g.scheme_reason}", *notes_ad)
         return Plan(solver=self.name, settings=s, steps=int(steps), wall_s=wall,
                     memory_bytes=ibplan.predicted_memory_bytes(g.n, g.N, n_save, M),
                     tolerance=tol, predicted_error=g.predicted_error, accuracy=acc,

@@ -249,12 +249,12 @@ def test_deterministic_inaccurate_run_is_rerun_at_the_step_it_names():
     assert c.other.status is Status.OK and dt < 2.4e-5
 
 
-def test_the_ib_default_step_refines_itself_so_compare_need_not():
-    """At its default step the IB solver refines a deterministic run whose local error
-    estimate exceeds time_tol itself (ibcheck.solve.simulate, issue 21, docs/ibcheck.md 3b):
-    the comparison's IB result records the refined steps and is OK, and the comparison's own
-    rerun (kept for a given dt, or a run whose estimate stopped falling) is not made. n = 32,
-    t_end = 1e-3."""
+def test_the_ib_default_step_meets_its_tolerance_so_compare_need_not_rerun():
+    """At its default step the IB solver meets its time tolerance itself: ros2 without dt runs
+    the step control of docs/ibcheck.md 3d (every accepted step's error estimate <= time_tol,
+    the reversal hit exactly) and saves on the plan's time grid save_dt, so the comparison is
+    aligned exactly and its own rerun (kept for a given dt, or a fixed step whose estimate
+    stopped falling) is not made. n = 32, t_end = 1e-3."""
     from modes.compare import plan_pair, run_pair
     from modes.scene import Ellipse, Reversal
     from modes.status import Status
@@ -266,6 +266,8 @@ def test_the_ib_default_step_refines_itself_so_compare_need_not():
     c = run_pair(plan, log=said.append)
     ex = c.other.extras
     assert c.other.status is Status.OK and not any("rerun at dt" in m for m in said)
-    assert "other_first_message" not in c.info
-    assert ex["dt_default_refined_from"] and ex["dt"] < min(ex["dt_default_refined_from"])
-    assert ex["local_error_max"] <= ex["time_tol"] < min(ex["local_error_of_refined_from"])
+    assert "other_first_message" not in c.info and ex["adaptive"]
+    assert ex["local_error_max"] <= ex["time_tol"]
+    k = c.other.t / plan.other.settings["save_dt"]
+    assert np.allclose(k, np.round(k), atol=1e-9)  # saves on the plan's time grid
+    assert c.info["alignment"] == "exact"

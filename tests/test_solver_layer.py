@@ -139,7 +139,15 @@ def test_plans_predict_cost_and_accuracy():
     assert (pi.settings["n"], pi.settings["N"]) == (g["n"], g["N"]) and pi.tolerance == 0.4
     assert pi.predicted_error == g["predicted_error"] and pi.within_tolerance is (
         g["predicted_error"] <= 0.4)  # fmt: skip
-    assert pi.steps == math.ceil(4e-3 / pi.extras["dt"] - 1e-9) and pi.wall_s > 0
+    # ros2 without dt runs its step control (docs/ibcheck.md 3d): ADAPTIVE_STEPS x the fixed
+    # default's steps, saves on a time grid that divides t_end
+    from ibcheck.solver import ADAPTIVE_STEPS
+
+    fixed = math.ceil(4e-3 / pi.extras["dt"] - 1e-9)
+    assert pi.settings["scheme"] == "ros2" and pi.wall_s > 0
+    assert pi.steps == math.ceil(ADAPTIVE_STEPS * fixed)
+    k = 4e-3 / pi.settings["save_dt"]
+    assert abs(k - round(k)) < 1e-9
     assert "relaxation rate" in pi.accuracy and pi.line().startswith("ib: ~")
 
 

@@ -333,7 +333,7 @@ def test_the_plugin_table_and_the_one_way_arrow():
     [
         (IB.replace("n = 20", "nn = 20"), r"unknown ib settings ['nn']; known: ['n', 'N', "),
         (IB.replace('solver = "ibcheck"', 'solver = "ibchek"'),
-         "unknown solver 'ibchek'; choose from ['modes', 'ib', 'ibcheck', 'linear'"),
+         "unknown solver 'ibchek'; choose from ['modes', "),  # then every registered name
         (IB.replace('solver = "ibcheck"', ""), "an [ibcheck] table needs solver = 'ibcheck'"),
         (IB.replace("n = 20", "n = 3"), "n (grid points per side) must be >= 8, got 3"),
         (IB + '[run]\nmethod = "heun"\n', "[run] keys ['method'] are settings of solver 'modes'"),
