@@ -93,24 +93,45 @@ SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
                 "settings": IB_TOY,
             },
             # the grid check (n = 128 against --setting n=256 N=512 --suffix n256)
-            "short": {"M": 64, "tp_end": 10.0, "n_sto": 5, "asym": (), "settings": IB_128},
+            "short": {
+                "M": 64,
+                "tp_end": 10.0,
+                "n_sto": 5,
+                "asym": (),
+                "settings": {**IB_128, "save_dt_prime": 0.01},
+            },
             "default": {
                 "M": 64,
                 "tp_end": 300.0,
                 "tp_end_det": 30.0,
                 "n_sto": 5,
                 "asym": ("quasi", "elong"),
-                "settings": IB_128,
+                "settings": {**IB_128, "save_dt_prime": 0.02},
             },
         },
         "mstar-vs-chi": {
             "toy": {"M": 16, "tp_end": 1.3, "n_sto": 0, "strains": (4.0,), "settings": IB_TOY},
-            "default": {"M": 64, "tp_end": 60.0, "n_sto": 5, "settings": IB_128},
+            "default": {
+                "M": 64,
+                "tp_end": 60.0,
+                "n_sto": 5,
+                "settings": {**IB_128, "save_dt_prime": 0.005},
+            },
         },
         "period-vs-ch": {
             "toy": {"M": 16, "tp_end": 1.3, "n_sto": 0, "ch": (100,), "settings": IB_TOY},
-            "default": {"M": 64, "tp_end": 30.0, "n_sto": 5, "settings": IB_128},
-            "short": {"M": 64, "tp_end": 10.0, "n_sto": 5, "settings": IB_128},
+            "default": {
+                "M": 64,
+                "tp_end": 30.0,
+                "n_sto": 5,
+                "settings": {**IB_128, "save_dt_prime": 0.005},
+            },
+            "short": {
+                "M": 64,
+                "tp_end": 10.0,
+                "n_sto": 5,
+                "settings": {**IB_128, "save_dt_prime": 0.005},
+            },
         },
         "rule-unit": {
             # deterministic periods only (the rules coincide while |p_2| falls below C_h
@@ -131,7 +152,7 @@ SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
                 "tp_final": 30.0,
                 "n_sto": 0,
                 "rules": ("re",),
-                "settings": IB_128,
+                "settings": {**IB_128, "save_dt_prime": 0.005},
             },
         },
     },

@@ -173,7 +173,10 @@ class StudyRun:
             s.update(given)
             return s
         base = NONLINEAR_DEFAULTS.get(self.solver, {}).get("sto" if self.noise else "det", {})
-        return {**base, **given}
+        s = {**base, **given}
+        if "save_dt_prime" in s:  # a save grid given in t' (the case's tau and S set it)
+            s["save_dt"] = self.case_obj.that(float(s.pop("save_dt_prime")))
+        return s
 
 
 # --------------------------------------------------------------------------------------------
