@@ -722,6 +722,7 @@ class Context:
         if plan.n_unknown_both and guard <= 60.0:
             guard = None if self.yes or self.max_minutes is None else float("inf")
         _confirm_cost(guard, self.yes, self.max_minutes)
+        _install_stop_handler()  # SIGTERM here too: the runs in flight write their checkpoints
         rec = execute(runs, folder, self.workers, self.scheduler, self.log, plan.per_run)
         self.records.update(rec)
         return {r.key: load(r, folder) for r in runs}
