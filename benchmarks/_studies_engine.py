@@ -652,6 +652,10 @@ def execute(runs: list[StudyRun], store: str | Path, workers: int = 1, scheduler
             what = rec["status"] or rec.get("error", "")[:100]
             log(f"  [{n}/{len(todo)}] {r.label()}: {what} "
                 f"({rec.get('job_wall_s', float('nan')):.1f} s)")  # fmt: skip
+            if rec["status"] == Status.INTERRUPTED.name and scheduler is None and workers == 1:
+                # a stop (Ctrl-C, SIGTERM) in this process: the run kept its checkpoint, the
+                # ensemble stops here (in a pool the main process's KeyboardInterrupt does it)
+                raise KeyboardInterrupt(rec["message"])
     return {r.key: records.get(r.key, {"key": r.key, "status": None}) for r in runs}
 
 
