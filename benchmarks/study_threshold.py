@@ -337,5 +337,7 @@ def _plot_threshold(
         ax[1, 1 + j].set_title(f"{case}: final inclination over {len(v)} realizations")
         ax[1, 1 + j].set_xlabel("deg")
     fig.tight_layout()
-    fig.savefig(path.with_name("threshold_inclination.png"), dpi=100)
+    # beside the study's figure, with its solver and suffix: threshold[_SOLVER][_SUFFIX].png ->
+    # threshold_inclination[_SOLVER][_SUFFIX].png
+    fig.savefig(path.with_name(path.name.replace("threshold", "threshold_inclination", 1)), dpi=100)
     plt.close(fig)
