@@ -42,7 +42,12 @@ def _bits(x: np.ndarray) -> np.ndarray:
     return np.asarray(x, dtype=np.float64).view(np.int64)
 
 
-def compare(committed: Path, new: Path) -> dict:
+def compare(committed: Path, new: Path, keep: int = 3) -> dict:
+    """Compare every non-timing column of two CSVs value by value as bit patterns. The report
+    keeps, per differing column, what its headline needs: the count of differing values, the
+    largest difference in ulps, absolute and relative (with the row and both values of the
+    largest relative one), and the first `keep` differences as examples; `differing_rows` the
+    first 20 rows with any difference (the pre-engine reruns pick theirs from it)."""
     a, b = pd.read_csv(committed), pd.read_csv(new)
     cols = [c for c in a.columns if c not in TIMING]
     missing = [c for c in cols if c not in b.columns]
@@ -51,29 +56,47 @@ def compare(committed: Path, new: Path) -> dict:
         out["identical"] = False
         out["rows_new"] = len(b)
         return out
-    diffs = []
+    by_col: dict[str, dict] = {}
+    rows: set[int] = set()
     for c in cols:
         x, y = a[c].to_numpy(), b[c].to_numpy()
         if x.dtype.kind in "fiub" and y.dtype.kind in "fiub":
-            xb, yb = _bits(x.astype(float)), _bits(y.astype(float))
-            nan = np.isnan(x.astype(float)) & np.isnan(y.astype(float))
+            xf, yf = x.astype(float), y.astype(float)
+            xb, yb = _bits(xf), _bits(yf)
+            nan = np.isnan(xf) & np.isnan(yf)
             bad = np.nonzero((xb != yb) & ~nan)[0]
-            for i in bad:
-                ulps = int(abs(int(xb[i]) - int(yb[i])))
-                diffs.append({"column": c, "row": int(i), "committed": float(x[i]),
-                              "new": float(y[i]), "ulps": ulps})  # fmt: skip
+            if not bad.size:
+                continue
+            ulps = np.abs(xb[bad] - yb[bad])
+            absd = np.abs(yf[bad] - xf[bad])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                rel = np.where(xf[bad] != 0, absd / np.abs(xf[bad]), np.nan)
+            i_rel = int(bad[np.nanargmax(rel)]) if np.isfinite(rel).any() else None
+            by_col[c] = {
+                "n_differ": int(bad.size),
+                "max_ulps": int(ulps.max()),
+                "max_abs_diff": float(absd.max()),
+                "max_rel_diff": float(np.nanmax(rel)) if i_rel is not None else None,
+                "max_rel_at": None if i_rel is None else {
+                    "row": i_rel, "committed": float(xf[i_rel]), "new": float(yf[i_rel])},
+                "examples": [{"row": int(i), "committed": float(xf[i]), "new": float(yf[i]),
+                              "ulps": int(abs(int(xb[i]) - int(yb[i])))} for i in bad[:keep]],
+            }  # fmt: skip
         else:
             bad = np.nonzero(x.astype(str) != y.astype(str))[0]
-            diffs += [{"column": c, "row": int(i), "committed": str(x[i]), "new": str(y[i])}
-                      for i in bad]  # fmt: skip
-    out["identical"] = not diffs
-    out["differences"] = diffs
-    rel: dict[str, float] = {}
-    for d in diffs:
-        if "ulps" in d and d["committed"] != 0:
-            r = abs(d["new"] - d["committed"]) / abs(d["committed"])
-            rel[d["column"]] = max(rel.get(d["column"], 0.0), r)
-    out["max_rel_diff_by_column"] = rel
+            if not bad.size:
+                continue
+            by_col[c] = {"n_differ": int(bad.size),
+                         "examples": [{"row": int(i), "committed": str(x[i]), "new": str(y[i])}
+                                      for i in bad[:keep]]}  # fmt: skip
+        rows.update(int(i) for i in bad)
+    out["identical"] = not by_col
+    out["n_differ"] = int(sum(v["n_differ"] for v in by_col.values()))
+    out["by_column"] = by_col
+    out["n_rows_differ"] = len(rows)
+    out["differing_rows"] = sorted(rows)[:20]
+    out["max_rel_diff_by_column"] = {c: v["max_rel_diff"] for c, v in by_col.items()
+                                     if v.get("max_rel_diff") is not None}  # fmt: skip
     return out
 
 
@@ -132,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
         for f in files:
             report["files"][f] = compare(a.committed / f, a.out / f)
     fin = report["files"]["rule_unit_final.csv"]
-    rows = sorted({d["row"] for d in fin.get("differences", [])})[:5]  # at most 5 reruns
+    rows = fin.get("differing_rows", [])[:5]  # at most 5 reruns
     if rows:
         committed = pd.read_csv(a.committed / "rule_unit_final.csv")
         report["rule_unit_final_old_path"] = []
@@ -148,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
     path = HERE / "results" / "studies" / f"{a.report}.json"
     path.write_text(json.dumps(report, indent=1))
     for f, r in report["files"].items():
-        n = len(r.get("differences", []))
+        n = r.get("n_differ", 0)
         print(f"{f}: {'identical' if r['identical'] else f'{n} values differ'} "
               f"({r['rows']} rows x {r['columns']} columns)")  # fmt: skip
     for r in report.get("rule_unit_final_old_path", []):
