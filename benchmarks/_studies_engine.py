@@ -683,9 +683,11 @@ class Context:
     max_minutes: float | None = None
     plan_only: bool = False
     suffix: str = ""
+    stored_only: bool = False
     log: Callable[[str], None] = print
     records: dict[str, dict[str, Any]] = field(default_factory=dict)
     plans: list[CostPlan] = field(default_factory=list)
+    runs: list[StudyRun] = field(default_factory=list)  # every run asked for (all phases)
 
     def __post_init__(self) -> None:
         self.solver = registry.canonical(self.solver)
@@ -717,6 +719,7 @@ class Context:
         plan = plan_runs(runs, folder, 1 if self.scheduler is None and self.workers == 1
                          else self.workers)  # fmt: skip
         self.plans.append(plan)
+        self.runs.extend(runs)
         self.log(plan.text())
         if self.plan_only:
             raise PlanOnly(plan)
@@ -725,11 +728,26 @@ class Context:
         guard = max(plan.wall_s, plan.guard_wall_s) if plan.n_runs > plan.n_stored else 0.0
         if plan.n_unknown_both and guard <= 60.0:
             guard = None if self.yes or self.max_minutes is None else float("inf")
+        if self.stored_only:  # the tables of the stored runs; the others reported as NOT_RUN
+            stored = read_records(folder)
+            rec = {r.key: stored.get(r.key, {"key": r.key, "status": None})
+                   if (folder / r.key).with_suffix(".json").exists()
+                   else {"key": r.key, "label": r.label(), "status": None}
+                   for r in runs}  # fmt: skip
+            self.log(f"--stored-only: {plan.n_stored} of {plan.n_runs} runs stored, "
+                     f"{plan.n_runs - plan.n_stored} reported as NOT_RUN")  # fmt: skip
+            self.records.update(rec)
+            return {r.key: load(r, folder) for r in runs}
         _confirm_cost(guard, self.yes, self.max_minutes)
         _install_stop_handler()  # SIGTERM here too: the runs in flight write their checkpoints
         rec = execute(runs, folder, self.workers, self.scheduler, self.log, plan.per_run)
         self.records.update(rec)
         return {r.key: load(r, folder) for r in runs}
+
+    def n_stored_now(self) -> int:
+        """How many of the runs asked for are stored now (after a stop: those that finished)."""
+        keys = {r.key for r in self.runs}
+        return sum((self.folder() / k).with_suffix(".json").exists() for k in keys)
 
     def cpu_seconds(self, keys: Iterable[str] | None = None) -> float:
         """CPU seconds of the runs (as recorded by their workers when they ran)."""

@@ -213,6 +213,9 @@ def main(argv: list[str] | None = None) -> int:
         help="refuse to start if the plan predicts more wall time than this",
     )
     ap.add_argument("--plan", action="store_true", help="print the cost plan and stop")
+    ap.add_argument("--stored-only", action="store_true",
+                    help="compute nothing: the tables of the runs already stored, the others "
+                    "reported as NOT_RUN (an ensemble stopped at a deadline)")  # fmt: skip
     ap.add_argument(
         "--suffix",
         default="",
@@ -226,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
             ctx = Context(solver=a.solver, settings=_settings(a.setting),
                           store=a.store or STORE, workers=a.workers, scheduler=a.scheduler,
                           yes=a.yes, max_minutes=a.max_minutes, plan_only=a.plan,
-                          suffix=a.suffix,
+                          suffix=a.suffix, stored_only=a.stored_only,
                           log=lambda m: print(m, flush=True))  # fmt: skip
             if a.workers < 1:
                 raise ValueError(f"--workers must be >= 1, got {a.workers}")
@@ -264,6 +267,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         store = ctx.folder() if ctx is not None else None
+        if ctx is not None and ctx.plans:  # the stopped session's wall time counts too
+            _log_session(ctx, a.study, size, {
+                "wall_time_s": time.perf_counter() - t,
+                "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+            }, interrupted=True)  # fmt: skip
         print(f"interrupted: finished runs are stored under {store}, interrupted ones keep "
               "their checkpoints; rerun the same command to continue", file=sys.stderr)  # fmt: skip
         return 130
@@ -295,24 +303,34 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _log_session(ctx: Context, study: str, size: str, payload: dict[str, Any]) -> dict[str, Any]:
+def _log_session(ctx: Context, study: str, size: str, payload: dict[str, Any],
+                 interrupted: bool = False) -> dict[str, Any]:  # fmt: skip
     """Append this invocation to STORE/SOLVER/sessions.jsonl and sum the invocations of the
-    same study, size and suffix that computed runs: an ensemble run over several sessions
-    (interrupted, resumed) reports the wall time of all of them."""
+    same study, size and suffix that computed runs or were stopped while computing: an
+    ensemble run over several sessions (interrupted, resumed) reports the wall time of all of
+    them. A --stored-only session computes nothing."""
     path = ctx.folder() / "sessions.jsonl"
-    computed = sum(1 for r in ctx.records.values() if not r.get("stored"))
-    p = ctx.plans[-1] if ctx.plans else None
+    n_before = sum(p.n_stored for p in ctx.plans)
+    n_asked = sum(p.n_runs for p in ctx.plans)
+    if ctx.stored_only:
+        computed = 0
+    elif interrupted:
+        computed = max(0, ctx.n_stored_now() - n_before)
+    else:
+        computed = n_asked - n_before
     this = {"study": study, "size": size, "suffix": ctx.suffix, "wall_s": payload["wall_time_s"],
-            "n_computed": (p.n_runs - p.n_stored) if p else computed,
+            "n_computed": computed, "interrupted": interrupted,
             "load_average": payload["load_average"], "time": time.time()}  # fmt: skip
     ctx.folder().mkdir(parents=True, exist_ok=True)
     with open(path, "a") as fh:
         fh.write(json.dumps(this) + "\n")
     rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
-    mine = [r for r in rows if (r["study"], r["size"], r.get("suffix", "")) ==
-            (study, size, ctx.suffix) and r["n_computed"] > 0]  # fmt: skip
+    same = [r for r in rows if (r["study"], r["size"], r.get("suffix", "")) ==
+            (study, size, ctx.suffix)]  # fmt: skip
+    mine = [r for r in same if r["n_computed"] > 0 or r.get("interrupted")]
     return {
         "n": len(mine),
+        "n_interrupted": sum(1 for r in mine if r.get("interrupted")),
         "wall_s_total": float(sum(r["wall_s"] for r in mine)),
         "runs_computed": int(sum(r["n_computed"] for r in mine)),
     }
