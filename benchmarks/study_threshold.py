@@ -9,7 +9,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 from _studies_common import (
+    PERIOD_READINGS,
     SEED,
+    THESIS,
     THESIS_MSTAR_TP,
     ThresholdChoice,
     _plt,
@@ -18,6 +20,8 @@ from _studies_common import (
     elong,
     fname,
     inclination_deg,
+    period_events,
+    period_readings,
     quasi,
     reversing_mean,
     run_columns,
@@ -38,7 +42,7 @@ from modes.geometry import excess_length
 def study_threshold(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> dict[str, Any]:
     z = sizes_for("threshold", size, ctx.solver)
     M, tp_end, n_sto, n_frames = z["M"], z["tp_end"], z["n_sto"], z["n_frames"]
-    rows, incl_rows, series, timing = [], [], [], {}
+    rows, incl_rows, series, timing, events = [], [], [], {}, []
     pooled: dict[tuple[str, str], list[np.ndarray]] = {}
     fracs: dict[str, float] = {}
     cases = [c for c in (quasi(), elong()) if c.name in z.get("cases", ("quasi", "elong"))]
@@ -86,6 +90,12 @@ def study_threshold(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> 
             # the conserved length: the linear model's quadratic Delta of its modes, a nonlinear
             # solver's measured L / R - 2 pi
             drift = excess_length(s.p) if run.solver == "linear" else np.asarray(res.delta)
+            # the period readings at C_h = 100 (docs/studies.md 4b) over the last two thirds
+            skip = tp_end / 3
+            rd = period_readings(case, s, skip_prime=skip)
+            events += [{"case": case.name, "kind": kind, "realization": k, "seed": run.seed,
+                        "solver": run.solver, **e}
+                       for e in period_events(case, s, skip_prime=skip)]  # fmt: skip
             row = {
                 "case": case.name,
                 "kind": kind,
@@ -120,6 +130,8 @@ def study_threshold(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> 
                 "locked": bool(t_last < 0.95 * tp_end),
                 "delta_drift": float((drift.max() - drift.min()) / drift.max()),
                 "wall_s": s.wall,
+                "period_skip_prime": skip,
+                **{f"reading_{q}": v for q, v in rd.items()},
                 **cols,
             }
             rows.append(row)
@@ -145,6 +157,7 @@ def study_threshold(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> 
            else pd.DataFrame(columns=["case", "kind", "t_prime", "p2", "p3", "p4", "sigma", "chi",
                                       "m_star", "incl_deg", "dominant_low_mode"]))  # fmt: skip
     ser.to_csv(out / fname(ctx, "threshold_series.csv"), index=False)
+    pd.DataFrame(events).to_csv(out / fname(ctx, "threshold_events.csv"), index=False)
     _plot_threshold(out / fname(ctx, "threshold.png"), ser, inc, fracs, ctx.solver)
     agg = {}
     stages_agg = _stage_summary(df)
@@ -175,7 +188,29 @@ def study_threshold(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> 
         "timing_s": timing,
         "final_inclination": agg,
         "stages": stages_agg,
+        "period_readings_C_h100": _period_summary(df),
     }
+
+
+def _period_summary(df: pd.DataFrame) -> dict[str, Any]:
+    """Per vesicle and kind, over the OK runs: every period reading at C_h = 100 (mean, min,
+    max, n over the runs) and the peaks' alternation, with the thesis's C_h = 100 entry of its
+    chapter-4 table (elongated vesicle; docs/studies.md 4b)."""
+    th = THESIS["period_vs_ch"]
+    out: dict[str, Any] = {}
+    if "reading_peak_every" not in df.columns:
+        return out
+    for (c, k), g in df[df.status == "OK"].groupby(["case", "kind"]):
+        d: dict[str, Any] = {"n_ok": len(g)}
+        for q in (*PERIOD_READINGS, "alt_ratio", "alt_rel", "peaks_per_reversal"):
+            v = g[f"reading_{q}"].to_numpy(dtype=float)
+            v = v[np.isfinite(v)]
+            d[q] = ({"n": int(v.size), "mean": float(v.mean()), "min": float(v.min()),
+                     "max": float(v.max())} if v.size else {"n": 0})  # fmt: skip
+        if c == "elong":
+            d["thesis_C_h100"] = th["det" if k.startswith("det") else "sto"][2]
+        out[f"{c}/{k}"] = d
+    return out
 
 
 def _angle_distribution(g: pd.DataFrame, pooled: list[np.ndarray]) -> dict[str, Any]:
