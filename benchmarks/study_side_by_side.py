@@ -19,7 +19,14 @@ import pandas as pd
 from _studies_common import CH_THESIS, PERIOD_READINGS, STRAINS, THESIS, _plt
 
 SOLVERS = ("linear", "bi", "ib")
-COLORS = {"linear": "C0", "bi": "C2", "ib": "C3", "thesis": "k"}
+# the columns of the page: (label, solver, suffix of its result files). The linear model twice:
+# at its own threshold (its quadratic Delta converts C_h) and at the nonlinear solvers' (the
+# exact ellipse's Delta, --ch-delta exact: the same |p_2| threshold as bicheck and the IB);
+# bicheck at t' <= 300 and on the IB's window (short, t' <= 10)
+SOURCES = (("linear", "linear", ""), ("linear-exact", "linear", "exactdelta"),
+           ("bi", "bi", ""), ("bi-short", "bi", "short"), ("ib", "ib", ""))  # fmt: skip
+COLORS = {"linear": "C0", "linear-exact": "C9", "bi": "C2", "bi-short": "C8", "ib": "C3",
+          "thesis": "k"}  # fmt: skip
 
 
 def _stem(name: str, solver: str, suffix: str = "") -> str:
@@ -76,10 +83,10 @@ def threshold(out: Path) -> dict[str, Any]:
                          "p_2 dominant again after (Fig 3.13)",
         "final_angle": "about 45 deg, oscillating between 38 and 51 deg; normal over "
                        "realizations with mean 44.99 deg (Fig 3.25)"}}  # fmt: skip
-    for solver in SOLVERS:
-        df, js = _read(out, "threshold", solver)
+    for label, solver, suffix in SOURCES:
+        df, js = _read(out, "threshold", solver, suffix)
         if df is None:
-            res[solver] = "not run"
+            res[label] = "not run"
             continue
         r: dict[str, Any] = {"statuses": _status_counts(df), "cost": _cost(js),
                              "t_prime_end": (js or {}).get("sizes", {}).get("t_prime_end"),
@@ -109,22 +116,23 @@ def threshold(out: Path) -> dict[str, Any]:
             d["normality"] = {k: fin.get(k) for k in ("final_abs_shapiro_p", "pooled_shapiro_p",
                                                       "pooled_p5_deg", "pooled_p95_deg",
                                                       "pooled_mean_deg", "pooled_n")}  # fmt: skip
-        res[solver] = r
+        r["period_readings_C_h100"] = (js or {}).get("period_readings_C_h100", {})
+        res[label] = r
     return res
 
 
 def mstar(out: Path) -> dict[str, Any]:
     res: dict[str, Any] = {"thesis": THESIS["mstar_vs_chi"]}
-    for solver in SOLVERS:
-        df, js = _read(out, "mstar_vs_chi", solver)
+    for label, solver, suffix in SOURCES:
+        df, js = _read(out, "mstar_vs_chi", solver, suffix)
         if df is None:
-            res[solver] = "not run"
+            res[label] = "not run"
             continue
         ok = df[df.status == "OK"]
         r: dict[str, Any] = {"statuses": _status_counts(df), "cost": _cost(js)}
         for (S, kind), g in ok.groupby(["S", "kind"]):
             r[f"S={S:g}/{kind}"] = _stats(g.m_star)
-        res[solver] = r
+        res[label] = r
     return res
 
 
@@ -132,38 +140,44 @@ def period(out: Path) -> dict[str, Any]:
     th = THESIS["period_vs_ch"]
     res: dict[str, Any] = {"thesis": {"C_h": list(CH_THESIS), "det": th["det"],
                                       "sto": th["sto"]}}  # fmt: skip
-    for solver in SOLVERS:
-        df, js = _read(out, "period_vs_ch", solver)
-        if df is None:
-            res[solver] = "not run"
+    for label, solver, suffix in SOURCES:
+        df, js = _read(out, "period_vs_ch", solver, suffix)
+        # the threshold study's runs at C_h = 100 carry the same readings (the IB's
+        # stochastic periods come from there)
+        tj = _read(out, "threshold", solver, suffix)[1] or {}
+        at100 = tj.get("period_readings_C_h100", {})
+        if df is None and not at100:
+            res[label] = "not run"
             continue
         r = {"statuses": _status_counts(df), "cost": _cost(js),
              "readings": (js or {}).get("readings", {}),
-             "t_prime_end": (js or {}).get("sizes", {}).get("t_prime_end")}  # fmt: skip
-        res[solver] = r
+             "t_prime_end": (js or {}).get("sizes", {}).get("t_prime_end"),
+             "threshold_runs_C_h100": at100,
+             "threshold_t_prime_end": tj.get("sizes", {}).get("t_prime_end")}  # fmt: skip
+        res[label] = r
     return res
 
 
 def rule_unit(out: Path) -> dict[str, Any]:
     res: dict[str, Any] = {}
-    for solver in SOLVERS:
-        df, js = _read(out, "rule_unit_readings", solver)
+    for label, solver, suffix in SOURCES:
+        df, js = _read(out, "rule_unit_readings", solver, suffix)
         if df is None or df.empty:
-            res[solver] = "not run"
+            res[label] = "not run"
             continue
         best = df.sort_values("max_rel_err").groupby("kind").head(3)
-        res[solver] = {"best": best.to_dict(orient="records"),
-                       "cost": _cost(_read(out, "rule_unit", solver)[1])}  # fmt: skip
+        res[label] = {"best": best.to_dict(orient="records"),
+                      "cost": _cost(_read(out, "rule_unit", solver, suffix)[1])}  # fmt: skip
     return res
 
 
 # --------------------------------------------------------------------------------------------
 def _plot_threshold(path: Path, out: Path) -> None:
     plt = _plt()
-    fig, ax = plt.subplots(2, 3, figsize=(16, 8.5))
+    fig, ax = plt.subplots(2, 3, figsize=(22, 8.5))
     for i, case in enumerate(("quasi", "elong")):
-        for j, solver in enumerate(SOLVERS):
-            df, _ = _read(out, "threshold", solver)
+        for j, (label, solver, suffix) in enumerate(SOURCES):
+            df, _ = _read(out, "threshold", solver, suffix)
             if df is None:
                 continue
             ok = df[(df.status == "OK") & (df.case == case)]
@@ -172,21 +186,21 @@ def _plot_threshold(path: Path, out: Path) -> None:
                 if g.empty:
                     continue
                 x = j * 4 + k + np.linspace(-0.15, 0.15, len(g))
-                ax[i, 0].plot(x, g.stage2_mode, "o", color=COLORS[solver], alpha=0.7)
+                ax[i, 0].plot(x, g.stage2_mode, "o", color=COLORS[label], alpha=0.7)
                 tk = g.t_prime_p2_takes_over.to_numpy(dtype=float)
                 ax[i, 1].plot(x, np.where(np.isfinite(tk), tk, g.t_prime_end), "o",
-                              mfc="none" if kind != "sto" else COLORS[solver],
-                              color=COLORS[solver])  # fmt: skip
+                              mfc="none" if kind != "sto" else COLORS[label],
+                              color=COLORS[label])  # fmt: skip
                 fold = np.minimum(g.incl_final_deg % 180, 180 - g.incl_final_deg % 180)
-                ax[i, 2].plot(x, fold, "o", color=COLORS[solver], alpha=0.7)
+                ax[i, 2].plot(x, fold, "o", color=COLORS[label], alpha=0.7)
                 lo, hi = g.incl_last10pct_min_deg, g.incl_last10pct_max_deg
                 lo_f = np.minimum(lo % 180, 180 - lo % 180)
                 hi_f = np.minimum(hi % 180, 180 - hi % 180)
                 if kind == "sto":
                     ax[i, 2].vlines(x, np.minimum(lo_f, hi_f), np.maximum(lo_f, hi_f),
-                                    color=COLORS[solver], alpha=0.3)  # fmt: skip
-        ticks = [j * 4 + k for j in range(3) for k in range(3)]
-        labels = [f"{s}\n{k}" for s in SOLVERS for k in ("det", "asym", "sto")]
+                                    color=COLORS[label], alpha=0.3)  # fmt: skip
+        ticks = [j * 4 + k for j in range(len(SOURCES)) for k in range(3)]
+        labels = [f"{s[0]}\n{k}" for s in SOURCES for k in ("det", "asym", "sto")]
         for a in ax[i]:
             a.set_xticks(ticks, labels, fontsize=7)
         ax[i, 0].set_ylabel("stage-2 mode")
@@ -203,8 +217,8 @@ def _plot_threshold(path: Path, out: Path) -> None:
 def _plot_mstar(path: Path, out: Path) -> None:
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    for j, solver in enumerate(SOLVERS):
-        df, _ = _read(out, "mstar_vs_chi", solver)
+    for j, (label, solver, suffix) in enumerate(SOURCES):
+        df, _ = _read(out, "mstar_vs_chi", solver, suffix)
         if df is None:
             continue
         ok = df[df.status == "OK"]
@@ -212,10 +226,10 @@ def _plot_mstar(path: Path, out: Path) -> None:
             g = ok[ok.kind == kind].groupby("S").m_star.agg(["mean", "min", "max"])
             if g.empty:
                 continue
-            x = g.index * (1 + 0.04 * (j - 1))
+            x = g.index * (1 + 0.04 * (j - 2))
             ax.errorbar(x, g["mean"], yerr=[g["mean"] - g["min"], g["max"] - g["mean"]],
-                        fmt=mk, color=COLORS[solver], capsize=3, mfc="none" if kind == "det"
-                        else COLORS[solver], label=f"{solver} {kind}")  # fmt: skip
+                        fmt=mk, color=COLORS[label], capsize=3, mfc="none" if kind == "det"
+                        else COLORS[label], label=f"{label} {kind}")  # fmt: skip
     ax.set_xscale("log", base=2)
     ax.set_xticks(STRAINS, [f"{s:g}" for s in STRAINS])
     ax.set_xlabel("S (1/s)")
@@ -230,22 +244,30 @@ def _plot_mstar(path: Path, out: Path) -> None:
 def _plot_period(path: Path, out: Path) -> None:
     plt = _plt()
     th = THESIS["period_vs_ch"]
-    fig, ax = plt.subplots(2, 4, figsize=(18, 8), sharey=True)
+    fig, ax = plt.subplots(2, len(PERIOD_READINGS), figsize=(22, 8), sharey=True)
     for i, kind in enumerate(("det", "sto")):
         for j, q in enumerate(PERIOD_READINGS):
             a = ax[i, j]
             a.plot(CH_THESIS, th[kind], "k*--", ms=10, label="thesis (IB)")
-            for solver in SOLVERS:
-                _, js = _read(out, "period_vs_ch", solver)
+            for label, solver, suffix in SOURCES:
+                _, js = _read(out, "period_vs_ch", solver, suffix)
                 rd = (js or {}).get("readings", {}).get(f"{kind}/{q}")
-                if not rd:
-                    continue
-                m = np.array(rd["mean"], dtype=float)
-                lo = np.array(rd["min"], dtype=float)
-                hi = np.array(rd["max"], dtype=float)
-                a.errorbar(CH_THESIS, m, yerr=[m - lo, hi - m], fmt="o-", capsize=3,
-                           color=COLORS[solver],
-                           label=f"{solver} (max err {rd['max_rel_err']:.2f})")  # fmt: skip
+                if rd:
+                    m = np.array(rd["mean"], dtype=float)
+                    lo = np.array(rd["min"], dtype=float)
+                    hi = np.array(rd["max"], dtype=float)
+                    a.errorbar(CH_THESIS, m, yerr=[m - lo, hi - m], fmt="o-", capsize=3,
+                               color=COLORS[label],
+                               label=f"{label} (max err {rd['max_rel_err']:.2f})")  # fmt: skip
+                # the threshold study's runs at C_h = 100 (elongated): the IB's stochastic data
+                tj = _read(out, "threshold", solver, suffix)[1] or {}
+                t100 = tj.get("period_readings_C_h100", {}).get(f"elong/{kind}", {}).get(q, {})
+                if t100.get("n"):
+                    m1 = t100["mean"]
+                    a.errorbar([100 * (1.06 if solver == "ib" else 1.03)], [m1],
+                               yerr=[[m1 - t100["min"]], [t100["max"] - m1]], fmt="D",
+                               capsize=3, color=COLORS[label], mfc="none",
+                               label=f"{label} threshold runs ({t100['n']})")  # fmt: skip
             a.set_xscale("log")
             a.set_yscale("log")
             a.set_title(f"{kind}: {q.replace('_', ' ')}")
@@ -264,17 +286,17 @@ def _plot_rule_unit(path: Path, out: Path) -> None:
     for i, kind in enumerate(("det", "sto")):
         a = ax[i]
         labels: list[str] = []
-        for j, solver in enumerate(SOLVERS):
-            df, _ = _read(out, "rule_unit_readings", solver)
+        for j, (label, solver, suffix) in enumerate(SOURCES):
+            df, _ = _read(out, "rule_unit_readings", solver, suffix)
             if df is None or df.empty:
                 continue
             g = df[(df.rule == "re") & (df.kind == kind)]
             if not labels:
                 labels = [f"{u}\n{q}" for u, q in zip(g.unit, g.reading, strict=True)]
             keys = [f"{u}\n{q}" for u, q in zip(g.unit, g.reading, strict=True)]
-            x = np.array([labels.index(k) for k in keys if k in labels]) + 0.25 * (j - 1)
+            x = np.array([labels.index(k) for k in keys if k in labels]) + 0.16 * (j - 2)
             y = g.max_rel_err.to_numpy()[[k in labels for k in keys]]
-            a.bar(x, np.minimum(y, 3), width=0.25, color=COLORS[solver], label=solver)
+            a.bar(x, np.minimum(y, 3), width=0.16, color=COLORS[label], label=label)
         a.set_xticks(range(len(labels)), labels, rotation=90, fontsize=6)
         a.axhline(0.15, color="k", ls=":", lw=0.8)
         a.set_title(f"rule re, {kind}: max relative error against the thesis table")
