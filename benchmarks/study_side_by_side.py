@@ -166,8 +166,9 @@ def rule_unit(out: Path) -> dict[str, Any]:
             res[label] = "not run"
             continue
         best = df.sort_values("max_rel_err").groupby("kind").head(3)
-        res[label] = {"best": best.to_dict(orient="records"),
-                      "cost": _cost(_read(out, "rule_unit", solver, suffix)[1])}  # fmt: skip
+        ru = _read(out, "rule_unit", solver, suffix)[1] or {}
+        res[label] = {"best": best.to_dict(orient="records"), "cost": _cost(ru),
+                      "statuses": (ru.get("runs") or {}).get("statuses")}  # fmt: skip
     return res
 
 
@@ -306,9 +307,164 @@ def _plot_rule_unit(path: Path, out: Path) -> None:
     plt.close(fig)
 
 
+# --------------------------------------------------------------------------------------------
+# the page's tables (side_by_side.md, quoted by docs/studies.md)
+# --------------------------------------------------------------------------------------------
+def _num(x: Any, fmt: str = ".3g") -> str:
+    v = _f(x)
+    return "-" if not math.isfinite(v) else format(v, fmt)
+
+
+def _spread(st: dict[str, Any] | None, fmt: str = ".3g") -> str:
+    """mean +- std (min-max, n) of a _stats dict; the value alone for one run."""
+    if not st or not st.get("n"):
+        return "-"
+    if st["n"] == 1:
+        return _num(st["mean"], fmt)
+    return (f"{_num(st['mean'], fmt)} +- {_num(st.get('std'), fmt)} "
+            f"({_num(st['min'], fmt)}-{_num(st['max'], fmt)}, n = {st['n']})")  # fmt: skip
+
+
+def _window(r: dict[str, Any], kind: str) -> str:
+    te = r.get("t_prime_end_det") if kind.startswith("det") else r.get("t_prime_end")
+    return _num(te if te is not None else r.get("t_prime_end"), "g")
+
+
+def md_threshold(res: dict[str, Any]) -> list[str]:
+    head = ("| vesicle, runs | source | t' window | OK / all | stage-2 mode (runs) "
+            "| stage 2 from t' | p_2 takes over at t' (runs that did) "
+            "| final abs angle over realizations (deg) "
+            "| pooled last-10 % 5-95 % band (deg) | Shapiro p (final; pooled) "
+            "| axial mean, 5 t' before the last reversal (deg) |")  # fmt: skip
+    lines = [head, "|" + "---|" * 11]
+    for case in ("quasi", "elong"):
+        for kind in ("det", "det_asym", "sto"):
+            for label, _s, _x in SOURCES:
+                r = res.get(label)
+                if not isinstance(r, dict) or f"{case}/{kind}" not in r:
+                    continue
+                d = r[f"{case}/{kind}"]
+                modes_ = ", ".join(f"{m}: {n}" for m, n in d.get("stage2_mode_counts", {}).items())
+                tk = d.get("p2_takes_over", {})
+                took = (f"{_spread(tk)} ({tk.get('n', 0)} of {d['n_ok']})" if d["n_ok"]
+                        else "-")  # fmt: skip
+                nm = d.get("normality") or {}
+                band = (f"{_num(nm.get('pooled_p5_deg'), '.1f')}-"
+                        f"{_num(nm.get('pooled_p95_deg'), '.1f')}"
+                        if nm.get("pooled_n") else "-")  # fmt: skip
+                sh = (f"{_num(nm.get('final_abs_shapiro_p'), '.2f')}; "
+                      f"{_num(nm.get('pooled_shapiro_p'), '.2g')}"
+                      if nm.get("pooled_n") else "-")  # fmt: skip
+                st = ", ".join(f"{k}: {v}" for k, v in d.get("statuses", {}).items())
+                lines.append(
+                    f"| {case} {kind} | {label} | {_window(r, kind)} | {d['n_ok']} / "
+                    f"{d['n_all']} ({st}) | {modes_ or '-'} | {_spread(d.get('stage2_start'))} "
+                    f"| {took} | {_spread(d.get('final_abs_angle'), '.1f')} | {band} | {sh} "
+                    f"| {_spread(d.get('axial_before_last_reversal'), '.2f')} |")  # fmt: skip
+    return lines
+
+
+def md_mstar(res: dict[str, Any]) -> list[str]:
+    lines = ["| source | S = 4: det / sto | S = 8 | S = 16 | S = 32 |", "|---|---|---|---|---|"]
+    for label, _s, _x in SOURCES:
+        r = res.get(label)
+        if not isinstance(r, dict):
+            continue
+        cells = [f"{_spread(r.get(f'S={S:g}/det'))} / {_spread(r.get(f'S={S:g}/sto'))}"
+                 for S in STRAINS]  # fmt: skip
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def md_period(res: dict[str, Any]) -> list[str]:
+    th = res["thesis"]
+    lines = ["| reading | kind | source | C_h = 20 / 50 / 100 / 200 (min-max over runs) "
+             "| max (mean) rel. error | thesis / ours (fitted factor) |",
+             "|---|---|---|---|---|---|"]  # fmt: skip
+    for q in PERIOD_READINGS:
+        for kind in ("det", "sto"):
+            lines.append(f"| {q} | {kind} | thesis | "
+                         + " / ".join(f"{v:g}" for v in th[kind]) + " | | |")  # fmt: skip
+            for label, _s, _x in SOURCES:
+                r = res.get(label)
+                rd = r.get("readings", {}).get(f"{kind}/{q}") if isinstance(r, dict) else None
+                if not rd:
+                    continue
+                cells = []
+                for m, lo, hi, n in zip(rd["mean"], rd["min"], rd["max"], rd["n"], strict=True):
+                    cells.append(_num(m) if n <= 1 else f"{_num(m)} ({_num(lo)}-{_num(hi)})")
+                lines.append(f"| {q} | {kind} | {label} | " + " / ".join(cells)
+                             + f" | {_num(rd['max_rel_err'], '.2f')} "
+                             f"({_num(rd['mean_rel_err'], '.2f')}) "
+                             f"| {_num(rd['factor'], '.2f')} |")  # fmt: skip
+    return lines
+
+
+def md_period_c100(res: dict[str, Any]) -> list[str]:
+    """The threshold study's runs at C_h = 100 (elongated): every reading, with the
+    alternation of the peaks; the thesis's C_h = 100 entry beside."""
+    cols = [*PERIOD_READINGS, "alt_ratio", "peaks_per_reversal"]
+    lines = ["| source (threshold runs, t' window) | kind | OK runs | " + " | ".join(cols)
+             + " | thesis at C_h = 100 |", "|" + "---|" * (len(cols) + 4)]  # fmt: skip
+    for label, _s, _x in SOURCES:
+        r = res.get(label)
+        if not isinstance(r, dict):
+            continue
+        for kind in ("det", "det_asym", "sto"):
+            d = r.get("threshold_runs_C_h100", {}).get(f"elong/{kind}")
+            if not d:
+                continue
+            cells = []
+            for q in cols:
+                v = d.get(q, {})
+                if not v.get("n"):
+                    cells.append("-")
+                elif v["n"] == 1 or abs(v["max"] - v["min"]) < 5e-4 * abs(v["mean"]):
+                    cells.append(_num(v["mean"]))
+                else:
+                    cells.append(f"{_num(v['mean'])} ({_num(v['min'])}-{_num(v['max'])})")
+            lines.append(f"| {label} ({_num(r.get('threshold_t_prime_end'), 'g')}) | {kind} | "
+                         f"{d['n_ok']} | " + " | ".join(cells)
+                         + f" | {_num(d.get('thesis_C_h100'), 'g')} |")  # fmt: skip
+    return lines
+
+
+def md_cost(payload: dict[str, Any]) -> list[str]:
+    lines = ["| study | source | runs (statuses) | CPU of the runs (s) | wall, all sessions (s) "
+             "| load average at the end |", "|---|---|---|---|---|---|"]  # fmt: skip
+    for study, key in (("threshold", "threshold"), ("mstar-vs-chi", "mstar-vs-chi"),
+                       ("period-vs-ch", "period-vs-ch"), ("rule-unit", "rule-unit")):  # fmt: skip
+        for label, _s, _x in SOURCES:
+            r = payload[key].get(label)
+            if not isinstance(r, dict) or not r.get("cost"):
+                continue
+            c = r["cost"]
+            st = ", ".join(f"{k}: {v}" for k, v in (r.get("statuses") or {}).items()) or "-"
+            la = c.get("load_average_last") or []
+            lines.append(f"| {study} | {label} | {st} | {_num(c.get('runs_cpu_s'), '.0f')} | "
+                         f"{_num(c.get('wall_s_all_sessions'), '.0f')} | "
+                         f"{_num(la[0] if la else None, '.1f')} |")  # fmt: skip
+    return lines
+
+
+def markdown(payload: dict[str, Any]) -> str:
+    parts = ["# Side by side (written by `python benchmarks/studies.py side-by-side` from the "
+             "result files; docs/studies.md quotes it)", "",
+             "## threshold (C_h = 100, S = 4)", "", *md_threshold(payload["threshold"]), "",
+             "## mstar-vs-chi (m* at the smallest |p_2| of the last period; det / sto)", "",
+             *md_mstar(payload["mstar-vs-chi"]), "",
+             "## period-vs-ch (elongated, t'; every reading)", "",
+             *md_period(payload["period-vs-ch"]), "",
+             "## the threshold runs at C_h = 100 (elongated): period readings and alternation",
+             "", *md_period_c100(payload["period-vs-ch"]), "",
+             "## cost", "", *md_cost(payload), ""]  # fmt: skip
+    return "\n".join(parts)
+
+
 def study_side_by_side(out: Path) -> dict[str, Any]:
     payload = {"threshold": threshold(out), "mstar-vs-chi": mstar(out),
                "period-vs-ch": period(out), "rule-unit": rule_unit(out)}  # fmt: skip
+    (out / "side_by_side.md").write_text(markdown(payload))
     _plot_threshold(out / "side_by_side_threshold.png", out)
     _plot_mstar(out / "side_by_side_mstar_vs_chi.png", out)
     _plot_period(out / "side_by_side_period_vs_ch.png", out)
