@@ -110,7 +110,7 @@ def _check_runs(df: pd.DataFrame, out: Path, solver: str) -> list:
 
 
 def test_threshold(linear_out) -> None:  # noqa: ANN001
-    out, _ = linear_out("threshold")
+    out, js = linear_out("threshold")
     df = pd.read_csv(out / "threshold.csv")
     assert set(df.kind) == {"det", "det_asym", "sto"}
     _finite(df, ["n_reversals", "m_star_t1_5", "incl_final_deg", "delta_drift"])
@@ -126,6 +126,7 @@ def test_threshold(linear_out) -> None:  # noqa: ANN001
     assert len(inc) == len(df)
     for f in ("threshold.png", "threshold_inclination.png"):
         assert (out / f).stat().st_size > 0
+    _check_readings(df, out, js, "linear", "threshold", ("case", "kind", "realization"))
 
 
 def test_mstar_vs_chi(studies, linear_out) -> None:  # noqa: ANN001
@@ -162,22 +163,30 @@ def test_period_vs_ch(studies, linear_out) -> None:  # noqa: ANN001
     _check_readings(df, out, js, "linear")
 
 
-def _check_readings(df: pd.DataFrame, out: Path, js: dict, solver: str) -> None:
+def _check_readings(df: pd.DataFrame, out: Path, js: dict, solver: str,
+                    study: str = "period_vs_ch",
+                    by: tuple[str, ...] = ("C_h_thesis", "kind", "realization"),
+                    ) -> None:  # fmt: skip
     """The period readings of every OK row recomputed from its stored run (reversals) and from
     the events table (tension peaks), and the JSON's thesis comparison from the rows."""
     ev = pd.read_csv(
-        out / ("period_vs_ch_events" + ("" if solver == "linear" else f"_{solver}") + ".csv")
+        out / (f"{study}_events" + ("" if solver == "linear" else f"_{solver}") + ".csv")
     )
     ok = df[df.status == "OK"]
     for row, res in zip(ok.itertuples(), _check_runs(df, out, solver), strict=True):
-        rev = _tprime(res.reversal_times)  # the stored run's reversals, in t'
+        S = getattr(row, "S", 4.0)
+        if getattr(row, "case", "elong") == "quasi":  # its tau: R from the area A
+            R = np.sqrt(1.0053e-9 / np.pi)
+            rev = np.asarray(res.reversal_times) * 1e-3 * R**3 / 1e-19 * S
+        else:
+            rev = _tprime(res.reversal_times, S)  # the stored run's reversals, in t'
         rev = rev[rev > row.t_prime_end / 3]
         ri = np.diff(rev).mean() if rev.size > 1 else np.nan
         fc = (rev[2:] - rev[:-2]).mean() if rev.size > 2 else np.nan
         assert row.reading_reversal_interval == pytest.approx(ri, rel=1e-9, nan_ok=True)
         assert row.reading_full_cycle == pytest.approx(fc, rel=1e-9, nan_ok=True)
-        e = ev[(ev.C_h_thesis == row.C_h_thesis) & (ev.kind == row.kind)
-               & (ev.realization == row.realization) & (ev.event == "peak")]  # fmt: skip
+        sel = np.all([ev[c].to_numpy() == getattr(row, c) for c in by], axis=0)
+        e = ev[sel & (ev.event == "peak").to_numpy()]
         pk, h = e.t_prime.to_numpy(), e.sigma.to_numpy()
         assert row.reading_n_tension_peaks == pk.size
         sg = e.chi_sign.to_numpy()
@@ -193,6 +202,14 @@ def _check_readings(df: pd.DataFrame, out: Path, js: dict, solver: str) -> None:
             if d2 > 0:
                 alt = np.median(np.abs(np.diff(h))) / d2
                 assert row.reading_alt_ratio == pytest.approx(alt, rel=1e-9)
+    if study == "threshold":  # the JSON's per-group summary: the rows' mean, min, max
+        for key, d in js["period_readings_C_h100"].items():
+            case, kind = key.split("/")
+            g = ok[(ok.case == case) & (ok.kind == kind)].reading_full_cycle.dropna()
+            if g.size:
+                assert d["full_cycle"]["mean"] == pytest.approx(g.mean(), rel=1e-12)
+                assert d["full_cycle"]["n"] == g.size
+        return
     rd = js["readings"].get("det/full_cycle")
     if rd is not None:
         det = ok[ok.kind == "det"].groupby("C_h_thesis").reading_full_cycle.mean()
@@ -220,6 +237,41 @@ def test_rule_unit(studies, linear_out) -> None:  # noqa: ANN001
     assert js["threshold_reading"]["rule"] == studies.DEFAULT_RULE
 
 
+def test_side_by_side(studies, linear_out, tmp_path: Path) -> None:  # noqa: ANN001
+    """The side-by-side page from the toy linear studies' files: its numbers are the tables'
+    (recomputed here from the CSVs), the solvers without files are "not run", the markdown
+    holds a row per source."""
+    import shutil
+
+    for name in ("threshold", "mstar-vs-chi", "period-vs-ch", "rule-unit"):
+        out, _ = linear_out(name)
+    for f in out.glob("*.*"):
+        if f.suffix in (".csv", ".json"):
+            shutil.copy(f, tmp_path / f.name)
+    assert studies.main(["side-by-side", "--out", str(tmp_path)]) == 0
+    js = json.loads((tmp_path / "side_by_side.json").read_text())
+    th = pd.read_csv(tmp_path / "threshold.csv")
+    for (case, kind), g in th.groupby(["case", "kind"]):
+        d = js["threshold"]["linear"][f"{case}/{kind}"]
+        ok = g[g.status == "OK"]
+        assert d["n_ok"] == len(ok) and d["n_all"] == len(g)
+        fold = np.minimum(ok.incl_final_deg % 180, 180 - ok.incl_final_deg % 180)
+        assert d["final_abs_angle"]["mean"] == pytest.approx(fold.mean(), rel=1e-12)
+        vc = ok.stage2_mode.value_counts()
+        assert d["stage2_mode_counts"] == {str(int(m)): int(n) for m, n in vc.items()}
+    ms = pd.read_csv(tmp_path / "mstar_vs_chi.csv")
+    g = ms[(ms.status == "OK") & (ms.S == 8.0) & (ms.kind == "sto")]
+    assert js["mstar-vs-chi"]["linear"]["S=8/sto"]["mean"] == pytest.approx(g.m_star.mean())
+    pv = json.loads((tmp_path / "period_vs_ch.json").read_text())
+    assert js["period-vs-ch"]["linear"]["readings"] == pv["readings"]
+    for label in ("bi", "ib", "linear-exact"):
+        assert js["threshold"][label] == "not run"
+    md = (tmp_path / "side_by_side.md").read_text()
+    assert "| elong sto | linear |" in md and "| full_cycle | det | linear |" in md
+    for f in ("threshold", "mstar_vs_chi", "period_vs_ch", "rule_unit"):
+        assert (tmp_path / f"side_by_side_{f}.png").stat().st_size > 0
+
+
 # --------------------------------------------------------------------------------------------
 # the same studies by the nonlinear solvers: the IB (toy grid) and bicheck
 # --------------------------------------------------------------------------------------------
@@ -241,7 +293,9 @@ def test_threshold_nonlinear(nl_out) -> None:  # noqa: ANN001
         t = np.linspace(0, 2 * np.pi, 2048, endpoint=False)
         d = 2 * np.pi * np.hypot(np.sin(t) / np.sqrt(0.4), np.sqrt(0.4) * np.cos(t)).mean()
         assert row.p2_threshold_run == pytest.approx(np.sqrt(0.1 * (d - 2 * np.pi) / 3))
-    assert (out / f"threshold_{solver}.png").stat().st_size > 0
+    for f in (f"threshold_{solver}.png", f"threshold_inclination_{solver}.png"):
+        assert (out / f).stat().st_size > 0
+    _check_readings(df, out, js, solver, "threshold", ("case", "kind", "realization"))
 
 
 def test_mstar_vs_chi_nonlinear(nl_out) -> None:  # noqa: ANN001
@@ -329,6 +383,21 @@ def test_store_resume_plan_and_guard(studies, tmp_path: Path, capsys) -> None:  
     assert len(list((store / "linear").glob("*.npz"))) == n_files
     again = pd.read_csv(tmp_path / "b" / "mstar_vs_chi.csv")
     pd.testing.assert_frame_equal(first.drop(columns="cpu_s"), again.drop(columns="cpu_s"))
+    # --stored-only computes nothing: two runs taken out of the store are NOT_RUN rows, the
+    # other rows are the first table's
+    gone = first.key.iloc[[0, 3]].tolist()
+    for k in gone:
+        (store / "linear" / f"{k}.json").unlink()
+    capsys.readouterr()
+    assert studies.main([*args, "--out", str(tmp_path / "c"), "--stored-only"]) == 0
+    assert "--stored-only: 6 of 8 runs stored, 2 reported as NOT_RUN" in capsys.readouterr().out
+    assert not any((store / "linear" / f"{k}.json").exists() for k in gone)
+    part = pd.read_csv(tmp_path / "c" / "mstar_vs_chi.csv")
+    assert sorted(part[part.status == "NOT_RUN"].key) == sorted(gone)
+    kept = part[part.status == "OK"].drop(columns=["cpu_s", "wall_s"], errors="ignore")
+    ref = first[~first.key.isin(gone)].drop(columns=["cpu_s", "wall_s"], errors="ignore")
+    pd.testing.assert_frame_equal(kept.reset_index(drop=True)[ref.columns],
+                                  ref.reset_index(drop=True), check_dtype=False)  # fmt: skip
 
 
 def test_interrupted_ensemble_resumes(studies, tmp_path: Path, monkeypatch) -> None:  # noqa: ANN001
