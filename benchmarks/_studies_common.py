@@ -92,11 +92,13 @@ SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
                 "asym": (),
                 "settings": IB_TOY,
             },
-            # the grid check (n = 128 against --setting n=256 N=512 --suffix n256)
+            # the grid check (n = 128 against --setting n=256 N=512 --suffix n256); 7
+            # realizations: one of the first four elongated ones lost its star shape
+            # (SHAPE_LOST, not counted), so 7 to count >= 5 OK per vesicle
             "short": {
                 "M": 64,
                 "tp_end": 10.0,
-                "n_sto": 5,
+                "n_sto": 7,
                 "asym": (),
                 "settings": {**IB_128, "save_dt_prime": 0.01},
             },
