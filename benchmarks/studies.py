@@ -18,8 +18,8 @@ benchmarks/_studies_common.py. Each writes CSV + PNG + JSON (with runtimes) to
 benchmarks/results/studies/ (or --out). The default sizes run in under 2 minutes each on the
 project's 2-core machine with the linear mode model (`modes`) (rule-unit: 101 s CPU, it
 runs every pair); `--full` is a bigger size for a bigger machine; `--ib` adds a small
-immersed-boundary run (ibcheck, n = 64, N = 128, box 6) where it is affordable (only the single
-reversal: the periodic studies would need millions of IB steps); `--ib-resolved` then runs the
+immersed-boundary run (ibcheck, n = 64, N = 128, box 6) to the single reversal (the periodic
+studies run the IB with --solver ib instead: docs/studies.md 0); `--ib-resolved` then runs the
 IB at the grids that resolve the wrinkles (n = 256 and 512, semi-implicit steps,
 benchmarks/ib_flagship.py: about 1.5 h on 2 cores, resumable; docs/studies.md 1b).
 
