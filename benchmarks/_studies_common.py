@@ -92,13 +92,14 @@ SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
                 "asym": (),
                 "settings": IB_TOY,
             },
-            # the grid check (n = 128 against --setting n=256 N=512 --suffix n256); 7
-            # realizations: one of the first four elongated ones lost its star shape
-            # (SHAPE_LOST, not counted), so 7 to count >= 5 OK per vesicle
+            # the grid check (n = 128 against --setting n=256 N=512 --suffix n256); 9
+            # realizations: 2 of the first 7 elongated ones lost their star shape just after
+            # the first reversal (SHAPE_LOST, not counted), so 9 to count >= 5 OK per vesicle
+            # with a margin
             "short": {
                 "M": 64,
                 "tp_end": 10.0,
-                "n_sto": 7,
+                "n_sto": 9,
                 "asym": (),
                 "settings": {**IB_128, "save_dt_prime": 0.01},
             },
