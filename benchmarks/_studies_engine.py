@@ -729,11 +729,16 @@ class Context:
         if plan.n_unknown_both and guard <= 60.0:
             guard = None if self.yes or self.max_minutes is None else float("inf")
         if self.stored_only:  # the tables of the stored runs; the others reported as NOT_RUN
+            # (or INTERRUPTED: a run stopped with its checkpoint), with the CPU their attempts
+            # took (records of runs.jsonl)
             stored = read_records(folder)
-            rec = {r.key: stored.get(r.key, {"key": r.key, "status": None})
-                   if (folder / r.key).with_suffix(".json").exists()
-                   else {"key": r.key, "label": r.label(), "status": None}
-                   for r in runs}  # fmt: skip
+            rec = {}
+            for r in runs:
+                d = dict(stored.get(r.key, {"key": r.key, "label": r.label(), "status": None}))
+                if not (folder / r.key).with_suffix(".json").exists() and d.get("status") != (
+                        Status.INTERRUPTED.name):  # fmt: skip
+                    d["status"] = None  # not stored: NOT_RUN, whatever a record says
+                rec[r.key] = d
             self.log(f"--stored-only: {plan.n_stored} of {plan.n_runs} runs stored, "
                      f"{plan.n_runs - plan.n_stored} reported as NOT_RUN")  # fmt: skip
             self.records.update(rec)

@@ -315,7 +315,9 @@ def _plot_threshold(
         ("elong", "det_asym"),
     ]
     panels = [(c, k) for c, k in panels if ((ser.case == c) & (ser.kind == k)).any()]
-    fig, ax = plt.subplots(4, len(panels), figsize=(5.6 * len(panels), 13), squeeze=False)
+    # no OK run to show (a --stored-only table of runs not yet made): one empty column
+    fig, ax = plt.subplots(4, max(1, len(panels)), figsize=(5.6 * max(1, len(panels)), 13),
+                           squeeze=False)  # fmt: skip
     for col, (case, kind) in enumerate(panels):
         g = ser[(ser.case == case) & (ser.kind == kind)]
         for m, c in ((2, "C0"), (3, "C1"), (4, "C2")):
