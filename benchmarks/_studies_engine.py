@@ -684,6 +684,8 @@ class Context:
     plan_only: bool = False
     suffix: str = ""
     stored_only: bool = False
+    only_kinds: tuple[str, ...] = ()  # compute only runs of these kinds (others: stored or not)
+    ch_subset: tuple[int, ...] = ()  # period-vs-ch: only these C_h
     log: Callable[[str], None] = print
     records: dict[str, dict[str, Any]] = field(default_factory=dict)
     plans: list[CostPlan] = field(default_factory=list)
@@ -716,7 +718,8 @@ class Context:
         from modes.cli import _confirm_cost
 
         folder = self.folder()
-        plan = plan_runs(runs, folder, 1 if self.scheduler is None and self.workers == 1
+        todo = [r for r in runs if not self.only_kinds or r.kind in self.only_kinds]
+        plan = plan_runs(todo, folder, 1 if self.scheduler is None and self.workers == 1
                          else self.workers)  # fmt: skip
         self.plans.append(plan)
         self.runs.extend(runs)
@@ -745,7 +748,15 @@ class Context:
             return {r.key: load(r, folder) for r in runs}
         _confirm_cost(guard, self.yes, self.max_minutes)
         _install_stop_handler()  # SIGTERM here too: the runs in flight write their checkpoints
-        rec = execute(runs, folder, self.workers, self.scheduler, self.log, plan.per_run)
+        rec = execute(todo, folder, self.workers, self.scheduler, self.log, plan.per_run)
+        if len(todo) < len(runs):  # the other kinds: their stored records, or NOT_RUN
+            stored = read_records(folder)
+            for r in runs:
+                if r.key not in rec:
+                    d = dict(stored.get(r.key, {"key": r.key, "label": r.label()}))
+                    if not (folder / r.key).with_suffix(".json").exists():
+                        d["status"] = None
+                    rec[r.key] = d
         self.records.update(rec)
         return {r.key: load(r, folder) for r in runs}
 

@@ -213,6 +213,11 @@ def main(argv: list[str] | None = None) -> int:
         help="refuse to start if the plan predicts more wall time than this",
     )
     ap.add_argument("--plan", action="store_true", help="print the cost plan and stop")
+    ap.add_argument("--only-kind", action="append", default=[], choices=["det", "det_asym", "sto"],
+                    help="compute only the runs of this kind (repeatable); the others are "
+                    "taken from the store or reported as NOT_RUN")  # fmt: skip
+    ap.add_argument("--ch", type=int, action="append", default=[], choices=list(CH_THESIS),
+                    help="period-vs-ch: only this C_h (repeatable; default all four)")  # fmt: skip
     ap.add_argument("--stored-only", action="store_true",
                     help="compute nothing: the tables of the runs already stored, the others "
                     "reported as NOT_RUN (an ensemble stopped at a deadline)")  # fmt: skip
@@ -230,6 +235,7 @@ def main(argv: list[str] | None = None) -> int:
                           store=a.store or STORE, workers=a.workers, scheduler=a.scheduler,
                           yes=a.yes, max_minutes=a.max_minutes, plan_only=a.plan,
                           suffix=a.suffix, stored_only=a.stored_only,
+                          only_kinds=tuple(a.only_kind), ch_subset=tuple(a.ch),
                           log=lambda m: print(m, flush=True))  # fmt: skip
             if a.workers < 1:
                 raise ValueError(f"--workers must be >= 1, got {a.workers}")

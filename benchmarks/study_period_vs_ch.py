@@ -36,15 +36,16 @@ def study_period(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> dic
     z = sizes_for("period-vs-ch", size, ctx.solver)
     M, tp_end, n_sto = z["M"], z["tp_end"], z["n_sto"]
     case = elong(4.0)
+    chs = tuple(getattr(ctx, "ch_subset", None) or z.get("ch", CH_THESIS))
     rows, trace, events, timing = [], [], [], {}
     plan = {}
-    for ch in z.get("ch", CH_THESIS):
+    for ch in chs:
         det, sto = threshold_specs(ctx, "period-vs-ch", case, ch, choice, M, tp_end, n_sto,
                                    20_000, 4000 + ch, settings=z.get("settings"),
                                    tp_end_det=z.get("tp_end_det"))  # fmt: skip
         plan[ch] = [("det", 0, det)] + [("sto", r.realization, r) for r in sto]
     results = ctx.run([r for v in plan.values() for _, _, r in v])
-    for ch in z.get("ch", CH_THESIS):
+    for ch in chs:
         frac = choice.fraction(case, ch, M)
         done = [results[r.key] for _, _, r in plan[ch] if results[r.key] is not None]
         timing[f"C_h={ch}_s"] = sum(r.wall_time_s or 0.0 for r in done)
