@@ -400,6 +400,24 @@ def test_store_resume_plan_and_guard(studies, tmp_path: Path, capsys) -> None:  
                                   ref.reset_index(drop=True), check_dtype=False)  # fmt: skip
 
 
+def test_only_kind_and_ch_subset(studies, tmp_path: Path) -> None:  # noqa: ANN001
+    """period-vs-ch --ch 20 --only-kind det: only C_h = 20 is in the table, its deterministic
+    run is computed and stored, its stochastic ones are NOT_RUN rows and not in the store; a
+    later run of every kind computes only those."""
+    args = ["period-vs-ch", "--size", "toy", "--store", str(tmp_path / "s"), "--workers", "1",
+            "--yes", "--out", str(tmp_path / "a")]  # fmt: skip
+    assert studies.main([*args, "--ch", "20", "--only-kind", "det"]) == 0
+    df = pd.read_csv(tmp_path / "a" / "period_vs_ch.csv")
+    assert set(df.C_h_thesis) == {20}
+    assert set(df[df.kind == "det"].status) == {"OK"} and set(df[df.kind == "sto"].status) == {
+        "NOT_RUN"}  # fmt: skip
+    stored = {f.stem for f in (tmp_path / "s" / "linear").glob("*.json") if len(f.stem) == 16}
+    assert stored == set(df[df.kind == "det"].key)
+    assert studies.main([*args, "--ch", "20"]) == 0
+    again = pd.read_csv(tmp_path / "a" / "period_vs_ch.csv")
+    assert set(again.status) == {"OK"} and set(again.key) == set(df.key)
+
+
 def test_interrupted_ensemble_resumes(studies, tmp_path: Path, monkeypatch) -> None:  # noqa: ANN001
     """A Ctrl-C in the middle of an ensemble: the finished runs are stored, the command exits
     130, the rerun computes only the rest and gives the table of an uninterrupted run."""
