@@ -832,7 +832,9 @@ def run_columns(run: Any, res: Any, ctx: Any) -> dict[str, Any]:
         "seed": run.seed,
         "key": run.key,
         "status": res.status.name if res is not None else (rec.get("status") or "NOT_RUN"),
-        "message": (res.message if res is not None else rec.get("error") or "")[:200],
+        "message": (
+            res.message if res is not None else rec.get("error") or rec.get("message") or ""
+        )[:200],  # fmt: skip
         "method": None if res is None else res.method,
         "n": st.get("n"),
         "N": st.get("N"),
