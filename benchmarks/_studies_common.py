@@ -129,12 +129,12 @@ SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
                 "n_sto": 5,
                 "settings": {**IB_128, "save_dt_prime": 0.005},
             },
-            # 8 realizations: 2 of the first 5 at C_h = 50 ended SHAPE_LOST after the first
+            # 10 realizations: 4 of the first 8 at C_h = 50 ended SHAPE_LOST after the first
             # reversal (not counted)
             "short": {
                 "M": 64,
                 "tp_end": 10.0,
-                "n_sto": 8,
+                "n_sto": 10,
                 "settings": {**IB_128, "save_dt_prime": 0.005},
             },
         },
