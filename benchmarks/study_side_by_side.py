@@ -257,9 +257,9 @@ def _plot_period(path: Path, out: Path) -> None:
                     m = np.array(rd["mean"], dtype=float)
                     lo = np.array(rd["min"], dtype=float)
                     hi = np.array(rd["max"], dtype=float)
+                    err = _num(rd["max_rel_err"], ".2f")
                     a.errorbar(CH_THESIS, m, yerr=[m - lo, hi - m], fmt="o-", capsize=3,
-                               color=COLORS[label],
-                               label=f"{label} (max err {rd['max_rel_err']:.2f})")  # fmt: skip
+                               color=COLORS[label], label=f"{label} (max err {err})")  # fmt: skip
                 # the threshold study's runs at C_h = 100 (elongated): the IB's stochastic data
                 tj = _read(out, "threshold", solver, suffix)[1] or {}
                 t100 = tj.get("period_readings_C_h100", {}).get(f"elong/{kind}", {}).get(q, {})
