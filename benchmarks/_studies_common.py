@@ -71,6 +71,164 @@ SIZES: dict[str, dict[str, dict[str, Any]]] = {
     },
 }
 
+IB_128 = {"n": 128, "N": 256, "box": 6.0}
+IB_TOY = {"n": 32, "N": 64, "box": 6.0, "stretch_tol": 3e-3, "time_tol": 1e-4}
+# sizes of the nonlinear solvers' runs (merged over SIZES by `sizes_for`): shorter windows and
+# fewer realizations (the IB costs ~1e4-1e5 times a linear run; docs/studies.md "Cost"); their
+# solver settings ("settings") are overridden by the command's --setting
+SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
+    # the IB at n = 128 (N = 256, box 6 R; docs/studies.md "The nonlinear runs"): stochastic
+    # runs over the linear windows, deterministic ones a cross-check on a shorter window
+    # (bicheck is the deterministic reference); toy: the tests' (a coarse grid whose springs
+    # need stretch_tol 3e-3 to carry the steady tension, looser steps; every toy study shares the
+    # one deterministic run of the elongated vesicle at C_h = 100, so the tests run it once)
+    "ib": {
+        "threshold": {
+            "toy": {
+                "M": 16,
+                "tp_end": 1.3,
+                "n_sto": 1,
+                "cases": ("elong",),
+                "asym": (),
+                "settings": IB_TOY,
+            },
+            # the grid check (n = 128 against --setting n=256 N=512 --suffix n256); 9
+            # realizations: 2 of the first 7 elongated ones lost their star shape just after
+            # the first reversal (SHAPE_LOST, not counted), so 9 to count >= 5 OK per vesicle
+            # with a margin
+            "short": {
+                "M": 64,
+                "tp_end": 10.0,
+                "n_sto": 9,
+                "asym": (),
+                "settings": {**IB_128, "save_dt_prime": 0.01},
+            },
+            "default": {
+                "M": 64,
+                "tp_end": 300.0,
+                "tp_end_det": 30.0,
+                "n_sto": 5,
+                "asym": ("quasi", "elong"),
+                "settings": {**IB_128, "save_dt_prime": 0.02},
+            },
+        },
+        "mstar-vs-chi": {
+            "toy": {"M": 16, "tp_end": 1.3, "n_sto": 0, "strains": (4.0,), "settings": IB_TOY},
+            "default": {
+                "M": 64,
+                "tp_end": 60.0,
+                "n_sto": 5,
+                "settings": {**IB_128, "save_dt_prime": 0.005},
+            },
+        },
+        "period-vs-ch": {
+            "toy": {"M": 16, "tp_end": 1.3, "n_sto": 0, "ch": (100,), "settings": IB_TOY},
+            "default": {
+                "M": 64,
+                "tp_end": 30.0,
+                "n_sto": 5,
+                "settings": {**IB_128, "save_dt_prime": 0.005},
+            },
+            # 10 realizations: 4 of the first 8 at C_h = 50 ended SHAPE_LOST after the first
+            # reversal (not counted)
+            "short": {
+                "M": 64,
+                "tp_end": 10.0,
+                "n_sto": 10,
+                "settings": {**IB_128, "save_dt_prime": 0.005},
+            },
+        },
+        "rule-unit": {
+            # deterministic periods only (the rules coincide while |p_2| falls below C_h
+            # after each reversal, docs/studies.md 5): rule re, every unit
+            "toy": {
+                "M": 16,
+                "tp_period": 1.3,
+                "tp_final": 1.3,
+                "n_sto": 0,
+                "rules": ("re",),
+                "units": ("ch-share",),
+                "ch": (100,),
+                "settings": IB_TOY,
+            },
+            "default": {
+                "M": 64,
+                "tp_period": 10.0,
+                "tp_final": 30.0,
+                "n_sto": 0,
+                "rules": ("re",),
+                "settings": {**IB_128, "save_dt_prime": 0.005},
+            },
+        },
+    },
+    # bicheck (deterministic only, M = 32: its default N = 80 nodes): both vesicles to
+    # t' = 300, the chapter-4 sets; short: the same on t' <= 10 (the IB's grid-check window)
+    "bi": {
+        "threshold": {
+            "toy": {"M": 16, "tp_end": 1.3, "n_sto": 0, "cases": ("elong",), "asym": ()},
+            "short": {"M": 32, "tp_end": 10.0, "n_sto": 0, "asym": ("quasi", "elong")},
+            "default": {"M": 32, "tp_end": 300.0, "n_sto": 0, "asym": ("quasi", "elong")},
+        },
+        "mstar-vs-chi": {
+            "toy": {"M": 16, "tp_end": 1.3, "n_sto": 0, "strains": (4.0,)},
+            "default": {"M": 32, "tp_end": 60.0, "n_sto": 0},
+        },
+        "period-vs-ch": {
+            "toy": {"M": 16, "tp_end": 1.3, "n_sto": 0, "ch": (100,)},
+            "short": {"M": 32, "tp_end": 10.0, "n_sto": 0},
+            "default": {"M": 32, "tp_end": 30.0, "n_sto": 0},
+        },
+        "rule-unit": {
+            "toy": {
+                "M": 16,
+                "tp_period": 1.3,
+                "tp_final": 1.3,
+                "n_sto": 0,
+                "rules": ("re",),
+                "units": ("ch-share",),
+                "ch": (100,),
+            },
+            "default": {
+                "M": 32,
+                "tp_period": 20.0,
+                "tp_final": 150.0,
+                "n_sto": 0,
+                "rules": ("re",),
+            },
+        },
+    },
+}
+
+
+def sizes_for(study: str, size: str, solver: str) -> dict[str, Any]:
+    """The sizes of `study` at `size` for `solver`: SIZES, with the solver's SIZES_NL on top
+    (ValueError naming the size if the solver has none there)."""
+    nl = SIZES_NL.get(solver, {}).get(study, {}) if solver != "linear" else {}
+    if size not in SIZES[study] and size not in nl:
+        raise ValueError(f"--size {size}: study {study!r} has no size {size!r} for solver "
+                         f"{solver!r} (it has {sorted(set(SIZES[study]) | set(nl))})")  # fmt: skip
+    z = dict(SIZES[study].get(size, SIZES[study]["default"]))
+    if solver != "linear":
+        if size not in nl:
+            raise ValueError(f"--size {size}: no size {size!r} of study {study!r} for solver "
+                             f"{solver!r} (it has {sorted(nl) or 'none'}; SIZES_NL in "
+                             "benchmarks/_studies_common.py)")  # fmt: skip
+        z.update(nl[size])
+    return z
+
+
+def fname(ctx: Any, name: str) -> str:
+    """The output file of the context's solver: NAME.ext for the linear model (the files the
+    docs always quoted), NAME_SOLVER.ext for the others; the command's --suffix X appends _X
+    (a second grid of the same solver: NAME_ib_n256.ext)."""
+    stem, _, ext = name.rpartition(".")
+    if ctx.solver != "linear":
+        stem += f"_{ctx.solver}"
+    if getattr(ctx, "suffix", ""):
+        stem += f"_{ctx.suffix}"
+    return f"{stem}.{ext}"
+
+
 # thesis numbers quoted in the JSON and docs/studies.md (sections 3.2.3, 3.3, 4.1, 4.2)
 THESIS = {
     "reversal": {
@@ -341,6 +499,8 @@ SMOOTH_PRIME = 0.01  # moving-average width (t') applied to the tension before p
 
 
 def smooth(tp: np.ndarray, y: np.ndarray, width_prime: float = SMOOTH_PRIME) -> np.ndarray:
+    if np.size(tp) < 2:  # nothing to smooth (a window shorter than two saves)
+        return np.asarray(y, dtype=float)
     n = max(1, int(round(width_prime / float(np.median(np.diff(tp))))))
     return pd.Series(y).rolling(n, center=True, min_periods=1).mean().to_numpy()
 
@@ -374,6 +534,101 @@ def periods(case: Case, s: Series, skip_prime: float) -> dict[str, Any]:
         "reversal_interval_std": float(np.std(d)) if d.size else float("nan"),
         "n_reversals": int(rev.size),
     }
+
+
+#: the readings of the thesis's "period, the time between two peaks of surface tension"
+#: (docs/studies.md 4b): the interval between reversals, between successive tension peaks,
+#: between every second peak ("like" peaks when they alternate), between successive peaks of
+#: the higher class when the peaks alternate with the flow's sign ("high": the peaks while
+#: chi has the sign whose peaks are higher on average), and the flow's full cycle (between
+#: two reversals in the same direction)
+PERIOD_READINGS = ("reversal_interval", "peak_every", "peak_like", "peak_high", "full_cycle")
+
+
+def tension_peaks(case: Case, s: Series, skip_prime: float) -> tuple[np.ndarray, np.ndarray]:
+    """Times (t') and heights of the tension peaks over t' > skip_prime, found as `periods`
+    finds them (smoothed sigma_avg, prominence a tenth of its range)."""
+    from scipy.signal import find_peaks
+
+    tp = np.asarray(case.tprime(s.t))
+    keep = tp > skip_prime
+    ys = smooth(tp[keep], s.sigma_avg[keep])
+    if ys.size < 3:
+        return np.array([]), np.array([])
+    idx, _ = find_peaks(ys, prominence=0.1 * float(np.ptp(ys)))
+    return tp[keep][idx], ys[idx]
+
+
+def period_readings(case: Case, s: Series, skip_prime: float) -> dict[str, Any]:
+    """Every reading of the period over t' > skip_prime (PERIOD_READINGS, means in t'), and
+    whether consecutive tension peaks are alike or alternate: alt_ratio = median |h_{k+1} -
+    h_k| / median |h_{k+2} - h_k| over the peak heights h (about 1 for alike peaks, >> 1 for
+    peaks alternating high/low), alt_rel = median |h_{k+1} - h_k| / median |h| (0 for equal
+    peaks), peaks_per_reversal = peaks / reversal intervals in the window, and the mean peak
+    height while the flow is positive and negative (chi > 0, < 0 at the peak)."""
+    tk, hk = tension_peaks(case, s, skip_prime)
+    rev = np.asarray(case.tprime(s.reversals))
+    rev = rev[rev > skip_prime]
+    tp = np.asarray(case.tprime(s.t))
+    nan = float("nan")
+
+    def mean(x: np.ndarray) -> float:
+        return float(np.mean(x)) if x.size else nan
+
+    d1 = np.abs(np.diff(hk))
+    d2 = np.abs(hk[2:] - hk[:-2])
+    m1 = float(np.median(d1)) if d1.size else nan
+    m2 = float(np.median(d2)) if d2.size else nan
+    chi_at = np.sign(s.chi[np.clip(np.searchsorted(tp, tk), 0, tp.size - 1)]) if tk.size else tk
+    hi_sign = 0.0
+    if (chi_at > 0).any() and (chi_at < 0).any():
+        hi_sign = 1.0 if hk[chi_at > 0].mean() >= hk[chi_at < 0].mean() else -1.0
+    th = tk[chi_at == hi_sign] if hi_sign else tk
+    return {
+        "reversal_interval": mean(np.diff(rev)),
+        "full_cycle": mean(rev[2:] - rev[:-2]),
+        "peak_every": mean(np.diff(tk)),
+        "peak_like": mean(tk[2:] - tk[:-2]),
+        "peak_high": mean(np.diff(th)),
+        "n_tension_peaks": int(tk.size),
+        "peaks_per_reversal": float(tk.size / (rev.size - 1)) if rev.size > 1 else nan,
+        "alt_ratio": m1 / m2 if m2 > 0 else (nan if not np.isfinite(m1) else math.inf),
+        "alt_rel": m1 / float(np.median(np.abs(hk))) if hk.size > 1 else nan,
+        "peak_height_mean": mean(hk),
+        "peak_height_chi_pos": mean(hk[chi_at > 0]),
+        "peak_height_chi_neg": mean(hk[chi_at < 0]),
+    }
+
+
+def period_events(case: Case, s: Series, skip_prime: float) -> list[dict[str, Any]]:
+    """The tension peaks (t', height, sign of chi) and reversals (t') behind period_readings,
+    one row each: what the committed tables keep to recompute every reading."""
+    tk, hk = tension_peaks(case, s, skip_prime)
+    tp = np.asarray(case.tprime(s.t))
+    rows = [{"event": "peak", "t_prime": float(a), "sigma": float(h),
+             "chi_sign": int(np.sign(s.chi[min(int(np.searchsorted(tp, a)), tp.size - 1)]))}
+            for a, h in zip(tk, hk, strict=True)]  # fmt: skip
+    rev = np.asarray(case.tprime(s.reversals))
+    rows += [{"event": "reversal", "t_prime": float(a), "sigma": float("nan"), "chi_sign": 0}
+             for a in rev[rev > skip_prime]]  # fmt: skip
+    return rows
+
+
+def fit_table(ours: np.ndarray, thesis: np.ndarray) -> dict[str, float]:
+    """How a reading fits a thesis row: max and mean relative error, the constant factor c
+    with thesis ~ c x ours (geometric mean of the ratios) and the largest deviation from it
+    (the shape error once the level is fitted)."""
+    ours, thesis = np.asarray(ours, float), np.asarray(thesis, float)
+    ok = np.isfinite(ours) & (ours > 0)
+    if not ok.any():
+        return {"max_rel_err": float("nan"), "mean_rel_err": float("nan"),
+                "factor": float("nan"), "shape_err": float("nan")}  # fmt: skip
+    rel = np.abs(ours[ok] / thesis[ok] - 1)
+    lr = np.log(thesis[ok] / ours[ok])
+    c = float(np.exp(lr.mean()))
+    return {"max_rel_err": float(rel.max()) if ok.all() else float("inf"),
+            "mean_rel_err": float(rel.mean()), "factor": c,
+            "shape_err": float(np.max(np.abs(np.exp(lr - lr.mean()) - 1)))}  # fmt: skip
 
 
 # --------------------------------------------------------------------------------------------
@@ -434,31 +689,44 @@ DEFAULT_UNIT = "ch-share"
 
 @dataclass(frozen=True)
 class ThresholdChoice:
-    """Which reading of the thesis's threshold a study uses: the rule, the unit of C_h and a
-    dwell (refractory time between reversals) in t' = S t."""
+    """Which reading of the thesis's threshold a study uses: the rule, the unit of C_h, a
+    dwell (refractory time between reversals) in t' = S t, and which excess length converts
+    C_h to a |p_2| threshold: "run" (each solver its own: the linear model its quadratic Delta,
+    a nonlinear solver the measured one; the default) or "exact" (the exact Delta of the
+    initial ellipse, given to every solver as an absolute |p_2| threshold: the linear model
+    then reverses at the nonlinear solvers' |p_2|)."""
 
     rule: str = DEFAULT_RULE
     unit: str = DEFAULT_UNIT
     dwell_prime: float = 0.0
+    ch_delta: str = "run"
 
     def __post_init__(self) -> None:
         modes.flows.check_rule(self.rule)
         modes.flows.check_unit(self.unit)
+        if self.ch_delta not in ("run", "exact"):
+            raise ValueError(f"ch_delta must be 'run' or 'exact', got {self.ch_delta!r}")
         if not (math.isfinite(self.dwell_prime) and self.dwell_prime >= 0):
             raise ValueError(f"dwell must be >= 0 in t' = S t (admissible [0, inf)), got "
                              f"{self.dwell_prime!r}")  # fmt: skip
 
     def flow(self, case: Case, ch: float, t_first: float) -> modes.ThresholdReversal:
+        thr, unit = ch, self.unit
+        if self.ch_delta == "exact":
+            thr = modes.flows.threshold_p2(ch, self.unit, exact_delta(case))
+            unit = "p2"
         return modes.ThresholdReversal(
             chi=case.si.chi,
-            threshold=ch,
-            unit=self.unit,
+            threshold=thr,
+            unit=unit,
             rule=self.rule,
             dwell=case.that(self.dwell_prime),
             t_first=t_first,
         )
 
     def delta(self, case: Case, M: int) -> float:
+        if self.ch_delta == "exact":
+            return exact_delta(case)
         sc = case.scene(modes.Steady(chi=case.si.chi), M, 1.0, False)
         return float(excess_length(sc.initial_modes()))
 
@@ -473,10 +741,24 @@ class ThresholdChoice:
     def describe(self) -> dict[str, Any]:
         u = modes.flows.THRESHOLD_UNITS[self.unit]
         return {"rule": self.rule, "unit": self.unit, "unit_meaning": u.label,
-                "dwell_prime": self.dwell_prime}  # fmt: skip
+                "dwell_prime": self.dwell_prime, "ch_delta": self.ch_delta}  # fmt: skip
 
 
-def threshold_runs(
+def exact_delta(case: Case) -> float:
+    """The exact excess length L / R - 2 pi of the case's initial ellipse (equal-area radius
+    R = 1): the perimeter by the trapezoid rule on 4096 points, exponentially convergent for
+    this smooth periodic integrand; 0.9942 for the 0.4 ellipse (the thesis's 0.994), 0.0587
+    for the 0.8 one (its 0.0587)."""
+    q = case.axis_ratio
+    a, b = 1.0 / math.sqrt(q), math.sqrt(q)
+    t = np.linspace(0.0, 2 * math.pi, 4096, endpoint=False)
+    L = 2 * math.pi * float(np.mean(np.hypot(a * np.sin(t), b * np.cos(t))))
+    return L - 2 * math.pi
+
+
+def threshold_specs(
+    ctx: Any,
+    study: str,
     case: Case,
     ch: float,
     choice: ThresholdChoice,
@@ -486,16 +768,82 @@ def threshold_runs(
     n_frames: int,
     seed0: int,
     symmetric: bool = True,
-) -> tuple[Series, list[Series]]:
-    """One seeded deterministic run (steady flow to t' = 1, seed, then the threshold protocol)
-    and n_sto stochastic runs, with the thesis's C_h = ch read by `choice`."""
-    t_end = case.that(tp_end)
-    se = _save_every(case, M, "rk2", t_end, n_frames)
-    pre, post, t0 = run_deterministic(
-        case, lambda chi: choice.flow(case, ch, 0.0), M, t_end, se, symmetric=symmetric
-    )
-    det = stitch(pre, post, t0)
-    flow = choice.flow(case, ch, t0)
-    se = _save_every(case, M, "heun", t_end, n_frames)
-    sto = [run_stochastic(case, flow, M, t_end, se, seed0 + k) for k in range(n_sto)]
-    return det, sto
+    det: bool = True,
+    settings: dict[str, Any] | None = None,
+    tag: str = "",
+    tp_end_det: float | None = None,
+) -> tuple[Any, list[Any]]:
+    """The runs of one threshold point (benchmarks/_studies_engine.StudyRun): one seeded
+    deterministic run (steady flow to t' = 1, seed, then the threshold protocol; None if not
+    `det`) and n_sto stochastic runs (seeds seed0 + k; none if the solver has no noise), with
+    the thesis's C_h = ch read by `choice`, for the context's solver and settings;
+    tp_end_det: a shorter (or longer) window for the deterministic run (None: tp_end)."""
+    from _studies_engine import StudyRun
+
+    common = {"solver": ctx.solver, "case": case.name, "S": case.S, "C_h": float(ch),
+              "M": int(M), "rule": choice.rule, "unit": choice.unit,
+              "ch_delta": choice.ch_delta,
+              "dwell_prime": float(choice.dwell_prime),
+              # n_frames sets the linear model's save_every only (not in a nonlinear run's key)
+              "n_frames": int(n_frames) if ctx.solver == "linear" else 0,
+              "settings": ctx.settings_tuple(settings), "study": study, "tag": tag}  # fmt: skip
+    tpd = float(tp_end if tp_end_det is None else tp_end_det)
+    d = (StudyRun(kind="det" if symmetric else "det_asym", seed=0, tp_end=tpd, **common)
+         if det else None)  # fmt: skip
+    n = n_sto if ctx.has_noise else 0
+    sto = [StudyRun(kind="sto", seed=seed0 + k, realization=k, tp_end=float(tp_end), **common)
+           for k in range(n)]  # fmt: skip
+    return d, sto
+
+
+def series_of(res: Any) -> Series:
+    """A stored run (modes.solvers.SolverResult) as the studies' Series: the linear model's
+    step-averaged tension where it has one (extras["sigma_avg"]), the saved tension
+    otherwise."""
+    avg = res.extras.get("sigma_avg")
+    avg = res.sigma if avg is None or len(avg) != len(res.t) else np.asarray(avg)
+    return Series(t=res.t, p=res.p, sigma=res.sigma, sigma_avg=avg, chi=res.chi,
+                  reversals=np.asarray(res.reversal_times),
+                  wall=float(res.wall_time_s or 0.0))  # fmt: skip
+
+
+def run_columns(run: Any, res: Any, ctx: Any) -> dict[str, Any]:
+    """The columns every study table carries per run: solver, seed, grid and settings that
+    matter, status, message, steps, wall time and CPU of the run."""
+    rec = ctx.records.get(run.key, {})
+    st = {} if res is None else dict(res.settings)
+    # the excess length the run's threshold was converted with (docs/studies.md "Common
+    # choices"): the linear model's quadratic Delta of its modes, a nonlinear solver's
+    # measured L / R - 2 pi (0.994 for the 0.4 ellipse against the quadratic 1.425)
+    d0 = None
+    if getattr(run, "ch_delta", "run") == "exact":
+        d0 = exact_delta(run.case_obj)
+    elif res is not None and run.solver == "ib":  # the IB's own conversion: measured Delta
+        d0 = float(res.extras.get("delta0", float("nan")))
+    elif res is not None:  # the linear model's and bicheck's: the quadratic Delta of the modes
+        d0 = float(res.extras.get("delta0_quadratic", excess_length(res.p[0])))
+    try:
+        p2_run = None if d0 is None else run.choice().flow(run.case_obj, run.C_h, 0.0
+                                                           ).absolute_threshold(d0)  # fmt: skip
+    except ValueError:
+        p2_run = None
+    return {
+        "solver": run.solver,
+        "seed": run.seed,
+        "key": run.key,
+        "status": res.status.name if res is not None else (rec.get("status") or "NOT_RUN"),
+        "message": (
+            res.message if res is not None else rec.get("error") or rec.get("message") or ""
+        )[:200],  # fmt: skip
+        "method": None if res is None else res.method,
+        "n": st.get("n"),
+        "N": st.get("N"),
+        "box": st.get("box"),
+        "dt": st.get("dt"),
+        "n_steps": None if res is None else res.n_steps,
+        "t_prime_end": run.tp_end,
+        "t_prime_reached": None if res is None else float(run.case_obj.tprime(res.t[-1])),
+        "cpu_s": rec.get("cpu_s_all"),
+        "delta0_run": d0,
+        "p2_threshold_run": p2_run,
+    }
