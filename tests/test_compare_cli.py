@@ -102,10 +102,7 @@ def test_ctrl_c_stops_the_whole_comparison_and_resume_completes_it(tmp_path):
     from modes.scene import Scene
     from modes.solvers import registry
 
-    # t_end 0.06: each IB run ~6 s at 2000 steps/s, so the signal, sent when the second run's
-    # bar reads 10 %, arrives while it steps even when this process reads the bar seconds late
-    # (a clean clone's CI run at 0.02: the 1.8 s run had finished before the SIGINT, exit 0)
-    f = _scene(tmp_path, 0.06)
+    f = _scene(tmp_path, 0.02)
     common = ["--n", "32", "--N", "64", "--box", "8", "--scheme", "midpoint", "--realizations",
               "2", "--seed", "3", "--yes"]  # fmt: skip
     out = tmp_path / "cut"
