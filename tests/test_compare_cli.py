@@ -23,6 +23,14 @@ from modes.status import Status
 
 ROOT = Path(__file__).resolve().parents[1]
 
+
+def _default_sigint() -> None:
+    """preexec_fn of a child this test interrupts: SIGINT back to its default, so that Python
+    installs its KeyboardInterrupt handler even when this process was started with SIGINT
+    ignored (a shell's background job, `cmd &`, inherits SIG_IGN; a child keeps it)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 NOISY = """name = "tiny noisy reversal"
 M = 6
 t_end = {t_end}
@@ -109,7 +117,8 @@ def test_ctrl_c_stops_the_whole_comparison_and_resume_completes_it(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen([sys.executable, "-m", "modes", "compare", str(f), *common, "--out",
                              str(out)], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)  # fmt: skip
+                            stderr=subprocess.STDOUT, text=True,
+                            preexec_fn=_default_sigint)  # fmt: skip
     try:
         text = _interrupt_in_second_ib_run(proc)
         rest, _ = proc.communicate(timeout=120)

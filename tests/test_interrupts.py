@@ -24,6 +24,13 @@ import modes.checkpoint
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _default_sigint() -> None:
+    """preexec_fn of a child this test interrupts: SIGINT back to its default, so that Python
+    installs its KeyboardInterrupt handler even when this process was started with SIGINT
+    ignored (a shell's background job, `cmd &`, inherits SIG_IGN; a child keeps it)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _env() -> dict[str, str]:
     env = dict(os.environ)
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
@@ -192,7 +199,8 @@ def test_cli_ctrl_c_writes_interrupted_outputs_and_resumes(tmp_path: Path) -> No
     out = tmp_path / "int"
     cmd = [sys.executable, "-m", "modes.cli", *args, "--checkpoint-every", "1", "--out"]
     proc = subprocess.Popen([*cmd, str(out)], env=_env(), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_sigint)  # fmt: skip
     try:
         deadline = time.monotonic() + 180
         while not (out / "checkpoint.npz").exists() and time.monotonic() < deadline:
