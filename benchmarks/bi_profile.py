@@ -28,6 +28,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
+from bi_speed import _child as _run_child  # noqa: E402
 from bi_speed import _extract  # noqa: E402
 
 CATEGORIES = {
@@ -111,14 +112,7 @@ print("RESULT " + json.dumps(out, default=float))
 
 
 def _child(what: str, code: Path) -> dict:
-    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", NUMBA_CACHE_DIR=str(code / ".numba_cache"))
-    src = CHILD.format(code=str(code), root=str(ROOT), bench=str(HERE), what=what)
-    p = subprocess.run([sys.executable, "-c", src], capture_output=True, text=True, env=env,
-                       cwd=str(code), check=False)  # fmt: skip
-    line = [ln for ln in p.stdout.splitlines() if ln.startswith("RESULT ")]
-    if p.returncode or not line:
-        raise RuntimeError(f"{what} in {code}: {p.stderr[-3000:]}")
-    return json.loads(line[0][7:])
+    return _run_child(what, code, CHILD)
 
 
 def _categorize(res: dict) -> dict[str, float]:

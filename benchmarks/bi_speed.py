@@ -95,16 +95,19 @@ def _extract(rev: str, into: Path) -> Path:
     return into
 
 
-def _child(what: str, code: Path) -> dict:
+def _child(what: str, code: Path, template: str = CHILD) -> dict:
+    """Run `template` (formatted with code, root, bench, what) in a fresh Python with `code`
+    first on the path, one BLAS thread and a numba cache of its own; its RESULT line parsed
+    (bi_profile.py uses it with its own template)."""
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
     # numba caches of the reference code in its own directory
     env["NUMBA_CACHE_DIR"] = str(code / ".numba_cache")
-    src = CHILD.format(bench=str(HERE), code=str(code), root=str(ROOT), what=what)
+    src = template.format(bench=str(HERE), code=str(code), root=str(ROOT), what=what)
     p = subprocess.run([sys.executable, "-c", src], capture_output=True, text=True, env=env,
                        cwd=str(code), check=False)  # fmt: skip
     line = [ln for ln in p.stdout.splitlines() if ln.startswith("RESULT ")]
     if p.returncode or not line:
-        raise RuntimeError(f"{what} in {code}: {p.stderr[-2000:]}")
+        raise RuntimeError(f"{what} in {code}: {p.stderr[-3000:]}")
     return json.loads(line[0][7:])
 
 
