@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from modes.result import save_npz_meta
 from modes.scene import Scene
 from modes.status import Status
 
@@ -126,11 +127,7 @@ class BIResult:
         arrays = {k: np.asarray(getattr(self, k)) for k in ARRAYS}
         if self.sigma_field is not None:
             arrays["sigma_field"] = np.asarray(self.sigma_field)
-        arrays["meta_json"] = np.array(json.dumps(self.meta()))
-        if extra:
-            arrays.update(extra)
-        with open(path, "wb") as fh:
-            np.savez(fh, **arrays)
+        save_npz_meta(path, arrays, self.meta(), extra)
 
     @classmethod
     def load(cls, path: str) -> BIResult:

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from modes.result import save_npz_meta
 from modes.scene import Scene
 from modes.status import Status
 
@@ -170,11 +171,7 @@ class IBResult:
         """Write arrays to an .npz and the metadata as a JSON string inside it (no pickle)."""
         arrays = {k: np.asarray(getattr(self, k)) for k in _ARRAYS}
         arrays["reversal_times"] = np.asarray(self.reversal_times, dtype=float)
-        arrays["meta_json"] = np.array(json.dumps(self._meta()))
-        if extra:
-            arrays.update(extra)
-        with open(path, "wb") as fh:
-            np.savez(fh, **arrays)
+        save_npz_meta(path, arrays, self._meta(), extra)
 
     @classmethod
     def load(cls, path: str) -> IBResult:

@@ -292,6 +292,17 @@ def save_npz_json(path: str | Path, arrays: dict[str, Any], meta: dict[str, Any]
     return base.with_suffix(".npz")
 
 
+def save_npz_meta(path: str | Path, arrays: dict[str, Any], meta: dict[str, Any],
+                  extra: dict[str, np.ndarray] | None = None) -> None:  # fmt: skip
+    """One .npz of `arrays` (and `extra`) with `meta` as a JSON string "meta_json" inside it, no
+    pickles: the native result files of ibcheck and bicheck."""
+    arrays = {**arrays, "meta_json": np.array(json.dumps(meta))}
+    if extra:
+        arrays.update(extra)
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+
+
 def stored_scene(d: dict[str, Any]) -> tuple[Scene, str | None]:
     """The Scene of a stored scene dict and a note: a Custom flow (a callable) cannot be
     stored, so it comes back as a steady chi = 0 flow, and the note says so."""
