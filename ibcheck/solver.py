@@ -33,13 +33,34 @@ from modes.solvers.result import SolverResult
 #: IBSettings fields a plan or a sweep does not take (the checkpoint files of one run: the
 #: solver's `run` places them)
 EXCLUDED = RUN_FILE_FIELDS
-#: accepted steps of an adaptive run (default time_tol) per step of the fixed default dt: 91,513
-#: against 28,132 on the elongated threshold run to t' = 30 (n = 128, ros2; rejected 0.4 %;
-#: benchmarks/results/ib_adaptive_elongated.json, `python benchmarks/ib_adaptive.py elongated`)
+#: accepted steps of a deterministic adaptive run (default time_tol) per step of the fixed
+#: default dt: 91,513 against 28,132 on the elongated threshold run to t' = 30 (n = 128, ros2;
+#: rejected 0.4 %; benchmarks/results/ib_adaptive_elongated.json, `python
+#: benchmarks/ib_adaptive.py elongated`). An envelope: the studies' deterministic runs to
+#: t' <= 10 take 0.18-0.81 of it (benchmarks/results/ib_adaptive_steps.json).
 ADAPTIVE_STEPS = 3.3
+#: accepted steps of a noisy adaptive run per t_end / dt_max (the controller's largest step,
+#: `ibcheck.solve.adaptive_bounds`): 1.28-2.02 on the 21 stochastic threshold runs of the
+#: studies (n = 128, trap; `python benchmarks/ib_adaptive_steps.py`,
+#: benchmarks/results/ib_adaptive_steps.json), their envelope. The fixed default dt is no
+#: measure of these runs: they took 0.19-0.30 of its steps (the plan said 3.3, 11-17x over).
+ADAPTIVE_STEPS_NOISY = 2.0
 #: default tolerance of `plan`: the predicted relative error of the relaxation rate of the
 #: mode the grid must resolve (ibcheck.autogrid, docs/ibcheck.md 11)
 DEFAULT_RATE_TOL = 0.1
+
+
+def _adaptive_dt_max(scene: Scene, ss: Any) -> float:
+    """The largest step of an adaptive run of `scene` with settings `ss`
+    (`ibcheck.solve.adaptive_bounds`, docs/ibcheck.md 3d)."""
+    from ibcheck.schemes import make_scheme
+    from ibcheck.setup import make_dynamics
+    from ibcheck.solve import adaptive_bounds
+
+    dyn, X, Y, (_, _, tscale), _ = make_dynamics(scene, ss)
+    dt_stable, _ = dyn.stable_dt(X, Y)
+    scheme = make_scheme(ss.scheme, dyn, X, Y, **(ss.scheme_options or {}))
+    return float(adaptive_bounds(scene, ss, scheme, dt_stable, tscale, dyn.kT)["dt_max"])
 
 
 def _keys() -> tuple[str, ...]:
@@ -177,16 +198,23 @@ class IBSolver:
         from ibcheck.solve import use_adaptive
 
         if use_adaptive(ss, SCHEMES[ss.scheme].info):
-            # the step control of docs/ibcheck.md 3d: its accepted steps are ADAPTIVE_STEPS x
-            # the fixed default's (measured), and it saves on a time grid (save_dt) that every
-            # realization and the other solver of a comparison share
-            steps = max(1, math.ceil(ADAPTIVE_STEPS * steps))
+            # the step control of docs/ibcheck.md 3d, and it saves on a time grid (save_dt)
+            # that every realization and the other solver of a comparison share. Its accepted
+            # steps (measured): deterministic ADAPTIVE_STEPS x the fixed default's count,
+            # noisy ADAPTIVE_STEPS_NOISY x t_end / dt_max (the controller's largest step)
             if s.get("save_dt") is None:
                 k = max(1, round(t_end / (int(s["save_every"]) * dt)))
                 s["save_dt"] = t_end / k
-            notes_ad = (f"adaptive steps (time_tol {ss.time_tol or 'default'}): ~"
-                        f"{ADAPTIVE_STEPS:g} x the fixed default step's count, saves every "
-                        f"{s['save_dt']:.4g} tau",)  # fmt: skip
+            if scene.noise:
+                dt_max = _adaptive_dt_max(scene, ss)
+                steps = max(1, math.ceil(ADAPTIVE_STEPS_NOISY * t_end / dt_max))
+                how = (f"{ADAPTIVE_STEPS_NOISY:g} x t_end / dt_max (dt_max = {dt_max:.4g}, "
+                       "the controller's largest step)")  # fmt: skip
+            else:
+                steps = max(1, math.ceil(ADAPTIVE_STEPS * steps))
+                how = f"{ADAPTIVE_STEPS:g} x the fixed default step's count (an envelope)"
+            notes_ad = (f"adaptive steps (time_tol {ss.time_tol or 'default'}): ~{how}, saves "
+                        f"every {s['save_dt']:.4g} tau",)  # fmt: skip
         M = s["M"] if s.get("M") is not None else min(scene.M, s["N"] // 4)
         n_save = steps // int(s["save_every"]) + 2
         wall = steps * ibplan.predicted_step_seconds(g.n, g.scheme, scene.noise)
