@@ -10,8 +10,11 @@ Run once with the code before a refactor and once after, then compare bit patter
 --scheme ros2|trap runs the same matrix with a semi-implicit scheme (at its default step,
 fixed: adaptive=False where IBSettings has that field, since those schemes control their step
 by default, docs/ibcheck.md 3d; the scenes without the fluid are skipped, those schemes need
-it). The comparison views every float array as int64 and requires equality; it writes
-benchmarks/results/bitid_ib.json (bitid_ib_<scheme>.json with --scheme)."""
+it). --draw current runs the matrix with today's IBSettings defaults of noise_draw and
+area_correction (the Fourier draw and the area projection, issue 20) instead of the LEGACY
+values of the committed results. The comparison views every float array as int64 and
+requires equality; it writes benchmarks/results/bitid_ib.json (bitid_ib_<scheme>.json with
+--scheme)."""
 
 from __future__ import annotations
 
@@ -67,10 +70,11 @@ def matrix() -> dict[str, tuple[Scene, dict]]:
     return out
 
 
-def run_all(scheme: str = "midpoint") -> dict[str, np.ndarray]:
+def run_all(scheme: str = "midpoint", draw: str = "legacy") -> dict[str, np.ndarray]:
     arrays: dict[str, np.ndarray] = {}
     fixed = {"adaptive": False} if "adaptive" in ibcheck.IBSettings.__dataclass_fields__ else {}
-    st = ibcheck.IBSettings(**SMALL, scheme=scheme, **LEGACY, **fixed)
+    legacy = LEGACY if draw == "legacy" else {}
+    st = ibcheck.IBSettings(**SMALL, scheme=scheme, **legacy, **fixed)
     for name, (scene, kw) in matrix().items():
         if scheme != "midpoint" and kw.get("fluid", True) is False:
             continue
@@ -113,6 +117,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--out", default=None)
     ap.add_argument("--compare", nargs=2, default=None)
     ap.add_argument("--scheme", default="midpoint", help="midpoint (default), ros2 or trap")
+    ap.add_argument("--draw", default="legacy", choices=("legacy", "current"),
+                    help="legacy (default): the LEGACY noise draw and area correction; current: "
+                    "today's IBSettings defaults")  # fmt: skip
     a = ap.parse_args(argv)
     if a.compare:
         rep = compare(*a.compare)
@@ -122,7 +129,7 @@ def main(argv: list[str] | None = None) -> None:
         (RES / name).write_text(json.dumps(rep, indent=1))
         print(json.dumps(rep, indent=1))
         raise SystemExit(0 if not rep["not_identical"] else 1)
-    arrays = run_all(a.scheme)
+    arrays = run_all(a.scheme, a.draw)
     np.savez(a.out or "bitid_ib.npz", **arrays)
 
 
