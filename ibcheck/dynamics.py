@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from ibcheck.fluid import PeriodicStokes
+from ibcheck.fluid import PeriodicStokes, _fill_normals
 from ibcheck.images import FreeSpaceStokes, NoisyImageCorrection, correction, image_setup
 from ibcheck.kernel import interpolate, spread
 from ibcheck.membrane import edge_lengths, membrane_forces
@@ -79,6 +79,9 @@ class Dynamics:
         # 2 forward rfft2, the draw of every result before issue 20) or "fourier"
         # (PeriodicStokes.increments_hat: the same distribution, half the normals, no FFT)
         self.noise_draw = noise_draw
+        self._wbuf: tuple[np.ndarray, np.ndarray] | None = None
+        self._whbuf: np.ndarray | None = None
+        self._xibuf: np.ndarray | None = None
         # the area projection of noisy runs (docs/ibcheck.md 4b): after each step the polygon is
         # dilated about its area centroid, to its initial area `area_ref` ("area": the
         # impermeable membrane's constraint; removes the stochastic schemes' time-step bias
@@ -175,12 +178,22 @@ class Dynamics:
         if self.kT <= 0.0 or not self.with_fluid:
             return None, None
         if self.noise_draw == "fourier":
-            w1, w2 = self.fluid.increments_hat(rng, self.kT, dt, self.K)
+            # into arrays kept across steps (a step uses its w1, w2 before the next draw)
+            if self._wbuf is None:
+                shape = (2, self.n, self.fluid.m)
+                self._wbuf = (np.empty(shape, dtype=complex), np.empty(shape, dtype=complex))
+            w1, w2 = self.fluid.increments_hat(rng, self.kT, dt, self.K, out=self._wbuf)
             if self.nimg is not None:
                 w1, w2 = self.nimg.filter(w1), self.nimg.filter(w2)
             return w1, w2
         K, n = self.K, self.n
-        xi = rng.standard_normal((2 * K, 2, n, n))
+        if isinstance(rng, np.random.Generator):  # the same normals, drawn by numba into kept
+            if self._xibuf is None:  # scratch (ibcheck.fluid._fill_normals)
+                self._xibuf = np.empty((2 * K, 2, n, n))
+            xi = self._xibuf
+            _fill_normals(rng, xi.reshape(-1), np.empty(0))
+        else:
+            xi = rng.standard_normal((2 * K, 2, n, n))
         sc = math.sqrt(0.5 * dt / K)
         b1 = self.fluid.fft(xi[:K].sum(axis=0) * sc)
         b2 = self.fluid.fft(xi[K:].sum(axis=0) * sc)
@@ -199,7 +212,10 @@ class Dynamics:
         without noise or without the fluid."""
         if self.kT <= 0.0 or not self.with_fluid:
             return None
-        w = self.fluid.noise_hat(rng, math.sqrt(2.0 * self.kT) / (self.h * math.sqrt(dt)))
+        if self._whbuf is None:  # kept across steps (a step uses its w before the next draw)
+            self._whbuf = np.empty((2, self.n, self.fluid.m), dtype=complex)
+        amp = math.sqrt(2.0 * self.kT) / (self.h * math.sqrt(dt))
+        w = self.fluid.noise_hat(rng, amp, out=self._whbuf)
         return w if self.nimg is None else self.nimg.filter(w)
 
     def perm_increments(

@@ -83,6 +83,19 @@ def _rank1_fill(
 
 
 @njit(cache=True)
+def _fill_normals(rng: np.random.Generator, a: np.ndarray, b: np.ndarray) -> None:
+    """Fill the flat float arrays a, then b, with standard normals from rng, in order: the
+    values and the generator state of `rng.standard_normal(a.size)` followed by
+    `rng.standard_normal(b.size)` (numba's Generator support runs numpy's own ziggurat on the
+    same bit generator; checked bit for bit in tests/test_ib_fluid.py), ~4x faster here than
+    the numpy call (docs/performance.md IB 2)."""
+    for i in range(a.size):
+        a[i] = rng.standard_normal()
+    for i in range(b.size):
+        b[i] = rng.standard_normal()
+
+
+@njit(cache=True)
 def _hermitian_fix(col: np.ndarray) -> None:
     """In place on a 1-D column over kx: self-conjugate entries (kx = 0, n/2) real, times
     sqrt(2); entry n - kx = conj(entry kx) (`PeriodicStokes._hermitian_column`)."""
@@ -277,7 +290,9 @@ class PeriodicStokes:
             self._hermitian_column(z[:, :, c])
         return z
 
-    def noise_hat(self, rng: np.random.Generator, scale: float = 1.0) -> np.ndarray:
+    def noise_hat(
+        self, rng: np.random.Generator, scale: float = 1.0, out: np.ndarray | None = None
+    ) -> np.ndarray:
         """scale * (a draw distributed exactly as apply_sqrtG(fft(xi)), xi i.i.d. N(0, 1) real
         (2, n, n)), Hermitian-consistent (irfft2 of it round-trips), complex (2, n, n//2+1).
 
@@ -285,17 +300,31 @@ class PeriodicStokes:
         |k|) needs one scalar Gaussian per wave vector: n (n + 2) + n normals instead of 2 n^2
         and no forward FFT. On the ky = n/2 column the real inverse transform keeps only the
         Hermitian part of apply_sqrtG(xi_hat), i.e. applies diag(sxx, syy) there; the draw
-        reproduces that (two scalar series on that column). docs/performance.md IB 2."""
+        reproduces that (two scalar series on that column). docs/performance.md IB 2.
+        From a numpy Generator the normals (the same values, in the same order) are drawn by
+        `_fill_normals` into scratch arrays kept on this object; out: a complex C-contiguous
+        array (2, n, n//2+1) to fill and return instead of a new one."""
         _check_rng(rng)
-        g = rng.standard_normal((self.n, self.m, 2))
-        g2 = rng.standard_normal((self.n, 2)) if self.n % 2 == 0 else None
-        return self._noise_from_normals(g, g2, scale)
+        if isinstance(rng, np.random.Generator):
+            g, g2 = self._normals_scratch(1)
+            _fill_normals(rng, g.reshape(-1), np.empty(0) if g2 is None else g2.reshape(-1))
+            g, g2 = g[0], None if g2 is None else g2[0]
+        else:  # a Brownian path: only rng.standard_normal(shape)
+            g = rng.standard_normal((self.n, self.m, 2))
+            g2 = rng.standard_normal((self.n, 2)) if self.n % 2 == 0 else None
+        return self._noise_from_normals(g, g2, scale, out)
 
-    def _noise_from_normals(self, g: np.ndarray, g2: np.ndarray | None, scale: float) -> np.ndarray:
+    def _noise_from_normals(
+        self, g: np.ndarray, g2: np.ndarray | None, scale: float, out: np.ndarray | None = None
+    ) -> np.ndarray:
         """`noise_hat` as a linear map of the standard normals g (n, n//2+1, 2) and, for even
-        n, g2 (n, 2) (the second series of the ky = n/2 column). g, g2 are overwritten."""
+        n, g2 (n, 2) (the second series of the ky = n/2 column). g, g2 are overwritten; out:
+        as `noise_hat`'s."""
         z, zb = self._unit_series(g, g2)
-        out = np.empty((2, self.n, self.m), dtype=complex)
+        if out is None:
+            out = np.empty((2, self.n, self.m), dtype=complex)
+        else:
+            out = _check_out((out,), self.n, self.m, 1)[0]
         c = scale * self.n / SQRT2
         _rank1_fill(self._tx, self._ty, z, z, c, 0.0, out, out, False)
         self._nyquist_column(out, z, zb, c)
@@ -332,7 +361,12 @@ class PeriodicStokes:
         out[1, k, m - 1] = c * (self.sxy[k, m - 1] * za[k] + self.syy[k, m - 1] * zb[k])
 
     def increments_hat(
-        self, rng: np.random.Generator, kT: float, dt: float, substeps: int = 1
+        self,
+        rng: np.random.Generator,
+        kT: float,
+        dt: float,
+        substeps: int = 1,
+        out: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """(w1, w2) with the distribution of `thermal_increments` (docs/ibcheck.md 4: w1 from
         the first half step's Brownian increment B1, w2 from B1 + B2 over the whole step), each
@@ -342,10 +376,18 @@ class PeriodicStokes:
         object with that method (a Brownian-path object) can stand in for the Generator. The
         default draw of the explicit midpoint rule (IBSettings.noise_draw = "fourier",
         docs/ibcheck.md 4): 2 n (n + 2) (+ 2 n) normals per step and no forward FFT, where the
-        grid draw needs 4 n^2 normals and two forward rfft2 of two components."""
+        grid draw needs 4 n^2 normals and two forward rfft2 of two components.
+        From a numpy Generator the normals (the same values, in the same order) are drawn by
+        `_fill_normals` into scratch arrays kept on this object. out: two complex C-contiguous
+        arrays (2, n, n//2+1) to fill and return instead of new ones (the solver keeps them
+        across steps: no page faults of fresh arrays; docs/performance.md IB 2)."""
         n, m, K = self.n, self.m, int(substeps)
-        g = rng.standard_normal((2 * K, n, m, 2))
-        gb = rng.standard_normal((2 * K, n, 2)) if n % 2 == 0 else None
+        if isinstance(rng, np.random.Generator):
+            g, gb = self._normals_scratch(2 * K)
+            _fill_normals(rng, g.reshape(-1), np.empty(0) if gb is None else gb.reshape(-1))
+        else:  # a Brownian path: only rng.standard_normal(shape)
+            g = rng.standard_normal((2 * K, n, m, 2))
+            gb = rng.standard_normal((2 * K, n, 2)) if n % 2 == 0 else None
         if K == 1:
             a1, a2 = g[0], g[1]
             b1, b2 = (None, None) if gb is None else (gb[0], gb[1])
@@ -358,13 +400,28 @@ class PeriodicStokes:
         z1, zb1 = self._unit_series(a1, b1)
         z2, zb2 = self._unit_series(a2, b2)
         c1 = math.sqrt(2.0 * kT) / self.h * math.sqrt(2.0 / dt) * n / SQRT2
-        w1 = np.empty((2, n, m), dtype=complex)
-        w2 = np.empty((2, n, m), dtype=complex)
+        if out is None:
+            w1 = np.empty((2, n, m), dtype=complex)
+            w2 = np.empty((2, n, m), dtype=complex)
+        else:
+            w1, w2 = _check_out(out, n, m)
         _rank1_fill(self._tx, self._ty, z1, z2, c1, 0.5 * c1, w1, w2, True)
         if zb1 is not None and zb2 is not None:
             self._nyquist_column(w1, z1, zb1, c1)
             self._nyquist_column(w2, z1[:, m - 1] + z2[:, m - 1], zb1 + zb2, 0.5 * c1)
         return w1, w2
+
+    def _normals_scratch(self, c: int) -> tuple[np.ndarray, np.ndarray | None]:
+        """Kept scratch arrays for the unit normals of c unit series (`noise_hat`: 1,
+        `increments_hat` with K substeps: 2K): (c, n, m, 2) and, for even n, (c, n, 2)."""
+        if not hasattr(self, "_scratch"):
+            self._scratch: dict[int, tuple[np.ndarray, np.ndarray | None]] = {}
+        sc = self._scratch.get(c)
+        if sc is None:
+            n, m = self.n, self.m
+            sc = (np.empty((c, n, m, 2)), np.empty((c, n, 2)) if n % 2 == 0 else None)
+            self._scratch[c] = sc
+        return sc
 
     def thermal_increments(
         self,
@@ -400,19 +457,7 @@ class PeriodicStokes:
             w1 = np.empty((2, n, m), dtype=complex)
             w2 = np.empty((2, n, m), dtype=complex)
         else:
-            w1, w2 = out
-            for w in (w1, w2):
-                if (
-                    not isinstance(w, np.ndarray)
-                    or w.shape != (2, n, m)
-                    or w.dtype != np.complex128
-                    or not w.flags.c_contiguous
-                ):
-                    raise ValueError(
-                        f"out must be two C-contiguous complex128 arrays of shape (2, {n}, {m})"
-                    )
-            if np.shares_memory(w1, w2):
-                raise ValueError("out: the two arrays must not overlap")
+            w1, w2 = _check_out(out, n, m)
         amp = math.sqrt(2.0 * kT) / self.h
         c1 = amp * math.sqrt(2.0 / dt) * n / SQRT2
         cols = np.array(self._cself, dtype=np.int64)
@@ -436,6 +481,25 @@ class PeriodicStokes:
             self._nyquist_column(w1, za1, zb1, c1)
             self._nyquist_column(w2, za1 + za2, zb1 + zb2, 0.5 * c1)
         return w1, w2
+
+
+def _check_out(out: object, n: int, m: int, count: int = 2) -> tuple[np.ndarray, ...]:
+    """The `out` argument of the noise draws: `count` C-contiguous complex128 arrays of shape
+    (2, n, m) that do not overlap (ValueError otherwise)."""
+    msg = f"out must be {count} C-contiguous complex128 arrays of shape (2, {n}, {m})"
+    if not isinstance(out, tuple | list) or len(out) != count:
+        raise ValueError(msg)
+    for w in out:
+        if (
+            not isinstance(w, np.ndarray)
+            or w.shape != (2, n, m)
+            or w.dtype != np.complex128
+            or not w.flags.c_contiguous
+        ):
+            raise ValueError(msg)
+    if count == 2 and np.shares_memory(out[0], out[1]):
+        raise ValueError("out: the two arrays must not overlap")
+    return tuple(out)
 
 
 def _check_rng(rng: object) -> None:

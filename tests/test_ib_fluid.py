@@ -290,6 +290,53 @@ def test_increments_hat_draws_only_through_standard_normal() -> None:
     assert np.array_equal(w1, w1b) and np.array_equal(w2, w2b)
 
 
+def _bits(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a).view(np.int64)
+
+
+@pytest.mark.parametrize("n", [8, 9])
+def test_generator_draws_are_numpys_standard_normal_stream(n: int) -> None:
+    """From a numpy Generator the noise draws take their normals from numba's Generator support
+    into kept scratch arrays (ibcheck.fluid._fill_normals, docs/performance.md IB 2); the
+    reference here is numpy itself: a source that offers only `standard_normal(shape)` (the
+    Brownian-path route, numpy's own normals in the same order). Bit for bit: the draws
+    (increments_hat with 1 and 2 substeps, with and without out=, twice in a row to exercise
+    the reused scratch; noise_hat with and without out=; the grid draw of Dynamics), and the
+    generator state after them (the next normal)."""
+    from ibcheck.dynamics import Dynamics
+    from modes.scene import ModelParams, Scene
+
+    class Normals:  # numpy's draws, without the Generator type
+        brownian_path = True
+
+        def __init__(self, seed: int) -> None:
+            self.g = np.random.default_rng(seed)
+
+        def standard_normal(self, shape: tuple[int, ...]) -> np.ndarray:
+            return self.g.standard_normal(shape)
+
+    s = PeriodicStokes(n, 3.0, 0.8)
+    m = n // 2 + 1
+    rng, ref = np.random.default_rng(11), Normals(11)
+    out = (np.full((2, n, m), np.nan, complex), np.full((2, n, m), np.nan, complex))
+    for K in (1, 2, 1):
+        for o in (None, out):
+            a = s.increments_hat(rng, 0.2, 1e-3, K, out=o)
+            b = s.increments_hat(ref, 0.2, 1e-3, K)  # type: ignore[arg-type]
+            assert all(np.array_equal(_bits(x), _bits(y)) for x, y in zip(a, b, strict=True))
+            assert o is None or (a[0] is out[0] and a[1] is out[1])
+    for o in (None, out[0], None):
+        a1 = s.noise_hat(rng, 1.3, out=o)
+        assert np.array_equal(_bits(a1), _bits(s.noise_hat(ref, 1.3)))  # type: ignore[arg-type]
+    sc = Scene(params=ModelParams(theta=0.05), noise=True)
+    dyn = Dynamics(sc, n, 3.0, 0.1, 10.0, noise_draw="grid")
+    for _ in range(2):
+        ga = dyn.grid_noise(rng, 1e-3)
+        gb = dyn.grid_noise(ref, 1e-3)  # type: ignore[arg-type]
+        assert all(np.array_equal(_bits(x), _bits(y)) for x, y in zip(ga, gb, strict=True))
+    assert rng.standard_normal() == ref.g.standard_normal()
+
+
 @pytest.mark.parametrize("n", [8, 9, 32])
 def test_fourier_draws_are_hermitian_consistent(n: int) -> None:
     """irfft2 then rfft2 returns the draw (it is the transform of a real field): no part is lost
