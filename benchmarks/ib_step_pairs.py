@@ -9,7 +9,20 @@ rounds, on the wall clock and on this thread's CPU clock). Scene: the thesis ell
 Variants (same run, so their ratios are comparable): the explicit midpoint rule at 0.5 x its
 stable step with the draw before issue 20 ("grid", area_correction "none"), with the new
 Fourier draw alone ("fourier", "none") and as the default ("fourier", "area"); trap at 10 x
-the explicit stable step before ("none") and now ("area"). Usage:
+the explicit stable step before ("none") and now ("area"); and the default midpoint step with
+its normals drawn by numpy's `standard_normal(shape)` into fresh arrays ("_numpy_normals", the
+route before the numba fill of `ibcheck.fluid._fill_normals`; the same numbers).
+
+Parts (the profile of the default steps, timed the same way in the same run, keys "part_*"):
+the midpoint's noise draw (`Dynamics.grid_noise`, Fourier), of which its normals alone
+(`ibcheck.fluid._fill_normals` of the same count; beside it numpy's `standard_normal(out=)`
+of the same normals, the route before); one drift evaluation (forces + fused
+velocity with the noise, `Dynamics.drift`; the step takes two), of which the velocity's own
+transforms alone (rfft / fft / ifft / irfft of `PeriodicStokes.velocity`); the area step
+(`schemes._area_step`: two shoelace areas and the projection) with the step's area-rate
+quadrature; trap's draw (`Dynamics.whole_step_noise`). "parts_pairs" lists them with the
+remainder of each step (midpoint: Python glue; trap: its two PCG stage solves and glue).
+Usage:
 
     python benchmarks/ib_step_pairs.py [--n 256 512] [--rounds 7]
 
@@ -27,8 +40,11 @@ from pathlib import Path
 import numpy as np
 
 import ibcheck
+from ibcheck.area import area_rate
 from ibcheck.bench import _paired_ratios
-from ibcheck.schemes import make_scheme
+from ibcheck.fluid import _fill_normals
+from ibcheck.kernel import _spread_rows, _touched_rows
+from ibcheck.schemes import _area_step, make_scheme
 from ibcheck.setup import make_dynamics
 from modes.bench import machine_info
 from modes.scene import Ellipse, ModelParams, Scene
@@ -38,9 +54,24 @@ VARIANTS = (
     ("midpoint_grid_none", "midpoint", "grid", "none", 0.5),
     ("midpoint_fourier_none", "midpoint", "fourier", "none", 0.5),
     ("midpoint_fourier_area", "midpoint", "fourier", "area", 0.5),
+    ("midpoint_fourier_area_numpy_normals", "midpoint", "fourier", "area", 0.5),
     ("trap_none", "trap", "fourier", "none", 10.0),
     ("trap_area", "trap", "fourier", "area", 10.0),
 )
+
+
+class NumpyNormals:
+    """A Generator seen only through `standard_normal(shape)` (the route of a Brownian path,
+    ibcheck/brownian.py): the solver then draws its normals with numpy's own call into fresh
+    arrays, as every draw did before the numba fill (`ibcheck.fluid._fill_normals`)."""
+
+    brownian_path = True
+
+    def __init__(self, g: np.random.Generator) -> None:
+        self.g = g
+
+    def standard_normal(self, size: tuple[int, ...]) -> np.ndarray:
+        return self.g.standard_normal(size)
 
 
 def case(n: int, rounds: int) -> dict:
@@ -50,6 +81,7 @@ def case(n: int, rounds: int) -> dict:
     chi = lambda t: 0.0  # noqa: E731
     fns = {}
     info = {}
+    objs = {}
     dts = None
     for key, scheme, draw, area, f in VARIANTS:
         s = replace(base, scheme=scheme, noise_draw=draw, area_correction=area)
@@ -58,6 +90,8 @@ def case(n: int, rounds: int) -> dict:
             dts = dyn.stable_dt(X, Y)[0]
         sch = make_scheme(scheme, dyn, X, Y)
         rng = np.random.default_rng(1)
+        if key.endswith("_numpy_normals"):
+            rng = NumpyNormals(rng)
         dt = f * dts
         state = {"X": X, "Y": Y}
 
@@ -71,6 +105,8 @@ def case(n: int, rounds: int) -> dict:
         fns[key] = step
         info[key] = {"scheme": scheme, "noise_draw": draw, "area_correction": area,
                      "dt_over_explicit": f, "dt": dt}  # fmt: skip
+        objs[key] = (dyn, sch, X, Y, dt)
+    fns.update(parts(objs))
     c = np.random.default_rng(0).standard_normal((n, n)) * (1 + 0j)
     yard = lambda: np.fft.ifft2(np.fft.fft2(c))  # noqa: E731
     reps = max(2, int(4e5 / n**2))
@@ -78,11 +114,61 @@ def case(n: int, rounds: int) -> dict:
     w, cpu = r["wall"], r["cpu"]
     return {"n": n, "N": 2 * n, "box": 6.0, "dt_stable_explicit": dts, "variants": info,
             "pairs": w, "pairs_cpu": cpu, "best_s": r["best_s"],
+            "parts_pairs": {"wall": parts_table(w), "cpu": parts_table(cpu)},
             "area_projection_cost_pairs": {
                 "midpoint": w["midpoint_fourier_area"] - w["midpoint_fourier_none"],
                 "trap": w["trap_area"] - w["trap_none"]},
             "fourier_draw_saving_pairs": w["midpoint_grid_none"] - w["midpoint_fourier_none"],
             "reps": reps, "rounds": rounds}  # fmt: skip
+
+
+def parts(objs: dict) -> dict:
+    """The parts of the default steps (module docstring) as timed callables."""
+    from scipy import fft as sfft
+
+    dyn, sch, X, Y, dt = objs["midpoint_fourier_area"]
+    rng = np.random.default_rng(2)
+    w1, _ = dyn.grid_noise(rng, dt)
+    w1 = w1.copy()
+    fl, n = dyn.fluid, dyn.n
+    Xn, Yn = sch.step(X, Y, 0.0, dt, lambda t: 0.0, rng)
+    U = dyn.drift(X, Y, 0.0, 0.0, w1)
+    g, gb = np.empty(2 * n * fl.m * 2), np.empty(4 * n if n % 2 == 0 else 0)
+    rows, rowmap = _touched_rows(X, n, fl.h)
+    fc = _spread_rows(X, Y, *dyn.forces(X, Y), n, fl.h, rowmap, rows.size)
+
+    def velocity_ffts() -> None:
+        fh = np.zeros((2, n, fl.m), dtype=complex)
+        fh[:, rows] = sfft.rfft(fc, axis=-1, workers=1)
+        uh = sfft.fft(fh, axis=-2, workers=1, overwrite_x=True)
+        uh = sfft.ifft(uh, axis=-2, workers=1, overwrite_x=True)
+        sfft.irfft(uh[:, rows], n=n, axis=-1, workers=1)
+
+    def area() -> None:
+        _area_step(sch, dyn, X, Y, Xn, Yn, dt * area_rate(X, Y, *U))
+
+    tdyn = objs["trap_area"][0]
+    trng = np.random.default_rng(3)
+    return {
+        "part_midpoint_draw": lambda: dyn.grid_noise(rng, dt),
+        "part_draw_normals": lambda: _fill_normals(rng, g, gb),
+        "part_draw_normals_numpy": lambda: [rng.standard_normal(out=a) for a in (g, gb)],
+        "part_drift": lambda: dyn.drift(X, Y, 0.0, 0.0, w1),
+        "part_velocity_ffts": velocity_ffts,
+        "part_area": area,
+        "part_trap_draw": lambda: tdyn.whole_step_noise(trng, dt),
+    }
+
+
+def parts_table(p: dict) -> dict:
+    """Each default step as its parts (yardstick pairs) and the remainder."""
+    mid = {"draw": p["part_midpoint_draw"], "of_which_normals": p["part_draw_normals"],
+           "two_drifts": 2 * p["part_drift"], "of_which_ffts": 2 * p["part_velocity_ffts"],
+           "normals_numpy_route": p["part_draw_normals_numpy"], "area": p["part_area"]}  # fmt: skip
+    mid["rest"] = p["midpoint_fourier_area"] - mid["draw"] - mid["two_drifts"] - mid["area"]
+    trap = {"draw": p["part_trap_draw"], "two_drifts": 2 * p["part_drift"]}
+    trap["stage_solves_and_rest"] = p["trap_area"] - trap["draw"] - trap["two_drifts"]
+    return {"midpoint_fourier_area": mid, "trap_area": trap}
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -87,8 +87,8 @@ def _fill_normals(rng: np.random.Generator, a: np.ndarray, b: np.ndarray) -> Non
     """Fill the flat float arrays a, then b, with standard normals from rng, in order: the
     values and the generator state of `rng.standard_normal(a.size)` followed by
     `rng.standard_normal(b.size)` (numba's Generator support runs numpy's own ziggurat on the
-    same bit generator; checked bit for bit in tests/test_ib_fluid.py), ~4x faster here than
-    the numpy call (docs/performance.md IB 2)."""
+    same bit generator; checked bit for bit in tests/test_ib_fluid.py), several times faster
+    here than the numpy call (docs/ibcheck.md 8b)."""
     for i in range(a.size):
         a[i] = rng.standard_normal()
     for i in range(b.size):
@@ -370,9 +370,10 @@ class PeriodicStokes:
     ) -> tuple[np.ndarray, np.ndarray]:
         """(w1, w2) with the distribution of `thermal_increments` (docs/ibcheck.md 4: w1 from
         the first half step's Brownian increment B1, w2 from B1 + B2 over the whole step), each
-        half-step increment the sum of `substeps` finer ones (IBSettings.noise_substeps), drawn
-        only through `rng.standard_normal(shape)` calls: two blocks of unit series (n, n//2+1, 2)
-        per substep and, for even n, the second series of the ky = n/2 column (n, 2). So any
+        half-step increment the sum of `substeps` finer ones (IBSettings.noise_substeps), from
+        the normals of `rng.standard_normal(shape)` calls: two blocks of unit series
+        (n, n//2+1, 2) per substep and, for even n, the second series of the ky = n/2 column
+        (n, 2). So any
         object with that method (a Brownian-path object) can stand in for the Generator. The
         default draw of the explicit midpoint rule (IBSettings.noise_draw = "fourier",
         docs/ibcheck.md 4): 2 n (n + 2) (+ 2 n) normals per step and no forward FFT, where the
