@@ -249,7 +249,10 @@ class PeriodicStokes:
                 raise ValueError(f"FX, FY must have the shape of X {X.shape}")
             fc = _spread_rows(X, Y, FX, FY, n, h, rowmap, rows.size)
             ah = sfft.rfft(fc, axis=-1, workers=self.workers)
-            fh = np.zeros((2, n, self.m), dtype=complex)
+            # the spectrum in a kept scratch array (transformed in place below): a fresh
+            # (2, n, n//2+1) array costs its page faults every call (docs/ibcheck.md 8b)
+            fh = self._spectrum_scratch()
+            fh.fill(0.0)
             fh[:, rows] = ah
             uh = sfft.fft(fh, axis=-2, workers=self.workers, overwrite_x=True)
             if wh is None:
@@ -411,6 +414,14 @@ class PeriodicStokes:
             self._nyquist_column(w1, z1, zb1, c1)
             self._nyquist_column(w2, z1[:, m - 1] + z2[:, m - 1], zb1 + zb2, 0.5 * c1)
         return w1, w2
+
+    def _spectrum_scratch(self) -> np.ndarray:
+        """A kept complex (2, n, n//2+1) scratch array for `velocity` (its contents are not
+        kept between calls)."""
+        fh = getattr(self, "_fh", None)
+        if fh is None:
+            fh = self._fh = np.empty((2, self.n, self.m), dtype=complex)
+        return fh
 
     def _normals_scratch(self, c: int) -> tuple[np.ndarray, np.ndarray | None]:
         """Kept scratch arrays for the unit normals of c unit series (`noise_hat`: 1,
