@@ -81,7 +81,6 @@ class Dynamics:
         self.noise_draw = noise_draw
         self._wbuf: tuple[np.ndarray, np.ndarray] | None = None
         self._whbuf: np.ndarray | None = None
-        self._xibuf: np.ndarray | None = None
         # the area projection of noisy runs (docs/ibcheck.md 4b): after each step the polygon is
         # dilated about its area centroid, to its initial area `area_ref` ("area": the
         # impermeable membrane's constraint; removes the stochastic schemes' time-step bias
@@ -187,10 +186,9 @@ class Dynamics:
                 w1, w2 = self.nimg.filter(w1), self.nimg.filter(w2)
             return w1, w2
         K, n = self.K, self.n
-        if isinstance(rng, np.random.Generator):  # the same normals, drawn by numba into kept
-            if self._xibuf is None:  # scratch (ibcheck.fluid._fill_normals)
-                self._xibuf = np.empty((2 * K, 2, n, n))
-            xi = self._xibuf
+        if isinstance(rng, np.random.Generator):  # the same normals, drawn by numba into the
+            # fluid's workspace (ibcheck.fluid._fill_normals, PeriodicStokes.workspace)
+            xi = self.fluid.workspace(((2 * K, 2, n, n), np.float64))[0]
             _fill_normals(rng, xi.reshape(-1), np.empty(0))
         else:
             xi = rng.standard_normal((2 * K, 2, n, n))

@@ -28,6 +28,7 @@ forward FFT (docs/performance.md IB 2 derives it).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -249,9 +250,9 @@ class PeriodicStokes:
                 raise ValueError(f"FX, FY must have the shape of X {X.shape}")
             fc = _spread_rows(X, Y, FX, FY, n, h, rowmap, rows.size)
             ah = sfft.rfft(fc, axis=-1, workers=self.workers)
-            # the spectrum in a kept scratch array (transformed in place below): a fresh
+            # the spectrum in the kept workspace (transformed in place below): a fresh
             # (2, n, n//2+1) array costs its page faults every call (docs/ibcheck.md 8b)
-            fh = self._spectrum_scratch()
+            fh = self.workspace(((2, n, self.m), np.complex128))[0]
             fh.fill(0.0)
             fh[:, rows] = ah
             uh = sfft.fft(fh, axis=-2, workers=self.workers, overwrite_x=True)
@@ -415,25 +416,32 @@ class PeriodicStokes:
             self._nyquist_column(w2, z1[:, m - 1] + z2[:, m - 1], zb1 + zb2, 0.5 * c1)
         return w1, w2
 
-    def _spectrum_scratch(self) -> np.ndarray:
-        """A kept complex (2, n, n//2+1) scratch array for `velocity` (its contents are not
-        kept between calls)."""
-        fh = getattr(self, "_fh", None)
-        if fh is None:
-            fh = self._fh = np.empty((2, self.n, self.m), dtype=complex)
-        return fh
+    def workspace(self, *specs: tuple[tuple[int, ...], Any]) -> list[np.ndarray]:
+        """Views of one kept scratch array, one per (shape, dtype) in `specs`, side by side.
+        Every call hands out the same memory again: the step's large transient arrays (the
+        unit normals of `increments_hat` / `noise_hat`, the white noise of the grid draw,
+        `velocity`'s spectrum) are never live at the same time, so one workspace serves them
+        all without the page faults of fresh arrays and without raising a step's peak memory
+        (docs/ibcheck.md 8b). A caller must be done with its views before the next call."""
+        sizes = [-(-int(np.prod(sh)) * np.dtype(dt).itemsize // 64) * 64 for sh, dt in specs]
+        ws = getattr(self, "_ws", None)
+        if ws is None or ws.size < sum(sizes):
+            ws = self._ws = np.empty(sum(sizes), dtype=np.uint8)
+        out, off = [], 0
+        for (sh, dt), nb in zip(specs, sizes, strict=True):
+            k = int(np.prod(sh)) * np.dtype(dt).itemsize
+            out.append(ws[off : off + k].view(dt).reshape(sh))
+            off += nb
+        return out
 
     def _normals_scratch(self, c: int) -> tuple[np.ndarray, np.ndarray | None]:
-        """Kept scratch arrays for the unit normals of c unit series (`noise_hat`: 1,
+        """Workspace views for the unit normals of c unit series (`noise_hat`: 1,
         `increments_hat` with K substeps: 2K): (c, n, m, 2) and, for even n, (c, n, 2)."""
-        if not hasattr(self, "_scratch"):
-            self._scratch: dict[int, tuple[np.ndarray, np.ndarray | None]] = {}
-        sc = self._scratch.get(c)
-        if sc is None:
-            n, m = self.n, self.m
-            sc = (np.empty((c, n, m, 2)), np.empty((c, n, 2)) if n % 2 == 0 else None)
-            self._scratch[c] = sc
-        return sc
+        n, m = self.n, self.m
+        if n % 2:
+            return self.workspace(((c, n, m, 2), np.float64))[0], None
+        g, gb = self.workspace(((c, n, m, 2), np.float64), ((c, n, 2), np.float64))
+        return g, gb
 
     def thermal_increments(
         self,

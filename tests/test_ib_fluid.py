@@ -337,6 +337,22 @@ def test_generator_draws_are_numpys_standard_normal_stream(n: int) -> None:
     assert rng.standard_normal() == ref.g.standard_normal()
 
 
+def test_workspace_views_are_disjoint_and_reused() -> None:
+    """PeriodicStokes.workspace: the views of one call are side by side (no overlap), of the
+    asked shapes and dtypes, C-contiguous and aligned; the next call hands out the same memory
+    again (one workspace for the step's transient arrays), growing it when asked for more."""
+    s = PeriodicStokes(8, 3.0)
+    a, b = s.workspace(((2, 8, 5, 2), np.float64), ((2, 8, 2), np.float64))
+    assert a.shape == (2, 8, 5, 2) and b.shape == (2, 8, 2) and a.dtype == b.dtype == np.float64
+    assert not np.shares_memory(a, b)
+    (c,) = s.workspace(((2, 8, 5), np.complex128))
+    assert c.dtype == np.complex128 and np.shares_memory(a, c)
+    (d,) = s.workspace(((4, 2, 8, 8), np.float64))
+    assert d.shape == (4, 2, 8, 8) and np.shares_memory(d, s.workspace(((2, 8, 5), complex))[0])
+    for v in (a, b, c, d):
+        assert v.flags.c_contiguous and v.flags.aligned and v.flags.writeable
+
+
 @pytest.mark.parametrize("n", [8, 9, 32])
 def test_fourier_draws_are_hermitian_consistent(n: int) -> None:
     """irfft2 then rfft2 returns the draw (it is the transform of a real field): no part is lost
