@@ -52,8 +52,10 @@ def gmres(
     V = np.empty((maxiter + 1, n))
     Z = np.empty((maxiter, n))
     H = np.zeros((maxiter + 1, maxiter))
-    cs, sn = np.zeros(maxiter), np.zeros(maxiter)
-    g = np.zeros(maxiter + 1)
+    # the rotations and the rotated right side as Python floats (the same IEEE arithmetic as
+    # numpy scalars, without their per-element overhead)
+    cs, sn = [0.0] * maxiter, [0.0] * maxiter
+    g = [0.0] * (maxiter + 1)
     g[0] = beta
     V[0] = r / beta
     k = 0
@@ -66,15 +68,15 @@ def gmres(
         h2 = V[: j + 1] @ w
         w = w - h2 @ V[: j + 1]
         h = h + h2
-        hn = float(np.linalg.norm(w))
-        H[: j + 1, j] = h
-        H[j + 1, j] = hn
+        hn = math.sqrt(w.dot(w))  # np.linalg.norm(w)
+        col = [*h.tolist(), hn]
         for i in range(j):  # the earlier rotations on the new column
-            a, c = H[i, j], H[i + 1, j]
-            H[i, j], H[i + 1, j] = cs[i] * a + sn[i] * c, -sn[i] * a + cs[i] * c
-        d = math.hypot(H[j, j], H[j + 1, j])
-        cs[j], sn[j] = H[j, j] / d, H[j + 1, j] / d
-        H[j, j], H[j + 1, j] = d, 0.0
+            a, c = col[i], col[i + 1]
+            col[i], col[i + 1] = cs[i] * a + sn[i] * c, -sn[i] * a + cs[i] * c
+        d = math.hypot(col[j], col[j + 1])
+        cs[j], sn[j] = col[j] / d, col[j + 1] / d
+        col[j], col[j + 1] = d, 0.0
+        H[: j + 2, j] = col
         g[j + 1] = -sn[j] * g[j]
         g[j] = cs[j] * g[j]
         res = abs(g[j + 1])
@@ -82,8 +84,16 @@ def gmres(
         if res <= rtol * bn or hn == 0.0:
             break
         V[j + 1] = w / hn
-    y = sla.solve_triangular(H[:k, :k], g[:k], check_finite=False)
+    y = sla.solve_triangular(H[:k, :k], np.array(g[:k]), check_finite=False)
     return x0 + y @ Z[:k], k, res / bn
+
+
+def _lu_solve(getrs, lu: np.ndarray, piv: np.ndarray, y: np.ndarray) -> np.ndarray:  # noqa: ANN001
+    """scipy.linalg.lu_solve((lu, piv), y, check_finite=False) for a 1-d y: LAPACK getrs."""
+    x, info = getrs(lu, piv, y, trans=0, overwrite_b=False)
+    if info:
+        raise ValueError(f"illegal value in argument {-info} of LAPACK getrs")
+    return x
 
 
 class KrylovSolver:
@@ -107,6 +117,9 @@ class KrylovSolver:
         dense = system.operators(Xs)
         A, _ = system.assemble(dense, a, np.zeros(2 * system.N), dt, gdot)
         self.lu = sla.lu_factor(A, overwrite_a=True, check_finite=False)
+        # LAPACK's getrs for these factors: what scipy.linalg.lu_solve calls, without its
+        # per-call checks (the same numbers)
+        self._getrs = sla.get_lapack_funcs(("getrs",), (self.lu[0],))[0]
         self.ref = {"Xs": Xs.copy(), "a": float(a), "dt": float(dt), "gdot": float(gdot)}
         self.stale = False
         self.n_refresh += 1
@@ -144,8 +157,8 @@ class KrylovSolver:
         def apply_a(x: np.ndarray) -> np.ndarray:
             return system.apply_free(ops, a, dt, gdot, x)
 
-        def apply_p(y: np.ndarray) -> np.ndarray:
-            return sla.lu_solve(self.lu, y, check_finite=False)
+        def apply_p(y: np.ndarray) -> np.ndarray:  # the current reference (it may refresh)
+            return _lu_solve(self._getrs, self.lu[0], self.lu[1], y)
 
         x0 = apply_p(rhs)
         x, k, res = gmres(apply_a, apply_p, rhs, x0, self.rtol, self.maxiter)

@@ -112,19 +112,30 @@ def local_error(
     return float("nan") if e is None else _pos_norm(e)
 
 
+def coefficient_sizes(X: np.ndarray) -> np.ndarray:
+    """|z_k| / N: the moduli of the Fourier coefficients of the curve z = x + i y of positions X
+    (2N: [x, y]), the sizes `mode_ratio` measures errors against (docs/bicheck.md 4.3)."""
+    N = X.size // 2
+    return np.abs(np.fft.fft(X[:N] + 1j * X[N:])) / N
+
+
 def mode_ratio(
     err: np.ndarray, xi: np.ndarray, rtol: float, atol: float,
-    others: tuple[np.ndarray, ...] = (),
+    others: tuple[np.ndarray, ...] = (), sizes: tuple[np.ndarray, ...] = (),
 ) -> float:  # fmt: skip
     """max_k |e_k| / (atol + rtol s_k): the error of every Fourier coefficient z_k of the curve
     z = x + i y relative to that coefficient's size (docs/bicheck.md 4.3), so that small
     growing modes are resolved relative to their own size. s_k = max |z_k| over xi and the
     curves `others` (the states the error estimate is formed from): a coefficient passing
     through zero inside the stencil (a harmonic changing sign as the shape turns over) keeps
-    the size it had, instead of a tolerance that collapses to atol at the crossing."""
+    the size it had, instead of a tolerance that collapses to atol at the crossing. sizes:
+    `coefficient_sizes` of further states, already computed (a run computes them once per
+    accepted state; the same numbers as passing those states in `others`)."""
     N = xi.size // 2
     ek = np.abs(np.fft.fft(err[:N] + 1j * err[N:])) / N
-    zk = np.abs(np.fft.fft(xi[:N] + 1j * xi[N:])) / N
+    zk = coefficient_sizes(xi)
     for X in others:
-        zk = np.maximum(zk, np.abs(np.fft.fft(X[:N] + 1j * X[N:])) / N)
+        zk = np.maximum(zk, coefficient_sizes(X))
+    for z in sizes:
+        zk = np.maximum(zk, z)
     return float(np.max(ek / (atol + rtol * zk)))

@@ -27,7 +27,7 @@ from bicheck.flow import FlowState
 from bicheck.geometry import Curve, equal_arclength_nodes, self_intersects
 from bicheck.krylov import KrylovSolver
 from bicheck.result import ARRAYS, BIResult
-from bicheck.schemes import SCHEMES, coefficients, local_error_vector, mode_ratio
+from bicheck.schemes import SCHEMES, coefficient_sizes, coefficients, local_error_vector, mode_ratio
 from bicheck.settings import LEGACY, BISettings, default_N, min_N
 from bicheck.system import StepSystem, helfrich_tension
 from modes import geometry as mgeo
@@ -110,12 +110,13 @@ def dt_bound(scene: Scene, s: BISettings, M: int) -> float:
     return s.bound_factor / rate_bound(scene, M)
 
 
-def restore_area(X: np.ndarray, A0: float) -> tuple[np.ndarray, float]:
+def restore_area(X: np.ndarray, A0: float, curve: Curve | None = None) -> tuple[np.ndarray, float]:
     """The curve X offset along its normal by the delta that restores the area A0 (docs/bicheck.md
     4.5): Steiner's formula A(delta) = A + L delta + pi delta^2 for a closed curve, solved for
-    delta and refined by one secant step on the spectral area. Returns (X', A0 - A)."""
+    delta and refined by one secant step on the spectral area. Returns (X', A0 - A). curve:
+    X's Curve if the caller has it (the same numbers, not computed twice)."""
     N = X.size // 2
-    c = Curve(X[:N], X[N:])
+    c = Curve(X[:N], X[N:]) if curve is None else curve
     dA = A0 - c.area
     if dA == 0.0:
         return X, 0.0
@@ -138,11 +139,13 @@ class _Record:
         self.cols: dict[str, list] = {k: [] for k in ARRAYS if k != "reversal_times"}
         self.sf: list[np.ndarray] = []
 
-    def add(self, t: float, X: np.ndarray, sigma_h: np.ndarray, chi: float) -> None:
-        """One save; ValueError (from modes_from_curve) if the shape is not star-shaped."""
+    def add(self, t: float, X: np.ndarray, sigma_h: np.ndarray, chi: float,
+            curve: Curve | None = None) -> None:  # fmt: skip
+        """One save; ValueError (from modes_from_curve) if the shape is not star-shaped. curve:
+        X's Curve if the caller has it."""
         N = X.size // 2
         x, y = X[:N], X[N:]
-        c = Curve(x, y)
+        c = Curve(x, y) if curve is None else curve
         p, R, (cx, cy) = mgeo.modes_from_curve(x, y, self.M)
         col = self.cols
         col["t"].append(t)
@@ -201,6 +204,11 @@ class _Run:
         self.breaks = self.flow.breaks(self.t_end)
         self.t = 0.0
         self.hist: list[tuple[float, np.ndarray]] = []
+        # the Curve of self.X, and |z_k| of self.X and of the hist states (mode_ratio's sizes),
+        # each computed once per accepted state (None: not yet)
+        self.curve: Curve | None = c0
+        self.zk: np.ndarray | None = None
+        self.hist_zk: list[np.ndarray | None] = []
         self.restart_left = self.info_scheme.restart_steps
         self.bound = dt_bound(scene, s, M)
         self.dt_target = s.dt if s.dt is not None else 0.01 * self.bound
@@ -220,7 +228,7 @@ class _Run:
         self.next_save = 0
         self.chi_last = self.flow.chi(0.0)
         try:
-            self.rec.add(0.0, self.X, self.sigma_h, self.chi_last)
+            self.rec.add(0.0, self.X, self.sigma_h, self.chi_last, self.curve)
         except ValueError:
             raise ValueError(
                 "shape: the initial curve is not star-shaped about its area centroid, so the "
@@ -229,14 +237,13 @@ class _Run:
 
     # ---- one step ---------------------------------------------------------------------------
     def _instant_tension(self) -> np.ndarray:
-        N = self.N
         v, sv = self.sys.instant(self.X, self.flow.gdot(self.flow.chi(0.0)))
-        return helfrich_tension(sv, Curve(self.X[:N], self.X[N:]))
+        return helfrich_tension(sv, self.curve)
 
     def _solve(self, a: float, b: np.ndarray, Xs: np.ndarray, dt: float, chi: float):  # noqa: ANN202
         self.n_solves += 1
         if self.krylov is not None:
-            ops = self.sys.operators_free(Xs)
+            ops = self.sys.operators_free(Xs, self.curve if Xs is self.X else None)
             return self.sys.solve(ops, a, b, dt, self.flow.gdot(chi), krylov=self.krylov)
         ops = self.sys.operators(Xs)
         if self.s.constraint == "velocity":  # Div v = 0: the metric of b's own curve as target
@@ -276,27 +283,45 @@ class _Run:
         est = float(np.max(np.hypot(e[:N], e[N:])))
         self.ratio = est / self.s.time_tol
         if self.s.mode_rtol is not None:
-            others = (X, *(h[1] for h in self.hist))  # the states the estimate is made of
-            mr = mode_ratio(e, xi, self.s.mode_rtol, self.s.mode_atol, others)
+            # the sizes over the states the estimate is made of: X and the history
+            mr = mode_ratio(e, xi, self.s.mode_rtol, self.s.mode_atol, sizes=self._sizes())
             self.ratio = max(self.ratio, mr)
         return xi, sv, est, q
 
-    def accept(self, t_new: float, xi: np.ndarray, sv: np.ndarray, chi: float) -> None:
+    def _sizes(self) -> tuple[np.ndarray, ...]:
+        """|z_k| of X and of the history states (bicheck.schemes.coefficient_sizes), cached."""
+        if self.zk is None:
+            self.zk = coefficient_sizes(self.X)
+        for k, (_, Xh) in enumerate(self.hist):
+            if self.hist_zk[k] is None:
+                self.hist_zk[k] = coefficient_sizes(Xh)
+        return (self.zk, *self.hist_zk)
+
+    def accept(self, t_new: float, xi: np.ndarray, sv: np.ndarray, chi: float,
+               curve: Curve | None = None) -> None:  # fmt: skip
+        """Take the step to (t_new, xi); curve: xi's Curve if the caller has it."""
         self.chi_last = chi
+        N = self.N
+        c = curve
         if self.s.area_correction:
-            xi, dA = restore_area(xi, self.A0)
+            xi_c, dA = restore_area(xi, self.A0, c)
             self.area_corr_sum += abs(dA) / self.A0
             self.area_corr_max = max(self.area_corr_max, abs(dA) / self.A0)
+            if xi_c is not xi:
+                xi, c = xi_c, None
         self.hist = [(self.t, self.X)] + self.hist[:1]
+        self.hist_zk = [self.zk, *self.hist_zk[:1]]
         self.t, self.X = t_new, xi
-        N = self.N
-        self.sigma_h = helfrich_tension(sv, Curve(xi[:N], xi[N:]))
+        self.curve = Curve(xi[:N], xi[N:]) if c is None else c
+        self.zk = None
+        self.sigma_h = helfrich_tension(sv, self.curve)
         self.n_steps += 1
         if self.restart_left > 0:
             self.restart_left -= 1
 
     def restart(self) -> None:
         self.hist = []
+        self.hist_zk = []
         self.restart_left = self.info_scheme.restart_steps
 
     # ---- checkpoints ------------------------------------------------------------------------
@@ -333,6 +358,8 @@ class _Run:
         self.flow.set_state(st["flow"])
         self.X = X
         self.hist = [(float(tt), hist[k].copy()) for k, tt in enumerate(st["hist_t"])]
+        self.curve = Curve(X[: self.N], X[self.N :])
+        self.zk, self.hist_zk = None, [None] * len(self.hist)
         self.sigma_h = sig
         self.next_save = int(st["next_save"])
         self.p2 = None if st["p2"] is None else complex(st["p2"][0], st["p2"][1])
@@ -443,8 +470,10 @@ def _loop(run: _Run, adaptive: bool, progress: bool) -> BIResult:
             xi, sv, est, q = run.step(dt, chi)
             N = run.N
             good = bool(np.all(np.isfinite(xi)))
+            cxi = None
             if good:
-                sp = Curve(xi[:N], xi[N:]).spacing_error()
+                cxi = Curve(xi[:N], xi[N:])
+                sp = cxi.spacing_error()
                 good = sp < 0.05
             fac = _step_factor(run, xi, dt, est, q) if good else 0.25
             if adaptive and fac < 1.0:
@@ -476,11 +505,12 @@ def _loop(run: _Run, adaptive: bool, progress: bool) -> BIResult:
                     if th is not None:
                         dt = t_c - run.t
                         xi, sv, est, q = run.step(dt, chi)
+                        cxi = None
                         t_new, shortened = t_c, True
                         p2_new = run.flow.p2(xi[:N], xi[N:])
                         fac = _step_factor(run, xi, dt, est, q)
                     run.reversals.append(t_new)
-                    run.accept(t_new, xi, sv, chi)
+                    run.accept(t_new, xi, sv, chi, cxi)
                     run.restart()
                     run.p2 = p2_new
                     _track(run, est, t_new, q)
@@ -489,7 +519,7 @@ def _loop(run: _Run, adaptive: bool, progress: bool) -> BIResult:
                         bar.update(run.t - bar.n)
                     continue
             run.p2 = p2_new
-            run.accept(t_new, xi, sv, chi)
+            run.accept(t_new, xi, sv, chi, cxi)
             _track(run, est, t_new, q)
             if any(abs(t_new - b) <= eps_t for b in run.breaks):
                 run.reversals.append(t_new)
@@ -509,7 +539,7 @@ def _loop(run: _Run, adaptive: bool, progress: bool) -> BIResult:
             bar.close()
     wall = time.perf_counter() - wall0
     if status is Status.OK and run.rec.cols["t"][-1] < run.t - eps_t:
-        run.rec.add(run.t, run.X, run.sigma_h, run.chi_last)
+        run.rec.add(run.t, run.X, run.sigma_h, run.chi_last, run.curve)
     info = _info(run, adaptive, wall)
     if status is Status.OK:
         status, message = _verdict(run, info, adaptive)
@@ -575,7 +605,7 @@ def _after_step(run: _Run, save_times: list[float], eps_t: float, shortened: boo
     else:
         due = run.n_steps % s.save_every == 0
     if due or run.t >= run.t_end - eps_t:
-        run.rec.add(run.t, run.X, run.sigma_h, run.chi_last)
+        run.rec.add(run.t, run.X, run.sigma_h, run.chi_last, run.curve)
     if s.checkpoint_every and s.checkpoint_path and run.n_steps % s.checkpoint_every == 0:
         _write_checkpoint(s.checkpoint_path, run, f"checkpoint at t = {run.t:.6g}")
 

@@ -69,11 +69,11 @@ class StepSystem:
             ops["D"] = double_layer(c)
         return ops
 
-    def operators_free(self, Xs: np.ndarray) -> dict[str, np.ndarray]:
+    def operators_free(self, Xs: np.ndarray, curve: Curve | None = None) -> dict[str, np.ndarray]:
         """What the matrix-free step needs on the lagged curve X*: the curve, S* and (lam != 1)
-        D* (docs/bicheck.md 3.5); no O(N^3) products."""
+        D* (docs/bicheck.md 3.5); no O(N^3) products. curve: X*'s Curve if the caller has it."""
         N = self.N
-        c = Curve(Xs[:N], Xs[N:])
+        c = Curve(Xs[:N], Xs[N:]) if curve is None else curve
         ops = {"curve": c, "S": single_layer(c), "Xs": Xs}
         if self.lam != 1.0:
             ops["D"] = double_layer(c)
@@ -95,7 +95,11 @@ class StepSystem:
         c = ops["curve"]
         v = x[: 2 * N].reshape(2, N)
         sig = x[2 * N :]
-        d1 = self._ds(c, np.stack([v[0], v[1], sig * c.tx, sig * c.ty]))
+        g = np.empty((4, N))  # [v_x, v_y, sigma t*_x, sigma t*_y], as np.stack would
+        g[:2] = v
+        np.multiply(sig, c.tx, out=g[2])
+        np.multiply(sig, c.ty, out=g[3])
+        d1 = self._ds(c, g)
         b4 = self._ds(c, self._ds(c, self._ds(c, d1[:2])))
         f = ((KAPPA * dt / a) * b4 - d1[2:]).ravel()
         out = np.empty(3 * N)
