@@ -1,10 +1,11 @@
 """Bit-identity matrix of bicheck runs (docs/bicheck.md 9): a fixed set of scenes -- the
 quasi-circular and the elongated single reversal seeded at the reversal (bi_three.py's stage-2
-scenes, N = 80 / 64, the cost ladder's coarse rungs; the quasi-circular one to its end), the
-quasi-circular one at lambda = 0.2 and 5 (the double layer), an elongated threshold-reversal run
-(two reversals: at t_first and one located by the rule), the euler scheme, the dense-LU linear
-solver, fixed steps and a looser mode_rtol -- every saved array of each run written to one
-npz. Run once with the code before a refactor and once after, then compare bit patterns:
+scenes, N = 80 / 64, the cost ladder's coarse rungs, the quasi-circular one to its end; N = 256,
+where d/ds is by FFT), the quasi-circular one at lambda = 0.2 and 5 (the double layer), an
+elongated threshold-reversal run (two reversals: at t_first and one located by the rule), the
+euler scheme, the dense-LU linear solver, fixed steps and a looser mode_rtol -- every saved
+array of each run written to one npz. Run once with the code before a refactor and once after,
+then compare bit patterns:
 
     PYTHONPATH=OLD python benchmarks/bitid_bi.py --out before.npz   # OLD: git archive REV bicheck
     python benchmarks/bitid_bi.py --out after.npz
@@ -47,6 +48,7 @@ def matrix() -> dict:
         "quasi_N80_M36": (q, {"N": 80, "M": 36, **sd}),
         "quasi_N80_M36_rtol1e-3": (q, {"N": 80, "M": 36, "mode_rtol": 1e-3, **sd}),
         "quasi_N96_M44_part": (q.replace(t_end=0.3 * q.t_end), {"N": 96, "M": 44, **sd}),
+        "quasi_N256_M60_part": (q.replace(t_end=0.05 * q.t_end), {"N": 256, "M": 60, **sd}),
         "elong_N64_M24_part": (e.replace(t_end=0.25 * e.t_end), {"N": 64, "M": 24,
                                                                  "save_dt": e.t_end / 1000}),
         "quasi_lam0.2_part": (q.replace(**{"params.lam": 0.2}, t_end=0.2 * q.t_end),

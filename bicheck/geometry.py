@@ -18,6 +18,28 @@ import scipy.fft as sfft
 
 from modes import geometry as mgeo
 
+try:  # the kernel scipy.fft.rfft / irfft call, without their dispatch (~6 us a call)
+    from scipy.fft._pocketfft import pypocketfft as _pfft
+except ImportError:  # another scipy layout: the public functions (the same numbers)
+    _pfft = None
+
+
+def rfft_rows(f: np.ndarray) -> np.ndarray:
+    """scipy.fft.rfft(f, axis=-1) of a real C-contiguous float64 array, bit for bit: the same
+    pocketfft call with the arguments scipy passes (backward norm, one worker)."""
+    if _pfft is None or f.dtype != np.float64 or not f.flags.c_contiguous:
+        return sfft.rfft(f, axis=-1)
+    return _pfft.r2c(f, (f.ndim - 1,), True, 0, None, 1)
+
+
+def irfft_rows(F: np.ndarray, n: int) -> np.ndarray:
+    """scipy.fft.irfft(F, n=n, axis=-1) of a complex128 C-contiguous array with n // 2 + 1
+    columns, bit for bit (the inverse's norm code is 2: 1/n)."""
+    ok = F.dtype == np.complex128 and F.flags.c_contiguous and F.shape[-1] == n // 2 + 1
+    if _pfft is None or not ok:
+        return sfft.irfft(F, n=n, axis=-1)
+    return _pfft.c2r(F, (F.ndim - 1,), n, False, 2, None, 1)
+
 
 def wavenumbers(N: int) -> np.ndarray:
     """Integer wavenumbers of an N-point FFT (0, 1, .., N/2 - 1, -N/2, .., -1)."""
@@ -45,8 +67,8 @@ def _diff12(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, ...]:
     ik = 1j * k
     if N % 2 == 0:
         ik[N // 2] = 0.0
-    F = sfft.rfft(np.stack([x, y]), axis=-1)
-    out = sfft.irfft(np.concatenate([F * ik, F * (1j * k) ** 2]), n=N, axis=-1)
+    F = rfft_rows(np.stack([x, y]))
+    out = irfft_rows(np.concatenate([F * ik, F * (1j * k) ** 2]), N)
     return out[0], out[1], out[2], out[3]
 
 

@@ -24,10 +24,9 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.fft as sfft
 import scipy.linalg as sla
 
-from bicheck.geometry import Curve, diff_matrix
+from bicheck.geometry import Curve, diff_matrix, irfft_rows, rfft_rows
 from bicheck.stokes import double_layer, single_layer
 
 if TYPE_CHECKING:
@@ -85,7 +84,7 @@ class StepSystem:
         6 us against 13 us at N = 96), by FFT above."""
         if self._DaT is not None:
             return (f @ self._DaT) / c.sa
-        return sfft.irfft(sfft.rfft(f, axis=-1) * self._ik, n=self.N, axis=-1) / c.sa
+        return irfft_rows(rfft_rows(f) * self._ik, self.N) / c.sa
 
     def apply_free(self, ops: dict, a: float, dt: float, gdot: float, x: np.ndarray) -> np.ndarray:
         """A [v; sigma_V] of `assemble` without forming A (docs/bicheck.md 3.5): with

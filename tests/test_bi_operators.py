@@ -180,3 +180,21 @@ def test_geometry_derivatives_area_length_curvature_of_an_ellipse():
                                0, np.pi / 2, epsabs=1e-14)[0]  # fmt: skip
     assert abs(c.length - L) < 1e-12
     assert np.allclose(diff(np.sin(3 * t)), 3 * np.cos(3 * t), atol=1e-12)
+
+
+def test_the_direct_fft_calls_are_scipy_fft_bit_for_bit():
+    """bicheck.geometry.rfft_rows / irfft_rows (pocketfft called without scipy.fft's dispatch)
+    give scipy.fft.rfft / irfft's numbers exactly (bit patterns), rows of N = 64 .. 512."""
+    import scipy.fft as sfft
+
+    from bicheck.geometry import irfft_rows, rfft_rows
+
+    rng = np.random.default_rng(3)
+    for N in (64, 80, 256, 512):
+        for rows in (1, 2, 4):
+            x = rng.standard_normal((rows, N))
+            F = rfft_rows(x)
+            assert np.array_equal(F.view(np.int64), sfft.rfft(x, axis=-1).view(np.int64))
+            G = F * (1j * np.arange(N // 2 + 1))
+            ref = sfft.irfft(G, n=N, axis=-1)
+            assert np.array_equal(irfft_rows(G, N).view(np.int64), ref.view(np.int64))
