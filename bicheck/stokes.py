@@ -40,8 +40,27 @@ def kress_weights(N: int) -> np.ndarray:
 
 
 @njit(cache=True)
-def _single_layer(x, y, sa, tx, ty, R, out):  # noqa: ANN001, ANN202
-    # the kernel (log and r r^T / rho^2 terms) is symmetric in (i, j): each pair once
+def _chord_squares_kernel(N, out):  # noqa: ANN001, ANN202
+    for d in range(1, N):
+        sn = 2.0 * math.sin(math.pi * d / N)
+        out[d] = sn * sn
+
+
+@lru_cache(maxsize=16)
+def chord_squares(N: int) -> np.ndarray:
+    """(2 sin(pi d / N))^2, d = 0..N-1 (d = 0: 1, unused): the squared chord |e^{i t_i} -
+    e^{i t_j}|^2 of the log kernel's subtracted singularity (docs/bicheck.md 2.1), per N once
+    (computed by the expression the single-layer kernel used per pair)."""
+    out = np.ones(N)
+    _chord_squares_kernel(N, out)
+    out.setflags(write=False)
+    return out
+
+
+@njit(cache=True)
+def _single_layer(x, y, sa, tx, ty, R, s2, out):  # noqa: ANN001, ANN202
+    # the kernel (log and r r^T / rho^2 terms) is symmetric in (i, j): each pair once; s2 the
+    # squared chords (chord_squares)
     N = x.size
     h = 2.0 * math.pi / N
     c = 1.0 / (4.0 * math.pi)
@@ -57,8 +76,7 @@ def _single_layer(x, y, sa, tx, ty, R, out):  # noqa: ANN001, ANN202
             ry = y[i] - y[j]
             rho2 = rx * rx + ry * ry
             d = j - i
-            sn = 2.0 * math.sin(math.pi * d / N)
-            lg = -0.5 * R[d] - h * 0.5 * math.log(rho2 / (sn * sn))
+            lg = -0.5 * R[d] - h * 0.5 * math.log(rho2 / s2[d])
             kxx = lg + h * rx * rx / rho2
             kxy = h * rx * ry / rho2
             kyy = lg + h * ry * ry / rho2
@@ -103,7 +121,7 @@ def single_layer(c: Curve, out: np.ndarray | None = None) -> np.ndarray:
     """The 2N x 2N matrix of S on the curve c (docs/bicheck.md 2.1)."""
     N = c.N
     out = np.empty((2 * N, 2 * N)) if out is None else out
-    _single_layer(c.x, c.y, c.sa, c.tx, c.ty, kress_weights(N), out)
+    _single_layer(c.x, c.y, c.sa, c.tx, c.ty, kress_weights(N), chord_squares(N), out)
     return out
 
 
