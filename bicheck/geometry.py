@@ -72,6 +72,20 @@ def _diff12(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, ...]:
     return out[0], out[1], out[2], out[3]
 
 
+def curve_area(x: np.ndarray, y: np.ndarray) -> float:
+    """Curve(x, y).area without the rest of the curve's geometry: the first derivatives by the
+    same transforms (the inverse of their two rows alone: each row of a pocketfft batch is its
+    own transform, the same numbers)."""
+    N = x.size
+    k = np.arange(N // 2 + 1, dtype=float)
+    ik = 1j * k
+    if N % 2 == 0:
+        ik[N // 2] = 0.0
+    F = rfft_rows(np.stack([x, y]))
+    xa, ya = irfft_rows(F * ik, N)
+    return float(0.5 * np.sum(x * ya - y * xa) * 2.0 * math.pi / N)
+
+
 def diff_matrix(N: int) -> np.ndarray:
     """The N x N matrix of `diff(., 1)` (a real antisymmetric circulant)."""
     return diff(np.eye(N), 1, axis=0)

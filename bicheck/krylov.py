@@ -113,8 +113,9 @@ class KrylovSolver:
         self.max_res = 0.0
 
     # ---- the reference -----------------------------------------------------------------
-    def _refresh(self, system, Xs: np.ndarray, a: float, dt: float, gdot: float) -> None:  # noqa: ANN001
-        dense = system.operators(Xs)
+    def _refresh(self, system, Xs: np.ndarray, a: float, dt: float, gdot: float,  # noqa: ANN001
+                 free: dict | None = None) -> None:  # fmt: skip
+        dense = system.operators(Xs, free)
         A, _ = system.assemble(dense, a, np.zeros(2 * system.N), dt, gdot)
         self.lu = sla.lu_factor(A, overwrite_a=True, check_finite=False)
         # LAPACK's getrs for these factors: what scipy.linalg.lu_solve calls, without its
@@ -151,7 +152,7 @@ class KrylovSolver:
     # ---- one solve ---------------------------------------------------------------------
     def solve(self, system, ops: dict, a: float, b: np.ndarray, dt: float, gdot: float):  # noqa: ANN001, ANN201
         if self._needs_refresh(a, dt, gdot):
-            self._refresh(system, ops["Xs"], a, dt, gdot)
+            self._refresh(system, ops["Xs"], a, dt, gdot, ops)
         rhs = system.rhs_free(ops, a, b, dt, gdot)
 
         def apply_a(x: np.ndarray) -> np.ndarray:
@@ -163,7 +164,7 @@ class KrylovSolver:
         x0 = apply_p(rhs)
         x, k, res = gmres(apply_a, apply_p, rhs, x0, self.rtol, self.maxiter)
         if res > self.rtol:  # not converged with this reference: refresh and solve again
-            self._refresh(system, ops["Xs"], a, dt, gdot)
+            self._refresh(system, ops["Xs"], a, dt, gdot, ops)
             x0 = apply_p(rhs)
             x, k2, res = gmres(apply_a, apply_p, rhs, x0, self.rtol, self.maxiter)
             k += k2

@@ -24,7 +24,7 @@ import numpy as np
 
 from bicheck._blas import blas_threads
 from bicheck.flow import FlowState
-from bicheck.geometry import Curve, equal_arclength_nodes, self_intersects
+from bicheck.geometry import Curve, curve_area, equal_arclength_nodes, self_intersects
 from bicheck.krylov import KrylovSolver
 from bicheck.result import ARRAYS, BIResult
 from bicheck.schemes import SCHEMES, coefficient_sizes, coefficients, local_error_vector, mode_ratio
@@ -123,7 +123,7 @@ def restore_area(X: np.ndarray, A0: float, curve: Curve | None = None) -> tuple[
     L = c.length
     d = 2.0 * dA / (L + math.sqrt(L * L + 4.0 * math.pi * dA))
     n = np.concatenate([c.nx, c.ny])
-    A1 = Curve(X[:N] + d * c.nx, X[N:] + d * c.ny).area
+    A1 = curve_area(X[:N] + d * c.nx, X[N:] + d * c.ny)
     if A1 != c.area:
         d = d * dA / (A1 - c.area)
     return X + d * n, dA

@@ -50,11 +50,12 @@ class StepSystem:
         self._e = np.concatenate([np.ones(N), -np.ones(N)])
         self._DaT = np.ascontiguousarray(self.Da.T) if N <= 192 else None
 
-    def operators(self, Xs: np.ndarray) -> dict[str, np.ndarray]:
-        """S*, S* B*, S* T*, Div* and (lam != 1) D* on the lagged curve X* = (x*, y*)."""
+    def operators(self, Xs: np.ndarray, free: dict | None = None) -> dict[str, np.ndarray]:
+        """S*, S* B*, S* T*, Div* and (lam != 1) D* on the lagged curve X* = (x*, y*); free:
+        `operators_free` of the same X* if the caller has it (its curve, S*, D* reused)."""
         N = self.N
-        c = Curve(Xs[:N], Xs[N:])
-        S = single_layer(c)
+        c = Curve(Xs[:N], Xs[N:]) if free is None else free["curve"]
+        S = single_layer(c) if free is None else free["S"]
         Ds = self.Da / c.sa[:, None]
         B = Ds @ Ds
         B = B @ B
@@ -65,7 +66,7 @@ class StepSystem:
         Div = np.concatenate([c.tx[:, None] * Ds, c.ty[:, None] * Ds], axis=1)
         ops = {"curve": c, "S": S, "SB": SB, "ST": ST, "Div": Div}
         if self.lam != 1.0:
-            ops["D"] = double_layer(c)
+            ops["D"] = double_layer(c) if free is None else free["D"]
         return ops
 
     def operators_free(self, Xs: np.ndarray, curve: Curve | None = None) -> dict[str, np.ndarray]:
@@ -80,8 +81,11 @@ class StepSystem:
 
     def _ds(self, c: Curve, f: np.ndarray) -> np.ndarray:
         """d/ds* of the rows of f (k, N): the spectral d/dalpha (Nyquist dropped, as Da) over
-        |X*_alpha|; by the matrix Da for N <= 192 (faster than a transform pair there, measured:
-        6 us against 13 us at N = 96), by FFT above."""
+        |X*_alpha|; by the matrix Da for N <= 192 (faster than a transform pair there when it
+        was chosen, measured: 6 us against 13 us at N = 96 through scipy.fft; the transform
+        pair now calls pocketfft directly, bicheck.geometry.rfft_rows, and is cheaper than then;
+        the split is kept, since moving it would change the round-off of the N = 96..192 runs),
+        by FFT above."""
         if self._DaT is not None:
             return (f @ self._DaT) / c.sa
         return irfft_rows(rfft_rows(f) * self._ik, self.N) / c.sa
