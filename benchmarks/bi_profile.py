@@ -67,17 +67,19 @@ if what == "rejections":
         log.append((G.get("mode"), G.get("fell"), r[2] / self.s.time_tol if math.isfinite(r[2])
                     else float("nan"), self.ratio))
         return r
-    def mode_ratio(err, xi, rtol, atol, *others):
+    def mode_ratio(err, xi, rtol, atol, *others, sizes=()):
         n = xi.size // 2
         ek = np.abs(np.fft.fft(err[:n] + 1j * err[n:])) / n
         zk = np.abs(np.fft.fft(xi[:n] + 1j * xi[n:])) / n
         mom = zk.copy()
         for X in (others[0] if others else ()):  # this revision's scale: the stencil's max
             zk = np.maximum(zk, np.abs(np.fft.fft(X[:n] + 1j * X[n:])) / n)
+        for z in sizes:  # this revision's: the same sizes, computed once per state
+            zk = np.maximum(zk, z)
         r = ek / (atol + rtol * zk)
         k = int(np.argmax(r))
-        sizes = [np.abs(np.fft.fft(X[:n] + 1j * X[n:]))[k] / n for X in [G["X"], *G["hist"]]]
-        G["mode"], G["fell"] = float(r[k]), bool(max(sizes) > 2.0 * mom[k])
+        sz = [np.abs(np.fft.fft(X[:n] + 1j * X[n:]))[k] / n for X in [G["X"], *G["hist"]]]
+        G["mode"], G["fell"] = float(r[k]), bool(max(sz) > 2.0 * mom[k])
         return float(r[k])
     S._Run.step = step
     S.mode_ratio = mode_ratio
@@ -109,6 +111,108 @@ else:
                  "n_solves": r.info["n_solves"], "load_average": os.getloadavg()}})
 print("RESULT " + json.dumps(out, default=float))
 """
+
+
+SPLIT_CHILD = r"""
+import json, os, sys, time
+sys.path[:0] = [{code!r}, {root!r}, {bench!r}]
+import numpy as np
+import scipy.linalg as sla
+import bicheck
+import bicheck.geometry as G, bicheck.krylov as K, bicheck.solve as S, bicheck.stokes as ST
+import bicheck.system as Y
+import bi_three as B
+spec = json.loads({what!r})
+N, M, kw = spec["N"], spec["M"], spec["kw"]
+sc = B.stage2_scene("quasi")
+bicheck.simulate(sc.replace(t_end=sc.t_end * 0.01), N=N, M=M)  # compile, not timed
+def run():
+    t0 = time.perf_counter()
+    r = bicheck.simulate(sc, N=N, M=M, save_dt=sc.t_end / 1000, **kw)
+    return r, time.perf_counter() - t0
+r, wall = run()  # unwrapped
+acc, cnt, stack = {{}}, {{}}, []
+def wrap(obj, name, cat):
+    f = getattr(obj, name, None)
+    if f is None:
+        return
+    def w(*a, **k):
+        t0 = time.perf_counter()
+        stack.append(0.0)
+        try:
+            return f(*a, **k)
+        finally:
+            el = time.perf_counter() - t0
+            child = stack.pop()
+            acc[cat] = acc.get(cat, 0.0) + el - child
+            cnt[cat] = cnt.get(cat, 0) + 1
+            if stack:
+                stack[-1] += el
+    setattr(obj, name, w)
+for obj, name, cat in {targets}:
+    wrap(eval(obj), name, cat)
+r2, wall_w = run()
+i = r.info
+attempts = i["n_steps"] + i["n_rejected"]
+out = {{"N": N, "M": M, "kw": kw, "wall_s": wall, "wall_instrumented_s": wall_w,
+       "n_steps": i["n_steps"], "n_rejected": i["n_rejected"], "n_solves": i["n_solves"],
+       "n_saves": int(r.t.size), "gmres_mean_iterations": i.get("gmres_mean_iterations"),
+       "preconditioner_refreshes": i.get("preconditioner_refreshes"),
+       "same_answers_instrumented": bool(np.array_equal(r.X, r2.X)),
+       **B.numbers("quasi", r.t, r.p, r.sigma)}}
+acc["step loop, step control, acceptance (the rest: Python)"] = wall_w - sum(acc.values())
+out["exclusive_s"] = acc
+out["calls"] = cnt
+out["per_attempted_step_us"] = {{k: 1e6 * v / attempts for k, v in acc.items()}}
+# numba dispatch: a no-op njit function of the single-layer kernel's argument types
+from numba import njit
+@njit
+def nop(x, y, sa, tx, ty, R, o):
+    return None
+x = np.zeros(N); o = np.zeros((2 * N, 2 * N))
+nop(x, x, x, x, x, x, o)
+ts = []
+for _ in range(7):
+    t0 = time.perf_counter()
+    for _ in range(2000):
+        nop(x, x, x, x, x, x, o)
+    ts.append((time.perf_counter() - t0) / 2000)
+out["numba_dispatch_us_per_call"] = 1e6 * float(np.median(ts))
+nk = cnt.get("S* and D* kernels (numba)", 0)
+out["numba_dispatch_s"] = nk * float(np.median(ts))
+out["load_average"] = os.getloadavg()
+print("RESULT " + json.dumps(out, default=float))
+"""
+
+# (object expression in the child, attribute, category): exclusive times (a category's
+# nested calls are charged to their own category); attributes a revision lacks are skipped
+SPLIT_TARGETS = [
+    ("ST", "_single_layer", "S* and D* kernels (numba)"),
+    ("ST", "_double_layer", "S* and D* kernels (numba)"),
+    ("Y.StepSystem", "operators_free", "lagged geometry X* (Curve, operators_free)"),
+    ("K.KrylovSolver", "_refresh", "preconditioner refresh (dense S*B*, S*T*, assembly, LU)"),
+    ("Y.StepSystem", "operators", "preconditioner refresh (dense S*B*, S*T*, assembly, LU)"),
+    ("Y.StepSystem", "apply_free", "GMRES: matrix-free products (apply_free, rhs_free)"),
+    ("Y.StepSystem", "rhs_free", "GMRES: matrix-free products (apply_free, rhs_free)"),
+    ("sla", "lu_solve", "GMRES: preconditioner solves (LU triangular solves)"),
+    ("K", "_lu_solve", "GMRES: preconditioner solves (LU triangular solves)"),
+    ("K", "gmres", "GMRES: Arnoldi, Givens (krylov.gmres itself)"),
+    ("S", "coefficients", "error estimate and BDF2 coefficients"),
+    ("S", "local_error_vector", "error estimate and BDF2 coefficients"),
+    ("S", "mode_ratio", "error estimate and BDF2 coefficients"),
+    ("S._Run", "_sizes", "error estimate and BDF2 coefficients"),
+    ("S", "restore_area", "area correction (restore_area; no reparametrisation in bicheck)"),
+    ("S._Record", "add", "saves (mode extraction modes_from_curve, angle, record)"),
+]
+SPLIT_RUNS = [(80, 36, {}), (80, 36, {"mode_rtol": 1e-3}), (256, 60, {})]
+
+
+def _split(N: int, M: int, kw: dict, code: Path) -> dict:
+    """Where the time of one run of bi_three.py's quasi-circular stage-2 scene goes: wall
+    without and with timers, exclusive time per category, per attempted step."""
+    spec = json.dumps({"N": N, "M": M, "kw": kw})
+    tmpl = SPLIT_CHILD.replace("{targets}", repr(SPLIT_TARGETS))
+    return _run_child(spec, code, tmpl)
 
 
 def _child(what: str, code: Path) -> dict:
@@ -168,24 +272,41 @@ def main() -> None:
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--ref", default="c8828b7")
+    ap.add_argument("--split-ref", default="90b4ef2", help="the revision the split profile "
+                    "compares with (before the per-step overhead work)")  # fmt: skip
+    ap.add_argument("--parts", nargs="+", default=["split", "history"],
+                    choices=["split", "history"])  # fmt: skip
+    ap.add_argument("--name", default="bi_profile")
     a = ap.parse_args()
-    out: dict = {"reference_revision": a.ref, "machine_start": machine(), "profiles": []}
-    out["blas_threads_lu"] = _blas()
-    print(out["blas_threads_lu"], flush=True)
+    out: dict = {"reference_revision": a.ref, "split_reference_revision": a.split_ref,
+                 "machine_start": machine(), "profiles": [], "split": []}  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
-        old = _extract(a.ref, Path(tmp))
-        out["rejections_reference"] = _child("rejections", old)
-        out["rejections_this"] = _child("rejections", ROOT)
-        print(out["rejections_reference"], out["rejections_this"], flush=True)
-        for what in ("quasi", "threshold"):
-            for tag, code in (("before", old), ("after", ROOT)):
-                res = _child(what, code)
-                res["by_category_s"] = _categorize(res)
-                res["code"] = tag
-                print(what, tag, res["wall_profiled_s"], res["by_category_s"], flush=True)
-                out["profiles"].append(res)
+        if "split" in a.parts:
+            base = _extract(a.split_ref, Path(tmp) / "split_ref")
+            for k, (N, M, kw) in enumerate(SPLIT_RUNS):
+                order = [("before", base), ("after", ROOT)]
+                for tag, code in order if k % 2 == 0 else order[::-1]:
+                    res = _split(N, M, kw, code)
+                    res["code"] = tag
+                    by = {c: round(v, 3) for c, v in res["exclusive_s"].items()}
+                    print("split", N, M, kw, tag, round(res["wall_s"], 3), by, flush=True)
+                    out["split"].append(res)
+        if "history" in a.parts:
+            out["blas_threads_lu"] = _blas()
+            print(out["blas_threads_lu"], flush=True)
+            old = _extract(a.ref, Path(tmp) / "ref")
+            out["rejections_reference"] = _child("rejections", old)
+            out["rejections_this"] = _child("rejections", ROOT)
+            print(out["rejections_reference"], out["rejections_this"], flush=True)
+            for what in ("quasi", "threshold"):
+                for tag, code in (("before", old), ("after", ROOT)):
+                    res = _child(what, code)
+                    res["by_category_s"] = _categorize(res)
+                    res["code"] = tag
+                    print(what, tag, res["wall_profiled_s"], res["by_category_s"], flush=True)
+                    out["profiles"].append(res)
     out["machine_end"] = machine()
-    write("bi_profile", out)
+    write(a.name, out)
 
 
 if __name__ == "__main__":

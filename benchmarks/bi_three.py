@@ -28,6 +28,7 @@ Usage:
     ... bi_three.py bi [--cases quasi elong] [--N 128 160 192 256]
     ... bi_three.py linear
     ... bi_three.py ib [--n 128 256 512] [--cases ...]     # minutes to an hour per n = 512 run
+    ... bi_three.py cost --n 256 512 [--repeat 2]   # item 5: IB and bicheck's ladder, one process
     ... bi_three.py report      # benchmarks/results/bi_three.json, bi_three.png
 """
 
@@ -62,8 +63,21 @@ BI_N = {"quasi": [128, 160, 192, 256], "elong": [96, 128, 160, 192]}
 BI_M = {"quasi": 60, "elong": 40}
 # item 5's cost runs also try bicheck on coarser (N, M): fewer recorded modes (m* is ~28 and
 # ~10.5) allow a smaller N (N >= 2 (M + 2)); the cheapest run at least as accurate as the IB's
-# is the one compared
-BI_COARSE = {"quasi": [(80, 36), (96, 44)], "elong": [(64, 24), (80, 32)]}
+# is the one compared. (72, 34) is the coarsest quasi-circular rung: below N ~ 80 a step costs
+# about the same (per-call overhead, benchmarks/bi_profile.py), so fewer nodes save little.
+BI_COARSE = {"quasi": [(72, 34), (80, 36), (96, 44)], "elong": [(64, 24), (80, 32)]}
+# ... and at a looser step tolerance: mode_rtol 1e-3 (default 1e-4), the loosest of the
+# tolerance study (`bi-tol`, TOL_VARIANTS), over which bicheck's t'*, m*, min sigma were shown to
+# stay within its own spread (docs/bicheck.md 10); eligible as "the same accuracy" like any
+# rung, since each rung's m* error is measured against the same reference (the converged
+# default-tolerance run, bi N = 256 / 192)
+BI_TOL_RUNGS = {"quasi": [(72, 34, 1e-3), (80, 36, 1e-3), (96, 44, 1e-3), (128, 60, 1e-3)],
+                "elong": [(64, 24, 1e-3), (80, 32, 1e-3), (96, 40, 1e-3)]}  # fmt: skip
+# probes looser than the tolerance study: measured and reported, not eligible (bicheck's own
+# spread was not established there, so an error found small at one of them may be luck)
+BI_TOL_PROBES = {"quasi": [(80, 36, 3e-3), (80, 36, 1e-2)],
+                 "elong": [(64, 24, 3e-3), (64, 24, 1e-2)]}  # fmt: skip
+ELIGIBLE_MODE_RTOL = 1e-3
 
 
 # ---------------------------------------------------------------------------------------------
@@ -264,9 +278,12 @@ def run_ib(case: str, n: int, with_bi: bool = False, dt_scale: float = 1.0,
            "local_error_max": r.info.get("local_error_max"),
            **numbers(case, r.t, r.modes, r.tension)}  # fmt: skip
     if with_bi:  # bicheck on the same scene, in the same process, right after (item 5)
-        row["bi_same_run"] = [run_bi(case, N, store=False) for N in BI_N[case]] + [
-            run_bi(case, N, store=False, M=M) for N, M in BI_COARSE[case]
-        ]
+        row["bi_same_run"] = (
+            [run_bi(case, N, store=False) for N in BI_N[case]]
+            + [run_bi(case, N, store=False, M=M) for N, M in BI_COARSE[case]]
+            + [run_bi(case, N, store=False, M=M, mode_rtol=r)
+               for N, M, r in BI_TOL_RUNGS[case] + BI_TOL_PROBES[case]]
+        )  # fmt: skip
     if not store:
         return row
     name = f"{case}_ib_n{n}" + ("" if dt_scale == 1.0 else f"_dt{dt_scale:g}")
@@ -346,18 +363,30 @@ def report() -> dict:
         for r in _load(f"cost_{case}_ib_n*.json"):  # IB and bicheck in one process
             e = abs(r["m_star"] - ref["m_star"]) / ref["m_star"]
             same = r["bi_same_run"]
-            ok = [q for q in same if abs(q["m_star"] - ref["m_star"]) / ref["m_star"] <= e]
-            row = {"n": r["n"], "ib_wall_s": r["wall_s"], "ib_m_star_rel_error": e,
+            for q in same:
+                q["m_star_rel_error"] = abs(q["m_star"] - ref["m_star"]) / ref["m_star"]
+                q["eligible"] = q.get("mode_rtol", 1e-4) <= ELIGIBLE_MODE_RTOL
+            row = {"n": r["n"], "repeat": r.get("repeat", 1), "ib_wall_s": r["wall_s"],
+                   "ib_m_star_rel_error": e,
                    "load_average_start": r["load_average_start"],
-                   "bi": [{k: q.get(k) for k in ("N", "M", "wall_s", "m_star")}
+                   "eligible_mode_rtol_max": ELIGIBLE_MODE_RTOL,
+                   "bi": [{k: q.get(k) for k in ("N", "M", "mode_rtol", "eligible", "status",
+                                                 "wall_s", "n_steps", "n_rejected", "m_star",
+                                                 "m_star_rel_error", "tp_star", "sigma_min")}
                           for q in same]}  # fmt: skip
-            if ok:
-                q = min(ok, key=lambda q: q["wall_s"])
-                row["cheapest_bi_as_accurate"] = {
-                    "N": q["N"], "M": q.get("M"), "wall_s": q["wall_s"],
-                    "m_star_rel_error": abs(q["m_star"] - ref["m_star"]) / ref["m_star"],
-                    "cost_ratio_ib_over_bi": r["wall_s"] / q["wall_s"],
-                }  # fmt: skip
+            # the cheapest eligible run at least as accurate, over all rungs and over the
+            # default-tolerance rungs alone (the ladder before the tolerance rungs)
+            for key, pick in (("cheapest_bi_as_accurate", lambda q: q["eligible"]),
+                              ("cheapest_bi_as_accurate_default_tolerance",
+                               lambda q: "mode_rtol" not in q)):  # fmt: skip
+                ok = [q for q in same if pick(q) and q["m_star_rel_error"] <= e]
+                if ok:
+                    q = min(ok, key=lambda q: q["wall_s"])
+                    row[key] = {
+                        "N": q["N"], "M": q.get("M"), "mode_rtol": q.get("mode_rtol"),
+                        "wall_s": q["wall_s"], "m_star_rel_error": q["m_star_rel_error"],
+                        "cost_ratio_ib_over_bi": r["wall_s"] / q["wall_s"],
+                    }  # fmt: skip
             d["cost"].append(row)
         sd = seed_decay(case)
         m = np.array(sd["m"])
@@ -411,6 +440,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--N", type=int, nargs="+", default=None)
     ap.add_argument("--n", type=int, nargs="+", default=[128, 256, 512])
     ap.add_argument("--dt-scale", type=float, default=1.0, help="ib: dt x this (a dt check)")
+    ap.add_argument("--repeat", type=int, default=1, help="cost: run the jobs this many times "
+                    "(files cost_..._r2.json, ...)")  # fmt: skip
     ap.add_argument("--stretch-tol", type=float, default=None, help="ib: the springs' bound "
                     "(default 1e-3, ibcheck's); a spring check")  # fmt: skip
     a = ap.parse_args(argv)
@@ -439,12 +470,14 @@ def main(argv: list[str] | None = None) -> None:
                 if not (RUNS / f"{case}_ib_n{n}{tag}.json").exists():
                     run_ib(case, n, dt_scale=a.dt_scale, stretch_tol=a.stretch_tol)
     elif a.what == "cost":  # item 5: IB runs each followed by bicheck runs, one process
-        for n in a.n:
-            for case in a.cases:
-                name = f"cost_{case}_ib_n{n}"
-                if not (RUNS / f"{name}.json").exists():
-                    row = run_ib(case, n, with_bi=True, store=False)
-                    _store_row(name, row)
+        for k in range(a.repeat):  # repetitions: the same jobs again (the machine's noise)
+            for n in a.n:
+                for case in a.cases:
+                    name = f"cost_{case}_ib_n{n}" + ("" if k == 0 else f"_r{k + 1}")
+                    if not (RUNS / f"{name}.json").exists():
+                        row = run_ib(case, n, with_bi=True, store=False)
+                        row["repeat"] = k + 1
+                        _store_row(name, row)
     elif a.what == "report":
         report()
 
