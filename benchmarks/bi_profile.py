@@ -8,9 +8,19 @@ geometry, mode extraction, the rest). Plus, for the reference code, why its step
 on the elongated single reversal (N = 96, to t' = 3): which criterion (position or mode
 tolerance) and whether the limiting Fourier coefficient had fallen by more than 2x within the
 states the error estimate is made of (a coefficient passing through zero, where a tolerance
-relative to its momentary size collapses to mode_atol). Usage:
+relative to its momentary size collapses to mode_atol) ("history").
+
+"split": where one run of bi_three.py's quasi-circular scene seeded at the reversal (the cost
+ladder's, docs/bicheck.md 10) spends its time, at N = 80, M = 36 (default tolerances and
+mode_rtol 1e-3) and N = 256, M = 60 (the converged reference), by the bicheck of --split-ref
+(default 90b4ef2, before the per-step overhead work) and by this checkout's, alternating in
+fresh subprocesses, --split-repeat samples each: the wall without timers, then with a timer
+around each category's functions (exclusive time: a nested call is charged to its own
+category), per attempted step; plus the dispatch cost of a numba call (a no-op kernel of the
+single layer's argument types). Usage:
 
     OPENBLAS_NUM_THREADS=1 nice -n 10 python benchmarks/bi_profile.py [--ref c8828b7]
+        [--split-ref 90b4ef2] [--parts split history] [--split-repeat 3]
 
 writes benchmarks/results/bi_profile.json. (cProfile's own overhead inflates the many small
 calls; the wall times to quote are bi_speed.json's.)"""
@@ -31,13 +41,13 @@ sys.path.insert(0, str(HERE))
 from bi_speed import _child as _run_child  # noqa: E402
 from bi_speed import _extract  # noqa: E402
 
-CATEGORIES = {
+CATEGORIES = {  # the first category whose key a function's name contains
+    "mode extraction (modes_from_curve, saves)": ("modes/geometry.py",),
     "dense LU solve (scipy.linalg.solve / lu_factor)": ("_batched_linalg._solve", "lu_factor"),
     "dense operators S*B*, S*T* and assembly": ("system.py:", "operators", "assemble"),
     "single-layer kernel (numba)": ("_single_layer",),
     "matrix-free products and GMRES": ("apply_free", "rhs_free", "krylov.py", "_ds", "lu_solve"),
     "FFT and curve geometry": ("pocketfft", "geometry.py", "_fft", "fft"),
-    "mode extraction (modes_from_curve, saves)": ("modes/geometry.py",),
 }
 
 CHILD = r"""
@@ -276,6 +286,8 @@ def main() -> None:
                     "compares with (before the per-step overhead work)")  # fmt: skip
     ap.add_argument("--parts", nargs="+", default=["split", "history"],
                     choices=["split", "history"])  # fmt: skip
+    ap.add_argument("--split-repeat", type=int, default=3, help="samples of each split run "
+                    "and code (alternating; quote the fastest: the least disturbed)")  # fmt: skip
     ap.add_argument("--name", default="bi_profile")
     a = ap.parse_args()
     out: dict = {"reference_revision": a.ref, "split_reference_revision": a.split_ref,
@@ -285,12 +297,13 @@ def main() -> None:
             base = _extract(a.split_ref, Path(tmp) / "split_ref")
             for k, (N, M, kw) in enumerate(SPLIT_RUNS):
                 order = [("before", base), ("after", ROOT)]
-                for tag, code in order if k % 2 == 0 else order[::-1]:
-                    res = _split(N, M, kw, code)
-                    res["code"] = tag
-                    by = {c: round(v, 3) for c, v in res["exclusive_s"].items()}
-                    print("split", N, M, kw, tag, round(res["wall_s"], 3), by, flush=True)
-                    out["split"].append(res)
+                for rep in range(a.split_repeat):  # alternating, the order flipped each time
+                    for tag, code in order if (k + rep) % 2 == 0 else order[::-1]:
+                        res = _split(N, M, kw, code)
+                        res["code"], res["repeat"] = tag, rep + 1
+                        by = {c: round(v, 3) for c, v in res["exclusive_s"].items()}
+                        print("split", N, M, kw, tag, round(res["wall_s"], 3), by, flush=True)
+                        out["split"].append(res)
         if "history" in a.parts:
             out["blas_threads_lu"] = _blas()
             print(out["blas_threads_lu"], flush=True)

@@ -8,12 +8,13 @@ array of each run written to one npz. Run once with the code before a refactor a
 then compare bit patterns:
 
     PYTHONPATH=OLD python benchmarks/bitid_bi.py --out before.npz   # OLD: git archive REV bicheck
-    python benchmarks/bitid_bi.py --out after.npz
+    PYTHONPATH=. python benchmarks/bitid_bi.py --out after.npz      # this checkout
     python benchmarks/bitid_bi.py --compare before.npz after.npz
 
 The comparison views every float array as int64 (complex as two float64) and requires equality;
 it writes benchmarks/results/bitid_bi.json. `bicheck` is imported before the benchmarks' helpers
-(which put this checkout first on sys.path), so PYTHONPATH selects the bicheck under test."""
+(which put this checkout first on sys.path), so PYTHONPATH selects the bicheck under test (without
+it, the installed one); the file records which bicheck each side imported."""
 
 from __future__ import annotations
 
