@@ -24,10 +24,9 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.fft as sfft
 import scipy.linalg as sla
 
-from bicheck.geometry import Curve, diff_matrix
+from bicheck.geometry import Curve, diff_matrix, irfft_rows, rfft_rows
 from bicheck.stokes import double_layer, single_layer
 
 if TYPE_CHECKING:
@@ -51,11 +50,12 @@ class StepSystem:
         self._e = np.concatenate([np.ones(N), -np.ones(N)])
         self._DaT = np.ascontiguousarray(self.Da.T) if N <= 192 else None
 
-    def operators(self, Xs: np.ndarray) -> dict[str, np.ndarray]:
-        """S*, S* B*, S* T*, Div* and (lam != 1) D* on the lagged curve X* = (x*, y*)."""
+    def operators(self, Xs: np.ndarray, free: dict | None = None) -> dict[str, np.ndarray]:
+        """S*, S* B*, S* T*, Div* and (lam != 1) D* on the lagged curve X* = (x*, y*); free:
+        `operators_free` of the same X* if the caller has it (its curve, S*, D* reused)."""
         N = self.N
-        c = Curve(Xs[:N], Xs[N:])
-        S = single_layer(c)
+        c = Curve(Xs[:N], Xs[N:]) if free is None else free["curve"]
+        S = single_layer(c) if free is None else free["S"]
         Ds = self.Da / c.sa[:, None]
         B = Ds @ Ds
         B = B @ B
@@ -66,14 +66,14 @@ class StepSystem:
         Div = np.concatenate([c.tx[:, None] * Ds, c.ty[:, None] * Ds], axis=1)
         ops = {"curve": c, "S": S, "SB": SB, "ST": ST, "Div": Div}
         if self.lam != 1.0:
-            ops["D"] = double_layer(c)
+            ops["D"] = double_layer(c) if free is None else free["D"]
         return ops
 
-    def operators_free(self, Xs: np.ndarray) -> dict[str, np.ndarray]:
+    def operators_free(self, Xs: np.ndarray, curve: Curve | None = None) -> dict[str, np.ndarray]:
         """What the matrix-free step needs on the lagged curve X*: the curve, S* and (lam != 1)
-        D* (docs/bicheck.md 3.5); no O(N^3) products."""
+        D* (docs/bicheck.md 3.5); no O(N^3) products. curve: X*'s Curve if the caller has it."""
         N = self.N
-        c = Curve(Xs[:N], Xs[N:])
+        c = Curve(Xs[:N], Xs[N:]) if curve is None else curve
         ops = {"curve": c, "S": single_layer(c), "Xs": Xs}
         if self.lam != 1.0:
             ops["D"] = double_layer(c)
@@ -81,11 +81,14 @@ class StepSystem:
 
     def _ds(self, c: Curve, f: np.ndarray) -> np.ndarray:
         """d/ds* of the rows of f (k, N): the spectral d/dalpha (Nyquist dropped, as Da) over
-        |X*_alpha|; by the matrix Da for N <= 192 (faster than a transform pair there, measured:
-        6 us against 13 us at N = 96), by FFT above."""
+        |X*_alpha|; by the matrix Da for N <= 192 (faster than a transform pair there when it
+        was chosen, measured: 6 us against 13 us at N = 96 through scipy.fft; the transform
+        pair now calls pocketfft directly, bicheck.geometry.rfft_rows, and is cheaper than then;
+        the split is kept, since moving it would change the round-off of the N = 96..192 runs),
+        by FFT above."""
         if self._DaT is not None:
             return (f @ self._DaT) / c.sa
-        return sfft.irfft(sfft.rfft(f, axis=-1) * self._ik, n=self.N, axis=-1) / c.sa
+        return irfft_rows(rfft_rows(f) * self._ik, self.N) / c.sa
 
     def apply_free(self, ops: dict, a: float, dt: float, gdot: float, x: np.ndarray) -> np.ndarray:
         """A [v; sigma_V] of `assemble` without forming A (docs/bicheck.md 3.5): with
@@ -95,7 +98,11 @@ class StepSystem:
         c = ops["curve"]
         v = x[: 2 * N].reshape(2, N)
         sig = x[2 * N :]
-        d1 = self._ds(c, np.stack([v[0], v[1], sig * c.tx, sig * c.ty]))
+        g = np.empty((4, N))  # [v_x, v_y, sigma t*_x, sigma t*_y], as np.stack would
+        g[:2] = v
+        np.multiply(sig, c.tx, out=g[2])
+        np.multiply(sig, c.ty, out=g[3])
+        d1 = self._ds(c, g)
         b4 = self._ds(c, self._ds(c, self._ds(c, d1[:2])))
         f = ((KAPPA * dt / a) * b4 - d1[2:]).ravel()
         out = np.empty(3 * N)
