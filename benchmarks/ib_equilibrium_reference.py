@@ -168,16 +168,56 @@ def _near_root(a: float, b: float, c: float) -> tuple[float, float, bool]:
 
 
 @njit(cache=True)
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    s = 0.0
+    for i in range(a.size):
+        s += a[i] * b[i]
+    return s
+
+
+@njit(cache=True)
+def _project(p: np.ndarray, gA: np.ndarray, dA: np.ndarray, gr: np.ndarray, dr: np.ndarray) -> None:
+    """p -= C (C^T M^-1 C)^-1 C^T M^-1 p, C = [gA, gr], dA = M^-1 gA, dr = M^-1 gr: the
+    momentum onto the cotangent space of {A = A0, gr . q = 0}; returns nothing."""
+    a11, a12, a22 = _dot(dA, gA), _dot(dA, gr), _dot(dr, gr)
+    b1, b2 = _dot(dA, p), _dot(dr, p)
+    det = a11 * a22 - a12 * a12
+    l1 = (a22 * b1 - a12 * b2) / det
+    l2 = (a11 * b2 - a12 * b1) / det
+    for i in range(p.size):
+        p[i] -= l1 * gA[i] + l2 * gr[i]
+
+
+@njit(cache=True)
+def _solve_position(x: np.ndarray, dA: np.ndarray, gr: np.ndarray, dr: np.ndarray, A0: float,
+                    e: np.ndarray, gx: np.ndarray) -> tuple[float, float, float, bool]:  # fmt: skip
+    """Multipliers (s1, s2) with A(x + s1 dA + s2 dr) = A0 and gr . (x + s1 dA + s2 dr) = 0:
+    s2 is linear in s1, and s1 a root of a quadratic (A is quadratic): the root nearest 0, the
+    other root, real?. Overwrites x with x + s2(0) dr (the linear constraint met at s1 = 0)
+    and e with the s1-direction dA - (gr.dA / gr.dr) dr."""
+    grdr = _dot(gr, dr)
+    c0 = _dot(gr, x) / grdr
+    c1 = _dot(gr, dA) / grdr
+    for i in range(x.size):
+        x[i] -= c0 * dr[i]
+        e[i] = dA[i] - c1 * dr[i]
+    area_grad(x, gx)
+    s1, s_other, real = _near_root(area(e), _dot(gx, e), area(x) - A0)
+    return s1, s_other, c1, real
+
+
+@njit(cache=True)
 def hmc_block(
-    q: np.ndarray, Mi: np.ndarray, Lc: np.ndarray, z: np.ndarray, u: np.ndarray,
+    q: np.ndarray, Mi: np.ndarray, Lc: np.ndarray, gr: np.ndarray, z: np.ndarray, u: np.ndarray,
     hs: np.ndarray, nsteps: int, dL: float, ks: float, kappa: float, theta: float, A0: float,
     out_q: np.ndarray, stats: np.ndarray,
 ) -> None:  # fmt: skip
     """len(u) constrained-HMC transitions from q (updated in place) for the density
-    exp(-E/theta) sigma_M on {A = A0}; z: the standard normals of the momenta (one row per
-    transition), u: uniforms for accept/reject, hs: step per transition (nsteps RATTLE
-    steps). out_q[k] = the state after transition k. stats += (accepted, sum dH^2,
-    reversibility rejections, non-real multiplier rejections, max |A - A0|)."""
+    exp(-E/theta) sigma_M on {A = A0, gr . q = 0} (gr . q = 0: the rotation gauge, docs/ibcheck.md
+    3c); z: the standard normals of the momenta (one row per transition), u: uniforms for
+    accept/reject, hs: step per transition (nsteps RATTLE steps). out_q[k] = the state after
+    transition k. stats += (accepted, sum min(dH^2, 1e4), reversibility rejections, non-real
+    multiplier rejections, max |A - A0|, max |gr . q|)."""
     n = q.size
     p = np.empty(n)
     gU = np.empty(n)
@@ -191,6 +231,9 @@ def hmc_block(
     gAn = np.empty(n)
     dn = np.empty(n)
     gx = np.empty(n)
+    e = np.empty(n)
+    dr = np.empty(n)
+    _matvec(Mi, gr, dr)
     for k in range(u.size):
         h = hs[k]
         U0 = energy_grad(q, dL, ks, kappa, gU) / theta
@@ -198,69 +241,55 @@ def hmc_block(
             gU[i] /= theta
         area_grad(q, gA)
         _matvec(Mi, gA, d)
-        # momentum ~ N(0, M) restricted to the cotangent space {p: gA^T M^-1 p = 0}
+        # momentum ~ N(0, M) restricted to the cotangent space
         _matvec(Lc, z[k], p)
-        num = 0.0
-        den = 0.0
-        for i in range(n):
-            num += d[i] * p[i]
-            den += d[i] * gA[i]
-        for i in range(n):
-            p[i] -= gA[i] * num / den
+        _project(p, gA, d, gr, dr)
         _matvec(Mi, p, v)
-        K0 = 0.0
-        for i in range(n):
-            K0 += 0.5 * p[i] * v[i]
+        K0 = 0.5 * _dot(p, v)
         for i in range(n):
             qn[i] = q[i]
             pn[i] = p[i]
         ok = True
         Un = U0
         for _ in range(nsteps):
-            # kick + drift, with the multiplier of grad A(q) fixing A(q') = A0 exactly
+            # kick + drift; multipliers of grad A(q) and gr fix both constraints exactly
             for i in range(n):
                 pn[i] -= 0.5 * h * gU[i]
             _matvec(Mi, pn, v)
             for i in range(n):
                 x[i] = qn[i] + h * v[i]
-            area_grad(x, gx)
-            a2 = area(d)
-            b1 = 0.0
-            for i in range(n):
-                b1 += gx[i] * d[i]
-            s, _, real = _near_root(a2, b1, area(x) - A0)
+            # x + s1 e + (linear part) : record the total multipliers on pn
+            c0 = _dot(gr, x) / _dot(gr, dr)
+            s1, _, c1, real = _solve_position(x, d, gr, dr, A0, e, gx)
             if not real:
                 stats[3] += 1
                 ok = False
                 break
             for i in range(n):
-                x[i] += s * d[i]
-                pn[i] += (s / h) * gA[i]
+                x[i] += s1 * e[i]
+                # total displacement s1 d + s2 dr, s2 = -(c0 + s1 c1)
+                pn[i] += (s1 * gA[i] - (c0 + s1 * c1) * gr[i]) / h
             Un = energy_grad(x, dL, ks, kappa, gUn) / theta
             for i in range(n):
                 gUn[i] /= theta
             area_grad(x, gAn)
             _matvec(Mi, gAn, dn)
-            # kick, then the momentum projected onto the cotangent space at x
-            num = 0.0
-            den = 0.0
             for i in range(n):
                 pn[i] -= 0.5 * h * gUn[i]
-                num += dn[i] * pn[i]
-                den += dn[i] * gAn[i]
-            nu = num / den
+            # the momentum onto the cotangent space at x: pn -= nuA gAn + nur gr
+            a11, a12, a22 = _dot(dn, gAn), _dot(dn, gr), _dot(dr, gr)
+            b1, b2 = _dot(dn, pn), _dot(dr, pn)
+            det = a11 * a22 - a12 * a12
+            nuA = (a22 * b1 - a12 * b2) / det
+            nur = (a11 * b2 - a12 * b1) / det
             for i in range(n):
-                pn[i] -= nu * gAn[i]
-            # reversibility: the reverse step's multiplier must be the root nearest zero
-            # (y = x - h M^-1 p_half + h nu M^-1 gA(x) = q + h nu dn, root -h nu -> q)
+                pn[i] -= nuA * gAn[i] + nur * gr[i]
+            # reversibility: the reverse step starts at y = q + h (nuA dn + nur dr) and must
+            # pick the root s1 = -h nuA (back to q), not the other one
             for i in range(n):
-                v[i] = qn[i] + h * nu * dn[i]
-            area_grad(v, gx)
-            b1 = 0.0
-            for i in range(n):
-                b1 += gx[i] * dn[i]
-            s1, s2, real = _near_root(area(dn), b1, area(v) - A0)
-            if (not real) or abs(s1 + h * nu) > abs(s2 + h * nu):
+                v[i] = qn[i] + h * (nuA * dn[i] + nur * dr[i])
+            r1, r2, _, real = _solve_position(v, dn, gr, dr, A0, e, gx)
+            if (not real) or abs(r1 + h * nuA) > abs(r2 + h * nuA):
                 stats[2] += 1
                 ok = False
                 break
@@ -271,18 +300,14 @@ def hmc_block(
                 d[i] = dn[i]
         if ok:
             _matvec(Mi, pn, v)
-            K1 = 0.0
-            for i in range(n):
-                K1 += 0.5 * pn[i] * v[i]
-            dH = Un + K1 - U0 - K0
-            stats[1] += dH * dH
+            dH = Un + 0.5 * _dot(pn, v) - U0 - K0
+            stats[1] += min(dH * dH, 1e4)
             if math.log(u[k]) < -dH:
                 stats[0] += 1
                 for i in range(n):
                     q[i] = qn[i]
-        dev = abs(area(q) - A0)
-        if dev > stats[4]:
-            stats[4] = dev
+        stats[4] = max(stats[4], abs(area(q) - A0))
+        stats[5] = max(stats[5], abs(_dot(gr, q)))
         for i in range(n):
             out_q[k, i] = q[i]
 
@@ -302,10 +327,11 @@ def hessian(q: np.ndarray, dL: float, ks: float, kappa: float, eps: float = 1e-7
     return 0.5 * (H + H.T)
 
 
-def mass_matrix(par: dict, tension: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(M, M^-1, L with L L^T = M): the Hessian of E / Theta at the regular N-gon whose springs
-    carry `tension` (edge dL + tension / k_s), its three zero modes (translations, rotation)
-    and any eigenvalue below the m = 2 pair's lifted to that pair's value."""
+def mass_matrix(par: dict, tension: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(M, M^-1, L with L L^T = M, q_ref): the Hessian of E / Theta at the regular N-gon q_ref
+    (centred at 0, node j at angle 2 pi j / N) whose springs carry `tension` (edge
+    dL + tension / k_s), its three zero modes (translations, rotation) and any eigenvalue
+    below the m = 2 pair's lifted to that pair's value."""
     N, dL, ks = par["N"], par["dL"], par["k_s"]
     a = dL + tension / ks
     rho = a / (2 * math.sin(math.pi / N))
@@ -318,28 +344,49 @@ def mass_matrix(par: dict, tension: float) -> tuple[np.ndarray, np.ndarray, np.n
     M = (V * w) @ V.T
     Mi = (V / w) @ V.T
     L = V * np.sqrt(w)
-    return M, Mi, L
+    return M, Mi, L, q
+
+
+def rotation_gauge(q_ref: np.ndarray) -> np.ndarray:
+    """gr = G q_ref (G: each node's (x, y) -> (-y, x)): gr . q = sum_i q_ref_i x q_i = 0 fixes the
+    polygon's orientation against q_ref (translation-free, q_ref centred)."""
+    N = q_ref.size // 2
+    return np.concatenate([-q_ref[N:], q_ref[:N]])
+
+
+def gauged(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+    """q translated to centroid 0 (node mean) and rotated so that gr . q = 0, gr . q_ref > 0."""
+    N = q.size // 2
+    z = (q[:N] - q[:N].mean()) + 1j * (q[N:] - q[N:].mean())
+    c = np.sum(z * (q_ref[:N] - 1j * q_ref[N:]))
+    z = z * np.conj(c / abs(c))
+    return np.concatenate([z.real, z.imag])
 
 
 # ---- the run -------------------------------------------------------------------------------------
-def observe(Q: np.ndarray, par: dict, Mi: np.ndarray) -> dict:
+def observe(Q: np.ndarray, par: dict, Mi: np.ndarray, q_ref: np.ndarray) -> dict:
     """|p_m|^2 (m = 2..12) and the spring tension of every sample by ibcheck.extract.measure
-    (the IB's own observable), and the weights to the delta measure and to the surface
-    measure."""
+    (the IB's own observable), and the weights from the sampled measure (exp(-E/Theta) sigma_M
+    on {A = A0, gr . q = 0}) to the delta measure exp(-E/Theta) delta(A - A0) dX of the IB
+    (rotations integrated out: det(C^T M^-1 C)^(-1/2) q . q_ref, C = [grad A, gr];
+    docs/ibcheck.md 3c) and to the Euclidean surface measure of {A = A0} (that times |grad A|)."""
     N, n = par["N"], Q.shape[0]
     P = np.empty((n, MMAX - 1))
     ten = np.empty(n)
     w_delta = np.empty(n)
     w_surf = np.empty(n)
     g = np.empty(2 * N)
+    gr = rotation_gauge(q_ref)
+    dr = Mi @ gr
     for k in range(n):
         info = extract.measure(Q[k, :N], Q[k, N:], MMAX, par["dL"], par["k_s"])
         P[k] = np.abs(info.modes) ** 2
         ten[k] = info.tension
         area_grad(Q[k], g)
-        gm = float(g @ Mi @ g)
-        w_delta[k] = 1.0 / math.sqrt(gm)
-        w_surf[k] = math.sqrt(float(g @ g) / gm)
+        dA = Mi @ g
+        det = float(dA @ g) * float(dr @ gr) - float(dA @ gr) ** 2
+        w_delta[k] = float(Q[k] @ q_ref) / math.sqrt(det)
+        w_surf[k] = w_delta[k] * math.sqrt(float(g @ g))
     return {"P": P, "tension": ten, "w_delta": w_delta, "w_surf": w_surf}
 
 
@@ -348,13 +395,16 @@ def run_chain(par: dict, seed: int, samples: int, burn: int, h: float, nsteps: i
     """One chain: `burn` transitions from the IB's initial nodes, then `samples` transitions of
     which every `thin`-th is observed (blocks of 1000 transitions, observed block by block)."""
     rng = np.random.default_rng(seed)
-    _, Mi, Lc = mass_matrix(par, tension_ref)
+    _, Mi, Lc, q_ref = mass_matrix(par, tension_ref)
+    gr = rotation_gauge(q_ref)
     N = par["N"]
-    q = np.concatenate([par["X0"], par["Y0"]])
-    stats = np.zeros(5)
+    q = gauged(np.concatenate([par["X0"], par["Y0"]]), q_ref)
+    stats = np.zeros(6)
     block = 1000
     parts = []
     cpu_hmc = cpu_obs = 0.0
+    acc_blocks: list[float] = []
+    acc_prev = 0.0
     total = burn + samples
     done = 0
     while done < total:
@@ -364,20 +414,23 @@ def run_chain(par: dict, seed: int, samples: int, burn: int, h: float, nsteps: i
         hs = h * (1.0 + 0.2 * (rng.random(m) - 0.5))  # jittered step: no resonances
         out = np.empty((m, 2 * N))
         t0 = time.process_time()
-        hmc_block(q, Mi, Lc, z, u, hs, nsteps, par["dL"], par["k_s"], par["kappa"],
+        hmc_block(q, Mi, Lc, gr, z, u, hs, nsteps, par["dL"], par["k_s"], par["kappa"],
                   par["theta"], par["A0"], out, stats)  # fmt: skip
         t1 = time.process_time()
         k = np.arange(done, done + m)
         keep = (k >= burn) & ((k - burn) % thin == 0)
         if keep.any():
-            parts.append(observe(out[keep], par, Mi))
+            parts.append(observe(out[keep], par, Mi, q_ref))
+        acc_blocks.append(stats[0] - acc_prev)
+        acc_prev = stats[0]
         cpu_hmc += t1 - t0
         cpu_obs += time.process_time() - t1
         done += m
     obs = {key: np.concatenate([o[key] for o in parts]) for key in parts[0]}
     obs.update(acceptance=stats[0] / total, rms_dH=math.sqrt(stats[1] / total),
                rejected_reversibility=int(stats[2]), rejected_multiplier=int(stats[3]),
-               max_area_dev=float(stats[4]), cpu_hmc_s=cpu_hmc, cpu_extract_s=cpu_obs,
+               max_area_dev=float(stats[4]), max_gauge_dev=float(stats[5]),
+               acceptance_per_1000=acc_blocks, cpu_hmc_s=cpu_hmc, cpu_extract_s=cpu_obs,
                transitions=total)  # fmt: skip
     return obs
 
@@ -407,13 +460,15 @@ def e_m_h(m: np.ndarray, N: int, sigma: float) -> np.ndarray:
 
 
 def run(samples: int, chains: int, seed: int, burn: int, h: float, nsteps: int,
-        tension_ref: float, nb: int, thin: int) -> dict:  # fmt: skip
+        tension_ref: list[float], nb: int, thin: int) -> dict:  # fmt: skip
     par = scene_parameters()
     m = np.arange(2, MMAX + 1)
     per_chain = []
     t0 = time.perf_counter()
     for c in range(chains):
-        r = run_chain(par, seed + c, samples, burn, h, nsteps, tension_ref, thin)
+        tr = tension_ref[c % len(tension_ref)]
+        r = run_chain(par, seed + c, samples, burn, h, nsteps, tr, thin)
+        r["tension_ref"] = tr
         per_chain.append(r)
         print(f"chain {c}: acceptance {r['acceptance']:.3f}, rms dH {r['rms_dH']:.3f}, "
               f"cpu {r['cpu_hmc_s']:.0f} s + {r['cpu_extract_s']:.0f} s", flush=True)  # fmt: skip
@@ -453,17 +508,19 @@ def run(samples: int, chains: int, seed: int, burn: int, h: float, nsteps: int,
                               "reversibility check), dense Fourier-near-diagonal mass matrix = "
                               "Hessian at the regular N-gon under tension_ref",
                     "h": h, "h_jitter": 0.2, "steps_per_trajectory": nsteps,
-                    "tension_ref": tension_ref, "chains": chains, "seeds":
+                    "tension_ref_per_chain": tension_ref, "chains": chains, "seeds":
                     [seed + c for c in range(chains)], "burn_in": burn,
                     "transitions_per_chain": samples, "thin": thin,
                     "observed_per_chain": [int(r["P"].shape[0]) for r in per_chain],
                     "batches_per_chain": nb,
                     "start": "the IB's initial nodes"},
         "acceptance": [r["acceptance"] for r in per_chain],
-        "rms_dH": [r["rms_dH"] for r in per_chain],
+        "rms_dH_clipped_at_100": [r["rms_dH"] for r in per_chain],
         "rejected_reversibility": [r["rejected_reversibility"] for r in per_chain],
         "rejected_multiplier": [r["rejected_multiplier"] for r in per_chain],
         "max_area_dev": [r["max_area_dev"] for r in per_chain],
+        "max_gauge_dev": [r["max_gauge_dev"] for r in per_chain],
+        "acceptance_per_1000": [r["acceptance_per_1000"] for r in per_chain],
         "m": m.tolist(),
         "mean_delta": d["mean"].tolist(), "stderr_delta": d["se"].tolist(),
         "ess_delta": ess.tolist(),
@@ -474,6 +531,10 @@ def run(samples: int, chains: int, seed: int, burn: int, h: float, nsteps: int,
             (diff.std(axis=0, ddof=1) / math.sqrt(diff.shape[0])).tolist(),
         "mean_sigma_M_unweighted": measures["sigma_M"]["mean"].tolist(),
         "chain_means_delta": [batch_stats(r["P"], r["w_delta"], 1)[0].tolist() for r in per_chain],
+        "chain_means_sigma_M_unweighted": [r["P"].mean(axis=0).tolist() for r in per_chain],
+        "chain_tension_ref": [r["tension_ref"] for r in per_chain],
+        "weight_rel_std_delta": [float(np.std(r["w_delta"]) / np.mean(r["w_delta"]))
+                                 for r in per_chain],  # fmt: skip
         "tension_springs_mean": d["tension"], "tension_springs_se": d["tension_se"],
         "sigma_bar_h": sbar,
         "exact_over_mean_field_h": (d["mean"] / mf).tolist(),
@@ -576,14 +637,17 @@ def report(ref_path: Path = OUT) -> dict:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("what", choices=["run", "report"])
-    ap.add_argument("--samples", type=int, default=600000, help="transitions per chain kept")
+    ap.add_argument(
+        "--samples", type=int, default=400000, help="transitions per chain after burn-in"
+    )
     ap.add_argument("--thin", type=int, default=2, help="observe every thin-th transition")
     ap.add_argument("--burn", type=int, default=5000)
     ap.add_argument("--chains", type=int, default=2)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--h", type=float, default=0.06, help="RATTLE step (jittered +-10 %%)")
     ap.add_argument("--steps", type=int, default=40, help="RATTLE steps per transition")
-    ap.add_argument("--tension-ref", type=float, default=0.0, help="of the mass matrix")
+    ap.add_argument("--tension-ref", type=float, nargs="+", default=[0.0, 4.0],
+                    help="of the mass matrix, per chain (cycled)")  # fmt: skip
     ap.add_argument("--batches", type=int, default=40)
     ap.add_argument("--out", default=str(OUT))
     a = ap.parse_args(argv)
@@ -594,7 +658,7 @@ def main(argv: list[str] | None = None) -> None:
         Path(a.out).write_text(json.dumps(out, indent=1))
         for k in (
             "acceptance",
-            "rms_dH",
+            "rms_dH_clipped_at_100",
             "mean_delta",
             "stderr_delta",
             "ess_delta",

@@ -124,13 +124,16 @@ def test_constrained_hmc_samples_the_constrained_gaussian() -> None:
     Tb = np.linalg.qr(B, mode="complete")[0][:, 4:]
     w, V = np.linalg.eigh(Tb.T @ H @ Tb)
     # the sampler
-    _, Mi, Lc = ref.mass_matrix({"N": N, "dL": dL, "k_s": ks, "kappa": kappa, "theta": kT}, T)
+    _, Mi, Lc, q_ref = ref.mass_matrix(
+        {"N": N, "dL": dL, "k_s": ks, "kappa": kappa, "theta": kT}, T
+    )
     rng = np.random.default_rng(5)
     n = 40000
-    q, st, out = q0.copy(), np.zeros(5), np.empty((n, 2 * N))
+    q, st, out = q0.copy(), np.zeros(6), np.empty((n, 2 * N))
     hs = 0.5 * (1 + 0.2 * (rng.random(n) - 0.5))
-    ref.hmc_block(q, Mi, Lc, rng.standard_normal((n, 2 * N)), rng.random(n), hs, 4, dL, ks,
-                  kappa, kT, A0, out, st)  # fmt: skip
+    gr = ref.rotation_gauge(q_ref)
+    z = rng.standard_normal((n, 2 * N))
+    ref.hmc_block(q, Mi, Lc, gr, z, rng.random(n), hs, 4, dL, ks, kappa, kT, A0, out, st)
     assert st[0] / n > 0.7
     z = out[:, :N] + 1j * out[:, N:]
     z = z - z.mean(axis=1, keepdims=True)
