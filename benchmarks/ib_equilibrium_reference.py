@@ -11,14 +11,17 @@ below, independently: E_L = (k_s/2) sum_i (|e_i| - dL)^2, E_b = (kappa/2) sum_i 
 e_i = X_{i+1} - X_i, theta_i the turning angle at node i, l_i = (|e_{i-1}| + |e_i|) / 2), A the
 polygon's shoelace area, with the scene's N = 64, k_s, dL, kappa = 1, Theta = 0.01 and A0 taken
 from the IB's own set-up (ibcheck.setup.make_dynamics). This file samples that measure with
-constrained Hamiltonian Monte Carlo (RATTLE with the area as the holonomic constraint, solved
+constrained Hamiltonian Monte Carlo (RATTLE with the area as a holonomic constraint, solved
 exactly: A is quadratic, so the Lagrange multiplier is the root of a quadratic; a per-step
 reversibility check; Metropolis accept/reject, so no time-step bias), preconditioned by a
 dense mass matrix, the Hessian of E at a regular N-gon under tension (near-diagonal in the
-Fourier modes). Constrained HMC with mass matrix M samples exp(-E/Theta) sigma_M (the surface
-measure of the metric M); the samples are reweighted by (grad A^T M^-1 grad A)^(-1/2) to the
-delta measure above, and by |grad A| / (grad A^T M^-1 grad A)^(1/2) to the Euclidean surface
-measure, so both are reported (docs/ibcheck.md 3c derives which one the IB samples).
+Fourier modes). The free rotation is fixed by a second, linear constraint, the gauge
+sum_i q_ref,i x q_i = 0 (else the polygon turns and its stiff spring directions leave the fixed
+mass matrix's). Constrained HMC with mass matrix M samples exp(-E/Theta) sigma_M (the surface
+measure of the metric M) on the gauge-fixed set; the samples are reweighted by
+det(C^T M^-1 C)^(-1/2) (q . q_ref), C = [grad A, gauge normal], to the delta measure above with
+the rotations integrated out, and by |grad A| more to the Euclidean surface measure of
+{A = A0}, so both are reported (docs/ibcheck.md 3c derives which one the IB samples).
 
 The observable is the IB's own: p_m (m = 2..12) and the spring tension from
 `ibcheck.extract.measure`, the function the IB calls at every save. Standard errors from
@@ -504,9 +507,9 @@ def run(samples: int, chains: int, seed: int, burn: int, h: float, nsteps: int,
         "parameters": {k: par[k] for k in ("N", "dL", "k_s", "kappa", "theta", "A0",
                                            "delta0_polygon")}
         | {"M_modes": MMAX, "scene": "benchmarks/ib_si_thermal.py thermal_case"},
-        "sampler": {"method": "constrained HMC (RATTLE, area multiplier exact, per-step "
-                              "reversibility check), dense Fourier-near-diagonal mass matrix = "
-                              "Hessian at the regular N-gon under tension_ref",
+        "sampler": {"method": "constrained HMC (RATTLE, area multiplier exact, linear "
+                              "rotation gauge, per-step reversibility check), dense mass "
+                              "matrix = Hessian at the regular N-gon under tension_ref",
                     "h": h, "h_jitter": 0.2, "steps_per_trajectory": nsteps,
                     "tension_ref_per_chain": tension_ref, "chains": chains, "seeds":
                     [seed + c for c in range(chains)], "burn_in": burn,

@@ -118,11 +118,14 @@ def test_constrained_hmc_samples_the_constrained_gaussian() -> None:
     H = np.column_stack([(_grad(q0 + eps * I[k], dL, ks, kappa)
                           - _grad(q0 - eps * I[k], dL, ks, kappa)) / (2 * eps)
                          for k in range(2 * N)])  # fmt: skip
-    H = 0.5 * (H + H.T) + lam * HA
+    H = 0.5 * (H + H.T)
     rot = np.concatenate([-y, x])
     B = np.column_stack([gA, np.r_[np.ones(N), np.zeros(N)], np.r_[np.zeros(N), np.ones(N)], rot])
     Tb = np.linalg.qr(B, mode="complete")[0][:, 4:]
+    w0 = np.linalg.eigvalsh(Tb.T @ H @ Tb)
+    H = H + lam * HA
     w, V = np.linalg.eigh(Tb.T @ H @ Tb)
+    assert w0[0] < 0.85 * w[0]  # the multiplier's curvature matters (5.40 against 6.72)
     # the sampler
     _, Mi, Lc, q_ref = ref.mass_matrix(
         {"N": N, "dL": dL, "k_s": ks, "kappa": kappa, "theta": kT}, T
