@@ -29,8 +29,8 @@ batch means (per chain 40 batches), effective sample sizes var(x) / se^2, two ch
 `report` sets the committed IB batch means (results/ib_thermal_long/*.json) against it.
 Usage:
 
-    python benchmarks/ib_equilibrium_reference.py run [--samples 60000] [--chains 2]
-        [--seed 1]                        # -> results/ib_equilibrium_reference.json
+    python benchmarks/ib_equilibrium_reference.py run [--samples 400000] [--chains 2]
+        [--seed 1] [--tension-ref 0 4]    # -> results/ib_equilibrium_reference.json
     python benchmarks/ib_equilibrium_reference.py report   # IB / exact, exact / mean field
 """
 
