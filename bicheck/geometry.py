@@ -63,13 +63,19 @@ def _diff12(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, ...]:
     """(x_a, y_a, x_aa, y_aa): `diff` of orders 1 and 2 of both coordinates in one forward and
     one inverse transform (the same numbers as four `diff` calls)."""
     N = x.size
+    k, ik, F = _rows_spectrum(x, y)
+    out = irfft_rows(np.concatenate([F * ik, F * (1j * k) ** 2]), N)
+    return out[0], out[1], out[2], out[3]
+
+
+def _rows_spectrum(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(k, i k with the Nyquist entry of an even N zeroed, the rfft of the rows x, y)."""
+    N = x.size
     k = np.arange(N // 2 + 1, dtype=float)
     ik = 1j * k
     if N % 2 == 0:
         ik[N // 2] = 0.0
-    F = rfft_rows(np.stack([x, y]))
-    out = irfft_rows(np.concatenate([F * ik, F * (1j * k) ** 2]), N)
-    return out[0], out[1], out[2], out[3]
+    return k, ik, rfft_rows(np.stack([x, y]))
 
 
 def curve_area(x: np.ndarray, y: np.ndarray) -> float:
@@ -77,11 +83,7 @@ def curve_area(x: np.ndarray, y: np.ndarray) -> float:
     same transforms (the inverse of their two rows alone: each row of a pocketfft batch is its
     own transform, the same numbers)."""
     N = x.size
-    k = np.arange(N // 2 + 1, dtype=float)
-    ik = 1j * k
-    if N % 2 == 0:
-        ik[N // 2] = 0.0
-    F = rfft_rows(np.stack([x, y]))
+    _, ik, F = _rows_spectrum(x, y)
     xa, ya = irfft_rows(F * ik, N)
     return float(0.5 * np.sum(x * ya - y * xa) * 2.0 * math.pi / N)
 
