@@ -102,6 +102,12 @@ class IBSettings:
     as on known reversals) instead of every save_every accepted steps, so that runs with other
     step sequences (realizations of an ensemble, the other solver of a comparison) share their
     saved times (None: every save_every accepted steps; fixed-step runs ignore it).
+    delta_tol: bound on the drift of the excess length of a deterministic impermeable run,
+    max over saved frames of |Delta(t) - Delta_0| / max(Delta_0, DELTA_FLOOR) with Delta = L / R
+    - 2 pi of the polygon (the springs keep L only to g (sigma - sigma_0), g = (L / R)
+    stretch_tol / tension_scale, docs/ibcheck.md 2 caveat (a)); a run above it ends
+    INACCURATE naming the stretch_tol that would meet it (docs/ibcheck.md 3, "Status");
+    None or inf: not checked (the drift is still recorded in info).
     """
 
     n: int = 64
@@ -138,6 +144,7 @@ class IBSettings:
     reversal_tol: float | None = None
     controller_options: dict[str, float] | None = None
     save_dt: float | None = None
+    delta_tol: float | None = 0.1
 
     def __post_init__(self) -> None:
         for name in ("box", "dt_safety", "pretension", "max_step_move", "stretch_guard",
@@ -148,6 +155,11 @@ class IBSettings:
             v = getattr(self, name)
             if v is not None and _finite(name, v) <= 0:
                 raise ValueError(f"{name} must be > 0, got {v!r}")
+        dtol = self.delta_tol
+        if dtol is not None and not (
+            isinstance(dtol, (int, float)) and not isinstance(dtol, bool) and dtol > 0
+        ):
+            raise ValueError(f"delta_tol must be > 0 (inf or None: not checked), got {dtol!r}")
         for name in ("n", "N", "save_every", "noise_substeps", "fft_workers"):
             v = getattr(self, name)
             if int(v) != v or v < 1:

@@ -68,6 +68,9 @@ DEFAULT_TIME_TOL = 1e-4
 #: a deterministic semi-implicit run at the default dt whose local error estimate exceeds
 #: time_tol is run again at the step the estimate names, at most this many times (issue 21)
 MAX_DT_REFINEMENTS = 3
+#: floor of Delta_0 in the excess-length drift measure |Delta - Delta_0| / max(Delta_0, floor)
+#: (docs/ibcheck.md 3, "Status"): a near-circle (Delta_0 ~ 0) is judged against 1e-3
+DELTA_FLOOR = 1e-3
 # the default time_tol of a deterministic adaptive run (docs/ibcheck.md 3d): at 1e-4 R0 per step
 # the steps grow to the accuracy bound between reversals and the threshold reversal interval of
 # the elongated scene came out 2.3 % short; at 1e-6 its reversal times are within 1.3e-4 t' of
@@ -391,6 +394,7 @@ def simulate(
         info["local_error_of_refined_from"] = [e for _, e in refined_from]
         message += (f" (the default dt {refined_from[0][0]:.4g} had a local error estimate "
                     f"{refined_from[0][1]:.3g} > time_tol; refined to dt = {dt:.4g})")  # fmt: skip
+    status, message = _excess_check(s, info, rec, status, message, dyn.kT > 0.0 or permeable)
     return IBResult(
         **rec.arrays(s.N), status=status, message=message, scene=scene, settings=s, info=info,
         reversal_times=flow.reversal_times(step * dt),
@@ -472,6 +476,63 @@ def _accuracy_verdict(s: IBSettings, info: dict[str, Any], dt: float) -> tuple[i
             f"use dt <= {sug:.4g} (dt = {dt:.4g})"
         )
     return STATUS_OK, "ok"
+
+
+def excess_drift(length: np.ndarray, R: np.ndarray) -> dict[str, float]:
+    """The excess-length drift of a run's saved frames (docs/ibcheck.md 3, "Status"; the
+    springs' compliance, docs/ibcheck.md 2 caveat (a), docs/bicheck.md 10): Delta = L / R -
+    2 pi of the polygon at each frame, Delta_0 its first value; `delta_drift` = max |Delta -
+    Delta_0|, at `delta_drift_t`'s frame index, relative to max(Delta_0, DELTA_FLOOR)."""
+    d = np.asarray(length, dtype=float) / np.asarray(R, dtype=float) - 2.0 * math.pi
+    if d.size == 0 or not np.all(np.isfinite(d)):
+        return {"delta_poly0": math.nan, "delta_drift": math.nan, "delta_drift_rel": math.nan}
+    dev = np.abs(d - d[0])
+    k = int(np.argmax(dev))
+    return {
+        "delta_poly0": float(d[0]),
+        "delta_drift": float(dev[k]),
+        "delta_drift_rel": float(dev[k] / max(float(d[0]), DELTA_FLOOR)),
+        "delta_drift_frame": k,
+    }
+
+
+def _delta_verdict(s: IBSettings, info: dict[str, Any], t: np.ndarray) -> tuple[int, str]:
+    """INACCURATE when a deterministic impermeable run's excess length drifted by more than
+    delta_tol (relative, `excess_drift`). The drift is g (sigma - sigma_0) with g = (L / R)
+    stretch_tol / tension_scale (docs/ibcheck.md 2 caveat (a)): linear in stretch_tol (or
+    1 / k_spring), so the message names 0.5 x the stretch_tol (k_spring 2 x) that scales it to
+    delta_tol (the factor 0.5 a margin for the changed tension history)."""
+    tol = s.delta_tol
+    info["delta_tol"] = tol
+    rel = info.get("delta_drift_rel", math.nan)
+    if tol is None or not math.isfinite(tol) or not math.isfinite(rel) or rel <= tol:
+        return STATUS_OK, "ok"
+    k = info["delta_drift_frame"]
+    fix = 0.5 * tol / rel
+    if s.k_spring is not None:
+        ks = info["k_spring"]
+        cure = f"use k_spring >= {ks / fix:.4g} (k_spring = {ks:.4g})"
+    else:
+        st = info["stretch_tol"]
+        cure = f"use stretch_tol <= {st * fix:.3g} (stretch_tol = {st:.3g})"
+    return STATUS_INACCURATE, (
+        f"excess length drifted off its constraint: max |Delta - Delta0| = "
+        f"{info['delta_drift']:.3g} = {rel:.3g} x max(Delta0, {DELTA_FLOOR:g}) (Delta0 = "
+        f"{info['delta_poly0']:.4g}) at t = {float(t[k]):.6g} exceeds delta_tol = {tol:.3g} "
+        f"(membrane springs too soft); {cure}"
+    )
+
+
+def _excess_check(
+    s: IBSettings, info: dict[str, Any], rec: _Record, status: int, message: str, exempt: bool
+) -> tuple[int, str]:
+    """Record the excess-length drift in info (every run) and, for an OK deterministic
+    impermeable run (`exempt` False: thermal runs' Delta fluctuates by physics, a permeable
+    one's changes with its area), apply `_delta_verdict`."""
+    info.update(excess_drift(np.asarray(rec.cols["length"]), np.asarray(rec.cols["R"])))
+    if status != STATUS_OK or exempt:
+        return status, message
+    return _delta_verdict(s, info, np.asarray(rec.cols["t"]))
 
 
 def _guard_check(
@@ -833,6 +894,7 @@ def _simulate_adaptive(
         info["Pi"] = [float(p) for p in Pi[: len(rec.cols["t"])]]
     info["nsteps"] = info["steps_done"] = st.step
     info["wall_time"] = time.perf_counter() - t0
+    status, message = _excess_check(s, info, rec, status, message, dyn.kT > 0.0 or permeable)
     return IBResult(
         **rec.arrays(s.N), status=status, message=message, scene=scene, settings=s, info=info,
         reversal_times=flow.reversal_times(st.t),
