@@ -69,6 +69,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--time-tol", type=float, default=None,
                    help="local time-error bound per step, R0 (default 1e-4)")  # fmt: skip
+    r.add_argument("--delta-tol", type=float, default=None,
+                   help="bound on the relative drift of the excess length of a deterministic "
+                        "run (default 0.1; inf: not checked; docs/ibcheck.md 3)")  # fmt: skip
     return p
 
 
@@ -175,6 +178,7 @@ def _run(args: argparse.Namespace) -> int:
         scheme=args.scheme,
         images=args.images,
         time_tol=args.time_tol,
+        **({} if args.delta_tol is None else {"delta_tol": args.delta_tol}),
         max_memory_gib=args.max_memory,
         max_hours=args.max_hours,
     )

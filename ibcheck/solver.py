@@ -261,14 +261,16 @@ class IBSolver:
     def refined(self, result: SolverResult) -> dict[str, Any] | None:
         """Settings for a rerun that would meet the time tolerance, for a deterministic run
         that ended INACCURATE on its local time-step error estimate (the step its message
-        names, 0.5 dt time_tol / max error; docs/ibcheck.md 3b); None otherwise."""
+        names, 0.5 dt time_tol / max error; docs/ibcheck.md 3b); None otherwise (also when it
+        ended INACCURATE on its excess-length drift, which a smaller step does not cure)."""
         from modes.status import Status
 
         ex = result.extras
         err, tol, dt = ex.get("local_error_max"), ex.get("time_tol"), ex.get("dt")
         if (result.status is not Status.INACCURATE or result.scene.noise or err is None
-                or tol is None or dt is None or not math.isfinite(err) or err <= 0):  # fmt: skip
-            return None
+                or tol is None or dt is None or not math.isfinite(err) or err <= 0
+                or err <= tol):  # fmt: skip
+            return None  # err <= tol: INACCURATE for another reason (the excess-length drift)
         return {**result.settings, "dt": 0.5 * float(dt) * float(tol) / float(err)}
 
     def warm_up(self, scene: Scene) -> None:

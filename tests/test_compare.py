@@ -31,7 +31,14 @@ def test_relative_difference_shrinks_with_amplitude(tmp_path):
     d = []
     for e in eps:
         c = compare(_scene(e), "ib", n=64, N=128, box=8.0, save_every=10)
-        assert c.ref.status is Status.OK and c.other.status is Status.OK
+        # the IB's springs give up ~4e-3 of excess length in the start-up transient of its
+        # tension (min sigma ~ -7; docs/ibcheck.md 2 caveat (a)): 5 % of Delta_0 at eps = 0.1,
+        # 18 % at 0.05, more below; such a run is INACCURATE by the excess-length rule
+        # (docs/ibcheck.md 3), and says so
+        assert c.ref.status is Status.OK
+        assert c.other.status is Status.OK or (
+            c.other.status is Status.INACCURATE and "excess length drifted" in c.other.message
+        ), c.other.message
         assert c.info["alignment"] == "exact" and c.info["max_time_offset"] < 1e-12
         assert np.allclose(c.t, c.ref.t[np.searchsorted(c.ref.t, c.t - 1e-12)])
         d.append(c.relative_difference()[:, 1].max())
@@ -82,7 +89,10 @@ def test_startup_time_and_the_transient_warning():
     ib = np.where(t < 0.3, -5.0 + 20.0 * t, 2.05)
     assert startup_time(t, ib, ref, 0.1) == t[3]
     assert startup_time(t, np.full(t.size, 9.0), ref, 0.1) == t[-1]  # never catches up
-    c = compare(_scene(0.05), "ib", n=32, N=64, box=8.0, save_every=10)
+    # delta_tol=None: at n = 32 this relaxation from the springs' start-up tension loses 15 %
+    # of its small Delta (the rule of tests/test_ib_delta_drift.py), whose status warning
+    # would join the one judged here
+    c = compare(_scene(0.05), "ib", n=32, N=64, box=8.0, save_every=10, delta_tol=None)
     n = len(c.t)
     tt = np.linspace(0.0, float(c.t[-1]), n)
     ramp = dataclasses.replace(

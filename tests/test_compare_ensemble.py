@@ -63,8 +63,14 @@ def test_autogrid_choice_is_printed_stored_and_autogrids(tmp_path, capsys):
     rc = main(["compare", str(f), "--solver", "ib", "--tolerance", "0.4", "--no-refine-dt",
                "--out", str(out)])  # fmt: skip
     text = capsys.readouterr().out
-    assert rc in (0, 1)  # 1: the coarse ROS2 step's accuracy status (--no-refine-dt keeps it)
-    assert rc == 0 or "warning: ib status INACCURATE: time step too coarse" in text
+    # 1: the coarse ROS2 step's accuracy status (--no-refine-dt keeps it), or the excess
+    # length's drift with the default springs (69 % on this coarse grid: the rule of
+    # tests/test_ib_delta_drift.py)
+    assert rc in (0, 1)
+    assert rc == 0 or any(
+        f"warning: ib status INACCURATE: {w}" in text
+        for w in ("time step too coarse", "excess length drifted")
+    )
     # m* of the linear run at t*, computed here: sum m |p_m|^2 / sum |p_m|^2 at min |p_2| after t0
     sc = Scene.from_toml(f)
     r = simulate(sc, "rk4", suggest_dt(sc, "rk4"))
@@ -237,8 +243,10 @@ def test_deterministic_inaccurate_run_is_rerun_at_the_step_it_names():
     sc = Scene(shape=Ellipse(axis_ratio=0.9, seed_amplitude=1e-3),
                flow=Reversal(chi=100.0, t0=5e-4), M=6, t_end=1e-3)  # fmt: skip
     said = []
+    # delta_tol None: this chi = 100 reversal of the 0.9 ellipse loses 46 % of its excess length
+    # with the default springs (the rule of tests/test_ib_delta_drift.py); judged: the time step
     plan = plan_pair(sc, "ib", settings={"n": 32, "N": 64, "box": 8.0, "scheme": "ros2",
-                                         "dt": 2.4e-5})  # fmt: skip
+                                         "dt": 2.4e-5, "delta_tol": None})  # fmt: skip
     c = run_pair(plan, log=said.append)
     first = c.info["other_first_message"]
     assert "time step too coarse" in first
@@ -262,7 +270,10 @@ def test_the_ib_default_step_meets_its_tolerance_so_compare_need_not_rerun():
     sc = Scene(shape=Ellipse(axis_ratio=0.9, seed_amplitude=1e-3),
                flow=Reversal(chi=100.0, t0=5e-4), M=6, t_end=1e-3)  # fmt: skip
     said = []
-    plan = plan_pair(sc, "ib", settings={"n": 32, "N": 64, "box": 8.0, "scheme": "ros2"})
+    # delta_tol None: this reversal loses 46 % of Delta with the default springs (the rule of
+    # tests/test_ib_delta_drift.py); judged here: the time step
+    plan = plan_pair(sc, "ib", settings={"n": 32, "N": 64, "box": 8.0, "scheme": "ros2",
+                                         "delta_tol": None})  # fmt: skip
     c = run_pair(plan, log=said.append)
     ex = c.other.extras
     assert c.other.status is Status.OK and not any("rerun at dt" in m for m in said)

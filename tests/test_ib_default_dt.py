@@ -35,8 +35,10 @@ def test_cli_trap_default_step_meets_time_tol(tmp_path, capsys):
 
     f = tmp_path / "small.toml"
     f.write_text(SCENE)
+    # --delta-tol inf: the chi = 287 reversal at N = 32 with the default springs loses 11 % of
+    # its excess length (the rule of tests/test_ib_delta_drift.py); judged here: the time step
     argv = ["run", str(f), "--n", "32", "--N", "32", "--t-end", "1e-3", "--scheme", "trap",
-            "--quiet", "--out", str(tmp_path / "r.npz")]  # fmt: skip
+            "--quiet", "--delta-tol", "inf", "--out", str(tmp_path / "r.npz")]  # fmt: skip
     assert main(argv) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["status"] == 0, out  # the adaptive default (docs/ibcheck.md 3d)
@@ -45,7 +47,9 @@ def test_cli_trap_default_step_meets_time_tol(tmp_path, capsys):
 
 def test_ros2_default_step_refines_until_the_estimate_meets_time_tol():
     sc = Scene(shape=Ellipse(axis_ratio=0.8), flow=Reversal(chi=50.0, t0=5e-4), M=32, t_end=1e-3)
-    r = simulate(sc, IBSettings(n=32, N=32, scheme="ros2", adaptive=False))
+    # delta_tol=None: its excess length drifts by 10 % with the default springs (the rule of
+    # tests/test_ib_delta_drift.py); judged here: the default step's refinement
+    r = simulate(sc, IBSettings(n=32, N=32, scheme="ros2", adaptive=False, delta_tol=None))
     tried = r.info["dt_default_refined_from"]
     errs = r.info["local_error_of_refined_from"]
     assert r.status == 0, r.message

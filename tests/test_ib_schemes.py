@@ -17,7 +17,11 @@ from ibcheck import SCHEMES, IBSettings, simulate
 from modes.scene import Ellipse, Reversal, Scene, Steady
 from modes.status import Status
 
-SMALL = dict(n=32, N=64, box=4.0)
+# delta_tol=None: these tests judge the time stepping on the chi = 20 reversal (and
+# relaxations) of a coarse grid with the default springs, whose excess length drifts by
+# 0.13-0.29 (> the default delta_tol 0.1; the rule has its own test,
+# tests/test_ib_delta_drift.py): the status asserted here is the time-step rule's alone
+SMALL = dict(n=32, N=64, box=4.0, delta_tol=None)
 
 
 def _flow_scene(t_end: float = 0.002, flow=None) -> Scene:  # noqa: ANN001

@@ -125,7 +125,12 @@ def test_ctrl_c_writes_checkpoint_and_resume_matches(tmp_path) -> None:
     rest = simulate(sc, s, resume_from=str(ck))
     calls["n"] = -(10**9)  # never interrupt again
     full = simulate(sc, s)
-    assert rest.ok and np.array_equal(rest.X, full.X)
+    # the verdict of the resumed run is the uninterrupted one's (here INACCURATE: this
+    # reversal's excess length drifts by 14 % with the default springs, the rule of
+    # tests/test_ib_delta_drift.py, measured on the frames restored from the checkpoint)
+    assert rest.status == full.status and rest.message == full.message
+    assert rest.info["delta_drift"] == full.info["delta_drift"]
+    assert np.array_equal(rest.X, full.X)
 
 
 def test_threshold_reversal_on_measured_shape() -> None:
@@ -137,7 +142,9 @@ def test_threshold_reversal_on_measured_shape() -> None:
         t_end=0.06,
         M=8,
     )
-    r = simulate(sc, n=32, N=64, box=4.0, save_every=5)
+    # delta_tol=None: the default springs lose 24 % of Delta over the two reversals (the rule
+    # of tests/test_ib_delta_drift.py); judged here: where the reversals happen
+    r = simulate(sc, n=32, N=64, box=4.0, save_every=5, delta_tol=None)
     assert r.ok
     thr = 0.6 * math.sqrt((r.length[0] / r.R[0] - 2 * math.pi) / 3)
     sign = np.sign(r.chi)
