@@ -176,7 +176,10 @@ SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
         "period-vs-ch": {
             "toy": {"M": 16, "tp_end": 1.3, "n_sto": 0, "ch": (100,)},
             "short": {"M": 32, "tp_end": 10.0, "n_sto": 0},
-            "default": {"M": 32, "tp_end": 30.0, "n_sto": 0},
+            # det_asym: the asymmetric seed (threshold's det_asym kind) on t' <= 300, long enough
+            # for p_2 to take over at about 45 degrees (stage 3); at C_h = 100 it is the
+            # threshold study's elongated det_asym run (the same key, stored once)
+            "default": {"M": 32, "tp_end": 30.0, "n_sto": 0, "tp_end_asym": 300.0},
         },
         "rule-unit": {
             "toy": {

@@ -16,6 +16,7 @@ from _studies_common import (
     elong,
     fit_table,
     fname,
+    inclination_deg,
     peak_times,
     period_events,
     period_readings,
@@ -23,8 +24,10 @@ from _studies_common import (
     run_columns,
     series_of,
     sizes_for,
+    stages,
     threshold_specs,
 )
+from study_threshold import _fold
 
 import modes
 
@@ -44,6 +47,11 @@ def study_period(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> dic
                                    20_000, 4000 + ch, settings=z.get("settings"),
                                    tp_end_det=z.get("tp_end_det"))  # fmt: skip
         plan[ch] = [("det", 0, det)] + [("sto", r.realization, r) for r in sto]
+        if z.get("tp_end_asym"):  # deterministic, asymmetric seed (odd modes, Im p_2)
+            asym = threshold_specs(ctx, "period-vs-ch", case, ch, choice, M, tp_end, 0, 20_000,
+                                   0, symmetric=False, settings=z.get("settings"),
+                                   tp_end_det=z["tp_end_asym"])[0]  # fmt: skip
+            plan[ch].insert(1, ("det_asym", 0, asym))
     results = ctx.run([r for v in plan.values() for _, _, r in v])
     for ch in chs:
         frac = choice.fraction(case, ch, M)
@@ -60,14 +68,24 @@ def study_period(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> dic
                 continue
             s = series_of(res)
             skip = run.tp_end / 3  # the transient of the first reversals left out
+            take = stages(case, s, window_prime=2.0)["t_prime_p2_takes_over"]
+            if kind == "det_asym" and np.isfinite(take):
+                # the 45-degree state only: after p_2 took over for good (if later than t'/3)
+                skip = max(skip, take)
+            tp = np.asarray(case.tprime(s.t))
+            late = np.nonzero(tp > skip)[0]
+            ang = _fold(inclination_deg(s.p[late[:: max(1, late.size // 2000)]]))
             pr = periods(case, s, skip_prime=skip)
             rd = period_readings(case, s, skip_prime=skip)
             rows.append({**head, **pr, "wall_s": s.wall, **cols,
-                         **{f"reading_{q}": v for q, v in rd.items()}})  # fmt: skip
+                         **{f"reading_{q}": v for q, v in rd.items()},
+                         "period_skip_prime": skip, "t_prime_p2_takes_over": take,
+                         "incl_after_skip_mean_deg": float(ang.mean()),
+                         "incl_after_skip_p5_deg": float(np.percentile(ang, 5)),
+                         "incl_after_skip_p95_deg": float(np.percentile(ang, 95))})  # fmt: skip
             events += [{"C_h_thesis": ch, "kind": kind, "realization": k, "seed": run.seed,
                         "solver": run.solver, **e}
                        for e in period_events(case, s, skip_prime=skip)]  # fmt: skip
-            tp = np.asarray(case.tprime(s.t))
             keep = tp > 1.5  # the trace (Fig 4.10 a-d) from just after the first reversal
             tpk = peak_times(tp[keep], s.sigma_avg[keep])
             for a, p in zip(tpk[1:], np.diff(tpk), strict=True):
@@ -100,8 +118,8 @@ def study_period(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> dic
                 h.period,
                 ".",
                 ms=2,
-                color="C0" if kind == "det" else "C3",
-                alpha=1 if kind == "det" else 0.4,
+                color=KIND_COLOR[kind],
+                alpha=0.4 if kind == "sto" else 1,
             )
         ax[j].set_title(f"C_h = {ch} (f = {choice.fraction(case, ch, M):.3g}): period vs t'")
         ax[j].set_xlabel("t'")
@@ -121,6 +139,10 @@ def study_period(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> dic
     lab = ctx.solver
     ax[4].plot(d.C_h_thesis, d["rev_mean"], "+:", color="C0", ms=10, label=f"{lab} det, reversals")
     ax[4].plot(s_.C_h_thesis, s_["rev_mean"], "x:", color="C3", ms=8, label=f"{lab} sto, reversals")
+    a_ = agg[agg.kind == "det_asym"]
+    if len(a_):
+        ax[4].plot(a_.C_h_thesis, a_["mean"], "^-", color=KIND_COLOR["det_asym"],
+                   label=f"{lab} det, asymmetric seed (45-degree state)")  # fmt: skip
     ax[4].plot(th["C_h"], th["det"], "o--", color="C0", mfc="none", label="thesis det (IB)")
     ax[4].plot(th["C_h"], th["sto"], "s--", color="C3", mfc="none", label="thesis sto (IB)")
     ax[4].set_xlabel(
@@ -135,6 +157,7 @@ def study_period(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> dic
         "sizes": {
             "M": M,
             "t_prime_end": tp_end,
+            "t_prime_end_asym": z.get("tp_end_asym"),
             "n_stochastic": n_sto,
             "fractions": [choice.fraction(case, c, M) for c in CH_THESIS],
             **choice.describe(),
@@ -146,13 +169,16 @@ def study_period(out: Path, size: str, choice: ThresholdChoice, ctx: Any) -> dic
     }
 
 
+KIND_COLOR = {"det": "C0", "det_asym": "C2", "sto": "C3"}
+
+
 def reading_table(ok: pd.DataFrame) -> dict[str, Any]:
     """For each reading of the period (PERIOD_READINGS) and kind: the mean, min and max over the
     OK runs at every C_h, and how it fits the thesis's row (fit_table); the alternation of the
     tension peaks (alt_ratio, alt_rel, peaks per reversal) per C_h. docs/studies.md 4b."""
     th = THESIS["period_vs_ch"]
     out: dict[str, Any] = {}
-    for kind in ("det", "sto"):
+    for kind in ("det", "det_asym", "sto"):
         g = ok[ok.kind == kind]
         if g.empty:
             continue
@@ -165,8 +191,15 @@ def reading_table(ok: pd.DataFrame) -> dict[str, Any]:
                 "min": [float(by.min().get(c, np.nan)) for c in CH_THESIS],
                 "max": [float(by.max().get(c, np.nan)) for c in CH_THESIS],
                 "n": [int(by.count().get(c, 0)) for c in CH_THESIS],
-                "thesis": th[kind],
-                **fit_table(vals, np.array(th[kind], dtype=float)),
+                # det_asym (the 45-degree state) against the stochastic row (the hypothesis of
+                # docs/studies.md 4b), and against the deterministic one in "vs_det"
+                "thesis": th["sto" if kind == "det_asym" else kind],
+                **fit_table(vals, np.array(th["sto" if kind == "det_asym" else kind], float)),
+                **(
+                    {"vs_det": fit_table(vals, np.array(th["det"], dtype=float))}
+                    if kind == "det_asym"
+                    else {}
+                ),
             }
         alt_cols = ["reading_alt_ratio", "reading_alt_rel", "reading_peaks_per_reversal"]
         alt = g.groupby("C_h_thesis")[alt_cols].agg(["mean", "min", "max"])

@@ -154,8 +154,29 @@ def period(out: Path) -> dict[str, Any]:
              "t_prime_end": (js or {}).get("sizes", {}).get("t_prime_end"),
              "threshold_runs_C_h100": at100,
              "threshold_t_prime_end": tj.get("sizes", {}).get("t_prime_end")}  # fmt: skip
+        if df is not None and (df.kind == "det_asym").any():
+            r["asym"] = _asym_rows(df)
         res[label] = r
     return res
+
+
+ASYM_COLS = ("status", "reading_full_cycle", "reading_peak_every", "reading_alt_rel",
+             "t_prime_p2_takes_over", "period_skip_prime", "incl_after_skip_mean_deg",
+             "incl_after_skip_p5_deg", "incl_after_skip_p95_deg")  # fmt: skip
+
+
+def _asym_rows(df: pd.DataFrame) -> list[dict[str, Any]]:
+    """Per C_h: the asymmetric-seed deterministic run (det_asym: p_2 takes over at about 45
+    degrees) beside the mirror-symmetric one (det), with the columns of ASYM_COLS."""
+    rows = []
+    for ch in CH_THESIS:
+        row: dict[str, Any] = {"C_h": ch}
+        for kind in ("det", "det_asym"):
+            g = df[(df.C_h_thesis == ch) & (df.kind == kind)]
+            for c in ASYM_COLS:
+                row[f"{kind}/{c}"] = g[c].iloc[0] if len(g) and c in g.columns else None
+        rows.append(row)
+    return rows
 
 
 def rule_unit(out: Path) -> dict[str, Any]:
@@ -260,6 +281,14 @@ def _plot_period(path: Path, out: Path) -> None:
                     err = _num(rd["max_rel_err"], ".2f")
                     a.errorbar(CH_THESIS, m, yerr=[m - lo, hi - m], fmt="o-", capsize=3,
                                color=COLORS[label], label=f"{label} (max err {err})")  # fmt: skip
+                # beside the stochastic row: the asymmetric-seed deterministic runs (their
+                # 45-degree state; docs/studies.md 4b)
+                ra = (js or {}).get("readings", {}).get(f"det_asym/{q}") if kind == "sto" else None
+                if ra:
+                    e = _num(ra["max_rel_err"], ".2f")
+                    a.plot(CH_THESIS, np.array(ra["mean"], dtype=float), "^:", ms=8,
+                           color=COLORS[label], mfc="none",
+                           label=f"{label} det_asym (max err {e})")  # fmt: skip
                 # the threshold study's runs at C_h = 100 (elongated): the IB's stochastic data
                 tj = _read(out, "threshold", solver, suffix)[1] or {}
                 t100 = tj.get("period_readings_C_h100", {}).get(f"elong/{kind}", {}).get(q, {})
@@ -382,9 +411,10 @@ def md_period(res: dict[str, Any]) -> list[str]:
              "| max (mean) rel. error | thesis / ours (fitted factor) |",
              "|---|---|---|---|---|---|"]  # fmt: skip
     for q in PERIOD_READINGS:
-        for kind in ("det", "sto"):
-            lines.append(f"| {q} | {kind} | thesis | "
-                         + " / ".join(f"{v:g}" for v in th[kind]) + " | | |")  # fmt: skip
+        for kind in ("det", "det_asym", "sto"):
+            if kind != "det_asym":
+                lines.append(f"| {q} | {kind} | thesis | "
+                             + " / ".join(f"{v:g}" for v in th[kind]) + " | | |")  # fmt: skip
             for label, _s, _x in SOURCES:
                 r = res.get(label)
                 rd = r.get("readings", {}).get(f"{kind}/{q}") if isinstance(r, dict) else None
@@ -393,7 +423,8 @@ def md_period(res: dict[str, Any]) -> list[str]:
                 cells = []
                 for m, lo, hi, n in zip(rd["mean"], rd["min"], rd["max"], rd["n"], strict=True):
                     cells.append(_num(m) if n <= 1 else f"{_num(m)} ({_num(lo)}-{_num(hi)})")
-                lines.append(f"| {q} | {kind} | {label} | " + " / ".join(cells)
+                kl = "det_asym (errors vs the thesis's sto row)" if kind == "det_asym" else kind
+                lines.append(f"| {q} | {kl} | {label} | " + " / ".join(cells)
                              + f" | {_num(rd['max_rel_err'], '.2f')} "
                              f"({_num(rd['mean_rel_err'], '.2f')}) "
                              f"| {_num(rd['factor'], '.2f')} |")  # fmt: skip
@@ -429,6 +460,41 @@ def md_period_c100(res: dict[str, Any]) -> list[str]:
     return lines
 
 
+def md_period_asym(res: dict[str, Any]) -> list[str]:
+    """Per C_h: the full cycle of the asymmetric-seed run in its 45-degree state (readings after
+    max(t'_end / 3, the take-over)) against the thesis's stochastic and deterministic rows and
+    the mirror-symmetric run's (t'_end / 3 on)."""
+    th = res["thesis"]
+    lines = ["| source | C_h | det_asym status | p_2 takes over at t' | read over t' > "
+             "| abs inclination there, mean (5-95 %) (deg) | det_asym full cycle "
+             "| / thesis sto | / thesis det | det (symmetric) full cycle | thesis sto | thesis det "
+             "| det_asym peak-to-peak (every peak) | det_asym alt_rel |",
+             "|" + "---|" * 14]  # fmt: skip
+    for label, _s, _x in SOURCES:
+        r = res.get(label)
+        if not isinstance(r, dict) or not r.get("asym"):
+            continue
+        for j, row in enumerate(r["asym"]):
+            ok = row["det_asym/status"] == "OK"
+            fc = _f(row["det_asym/reading_full_cycle"]) if ok else float("nan")
+            sto, det = th["sto"][j], th["det"][j]
+            sym = (_f(row["det/reading_full_cycle"]) if row["det/status"] == "OK"
+                   else float("nan"))  # fmt: skip
+            incl = (f"{_num(row['det_asym/incl_after_skip_mean_deg'], '.1f')} "
+                    f"({_num(row['det_asym/incl_after_skip_p5_deg'], '.1f')}-"
+                    f"{_num(row['det_asym/incl_after_skip_p95_deg'], '.1f')})" if ok
+                    else "-")  # fmt: skip
+            lines.append(
+                f"| {label} | {row['C_h']} | {row['det_asym/status']} "
+                f"| {_num(row['det_asym/t_prime_p2_takes_over'] if ok else None, '.1f')} "
+                f"| {_num(row['det_asym/period_skip_prime'] if ok else None, '.1f')} | {incl} "
+                f"| {_num(fc)} | {_num(fc / sto, '.3f')} | {_num(fc / det, '.3f')} "
+                f"| {_num(sym)} | {sto:g} | {det:g} "
+                f"| {_num(row['det_asym/reading_peak_every'] if ok else None)} "
+                f"| {_num(row['det_asym/reading_alt_rel'] if ok else None, '.2f')} |")  # fmt: skip
+    return lines
+
+
 def md_cost(payload: dict[str, Any]) -> list[str]:
     lines = ["| study | source | runs (statuses) | CPU of the runs (s) | wall, all sessions (s) "
              "| load average at the end |", "|---|---|---|---|---|---|"]  # fmt: skip
@@ -457,6 +523,8 @@ def markdown(payload: dict[str, Any]) -> str:
              *md_period(payload["period-vs-ch"]), "",
              "## the threshold runs at C_h = 100 (elongated): period readings and alternation",
              "", *md_period_c100(payload["period-vs-ch"]), "",
+             "## period-vs-ch, asymmetric seed (det_asym): the full cycle in the 45-degree "
+             "state", "", *md_period_asym(payload["period-vs-ch"]), "",
              "## cost", "", *md_cost(payload), ""]  # fmt: skip
     return "\n".join(parts)
 

@@ -180,7 +180,8 @@ def _check_readings(df: pd.DataFrame, out: Path, js: dict, solver: str,
             rev = np.asarray(res.reversal_times) * 1e-3 * R**3 / 1e-19 * S
         else:
             rev = _tprime(res.reversal_times, S)  # the stored run's reversals, in t'
-        rev = rev[rev > row.t_prime_end / 3]
+        # the row's reading window: t'_end / 3 (det_asym: after p_2's take-over if later)
+        rev = rev[rev > getattr(row, "period_skip_prime", row.t_prime_end / 3)]
         ri = np.diff(rev).mean() if rev.size > 1 else np.nan
         fc = (rev[2:] - rev[:-2]).mean() if rev.size > 2 else np.nan
         assert row.reading_reversal_interval == pytest.approx(ri, rel=1e-9, nan_ok=True)
@@ -219,6 +220,29 @@ def _check_readings(df: pd.DataFrame, out: Path, js: dict, solver: str,
         mine = mean / np.array(rd["thesis"]) - 1
         if np.isfinite(mine).all():
             assert rd["max_rel_err"] == pytest.approx(np.max(np.abs(mine)))
+
+
+def test_period_reading_table_asym_against_the_stochastic_row(studies) -> None:  # noqa: ANN001
+    """reading_table on a made-up table: the asymmetric-seed runs (det_asym, the 45-degree
+    state) are compared with the thesis's stochastic row (hypothesis of docs/studies.md 4b) and,
+    in "vs_det", with its deterministic row; the errors recomputed here by hand."""
+    from _studies_common import PERIOD_READINGS
+    from study_period_vs_ch import reading_table
+
+    sto = [0.256, 0.272, 0.496, 0.912]  # the thesis's table (Fig 4.10), typed in
+    det = [0.272, 0.448, 0.64, 0.928]
+    ours = [0.26, 0.30, 0.50, 0.90]
+    cols = [f"reading_{q}" for q in PERIOD_READINGS] + [
+        "reading_alt_ratio", "reading_alt_rel", "reading_peaks_per_reversal"]  # fmt: skip
+    ok = pd.DataFrame([{"C_h_thesis": c, "kind": "det_asym", **dict.fromkeys(cols, v)}
+                       for c, v in zip((20, 50, 100, 200), ours, strict=True)])  # fmt: skip
+    rd = reading_table(ok)["det_asym/full_cycle"]
+    assert rd["mean"] == ours and rd["n"] == [1, 1, 1, 1] and rd["thesis"] == sto
+    err = [abs(o / t - 1) for o, t in zip(ours, sto, strict=True)]
+    err_det = [abs(o / t - 1) for o, t in zip(ours, det, strict=True)]
+    assert rd["max_rel_err"] == pytest.approx(max(err))
+    assert rd["vs_det"]["max_rel_err"] == pytest.approx(max(err_det))
+    assert "det/full_cycle" not in reading_table(ok)
 
 
 def test_rule_unit(studies, linear_out) -> None:  # noqa: ANN001
