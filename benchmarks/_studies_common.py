@@ -76,6 +76,11 @@ IB_TOY = {"n": 32, "N": 64, "box": 6.0, "stretch_tol": 3e-3, "time_tol": 1e-4}
 # sizes of the nonlinear solvers' runs (merged over SIZES by `sizes_for`): shorter windows and
 # fewer realizations (the IB costs ~1e4-1e5 times a linear run; docs/studies.md "Cost"); their
 # solver settings ("settings") are overridden by the command's --setting
+#: the rule-unit study's toy size for a nonlinear solver (deterministic periods, one pair)
+RULE_UNIT_TOY: dict[str, Any] = {
+    "M": 16, "tp_period": 1.3, "tp_final": 1.3, "n_sto": 0,
+    "rules": ("re",), "units": ("ch-share",), "ch": (100,),
+}  # fmt: skip
 SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
     # the IB at n = 128 (N = 256, box 6 R; docs/studies.md "The nonlinear runs"): stochastic
     # runs over the linear windows, deterministic ones a cross-check on a shorter window
@@ -141,16 +146,7 @@ SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
         "rule-unit": {
             # deterministic periods only (the rules coincide while |p_2| falls below C_h
             # after each reversal, docs/studies.md 5): rule re, every unit
-            "toy": {
-                "M": 16,
-                "tp_period": 1.3,
-                "tp_final": 1.3,
-                "n_sto": 0,
-                "rules": ("re",),
-                "units": ("ch-share",),
-                "ch": (100,),
-                "settings": IB_TOY,
-            },
+            "toy": {**RULE_UNIT_TOY, "settings": IB_TOY},
             "default": {
                 "M": 64,
                 "tp_period": 10.0,
@@ -182,15 +178,7 @@ SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
             "default": {"M": 32, "tp_end": 30.0, "n_sto": 0, "tp_end_asym": 300.0},
         },
         "rule-unit": {
-            "toy": {
-                "M": 16,
-                "tp_period": 1.3,
-                "tp_final": 1.3,
-                "n_sto": 0,
-                "rules": ("re",),
-                "units": ("ch-share",),
-                "ch": (100,),
-            },
+            "toy": {**RULE_UNIT_TOY},
             "default": {
                 "M": 32,
                 "tp_period": 20.0,
