@@ -134,6 +134,16 @@ SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
                 "n_sto": 5,
                 "settings": {**IB_128, "save_dt_prime": 0.005},
             },
+            # the grid check (issue 19 item 3): C_h = 100 on t' <= 6 (periods read on
+            # t' = 2..6, about 7 full cycles), 5 realizations, run at n = 128 and with
+            # --setting n=256 N=512 --suffix n256_grid (docs/studies.md 4c)
+            "grid": {
+                "M": 64,
+                "tp_end": 6.0,
+                "n_sto": 5,
+                "ch": (100,),
+                "settings": {**IB_128, "save_dt_prime": 0.005},
+            },
             # 10 realizations: 4 of the first 8 at C_h = 50 ended SHAPE_LOST after the first
             # reversal (not counted)
             "short": {
