@@ -1,0 +1,82 @@
+"""The IB's grid check for the periodic studies (issue 19 item 3): n = 128 against n = 256.
+
+    python benchmarks/studies.py period-vs-ch --solver ib --size grid --suffix grid --yes
+    python benchmarks/studies.py period-vs-ch --solver ib --size grid --suffix n256_grid \\
+        --setting n=256 --setting N=512 --yes
+    python benchmarks/ib_grid_check.py        # -> results/studies/ib_grid_check.json
+
+Reads the two tables the study wrote (results/studies/period_vs_ch_ib_grid.csv and
+period_vs_ch_ib_n256_grid.csv: the elongated vesicle at C_h = 100, t' <= 6, one
+deterministic ROS2 run and 5 stochastic trapezoid realizations per grid, periods read on
+t' = 2..6) and, per reading (the reversal interval, the flow's full cycle, the peak-to-peak of
+every tension peak), sets the grids side by side: over the OK stochastic runs the mean, its
+standard error (std / sqrt(n), n the OK runs) and the difference n = 256 minus n = 128 in
+units of the combined standard error; for the deterministic runs the relative difference.
+Counting rule of the studies: only runs with status OK enter a statistic. The realizations of
+the two grids are independent draws (a seed draws different noise on a different grid), so
+the comparison is of ensemble means, not run by run.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from _bi_common import machine  # noqa: E402
+
+RES = ROOT / "benchmarks" / "results" / "studies"
+OUT = RES / "ib_grid_check.json"
+GRIDS = {"n128": RES / "period_vs_ch_ib_grid.csv", "n256": RES / "period_vs_ch_ib_n256_grid.csv"}
+READINGS = ("reading_reversal_interval", "reading_full_cycle", "reading_peak_every")
+
+
+def summary(df: pd.DataFrame) -> dict:
+    """Per kind, the OK runs' readings: mean, std, standard error, n; and the statuses."""
+    out: dict = {"statuses": df["status"].value_counts().to_dict()}
+    ok = df[df["status"] == "OK"]
+    for kind, g in ok.groupby("kind"):
+        k: dict = {"n_ok": int(len(g)), "cpu_s": float(g["cpu_s"].sum())}
+        for r in READINGS:
+            x = g[r].astype(float)
+            sd = float(x.std(ddof=1)) if len(x) > 1 else math.nan
+            k[r] = {"mean": float(x.mean()), "std": sd,
+                    "se": sd / math.sqrt(len(x)) if len(x) > 1 else math.nan}  # fmt: skip
+        out[str(kind)] = k
+    return out
+
+
+def main() -> None:
+    missing = [str(p) for p in GRIDS.values() if not p.exists()]
+    if missing:
+        raise SystemExit(f"missing table(s) {missing}: run the two study commands of the docstring")
+    tabs = {g: pd.read_csv(p) for g, p in GRIDS.items()}
+    s = {g: summary(t) for g, t in tabs.items()}
+    comp: dict = {}
+    for r in READINGS:
+        row: dict = {}
+        a, b = s["n128"].get("sto", {}).get(r), s["n256"].get("sto", {}).get(r)
+        if a and b:
+            se = math.hypot(a["se"], b["se"])
+            row["sto_diff"] = b["mean"] - a["mean"]
+            row["sto_diff_rel"] = (b["mean"] - a["mean"]) / b["mean"]
+            row["sto_diff_in_se"] = (b["mean"] - a["mean"]) / se if se > 0 else math.nan
+        a, b = s["n128"].get("det", {}).get(r), s["n256"].get("det", {}).get(r)
+        if a and b:
+            row["det_diff_rel"] = (b["mean"] - a["mean"]) / b["mean"]
+        comp[r] = row
+    out = {"command": "python benchmarks/ib_grid_check.py", "machine": machine(),
+           "tables": {g: str(p.relative_to(ROOT)) for g, p in GRIDS.items()},
+           "grids": s, "n256_minus_n128": comp}  # fmt: skip
+    OUT.write_text(json.dumps(out, indent=1) + "\n")
+    print(json.dumps(comp, indent=1))
+
+
+if __name__ == "__main__":
+    main()
