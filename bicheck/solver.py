@@ -33,11 +33,92 @@ from modes.solvers.result import SolverResult
 #: BISettings fields a plan or a sweep does not take (one run's files: `run` places them)
 EXCLUDED = RUN_FILE_FIELDS
 
+# The plan's cost model (docs/bicheck.md 8.6), measured by `python benchmarks/bi_plan_model.py`
+# (benchmarks/results/bi_plan_model.json, "fit"; the constants are copied from it by hand and
+# the benchmark run again, so that its ratios show the code's model). Adaptive bdf2 at the
+# default mode_rtol: accepted steps ~ (STEPS_PER_STRAIN, or STEPS_PER_STRAIN_ONE_REVERSAL for
+# a single reversal) x the strain after the flow first reverses + STEPS_PER_STRAIN_STEADY x the
+# strain before it (strain: the integral of |chi| dt), x max(1, N / 80)^STEPS_N_EXP, and at
+# least STEPS_REST (a shape relaxing without flow).
+#: accepted steps per unit strain once a threshold-reversal (or periodic, custom) flow has
+#: reversed: the envelope (largest) of the reversal phases of the stored study runs (N = 80)
+STEPS_PER_STRAIN = 1500.0
+#: the same after the one reversal of a Reversal flow: the envelope of the thesis's two single
+#: reversals timed by the benchmark (N = 160, scaled to N = 80 by STEPS_N_EXP)
+STEPS_PER_STRAIN_ONE_REVERSAL = 620.0
+#: accepted steps per unit strain of a flow that has not reversed: the envelope of the steady
+#: phases (t' = 0..1) of the stored study runs
+STEPS_PER_STRAIN_STEADY = 170.0
+#: accepted steps of a shape relaxing without flow: the envelope of no-flow runs of both
+#: vesicles, t_end = 0.1..5 tau (nearly independent of t_end: the fast modes decay first)
+STEPS_REST = 710.0
+#: accepted steps grow with N (more Fourier coefficients under mode_rtol): x (N / 80)^
+#: STEPS_N_EXP above N = 80 (fitted on N = 80..160, extrapolated beyond), x 1 below
+STEPS_N_EXP = 0.78
+#: seconds per accepted step (rejected attempts included) at N = 80, and its exponent in N:
+#: STEP_COST_80 (N / 80)^STEP_COST_EXP, a least-squares power law of timed adaptive runs
+STEP_COST_80 = 1.12e-3
+STEP_COST_EXP = 1.17
+
 
 def _keys() -> tuple[str, ...]:
     from bicheck.settings import BISettings
 
     return dataclass_keys(BISettings, EXCLUDED)
+
+
+def strain_parts(scene: Scene, t_end: float | None = None) -> tuple[float, float]:
+    """The strain of `scene`'s flow over [0, t_end] (the integral of |chi(t)| dt; docs/bicheck.md
+    8.6), split into (before the flow first reverses, from then on): Steady all before;
+    Reversal and ThresholdReversal before t0 / t_first; Periodic (square: |chi| t_end; sine:
+    the integral of |chi sin(2 pi t / period)|, exactly) and Custom (trapezoid rule on 257
+    points) all after."""
+    from modes.flows import Custom, Periodic, Reversal, Steady, ThresholdReversal
+
+    T = float(scene.t_end if t_end is None else t_end)
+    f = scene.flow
+    chi = abs(float(f.chi))
+    if isinstance(f, Steady):
+        return chi * T, 0.0
+    if isinstance(f, Reversal | ThresholdReversal):
+        t1 = min(T, float(f.t0 if isinstance(f, Reversal) else f.t_first))
+        return chi * t1, chi * (T - t1)
+    if isinstance(f, Periodic):
+        if f.waveform == "square":
+            return 0.0, chi * T
+        # |sin| integrated: 2 P / pi per full period P, the rest exactly
+        P = float(f.period)
+        k, r = divmod(T, P / 2)
+        rest = (P / (2 * math.pi)) * (1.0 - math.cos(2 * math.pi * r / P))
+        return 0.0, chi * (k * P / math.pi + rest)
+    if isinstance(f, Custom):
+        t = np.linspace(0.0, T, 257)
+        v = np.abs([float(f.chi_at(float(x))) for x in t])
+        return 0.0, float(np.sum(0.5 * (v[1:] + v[:-1]) * np.diff(t)))
+    return 0.0, chi * T  # an unknown protocol: its |chi| over the whole run, as reversing
+
+
+def _n_factor(N: int) -> float:
+    """The step count's factor for N nodes (docs/bicheck.md 8.6): max(1, N / 80)^STEPS_N_EXP."""
+    return max(1.0, N / 80.0) ** STEPS_N_EXP
+
+
+def step_seconds(N: int) -> float:
+    """Predicted seconds per accepted step at N nodes (STEP_COST_80 (N / 80)^STEP_COST_EXP;
+    docs/bicheck.md 8.6)."""
+    return STEP_COST_80 * (N / 80.0) ** STEP_COST_EXP
+
+
+def predicted_steps(scene: Scene, N: int = 80, t_end: float | None = None) -> float:
+    """Accepted steps of an adaptive bdf2 run at the default mode_rtol (docs/bicheck.md 8.6):
+    (STEPS_PER_STRAIN_STEADY x the strain before the first reversal + STEPS_PER_STRAIN, or
+    STEPS_PER_STRAIN_ONE_REVERSAL for a Reversal flow, x the strain after it) x
+    max(1, N / 80)^STEPS_N_EXP, at least STEPS_REST."""
+    from modes.flows import Reversal
+
+    before, after = strain_parts(scene, t_end)
+    k = STEPS_PER_STRAIN_ONE_REVERSAL if isinstance(scene.flow, Reversal) else STEPS_PER_STRAIN
+    return max(STEPS_REST, (STEPS_PER_STRAIN_STEADY * before + k * after) * _n_factor(N))
 
 
 def from_bi_result(bi: Any) -> SolverResult:
@@ -103,28 +184,64 @@ class BISolver:
         **settings: Any,
     ) -> Plan:
         """The settings (tolerance: the local error per step in R0, time_tol; N from the
-        scene unless given) and what is known before the run: the step is adaptive, so the
-        number of steps and the wall time are not predicted."""
+        scene unless given) and the predicted cost (docs/bicheck.md 8.6): with a fixed dt its
+        step count; adaptive bdf2, the measured steps-per-strain model (`predicted_steps`, an
+        envelope of the stored study runs); wall time: steps x `step_seconds(N)`. Adaptive
+        euler is not modelled (steps and wall time None)."""
         from bicheck.settings import DEFAULT_TIME_TOL
         from bicheck.solve import check, dt_bound
 
+        if tolerance is None:  # a time_tol among the settings is the tolerance
+            tolerance = settings.pop("time_tol", None)
         tol = DEFAULT_TIME_TOL if tolerance is None else tolerance
         if isinstance(tol, bool) or not isinstance(tol, int | float) or not 0 < tol < 1:
             raise ValueError(f"tolerance of solver 'bi' (local error per step, R0; time_tol) "
                              f"must be in (0, 1), got {tol!r}")  # fmt: skip
         s = self.resolve({**settings, "time_tol": float(tol)})
-        from bicheck.settings import BISettings
+        from bicheck.settings import DEFAULT_MODE_RTOL, BISettings
 
         st = BISettings(**s)
         N, M = check(scene, st)
         s["N"] = N
+        st = BISettings(**s)
+        t_end = float(scene.t_end if st.t_end is None else st.t_end)
         acc = (f"local time-step error <= {tol:g} R0 per step (adaptive bdf2 unless dt is "
                "given) and area, length within conservation_tol (docs/bicheck.md 4.3)")  # fmt: skip
-        notes = (f"N = {N} nodes, M = {M}; accuracy bound of a fixed step "
-                 f"{dt_bound(scene, st, M):.3g} tau",)  # fmt: skip
-        return Plan(solver=self.name, settings=s, steps=None, wall_s=None,
+        notes = [f"N = {N} nodes, M = {M}; accuracy bound of a fixed step "
+                 f"{dt_bound(scene, st, M):.3g} tau"]  # fmt: skip
+        steps: int | None
+        if st.dt is not None:
+            steps = max(1, math.ceil(t_end / st.dt - 1e-9))
+            notes.append(f"fixed steps: t_end / dt = {steps}")
+        elif st.scheme == "bdf2":
+            from modes.flows import Reversal
+
+            before, after = strain_parts(scene, t_end)
+            k = (STEPS_PER_STRAIN_ONE_REVERSAL if isinstance(scene.flow, Reversal)
+                 else STEPS_PER_STRAIN)  # fmt: skip
+            steps = max(1, math.ceil(predicted_steps(scene, N, t_end)))
+            notes.append(
+                f"adaptive steps ~{k:g} per unit strain after the flow reverses ({after:.3g}) "
+                f"+ {STEPS_PER_STRAIN_STEADY:g} before ({before:.3g}), x {_n_factor(N):.3g} "
+                f"for N, at least {STEPS_REST:g}: an envelope of measured runs at the default "
+                "mode_rtol (docs/bicheck.md 8.6)")  # fmt: skip
+            if st.mode_rtol != DEFAULT_MODE_RTOL:
+                notes.append(f"mode_rtol = {st.mode_rtol} is not the model's "
+                             f"{DEFAULT_MODE_RTOL:g}: its step count is not modelled")  # fmt: skip
+        else:
+            steps = None
+            notes.append(f"adaptive {st.scheme}: steps not modelled (measured for bdf2 only)")
+        wall = None
+        if steps is not None:
+            wall = steps * step_seconds(N)
+            notes.append(f"~{step_seconds(N) * 1e3:.3g} ms per step at N = {N} (timed on this "
+                         "shared 2-core box; several times more under load)")  # fmt: skip
+            if steps > st.max_steps:
+                notes.append(f"more steps than max_steps = {st.max_steps}: the run would stop "
+                             "FAILED")  # fmt: skip
+        return Plan(solver=self.name, settings=s, steps=steps, wall_s=wall,
                     memory_bytes=float(8 * 9 * N * N * 2), tolerance=float(tol),
-                    predicted_error=None, accuracy=acc, notes=notes)  # fmt: skip
+                    predicted_error=None, accuracy=acc, notes=tuple(notes))  # fmt: skip
 
     def run(
         self,
