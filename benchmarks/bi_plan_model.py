@@ -122,7 +122,10 @@ def stored_rows(folder: Path) -> list[dict]:
                           "steps": int(n), "pre_from": dd.get("from", "its file"),
                           "n_rejected": None if "from" in dd else dd["extras"].get("n_rejected"),
                           "steps_per_strain": n / (before + after) if before + after else None,
-                          "plan_steps": p.steps, "plan_over_measured": p.steps / n}  # fmt: skip
+                          "plan_steps": p.steps, "plan_over_measured": p.steps / n,
+                          # the fixed step's accuracy bound as a base (not in the model)
+                          "per_t_end_over_dt_bound": n / (sc.t_end / dd["extras"]["dt_bound"]),
+                          }  # fmt: skip
             plan_steps += p.steps
             plan_wall += p.wall_s
             steps += n
@@ -246,6 +249,9 @@ def summary(stored: list[dict], timed: dict[str, list[dict]]) -> dict[str, Any]:
         "plan_over_measured_steps": _stats([r["plan_over_measured"] for r in stored]),
         "plan_over_measured_steps_post": _stats([r["post"]["plan_over_measured"] for r in stored]),
         "plan_over_measured_steps_pre": _stats([r["pre"]["plan_over_measured"] for r in stored]),
+        "post_steps_per_t_end_over_dt_bound": _stats(
+            [r["post"]["per_t_end_over_dt_bound"] for r in stored]
+        ),
         "plan_wall_over_cpu": _stats([r["plan_wall_over_cpu"] for r in stored]),
         "cpu_s_per_step": _stats([r["cpu_s_per_step"] for r in stored]),
         "by_study": {},
@@ -256,6 +262,8 @@ def summary(stored: list[dict], timed: dict[str, list[dict]]) -> dict[str, Any]:
             "runs": len(g),
             "plan_over_measured_steps": _stats([r["plan_over_measured"] for r in g]),
             "plan_wall_over_cpu": _stats([r["plan_wall_over_cpu"] for r in g]),
+            "cpu_s_sum": float(sum(r["cpu_s"] or 0.0 for r in g)),
+            "plan_wall_s_sum": float(sum(r["plan_wall_s"] for r in g)),
         }
     for k, v in timed.items():
         out[f"timed_{k}"] = {

@@ -109,15 +109,21 @@ def step_seconds(N: int) -> float:
     return STEP_COST_80 * (N / 80.0) ** STEP_COST_EXP
 
 
+def _k_after(scene: Scene) -> float:
+    """Steps per unit strain after the first reversal: STEPS_PER_STRAIN_ONE_REVERSAL for a
+    Reversal flow, STEPS_PER_STRAIN otherwise (docs/bicheck.md 8.6)."""
+    from modes.flows import Reversal
+
+    return STEPS_PER_STRAIN_ONE_REVERSAL if isinstance(scene.flow, Reversal) else STEPS_PER_STRAIN
+
+
 def predicted_steps(scene: Scene, N: int = 80, t_end: float | None = None) -> float:
     """Accepted steps of an adaptive bdf2 run at the default mode_rtol (docs/bicheck.md 8.6):
     (STEPS_PER_STRAIN_STEADY x the strain before the first reversal + STEPS_PER_STRAIN, or
     STEPS_PER_STRAIN_ONE_REVERSAL for a Reversal flow, x the strain after it) x
     max(1, N / 80)^STEPS_N_EXP, at least STEPS_REST."""
-    from modes.flows import Reversal
-
     before, after = strain_parts(scene, t_end)
-    k = STEPS_PER_STRAIN_ONE_REVERSAL if isinstance(scene.flow, Reversal) else STEPS_PER_STRAIN
+    k = _k_after(scene)
     return max(STEPS_REST, (STEPS_PER_STRAIN_STEADY * before + k * after) * _n_factor(N))
 
 
@@ -214,11 +220,8 @@ class BISolver:
             steps = max(1, math.ceil(t_end / st.dt - 1e-9))
             notes.append(f"fixed steps: t_end / dt = {steps}")
         elif st.scheme == "bdf2":
-            from modes.flows import Reversal
-
             before, after = strain_parts(scene, t_end)
-            k = (STEPS_PER_STRAIN_ONE_REVERSAL if isinstance(scene.flow, Reversal)
-                 else STEPS_PER_STRAIN)  # fmt: skip
+            k = _k_after(scene)
             steps = max(1, math.ceil(predicted_steps(scene, N, t_end)))
             notes.append(
                 f"adaptive steps ~{k:g} per unit strain after the flow reverses ({after:.3g}) "
