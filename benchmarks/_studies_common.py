@@ -135,8 +135,9 @@ SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
                 "settings": {**IB_128, "save_dt_prime": 0.005},
             },
             # the grid check (issue 19 item 3): C_h = 100 on t' <= 6 (periods read on
-            # t' = 2..6, about 7 full cycles), 5 realizations, run at n = 128 and with
-            # --setting n=256 N=512 --suffix n256_grid (docs/studies.md 4c)
+            # t' = 2..6, about 7 full cycles), 5 realizations, run at n = 128 (--suffix grid)
+            # and with --setting n=256 N=512 --suffix n256_grid (docs/studies.md 4c;
+            # benchmarks/ib_grid_check.py compares them)
             "grid": {
                 "M": 64,
                 "tp_end": 6.0,
@@ -182,6 +183,8 @@ SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
         "period-vs-ch": {
             "toy": {"M": 16, "tp_end": 1.3, "n_sto": 0, "ch": (100,)},
             "short": {"M": 32, "tp_end": 10.0, "n_sto": 0},
+            # the IB's grid-check window (C_h = 100, t' <= 6; docs/studies.md 4c)
+            "grid": {"M": 32, "tp_end": 6.0, "n_sto": 0, "ch": (100,)},
             # det_asym: the asymmetric seed (threshold's det_asym kind) on t' <= 300, long enough
             # for p_2 to take over at about 45 degrees (stage 3); at C_h = 100 it is the
             # threshold study's elongated det_asym run (the same key, stored once)

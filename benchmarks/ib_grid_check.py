@@ -3,18 +3,23 @@
     python benchmarks/studies.py period-vs-ch --solver ib --size grid --suffix grid --yes
     python benchmarks/studies.py period-vs-ch --solver ib --size grid --suffix n256_grid \\
         --setting n=256 --setting N=512 --yes
+    python benchmarks/studies.py period-vs-ch --solver ib --size grid --suffix n512_grid \\
+        --setting n=512 --setting N=1024 --yes                    # optional third grid
+    python benchmarks/studies.py period-vs-ch --solver bi --size grid --suffix grid --yes
     python benchmarks/ib_grid_check.py        # -> results/studies/ib_grid_check.json
 
-Reads the two tables the study wrote (results/studies/period_vs_ch_ib_grid.csv and
-period_vs_ch_ib_n256_grid.csv: the elongated vesicle at C_h = 100, t' <= 6, one
-deterministic ROS2 run and 5 stochastic trapezoid realizations per grid, periods read on
-t' = 2..6) and, per reading (the reversal interval, the flow's full cycle, the peak-to-peak of
-every tension peak), sets the grids side by side: over the OK stochastic runs the mean, its
-standard error (std / sqrt(n), n the OK runs) and the difference n = 256 minus n = 128 in
-units of the combined standard error; for the deterministic runs the relative difference.
-Counting rule of the studies: only runs with status OK enter a statistic. The realizations of
-the two grids are independent draws (a seed draws different noise on a different grid), so
-the comparison is of ensemble means, not run by run.
+Reads the tables the study wrote (results/studies/period_vs_ch_ib_grid.csv,
+period_vs_ch_ib_n256_grid.csv and, where it exists, period_vs_ch_ib_n512_grid.csv: the
+elongated vesicle at C_h = 100, t' <= 6, one deterministic ROS2 run and 5 stochastic trapezoid
+realizations per grid, periods read on t' = 2..6; and bicheck's deterministic run of the same
+window, period_vs_ch_bi_grid.csv, the exact reference of the deterministic runs) and, per
+reading (the reversal interval, the flow's full cycle, the peak-to-peak of every tension peak),
+sets the grids side by side: over the OK stochastic runs the mean, its standard error (std /
+sqrt(n), n the OK runs) and the difference of each finer grid to the next coarser one in units
+of the combined standard error; for the deterministic runs the relative difference, and each
+grid's relative error against bicheck. Counting rule of the studies: only runs with status OK
+enter a statistic. The realizations of the two grids are independent draws (a seed draws
+different noise on a different grid), so the comparison is of ensemble means, not run by run.
 """
 
 from __future__ import annotations
@@ -33,7 +38,9 @@ from _bi_common import machine  # noqa: E402
 
 RES = ROOT / "benchmarks" / "results" / "studies"
 OUT = RES / "ib_grid_check.json"
-GRIDS = {"n128": RES / "period_vs_ch_ib_grid.csv", "n256": RES / "period_vs_ch_ib_n256_grid.csv"}
+GRIDS = {"n128": RES / "period_vs_ch_ib_grid.csv", "n256": RES / "period_vs_ch_ib_n256_grid.csv",
+         "n512": RES / "period_vs_ch_ib_n512_grid.csv"}  # fmt: skip
+BI = RES / "period_vs_ch_bi_grid.csv"
 READINGS = ("reading_reversal_interval", "reading_full_cycle", "reading_peak_every")
 
 
@@ -53,27 +60,37 @@ def summary(df: pd.DataFrame) -> dict:
 
 
 def main() -> None:
-    missing = [str(p) for p in GRIDS.values() if not p.exists()]
-    if missing:
-        raise SystemExit(f"missing table(s) {missing}: run the two study commands of the docstring")
-    tabs = {g: pd.read_csv(p) for g, p in GRIDS.items()}
-    s = {g: summary(t) for g, t in tabs.items()}
+    grids = {g: p for g, p in GRIDS.items() if p.exists()}
+    if "n128" not in grids or "n256" not in grids or not BI.exists():
+        raise SystemExit("missing tables: run the study commands of the docstring (n = 128, "
+                         "256 and bicheck at least)")  # fmt: skip
+    s = {g: summary(pd.read_csv(p)) for g, p in grids.items()}
+    bi = pd.read_csv(BI)
+    bi = bi[(bi["status"] == "OK") & (bi["kind"] == "det")]
+    ref = {r: float(bi[r].iloc[0]) for r in READINGS} if len(bi) else {}
     comp: dict = {}
+    names = list(s)
     for r in READINGS:
         row: dict = {}
-        a, b = s["n128"].get("sto", {}).get(r), s["n256"].get("sto", {}).get(r)
-        if a and b:
-            se = math.hypot(a["se"], b["se"])
-            row["sto_diff"] = b["mean"] - a["mean"]
-            row["sto_diff_rel"] = (b["mean"] - a["mean"]) / b["mean"]
-            row["sto_diff_in_se"] = (b["mean"] - a["mean"]) / se if se > 0 else math.nan
-        a, b = s["n128"].get("det", {}).get(r), s["n256"].get("det", {}).get(r)
-        if a and b:
-            row["det_diff_rel"] = (b["mean"] - a["mean"]) / b["mean"]
+        for g in names:
+            d = s[g].get("det", {}).get(r)
+            if d and ref:
+                row[f"det_{g}_vs_bi_rel"] = (d["mean"] - ref[r]) / ref[r]
+            d, z = s[g].get("det", {}).get(r), s[g].get("sto", {}).get(r)
+            if d and z:
+                row[f"sto_minus_det_{g}_rel"] = (z["mean"] - d["mean"]) / d["mean"]
+        for coarse, fine in zip(names, names[1:], strict=False):
+            a, b = s[coarse].get("sto", {}).get(r), s[fine].get("sto", {}).get(r)
+            if a and b:
+                se = math.hypot(a["se"], b["se"])
+                row[f"sto_{fine}_minus_{coarse}_rel"] = (b["mean"] - a["mean"]) / b["mean"]
+                row[f"sto_{fine}_minus_{coarse}_in_se"] = ((b["mean"] - a["mean"]) / se
+                                                           if se > 0 else math.nan)  # fmt: skip
         comp[r] = row
     out = {"command": "python benchmarks/ib_grid_check.py", "machine": machine(),
-           "tables": {g: str(p.relative_to(ROOT)) for g, p in GRIDS.items()},
-           "grids": s, "n256_minus_n128": comp}  # fmt: skip
+           "tables": {g: str(p.relative_to(ROOT)) for g, p in grids.items()},
+           "bicheck_table": str(BI.relative_to(ROOT)), "bicheck_det": ref,
+           "grids": s, "comparisons": comp}  # fmt: skip
     OUT.write_text(json.dumps(out, indent=1) + "\n")
     print(json.dumps(comp, indent=1))
 
