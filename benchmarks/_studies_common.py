@@ -145,6 +145,14 @@ SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
                 "ch": (100,),
                 "settings": {**IB_128, "save_dt_prime": 0.005},
             },
+            # the same window at every C_h (n = 128: --suffix grid_all; n = 256: --setting
+            # n=256 N=512 --suffix n256_grid_all): the C_h = 100 runs are the grid size's own
+            "grid-all": {
+                "M": 64,
+                "tp_end": 6.0,
+                "n_sto": 5,
+                "settings": {**IB_128, "save_dt_prime": 0.005},
+            },
             # 10 realizations: 4 of the first 8 at C_h = 50 ended SHAPE_LOST after the first
             # reversal (not counted)
             "short": {
@@ -185,6 +193,7 @@ SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
             "short": {"M": 32, "tp_end": 10.0, "n_sto": 0},
             # the IB's grid-check window (C_h = 100, t' <= 6; docs/studies.md 4c)
             "grid": {"M": 32, "tp_end": 6.0, "n_sto": 0, "ch": (100,)},
+            "grid-all": {"M": 32, "tp_end": 6.0, "n_sto": 0},
             # det_asym: the asymmetric seed (threshold's det_asym kind) on t' <= 300, long enough
             # for p_2 to take over at about 45 degrees (stage 3); at C_h = 100 it is the
             # threshold study's elongated det_asym run (the same key, stored once)

@@ -1,4 +1,4 @@
-"""The IB's grid check for the periodic studies (issue 19 item 3): n = 128 against n = 256.
+"""The IB's grid check for the periodic studies (issue 19 item 3): n = 128, 256 (and 512) against bicheck.
 
     python benchmarks/studies.py period-vs-ch --solver ib --size grid --suffix grid --yes
     python benchmarks/studies.py period-vs-ch --solver ib --size grid --suffix n256_grid \\
@@ -6,6 +6,8 @@
     python benchmarks/studies.py period-vs-ch --solver ib --size grid --suffix n512_grid \\
         --setting n=512 --setting N=1024 --yes                    # optional third grid
     python benchmarks/studies.py period-vs-ch --solver bi --size grid --suffix grid --yes
+    # every C_h (the C_h = 100 runs are reused): --size grid-all, the same commands with the
+    # suffixes grid_all (n = 128, bicheck) and n256_grid_all (n = 256)
     python benchmarks/ib_grid_check.py        # -> results/studies/ib_grid_check.json
 
 Reads the tables the study wrote (results/studies/period_vs_ch_ib_grid.csv,
@@ -20,6 +22,7 @@ of the combined standard error; for the deterministic runs the relative differen
 grid's relative error against bicheck. Counting rule of the studies: only runs with status OK
 enter a statistic. The realizations of the two grids are independent draws (a seed draws
 different noise on a different grid), so the comparison is of ensemble means, not run by run.
+Every comparison is made at each C_h the tables hold.
 """
 
 from __future__ import annotations
@@ -38,9 +41,11 @@ from _bi_common import machine  # noqa: E402
 
 RES = ROOT / "benchmarks" / "results" / "studies"
 OUT = RES / "ib_grid_check.json"
-GRIDS = {"n128": RES / "period_vs_ch_ib_grid.csv", "n256": RES / "period_vs_ch_ib_n256_grid.csv",
-         "n512": RES / "period_vs_ch_ib_n512_grid.csv"}  # fmt: skip
-BI = RES / "period_vs_ch_bi_grid.csv"
+# each grid's table: the every-C_h one (size grid-all) where it exists, else the C_h = 100 one
+GRIDS = {"n128": ("period_vs_ch_ib_grid_all.csv", "period_vs_ch_ib_grid.csv"),
+         "n256": ("period_vs_ch_ib_n256_grid_all.csv", "period_vs_ch_ib_n256_grid.csv"),
+         "n512": ("period_vs_ch_ib_n512_grid.csv",)}  # fmt: skip
+BI = ("period_vs_ch_bi_grid_all.csv", "period_vs_ch_bi_grid.csv")
 READINGS = ("reading_reversal_interval", "reading_full_cycle", "reading_peak_every")
 
 
@@ -59,26 +64,25 @@ def summary(df: pd.DataFrame) -> dict:
     return out
 
 
-def main() -> None:
-    grids = {g: p for g, p in GRIDS.items() if p.exists()}
-    if "n128" not in grids or "n256" not in grids or not BI.exists():
-        raise SystemExit("missing tables: run the study commands of the docstring (n = 128, "
-                         "256 and bicheck at least)")  # fmt: skip
-    s = {g: summary(pd.read_csv(p)) for g, p in grids.items()}
-    bi = pd.read_csv(BI)
-    bi = bi[(bi["status"] == "OK") & (bi["kind"] == "det")]
-    ref = {r: float(bi[r].iloc[0]) for r in READINGS} if len(bi) else {}
+def _table(names: tuple[str, ...]) -> Path | None:
+    return next((RES / n for n in names if (RES / n).exists()), None)
+
+
+def compare(s: dict, ref: dict) -> dict:
+    """At one C_h: each grid's deterministic error against bicheck, its stochastic-minus-
+    deterministic difference, and each finer grid's stochastic mean minus the next coarser's."""
     comp: dict = {}
     names = list(s)
     for r in READINGS:
         row: dict = {}
         for g in names:
-            d = s[g].get("det", {}).get(r)
-            if d and ref:
-                row[f"det_{g}_vs_bi_rel"] = (d["mean"] - ref[r]) / ref[r]
             d, z = s[g].get("det", {}).get(r), s[g].get("sto", {}).get(r)
+            if d and r in ref:
+                row[f"det_{g}_vs_bi_rel"] = (d["mean"] - ref[r]) / ref[r]
             if d and z:
                 row[f"sto_minus_det_{g}_rel"] = (z["mean"] - d["mean"]) / d["mean"]
+                row[f"sto_minus_det_{g}_in_se"] = ((z["mean"] - d["mean"]) / z["se"]
+                                                   if z["se"] > 0 else math.nan)  # fmt: skip
         for coarse, fine in zip(names, names[1:], strict=False):
             a, b = s[coarse].get("sto", {}).get(r), s[fine].get("sto", {}).get(r)
             if a and b:
@@ -87,12 +91,31 @@ def main() -> None:
                 row[f"sto_{fine}_minus_{coarse}_in_se"] = ((b["mean"] - a["mean"]) / se
                                                            if se > 0 else math.nan)  # fmt: skip
         comp[r] = row
+    return comp
+
+
+def main() -> None:
+    grids = {g: t for g, n in GRIDS.items() if (t := _table(n)) is not None}
+    bi_path = _table(BI)
+    if "n128" not in grids or "n256" not in grids or bi_path is None:
+        raise SystemExit("missing tables: run the study commands of the docstring (n = 128, "
+                         "256 and bicheck at least)")  # fmt: skip
+    tabs = {g: pd.read_csv(p) for g, p in grids.items()}
+    bi = pd.read_csv(bi_path)
+    bi = bi[(bi["status"] == "OK") & (bi["kind"] == "det")]
+    per_ch: dict = {}
+    for ch in sorted(set().union(*(set(t["C_h_thesis"]) for t in tabs.values()))):
+        s = {g: summary(t[t["C_h_thesis"] == ch]) for g, t in tabs.items()
+             if (t["C_h_thesis"] == ch).any()}  # fmt: skip
+        b = bi[bi["C_h_thesis"] == ch]
+        ref = {r: float(b[r].iloc[0]) for r in READINGS} if len(b) else {}
+        per_ch[str(int(ch))] = {"grids": s, "bicheck_det": ref, "comparisons": compare(s, ref)}
     out = {"command": "python benchmarks/ib_grid_check.py", "machine": machine(),
            "tables": {g: str(p.relative_to(ROOT)) for g, p in grids.items()},
-           "bicheck_table": str(BI.relative_to(ROOT)), "bicheck_det": ref,
-           "grids": s, "comparisons": comp}  # fmt: skip
+           "bicheck_table": str(bi_path.relative_to(ROOT)), "C_h": per_ch}  # fmt: skip
     OUT.write_text(json.dumps(out, indent=1) + "\n")
-    print(json.dumps(comp, indent=1))
+    for ch, v in per_ch.items():
+        print(f"C_h = {ch}:", json.dumps(v["comparisons"]["reading_full_cycle"]))
 
 
 if __name__ == "__main__":

@@ -148,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--full", action="store_true", help="bigger sizes (a bigger machine)")
     ap.add_argument(
         "--size",
-        choices=["toy", "short", "grid", "default", "full"],
+        choices=["toy", "short", "grid", "grid-all", "default", "full"],
         default=None,
         help="explicit size (toy: the smoke test's; overrides --full)",
     )

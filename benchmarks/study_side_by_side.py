@@ -22,11 +22,14 @@ SOLVERS = ("linear", "bi", "ib")
 # the columns of the page: (label, solver, suffix of its result files). The linear model twice:
 # at its own threshold (its quadratic Delta converts C_h) and at the nonlinear solvers' (the
 # exact ellipse's Delta, --ch-delta exact: the same |p_2| threshold as bicheck and the IB);
-# bicheck at t' <= 300 and on the IB's window (short, t' <= 10)
+# bicheck at t' <= 300 and on the IB's window (short, t' <= 10); the IB at its default springs
+# and its deterministic threshold runs with stiffer springs (stretch_tol 3e-4, the cure the
+# delta_tol status names for the quasi-circular run; docs/studies.md 2)
 SOURCES = (("linear", "linear", ""), ("linear-exact", "linear", "exactdelta"),
-           ("bi", "bi", ""), ("bi-short", "bi", "short"), ("ib", "ib", ""))  # fmt: skip
+           ("bi", "bi", ""), ("bi-short", "bi", "short"), ("ib", "ib", ""),
+           ("ib-stiff", "ib", "st3e-4"))  # fmt: skip
 COLORS = {"linear": "C0", "linear-exact": "C9", "bi": "C2", "bi-short": "C8", "ib": "C3",
-          "thesis": "k"}  # fmt: skip
+          "ib-stiff": "C1", "thesis": "k"}  # fmt: skip
 
 
 def _stem(name: str, solver: str, suffix: str = "") -> str:
