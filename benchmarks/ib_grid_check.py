@@ -1,4 +1,4 @@
-"""The IB's grid check for the periodic studies (issue 19 item 3): n = 128, 256 (and 512) against bicheck.
+"""The IB's grid check of the periodic studies (issue 19 item 3): n = 128, 256, 512 vs bicheck.
 
     python benchmarks/studies.py period-vs-ch --solver ib --size grid --suffix grid --yes
     python benchmarks/studies.py period-vs-ch --solver ib --size grid --suffix n256_grid \\
