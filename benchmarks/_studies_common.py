@@ -673,7 +673,10 @@ def write_json(out: Path, name: str, payload: dict[str, Any]) -> Path:
         "thesis": THESIS.get(name.replace("-", "_"), {}),
         **payload,
     }
-    path = out / f"{name.replace('-', '_')}.json"
+    # the study's name with underscores (period_vs_ch...), a --suffix as given: the stem of
+    # the study's CSV and PNG files (fname)
+    study, sep, rest = name.partition("_")
+    path = out / f"{study.replace('-', '_')}{sep}{rest}.json"
     path.write_text(json.dumps(_jsonable(payload), indent=2))
     return path
 
