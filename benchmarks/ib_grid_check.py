@@ -6,6 +6,12 @@
     python benchmarks/studies.py period-vs-ch --solver ib --size grid --suffix n512_grid \\
         --setting n=512 --setting N=1024 --yes                    # optional third grid
     python benchmarks/studies.py period-vs-ch --solver bi --size grid --suffix grid --yes
+    python benchmarks/studies.py period-vs-ch --solver bi --size grid --suffix N160_grid \\
+        --setting N=160 --yes                       # the reference (also N=320, N320_grid)
+    python benchmarks/studies.py period-vs-ch --solver ib --size grid --only-kind det --yes \\
+        --setting n=256 --setting N=512 --setting images=corrected --suffix n256_corrected_grid
+    python benchmarks/studies.py period-vs-ch --solver ib --size grid --only-kind det --yes \\
+        --setting n=384 --setting N=512 --setting box=9 --suffix n384_box9_grid   # same h, box 9 R
     # every C_h (the C_h = 100 runs are reused): --size grid-all, the same commands with the
     # suffixes grid_all (n = 128, bicheck) and n256_grid_all (n = 256)
     python benchmarks/ib_grid_check.py        # -> results/studies/ib_grid_check.json
@@ -45,7 +51,15 @@ OUT = RES / "ib_grid_check.json"
 GRIDS = {"n128": ("period_vs_ch_ib_grid_all.csv", "period_vs_ch_ib_grid.csv"),
          "n256": ("period_vs_ch_ib_n256_grid_all.csv", "period_vs_ch_ib_n256_grid.csv"),
          "n512": ("period_vs_ch_ib_n512_grid.csv",)}  # fmt: skip
-BI = ("period_vs_ch_bi_grid_all.csv", "period_vs_ch_bi_grid.csv")
+# the reference: bicheck at N = 160 (N = 320 gives the same full cycle to 4 digits at C_h = 100);
+# its default N = 80 and the IB's deterministic variants (box, images) beside it
+BI = ("period_vs_ch_bi_N160_grid_all.csv", "period_vs_ch_bi_N160_grid.csv")
+DET_VARIANTS = {
+    "bi_N80": ("period_vs_ch_bi_grid_all.csv", "period_vs_ch_bi_grid.csv"),
+    "bi_N320": ("period_vs_ch_bi_N320_grid.csv",),
+    "ib_n256_images_corrected": ("period_vs_ch_ib_n256_corrected_grid.csv",),
+    "ib_n384_box9": ("period_vs_ch_ib_n384_box9_grid.csv",),
+}
 READINGS = ("reading_reversal_interval", "reading_full_cycle", "reading_peak_every")
 
 
@@ -109,7 +123,20 @@ def main() -> None:
              if (t["C_h_thesis"] == ch).any()}  # fmt: skip
         b = bi[bi["C_h_thesis"] == ch]
         ref = {r: float(b[r].iloc[0]) for r in READINGS} if len(b) else {}
-        per_ch[str(int(ch))] = {"grids": s, "bicheck_det": ref, "comparisons": compare(s, ref)}
+        var: dict = {}
+        for name, files in DET_VARIANTS.items():
+            path = _table(files)
+            if path is None:
+                continue
+            v = pd.read_csv(path)
+            v = v[(v["status"] == "OK") & (v["kind"] == "det") & (v["C_h_thesis"] == ch)]
+            if len(v):
+                var[name] = {r: {"value": float(v[r].iloc[0]),
+                                 "vs_bi_rel": (float(v[r].iloc[0]) - ref[r]) / ref[r]
+                                 if r in ref else None} for r in READINGS}  # fmt: skip
+                var[name]["table"] = str(path.relative_to(ROOT))
+        per_ch[str(int(ch))] = {"grids": s, "bicheck_det": ref, "comparisons": compare(s, ref),
+                                "det_variants": var}  # fmt: skip
     out = {"command": "python benchmarks/ib_grid_check.py", "machine": machine(),
            "tables": {g: str(p.relative_to(ROOT)) for g, p in grids.items()},
            "bicheck_table": str(bi_path.relative_to(ROOT)), "C_h": per_ch}  # fmt: skip
