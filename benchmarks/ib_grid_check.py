@@ -129,12 +129,20 @@ def main() -> None:
             if path is None:
                 continue
             v = pd.read_csv(path)
+            allv = v[v["C_h_thesis"] == ch]
+            sto = summary(allv[allv["kind"] == "sto"]) if (allv["kind"] == "sto").any() else None
             v = v[(v["status"] == "OK") & (v["kind"] == "det") & (v["C_h_thesis"] == ch)]
+            if sto is not None and "sto" in sto and len(v):
+                z, d0 = sto["sto"]["reading_full_cycle"], float(v["reading_full_cycle"].iloc[0])
+                sto["sto_minus_det_full_cycle_rel"] = (z["mean"] - d0) / d0
+                sto["sto_minus_det_full_cycle_in_se"] = (z["mean"] - d0) / z["se"]
             if len(v):
                 var[name] = {r: {"value": float(v[r].iloc[0]),
                                  "vs_bi_rel": (float(v[r].iloc[0]) - ref[r]) / ref[r]
                                  if r in ref else None} for r in READINGS}  # fmt: skip
                 var[name]["table"] = str(path.relative_to(ROOT))
+                if sto is not None:
+                    var[name]["stochastic"] = sto
         per_ch[str(int(ch))] = {"grids": s, "bicheck_det": ref, "comparisons": compare(s, ref),
                                 "det_variants": var}  # fmt: skip
     out = {"command": "python benchmarks/ib_grid_check.py", "machine": machine(),
