@@ -506,3 +506,22 @@ def test_a_stopped_deterministic_run_resumes_after_its_steady_phase(
     a, b = E.load(run, tmp_path / "a"), E.load(run, tmp_path / "b")
     assert np.array_equal(a.p.view(np.int64), b.p.view(np.int64))
     assert np.array_equal(a.reversal_times, b.reversal_times)
+
+
+def test_json_stem_keeps_a_suffix_and_grid_sizes_are_the_ib_and_bi_ones(
+    studies, tmp_path: Path
+) -> None:  # noqa: ANN001
+    """write_json: the study's name with underscores, a --suffix as given (the stem of the
+    study's CSV and PNG, `fname`); the grid-check sizes (docs/studies.md 4c) exist for the IB
+    and bicheck, not for the linear model, and differ only in their C_h set."""
+    import _studies_common as sc
+
+    p = sc.write_json(tmp_path, "period-vs-ch_ib_st3e-4", {})
+    assert p.name == "period_vs_ch_ib_st3e-4.json" and p.exists()
+    assert sc.write_json(tmp_path, "rule-unit", {}).name == "rule_unit.json"
+    g = sc.sizes_for("period-vs-ch", "grid", "ib")
+    ga = sc.sizes_for("period-vs-ch", "grid-all", "ib")
+    assert g["ch"] == (100,) and "ch" not in ga and g["tp_end"] == ga["tp_end"] == 6.0
+    assert sc.sizes_for("period-vs-ch", "grid", "bi")["ch"] == (100,)
+    with pytest.raises(ValueError, match="--size grid"):
+        sc.sizes_for("period-vs-ch", "grid", "linear")
