@@ -81,6 +81,10 @@ RULE_UNIT_TOY: dict[str, Any] = {
     "M": 16, "tp_period": 1.3, "tp_final": 1.3, "n_sto": 0,
     "rules": ("re",), "units": ("ch-share",), "ch": (100,),
 }  # fmt: skip
+#: the IB grid check's window at every C_h (docs/studies.md 4c; sizes grid and grid-all)
+IB_GRID_ALL: dict[str, Any] = {
+    "M": 64, "tp_end": 6.0, "n_sto": 5, "settings": {**IB_128, "save_dt_prime": 0.005},
+}  # fmt: skip
 SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
     # the IB at n = 128 (N = 256, box 6 R; docs/studies.md "The nonlinear runs"): stochastic
     # runs over the linear windows, deterministic ones a cross-check on a shorter window
@@ -138,21 +142,10 @@ SIZES_NL: dict[str, dict[str, dict[str, dict[str, Any]]]] = {
             # t' = 2..6, about 7 full cycles), 5 realizations, run at n = 128 (--suffix grid)
             # and with --setting n=256 N=512 --suffix n256_grid (docs/studies.md 4c;
             # benchmarks/ib_grid_check.py compares them)
-            "grid": {
-                "M": 64,
-                "tp_end": 6.0,
-                "n_sto": 5,
-                "ch": (100,),
-                "settings": {**IB_128, "save_dt_prime": 0.005},
-            },
+            "grid": {**IB_GRID_ALL, "ch": (100,)},
             # the same window at every C_h (n = 128: --suffix grid_all; n = 256: --setting
             # n=256 N=512 --suffix n256_grid_all): the C_h = 100 runs are the grid size's own
-            "grid-all": {
-                "M": 64,
-                "tp_end": 6.0,
-                "n_sto": 5,
-                "settings": {**IB_128, "save_dt_prime": 0.005},
-            },
+            "grid-all": IB_GRID_ALL,
             # 10 realizations: 4 of the first 8 at C_h = 50 ended SHAPE_LOST after the first
             # reversal (not counted)
             "short": {
